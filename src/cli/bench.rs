@@ -1,0 +1,131 @@
+//! `fenestra bench io`: reading throughput per format on a generated scan,
+//! in MB/s and points/s. Run it from a release build.
+
+use std::path::PathBuf;
+use std::time::Instant;
+
+use clap::{Args, Subcommand};
+use fenestra::cloud::{Point, Pose, Scan, Setup, SetupPoints};
+use fenestra::io::{self, Format};
+
+use super::{Failure, Global};
+
+#[derive(Subcommand)]
+pub enum BenchCommand {
+    /// Read throughput of PTX, PTS, PLY, PCD, LAS, LAZ and E57.
+    Io(IoArgs),
+}
+
+#[derive(Args)]
+pub struct IoArgs {
+    /// Points in the generated scan (two setups).
+    #[arg(long, default_value_t = 2_000_000)]
+    points: usize,
+    /// Timed reads per format; the best is reported.
+    #[arg(long, default_value_t = 3)]
+    repeat: usize,
+    /// Where to write the generated files (a temporary folder otherwise).
+    #[arg(long)]
+    dir: Option<PathBuf>,
+}
+
+/// A deterministic scan of room-like surfaces seen from two setups.
+fn synthetic_scan(points: usize) -> Scan {
+    let mut state = 0x2545_f491_4f6c_dd1du64;
+    let mut next = move || {
+        state ^= state << 13;
+        state ^= state >> 7;
+        state ^= state << 17;
+        (state >> 11) as f64 / (1u64 << 53) as f64
+    };
+    let setups = [
+        Pose::from_heading(0.3, [500_012.5, 5_000_020.0, 301.6]),
+        Pose::from_heading(-1.1, [500_030.0, 5_000_004.0, 301.4]),
+    ];
+    let mut scan = Scan::default();
+    for (id, pose) in setups.iter().enumerate() {
+        let n = points / 2;
+        let pts = (0..n)
+            .map(|_| {
+                let (u, v, w) = (next(), next(), next());
+                let wall = (w * 4.0) as u32;
+                let local = match wall {
+                    0 => [8.0 + 0.003 * v, 20.0 * u - 10.0, 6.0 * v],
+                    1 => [20.0 * u, 9.5, 6.0 * v],
+                    2 => [20.0 * u, -7.0, 6.0 * v],
+                    _ => [20.0 * u, 16.5 * v - 7.0, 3.1],
+                };
+                let [x, y, z] = pose.apply(local);
+                Point {
+                    x,
+                    y,
+                    z,
+                    intensity: Some((0.2 + 0.6 * w) as f32),
+                    rgb: None,
+                }
+            })
+            .collect();
+        scan.setups.push(SetupPoints {
+            setup: Setup::new(id as u32, *pose),
+            points: pts,
+        });
+    }
+    scan
+}
+
+pub fn run(global: &Global, cmd: BenchCommand) -> Result<(), Failure> {
+    let BenchCommand::Io(args) = cmd;
+    let dir = match &args.dir {
+        Some(d) => d.clone(),
+        None => std::env::temp_dir().join(format!("fenestra-bench-{}", std::process::id())),
+    };
+    std::fs::create_dir_all(&dir).map_err(Failure::runtime)?;
+    if cfg!(debug_assertions) {
+        tracing::warn!("this is a debug build: figures mean little; use cargo run --release");
+    }
+    let scan = synthetic_scan(args.points);
+    let formats = [
+        (Format::Ptx, "ptx"),
+        (Format::Pts, "pts"),
+        (Format::Ply, "ply"),
+        (Format::PcdCompressed, "pcd"),
+        (Format::Las, "las"),
+        (Format::Laz, "laz"),
+        (Format::E57, "e57"),
+    ];
+    println!(
+        "{:<16} {:>10} {:>10} {:>9} {:>10} {:>12}",
+        "format", "points", "file MB", "seconds", "MB/s", "Mpoints/s"
+    );
+    for (format, ext) in formats {
+        let path = dir.join(format!("bench.{ext}"));
+        io::write_scan(&path, Some(format), &scan)?;
+        let bytes = std::fs::metadata(&path).map_err(Failure::runtime)?.len();
+        let mut best = f64::INFINITY;
+        let mut count = 0;
+        for _ in 0..args.repeat.max(1) {
+            let start = Instant::now();
+            let mut reader = io::open(&path, Some(format))?;
+            count = 0;
+            while let Some(batch) = reader.next_batch()? {
+                count += batch.points.len();
+            }
+            best = best.min(start.elapsed().as_secs_f64());
+        }
+        let mb = bytes as f64 / 1e6;
+        println!(
+            "{:<16} {:>10} {:>10.1} {:>9.3} {:>10.1} {:>12.2}",
+            format.name(),
+            count,
+            mb,
+            best,
+            mb / best,
+            count as f64 / best / 1e6
+        );
+    }
+    if args.dir.is_none() {
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+    let _ = global;
+    Ok(())
+}

@@ -1,0 +1,95 @@
+//! Subcommands of the `fenestra` binary, one file each, and what they
+//! share: global flags, logging, progress bars and exit codes.
+
+mod bench;
+mod convert;
+mod info;
+mod progress;
+
+use clap::{Args, Parser, Subcommand};
+
+pub use progress::read_with_progress;
+
+#[derive(Parser)]
+#[command(
+    name = "fenestra",
+    version,
+    about = "Floor plans from exterior laser scans"
+)]
+pub struct Cli {
+    #[command(flatten)]
+    pub global: Global,
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Args, Clone)]
+pub struct Global {
+    /// Only errors on stderr; no progress bars.
+    #[arg(short, long, global = true)]
+    pub quiet: bool,
+    /// More log output (-v info, -vv debug, -vvv trace).
+    #[arg(short, long, action = clap::ArgAction::Count, global = true)]
+    pub verbose: u8,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Describe point-cloud files: format, setups and poses, counts, extent.
+    Info(info::InfoArgs),
+    /// Convert a point-cloud file to another format.
+    Convert(convert::ConvertArgs),
+    /// Measure throughput in release mode.
+    #[command(subcommand)]
+    Bench(bench::BenchCommand),
+}
+
+/// An error with the exit code it maps to.
+pub struct Failure {
+    pub error: anyhow::Error,
+    pub code: u8,
+}
+
+impl Failure {
+    pub fn runtime(error: impl Into<anyhow::Error>) -> Failure {
+        Failure {
+            error: error.into(),
+            code: 1,
+        }
+    }
+}
+
+impl From<fenestra::io::FileError> for Failure {
+    fn from(e: fenestra::io::FileError) -> Failure {
+        let code = if e.is_bad_input() { 2 } else { 1 };
+        Failure {
+            error: e.into(),
+            code,
+        }
+    }
+}
+
+pub fn run(cli: Cli) -> Result<(), Failure> {
+    match cli.command {
+        Command::Info(args) => info::run(&cli.global, args),
+        Command::Convert(args) => convert::run(&cli.global, args),
+        Command::Bench(cmd) => bench::run(&cli.global, cmd),
+    }
+}
+
+pub fn init_logging(global: &Global) {
+    use tracing_subscriber::EnvFilter;
+    let level = match (global.quiet, global.verbose) {
+        (true, _) => "error",
+        (false, 0) => "warn",
+        (false, 1) => "info",
+        (false, 2) => "debug",
+        _ => "trace",
+    };
+    let filter = EnvFilter::try_from_default_env().unwrap_or_else(|_| EnvFilter::new(level));
+    tracing_subscriber::fmt()
+        .with_env_filter(filter)
+        .with_writer(std::io::stderr)
+        .with_target(false)
+        .init();
+}

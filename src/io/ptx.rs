@@ -1,0 +1,236 @@
+//! Leica Cyclone PTX: blocks of `columns`, `rows`, scanner position, three
+//! scanner axes, a 4×4 matrix for row vectors (translation on the last
+//! row), then `columns × rows` scanner-local points `x y z i [r g b]`,
+//! column by column. Rows `0 0 0` are missing returns.
+
+use std::io::{Read, Write};
+use std::sync::Arc;
+
+use nalgebra::Matrix4;
+
+use super::layout::Layout;
+use super::text::{Lines, MAX_FIELDS, parse_f64, parse_u64, split_fields};
+use super::{Batcher, FileError, PointReader, Progress, local_points};
+use crate::cloud::{Batch, Pose, Scan, Setup, SkipCounts};
+
+pub struct PtxReader<R> {
+    lines: Lines<R>,
+    origin: super::Origin,
+    total: Option<u64>,
+    block: Option<Block>,
+    setups: Vec<Arc<Setup>>,
+    skipped: SkipCounts,
+}
+
+struct Block {
+    batcher: Batcher,
+    remaining: u64,
+    layout: Option<Layout>,
+}
+
+impl<R: Read + Send> PtxReader<R> {
+    pub fn new(read: R, origin: super::Origin, total: Option<u64>) -> PtxReader<R> {
+        PtxReader {
+            lines: Lines::new(read, origin.clone()),
+            origin,
+            total,
+            block: None,
+            setups: Vec::new(),
+            skipped: SkipCounts::default(),
+        }
+    }
+
+    /// Reads a block header, or returns `None` at a clean end of file.
+    fn read_header(&mut self) -> Result<Option<Block>, FileError> {
+        let index = self.setups.len();
+        let Some((_, first)) = self.lines.next_nonblank()? else {
+            return Ok(None);
+        };
+        let first = first.to_vec();
+        let origin = self.origin.clone();
+        let at = |lines: &Lines<R>, msg: String| {
+            origin.at_line(
+                lines.line_number(),
+                format!("PTX block {index} header: {msg}"),
+            )
+        };
+        let columns = header_count(&first).map_err(|m| at(&self.lines, format!("columns: {m}")))?;
+        let line = self.header_line()?;
+        let rows = header_count(&line).map_err(|m| at(&self.lines, format!("rows: {m}")))?;
+        let count = columns
+            .checked_mul(rows)
+            .ok_or_else(|| at(&self.lines, format!("{columns} × {rows} points overflows")))?;
+        for what in [
+            "scanner position",
+            "scanner x axis",
+            "scanner y axis",
+            "scanner z axis",
+        ] {
+            let line = self.header_line()?;
+            numbers::<3>(&line).map_err(|m| at(&self.lines, format!("{what}: {m}")))?;
+        }
+        let mut m = Matrix4::zeros();
+        for r in 0..4 {
+            let line = self.header_line()?;
+            let row = numbers::<4>(&line)
+                .map_err(|msg| at(&self.lines, format!("matrix row {}: {msg}", r + 1)))?;
+            for (c, v) in row.iter().enumerate() {
+                m[(r, c)] = *v;
+            }
+        }
+        let pose =
+            Pose::from_row_major_ptx(&m).map_err(|e| at(&self.lines, format!("matrix: {e}")))?;
+        let setup = Arc::new(Setup::new(index as u32, pose));
+        self.setups.push(setup.clone());
+        Ok(Some(Block {
+            batcher: Batcher::new(setup),
+            remaining: count,
+            layout: None,
+        }))
+    }
+
+    fn header_line(&mut self) -> Result<Vec<u8>, FileError> {
+        match self.lines.next_line()? {
+            Some((_, l)) => Ok(l.to_vec()),
+            None => Err(self.origin.at_line(
+                self.lines.line_number() + 1,
+                "file ends inside a PTX block header",
+            )),
+        }
+    }
+}
+
+fn header_count(line: &[u8]) -> Result<u64, String> {
+    let mut f = [&b""[..]; MAX_FIELDS];
+    match split_fields(line, &mut f) {
+        1 => parse_u64(f[0]),
+        n => Err(format!("expected one whole number, found {n} fields")),
+    }
+}
+
+fn numbers<const N: usize>(line: &[u8]) -> Result<[f64; N], String> {
+    let mut f = [&b""[..]; MAX_FIELDS];
+    let n = split_fields(line, &mut f);
+    if n != N {
+        return Err(format!("expected {N} numbers, found {n} fields"));
+    }
+    let mut out = [0.0; N];
+    for (o, field) in out.iter_mut().zip(f) {
+        *o = parse_f64(field)?;
+    }
+    Ok(out)
+}
+
+impl<R: Read + Send> PointReader for PtxReader<R> {
+    fn next_batch(&mut self) -> Result<Option<Batch>, FileError> {
+        loop {
+            if self.block.is_none() {
+                match self.read_header()? {
+                    Some(b) => self.block = Some(b),
+                    None => return Ok(None),
+                }
+            }
+            let Some(block) = self.block.as_mut() else {
+                continue;
+            };
+            while block.remaining > 0 && !block.batcher.is_full() {
+                let Some((line_no, line)) = self.lines.next_line()? else {
+                    return Err(self.origin.at_line(
+                        self.lines.line_number() + 1,
+                        format!(
+                            "file ends with {} points of PTX block {} still to come",
+                            block.remaining, block.batcher.setup.id
+                        ),
+                    ));
+                };
+                block.remaining -= 1;
+                let layout = match &block.layout {
+                    Some(l) => l,
+                    None => {
+                        let mut f = [&b""[..]; MAX_FIELDS];
+                        let n = split_fields(line, &mut f);
+                        block.layout.insert(Layout::by_count(n).ok_or_else(|| {
+                            self.origin.at_line(
+                                line_no,
+                                format!("PTX point: expected 3, 4 or 7 fields, found {n}"),
+                            )
+                        })?)
+                    }
+                };
+                let mut p = layout
+                    .parse(line)
+                    .map_err(|m| self.origin.at_line(line_no, format!("PTX point: {m}")))?;
+                if p.x == 0.0 && p.y == 0.0 && p.z == 0.0 {
+                    self.skipped.missing += 1;
+                    continue;
+                }
+                [p.x, p.y, p.z] = block.batcher.setup.pose.apply(p.xyz());
+                block.batcher.push(p, &mut self.skipped);
+            }
+            let done = block.remaining == 0;
+            let batch = block.batcher.take();
+            if done {
+                self.block = None;
+            }
+            if batch.is_some() {
+                return Ok(batch);
+            }
+        }
+    }
+
+    fn skipped(&self) -> SkipCounts {
+        self.skipped
+    }
+
+    fn progress(&self) -> Progress {
+        Progress {
+            done: self.lines.bytes_consumed(),
+            total: self.total,
+        }
+    }
+
+    fn setups(&self) -> Vec<Arc<Setup>> {
+        self.setups.clone()
+    }
+}
+
+/// One block per setup; points go back to scanner-local coordinates.
+pub fn write<W: Write>(w: &mut W, scan: &Scan) -> std::io::Result<()> {
+    for s in &scan.setups {
+        let pose = &s.setup.pose;
+        let t = pose.translation;
+        writeln!(w, "{}\n1", s.points.len())?;
+        writeln!(w, "{:.6} {:.6} {:.6}", t.x, t.y, t.z)?;
+        for c in 0..3 {
+            let a = pose.rotation.column(c);
+            writeln!(w, "{:.9} {:.9} {:.9}", a[0], a[1], a[2])?;
+        }
+        let m = pose.to_row_major_ptx();
+        for r in 0..4 {
+            let prec = if r < 3 { 9 } else { 6 };
+            writeln!(
+                w,
+                "{:.p$} {:.p$} {:.p$} {:.p$}",
+                m[(r, 0)],
+                m[(r, 1)],
+                m[(r, 2)],
+                m[(r, 3)],
+                p = prec
+            )?;
+        }
+        let with_intensity = s.points.iter().any(|p| p.intensity.is_some());
+        let with_rgb = s.points.iter().any(|p| p.rgb.is_some());
+        for ([x, y, z], p) in local_points(s) {
+            write!(w, "{x:.6} {y:.6} {z:.6}")?;
+            if with_intensity || with_rgb {
+                write!(w, " {:.6}", p.intensity.unwrap_or(0.5))?;
+            }
+            if with_rgb {
+                let [r, g, b] = p.rgb.unwrap_or([0, 0, 0]);
+                write!(w, " {r} {g} {b}")?;
+            }
+            w.write_all(b"\n")?;
+        }
+    }
+    Ok(())
+}
