@@ -63,12 +63,13 @@ pub fn run(global: &Global, args: InfoArgs) -> Result<(), Failure> {
                 }
             }
             // Later files are still described; the exit code reports the failure.
-            Err(e) => {
+            Err(e) if args.files.len() > 1 => {
                 let failure = Failure::from(e);
                 eprintln!("fenestra: {:#}", failure.error);
                 first_failure.get_or_insert(failure.code);
                 failed += 1;
             }
+            Err(e) => return Err(e.into()),
         }
     }
     match first_failure {

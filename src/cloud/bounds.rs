@@ -41,9 +41,9 @@ impl BoundingBox {
         let xyz = p.xyz();
         match bbox {
             Some(b) => {
-                for i in 0..3 {
-                    b.min[i] = b.min[i].min(xyz[i]);
-                    b.max[i] = b.max[i].max(xyz[i]);
+                for (i, v) in xyz.into_iter().enumerate() {
+                    b.min[i] = b.min[i].min(v);
+                    b.max[i] = b.max[i].max(v);
                 }
             }
             None => *bbox = Some(BoundingBox { min: xyz, max: xyz }),

@@ -35,6 +35,12 @@ pub struct E57Reader {
 }
 
 fn crate_error(origin: &Origin, e: e57::Error) -> FileError {
+    // The crate names the page of a bad checksum; find its byte offset.
+    if e.to_string().contains("checksum")
+        && let Some(offset) = first_bad_page(&origin.0)
+    {
+        return origin.at_byte(offset, format!("E57 page checksum mismatch: {e}"));
+    }
     match e {
         e57::Error::Read {
             source: Some(src),
@@ -46,6 +52,30 @@ fn crate_error(origin: &Origin, e: e57::Error) -> FileError {
         },
         other => origin.at(super::Location::Whole, other.to_string()),
     }
+}
+
+/// E57 files are pages (1024 bytes by default, size in the header) each
+/// ending in a big-endian CRC-32C of the rest. Returns the offset of the
+/// first page whose checksum fails.
+fn first_bad_page(path: &str) -> Option<u64> {
+    let mut file = BufReader::new(File::open(path).ok()?);
+    let mut header = [0u8; 48];
+    file.read_exact(&mut header).ok()?;
+    let page_size = u64::from_le_bytes(header[40..48].try_into().ok()?);
+    if !(8..=1 << 20).contains(&page_size) {
+        return Some(40);
+    }
+    file.seek(std::io::SeekFrom::Start(0)).ok()?;
+    let mut page = vec![0u8; page_size as usize];
+    let mut offset = 0;
+    while file.read_exact(&mut page).is_ok() {
+        let (data, crc) = page.split_at(page.len() - 4);
+        if crc32c::crc32c(data).to_be_bytes() != crc {
+            return Some(offset);
+        }
+        offset += page_size;
+    }
+    None
 }
 
 impl E57Reader {
@@ -137,34 +167,33 @@ fn read_all<R: Read + Seek>(
                 e57::CartesianCoordinate::Direction { .. } => skipped.missing += 1,
                 e57::CartesianCoordinate::Invalid => skipped.invalid += 1,
             }
-            if batcher.is_full() {
-                if let Some(batch) = batcher.take() {
-                    let msg = Message::Batch {
-                        batch,
-                        skipped,
-                        records,
-                    };
-                    records = 0;
-                    if tx.send(msg).is_err() {
-                        return Ok(skipped);
-                    }
-                }
-            }
-        }
-        if let Some(batch) = batcher.take() {
-            if tx
-                .send(Message::Batch {
-                    batch,
-                    skipped,
-                    records,
-                })
-                .is_err()
-            {
+            if batcher.is_full() && !send(tx, &mut batcher, skipped, &mut records) {
                 return Ok(skipped);
             }
         }
+        if !send(tx, &mut batcher, skipped, &mut records) {
+            return Ok(skipped);
+        }
     }
     Ok(skipped)
+}
+
+/// Sends what the batcher holds; false when the consumer has gone.
+fn send(
+    tx: &crossbeam_channel::Sender<Message>,
+    batcher: &mut Batcher,
+    skipped: SkipCounts,
+    records: &mut u64,
+) -> bool {
+    let Some(batch) = batcher.take() else {
+        return true;
+    };
+    let msg = Message::Batch {
+        batch,
+        skipped,
+        records: std::mem::take(records),
+    };
+    tx.send(msg).is_ok()
 }
 
 impl PointReader for E57Reader {

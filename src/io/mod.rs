@@ -230,7 +230,14 @@ pub fn collect(reader: &mut dyn PointReader) -> Result<(Scan, SkipCounts), FileE
 pub fn write_scan(path: &Path, format: Option<Format>, scan: &Scan) -> Result<(), FileError> {
     let format = resolve_format(path, format)?;
     let origin = Origin::new(path.display().to_string());
-    let file = File::create(path).map_err(|e| origin.io(e))?;
+    // E57's writer reads back pages it has written, so read access too.
+    let file = File::options()
+        .read(true)
+        .write(true)
+        .create(true)
+        .truncate(true)
+        .open(path)
+        .map_err(|e| origin.io(e))?;
     match format {
         Format::Las | Format::Laz => las::write(BufWriter::new(file), scan, format, &origin),
         Format::E57 => e57::write(file, scan, &origin),
