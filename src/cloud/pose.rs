@@ -34,24 +34,24 @@ impl Pose {
 
     /// Checks that `rotation` is a proper rotation within text precision.
     pub fn new(rotation: Matrix3<f64>, translation: Vector3<f64>) -> Result<Pose, NotRigid> {
+        // `f64::max` ignores NaN, so finiteness is checked on its own.
+        if !rotation.iter().chain(translation.iter()).all(|v| v.is_finite()) {
+            return Err(NotRigid {
+                deviation: f64::INFINITY,
+            });
+        }
         let gram = rotation.transpose() * rotation - Matrix3::identity();
         let deviation = gram
             .iter()
             .fold(0.0f64, |m, v| m.max(v.abs()))
             .max((rotation.determinant() - 1.0).abs());
-        if deviation.is_finite() && deviation <= ORTHONORMAL_TOLERANCE {
+        if deviation <= ORTHONORMAL_TOLERANCE {
             Ok(Pose {
                 rotation,
                 translation,
             })
         } else {
-            Err(NotRigid {
-                deviation: if deviation.is_finite() {
-                    deviation
-                } else {
-                    f64::INFINITY
-                },
-            })
+            Err(NotRigid { deviation })
         }
     }
 
