@@ -84,7 +84,9 @@ impl E57Reader {
         origin: Origin,
         file_size: Option<u64>,
     ) -> Result<E57Reader, FileError> {
-        let reader = e57::E57Reader::new(BufReader::with_capacity(1 << 20, file))
+        // Unbuffered: the crate seeks before every page, which would make a
+        // BufReader discard and refill its whole buffer each time.
+        let reader = e57::E57Reader::new(file)
             .map_err(|e| crate_error(&origin, e))?;
         let clouds = reader.pointclouds();
         let records_total = clouds.iter().map(|c| c.records).sum();
