@@ -35,7 +35,11 @@ impl Pose {
     /// Checks that `rotation` is a proper rotation within text precision.
     pub fn new(rotation: Matrix3<f64>, translation: Vector3<f64>) -> Result<Pose, NotRigid> {
         // `f64::max` ignores NaN, so finiteness is checked on its own.
-        if !rotation.iter().chain(translation.iter()).all(|v| v.is_finite()) {
+        if !rotation
+            .iter()
+            .chain(translation.iter())
+            .all(|v| v.is_finite())
+        {
             return Err(NotRigid {
                 deviation: f64::INFINITY,
             });

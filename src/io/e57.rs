@@ -86,8 +86,7 @@ impl E57Reader {
     ) -> Result<E57Reader, FileError> {
         // Unbuffered: the crate seeks before every page, which would make a
         // BufReader discard and refill its whole buffer each time.
-        let reader = e57::E57Reader::new(file)
-            .map_err(|e| crate_error(&origin, e))?;
+        let reader = e57::E57Reader::new(file).map_err(|e| crate_error(&origin, e))?;
         let clouds = reader.pointclouds();
         let records_total = clouds.iter().map(|c| c.records).sum();
         let (tx, rx) = bounded(4);
