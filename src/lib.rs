@@ -5,5 +5,8 @@
 //! stage shares, [`io`] reads and writes the point-cloud files scanners and
 //! surveyors exchange.
 
+pub mod building;
 pub mod cloud;
 pub mod io;
+pub mod raycast;
+pub mod simulate;

@@ -5,6 +5,7 @@ mod bench;
 mod convert;
 mod info;
 mod progress;
+mod simulate;
 
 use clap::{Args, Parser, Subcommand};
 
@@ -39,6 +40,8 @@ enum Command {
     Info(info::InfoArgs),
     /// Convert a point-cloud file to another format.
     Convert(convert::ConvertArgs),
+    /// Simulate an exterior scan of a building model, with ground truth.
+    Simulate(simulate::SimulateArgs),
     /// Measure throughput in release mode.
     #[command(subcommand)]
     Bench(bench::BenchCommand),
@@ -73,6 +76,7 @@ pub fn run(cli: Cli) -> Result<(), Failure> {
     match cli.command {
         Command::Info(args) => info::run(&cli.global, args),
         Command::Convert(args) => convert::run(&cli.global, args),
+        Command::Simulate(args) => simulate::run(&cli.global, args),
         Command::Bench(cmd) => bench::run(&cli.global, cmd),
     }
 }

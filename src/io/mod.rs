@@ -11,7 +11,7 @@ mod layout;
 mod pcd;
 mod ply;
 mod pts;
-mod ptx;
+pub mod ptx;
 pub mod text;
 mod xyz;
 

@@ -194,30 +194,59 @@ impl<R: Read + Send> PointReader for PtxReader<R> {
     }
 }
 
-/// One block per setup; points go back to scanner-local coordinates.
+/// A block header: grid size, scanner position and axes, and the matrix.
+pub fn write_header<W: Write>(
+    w: &mut W,
+    pose: &Pose,
+    columns: usize,
+    rows: usize,
+) -> std::io::Result<()> {
+    let t = pose.translation;
+    writeln!(w, "{columns}\n{rows}")?;
+    writeln!(w, "{:.6} {:.6} {:.6}", t.x, t.y, t.z)?;
+    for c in 0..3 {
+        let a = pose.rotation.column(c);
+        writeln!(w, "{:.9} {:.9} {:.9}", a[0], a[1], a[2])?;
+    }
+    let m = pose.to_row_major_ptx();
+    for r in 0..4 {
+        let p = if r < 3 { 9 } else { 6 };
+        writeln!(
+            w,
+            "{:.p$} {:.p$} {:.p$} {:.p$}",
+            m[(r, 0)],
+            m[(r, 1)],
+            m[(r, 2)],
+            m[(r, 3)]
+        )?;
+    }
+    Ok(())
+}
+
+/// A scanner's full grid, column by column: `None` cells are missing
+/// returns, written as zero rows the way Cyclone writes them.
+pub fn write_grid<W: Write>(
+    w: &mut W,
+    pose: &Pose,
+    columns: usize,
+    rows: usize,
+    cells: impl Iterator<Item = Option<([f64; 3], f32)>>,
+) -> std::io::Result<()> {
+    write_header(w, pose, columns, rows)?;
+    for cell in cells {
+        match cell {
+            Some(([x, y, z], i)) => writeln!(w, "{x:.6} {y:.6} {z:.6} {i:.6}")?,
+            None => w.write_all(b"0 0 0 0.500000\n")?,
+        }
+    }
+    Ok(())
+}
+
+/// One block per setup (one row of all its points); points go back to
+/// scanner-local coordinates.
 pub fn write<W: Write>(w: &mut W, scan: &Scan) -> std::io::Result<()> {
     for s in &scan.setups {
-        let pose = &s.setup.pose;
-        let t = pose.translation;
-        writeln!(w, "{}\n1", s.points.len())?;
-        writeln!(w, "{:.6} {:.6} {:.6}", t.x, t.y, t.z)?;
-        for c in 0..3 {
-            let a = pose.rotation.column(c);
-            writeln!(w, "{:.9} {:.9} {:.9}", a[0], a[1], a[2])?;
-        }
-        let m = pose.to_row_major_ptx();
-        for r in 0..4 {
-            let prec = if r < 3 { 9 } else { 6 };
-            writeln!(
-                w,
-                "{:.p$} {:.p$} {:.p$} {:.p$}",
-                m[(r, 0)],
-                m[(r, 1)],
-                m[(r, 2)],
-                m[(r, 3)],
-                p = prec
-            )?;
-        }
+        write_header(w, &s.setup.pose, s.points.len(), 1)?;
         let with_intensity = s.points.iter().any(|p| p.intensity.is_some());
         let with_rgb = s.points.iter().any(|p| p.rgb.is_some());
         for ([x, y, z], p) in local_points(s) {

@@ -1,0 +1,10 @@
+//! Building models for the simulator: the TOML file's schema ([`model`])
+//! and its geometry ([`geometry`]): the surfaces a laser can hit, each
+//! with a class, and the ground-truth wall faces per story.
+
+pub mod geometry;
+pub mod model;
+mod openings;
+
+pub use geometry::{FaceKind, Geometry, SurfaceClass, SurfaceInfo, TruthFace};
+pub use model::{Building, BuildingError};

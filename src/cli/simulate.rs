@@ -1,0 +1,112 @@
+//! `fenestra simulate BUILDING.toml --out SCAN`: a simulated exterior scan,
+//! its ground truth and a top-down preview.
+
+use std::io::{BufWriter, Write};
+use std::path::PathBuf;
+
+use anyhow::Context;
+use clap::Args;
+use fenestra::building::Building;
+use fenestra::io::{self, Format};
+use fenestra::simulate::{self, Simulation, Truth};
+
+use super::{Failure, Global};
+
+#[derive(Args)]
+pub struct SimulateArgs {
+    /// Building model (TOML, see protocol/building.md).
+    building: PathBuf,
+    /// The scan; its extension picks the format (PTX keeps the full grid).
+    #[arg(long, short)]
+    out: PathBuf,
+    /// Ground truth JSON (protocol/truth.md).
+    #[arg(long)]
+    truth: Option<PathBuf>,
+    /// Top-down PNG of points by surface class with the true walls.
+    #[arg(long)]
+    preview: Option<PathBuf>,
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+    /// About this many returns in all (the angular steps are scaled).
+    #[arg(long, conflicts_with = "variant")]
+    points: Option<usize>,
+    /// A point count named in the building's [variants] (small, full).
+    #[arg(long)]
+    variant: Option<String>,
+    /// Write this format whatever the extension says.
+    #[arg(long, value_enum)]
+    format: Option<Format>,
+}
+
+pub fn run(global: &Global, args: SimulateArgs) -> Result<(), Failure> {
+    let building = Building::load(&args.building).map_err(|e| Failure {
+        error: e.into(),
+        code: 2,
+    })?;
+    let target = match (&args.variant, args.points) {
+        (Some(v), _) => Some(*building.variants.get(v).ok_or_else(|| Failure {
+            error: anyhow::anyhow!(
+                "{}: no variant {v:?} (has: {})",
+                args.building.display(),
+                building.variants.keys().cloned().collect::<Vec<_>>().join(", ")
+            ),
+            code: 2,
+        })?),
+        (None, p) => p,
+    };
+    let format = io::resolve_format(&args.out, args.format)?;
+    let mut sim = Simulation::new(building, args.seed);
+    if let Some(n) = target {
+        sim.aim_for_points(n);
+    }
+    let started = std::time::Instant::now();
+    let sweeps = sim.run();
+    let rays: usize = sweeps.iter().map(|s| s.cells.len()).sum();
+    tracing::info!("{rays} rays in {:.2} s", started.elapsed().as_secs_f64());
+
+    if format == Format::Ptx {
+        let origin = io::Origin::new(args.out.display().to_string());
+        let file = std::fs::File::create(&args.out).map_err(|e| origin.io(e))?;
+        let mut w = BufWriter::with_capacity(1 << 20, file);
+        for s in &sweeps {
+            let cells = s.cells.iter().map(|c| c.map(|r| (r.local, r.intensity)));
+            io::ptx::write_grid(
+                &mut w,
+                &s.setup.recorded_pose,
+                s.setup.columns,
+                s.setup.rows,
+                cells,
+            )
+            .map_err(|e| origin.io(e))?;
+        }
+        w.flush().map_err(|e| origin.io(e))?;
+    } else {
+        io::write_scan(&args.out, Some(format), &simulate::to_scan(&sweeps))?;
+    }
+    let truth = Truth::of(&sim, &sweeps);
+    if let Some(path) = &args.truth {
+        let json = serde_json::to_string_pretty(&truth).map_err(Failure::runtime)?;
+        std::fs::write(path, json + "\n")
+            .with_context(|| format!("writing {}", path.display()))
+            .map_err(Failure::runtime)?;
+    }
+    if let Some(path) = &args.preview {
+        simulate::write_preview(&sim, &sweeps, path)
+            .with_context(|| format!("writing {}", path.display()))
+            .map_err(Failure::runtime)?;
+    }
+    if !global.quiet {
+        let seen = truth.walls.iter().filter(|w| w.seen).count();
+        println!(
+            "{}: {} points from {} setups ({} rays), {} of {} wall faces seen -> {}",
+            truth.building,
+            truth.points,
+            truth.setups.len(),
+            rays,
+            seen,
+            truth.walls.len(),
+            args.out.display()
+        );
+    }
+    Ok(())
+}

@@ -1,0 +1,163 @@
+//! The ground truth of a simulated scan (schema in protocol/truth.md):
+//! stories, every wall face per story with how many returns hit it, and
+//! returns counted by surface class.
+
+use std::collections::BTreeMap;
+
+use super::{Label, SetupSweep, Simulation};
+use crate::building::{FaceKind, SurfaceClass};
+
+#[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
+pub struct TruthStory {
+    pub index: usize,
+    pub floor_z: f64,
+    pub ceiling_z: f64,
+}
+
+#[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
+pub struct TruthWall {
+    pub id: u32,
+    pub story: usize,
+    pub kind: FaceKindName,
+    pub start: [f64; 2],
+    pub end: [f64; 2],
+    pub z_min: f64,
+    pub z_max: f64,
+    pub normal: [f64; 2],
+    /// Returns that hit this face (its visibility).
+    pub returns: u64,
+    pub seen: bool,
+}
+
+/// `FaceKind` as written in the JSON (kept apart so the file can be read back).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum FaceKindName {
+    Facade,
+    ExteriorInner,
+    Interior,
+}
+
+impl From<FaceKind> for FaceKindName {
+    fn from(k: FaceKind) -> Self {
+        match k {
+            FaceKind::Facade => FaceKindName::Facade,
+            FaceKind::ExteriorInner => FaceKindName::ExteriorInner,
+            FaceKind::Interior => FaceKindName::Interior,
+        }
+    }
+}
+
+#[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
+pub struct TruthSetup {
+    pub id: u32,
+    /// Where the scanner stood.
+    pub position: [f64; 3],
+    pub heading_deg: f64,
+    /// The pose the scan file records (with registration error).
+    pub recorded_position: [f64; 3],
+    pub recorded_heading_deg: f64,
+    pub columns: usize,
+    pub rows: usize,
+    pub points: u64,
+    pub missing: u64,
+}
+
+#[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
+pub struct Truth {
+    pub building: String,
+    pub seed: u64,
+    pub step_scale: f64,
+    pub stories: Vec<TruthStory>,
+    pub walls: Vec<TruthWall>,
+    /// Returns per surface class, and `outlier`.
+    pub returns: BTreeMap<String, u64>,
+    pub points: u64,
+    pub setups: Vec<TruthSetup>,
+}
+
+fn heading_deg(pose: &crate::cloud::Pose) -> f64 {
+    pose.rotation[(1, 0)]
+        .atan2(pose.rotation[(0, 0)])
+        .to_degrees()
+}
+
+impl Truth {
+    pub fn of(sim: &Simulation, sweeps: &[SetupSweep]) -> Truth {
+        let faces = &sim.geometry.faces;
+        let mut per_face = vec![0u64; faces.len()];
+        let mut returns: BTreeMap<String, u64> = SurfaceClass::ALL
+            .iter()
+            .map(|c| (c.name().to_string(), 0))
+            .chain([("outlier".to_string(), 0)])
+            .collect();
+        let mut setups = Vec::new();
+        let mut points = 0;
+        for sweep in sweeps {
+            let mut count = 0;
+            for r in sweep.returns() {
+                count += 1;
+                let class = match r.label {
+                    Label::Outlier => "outlier",
+                    Label::Surface(s) => {
+                        let info = sim.geometry.surfaces[s as usize];
+                        if let Some(f) = info.face {
+                            per_face[f as usize] += 1;
+                        }
+                        info.class.name()
+                    }
+                };
+                *returns.entry(class.to_string()).or_default() += 1;
+            }
+            points += count;
+            let s = &sweep.setup;
+            let t = s.recorded_pose.translation;
+            setups.push(TruthSetup {
+                id: s.index as u32,
+                position: s.config.position,
+                heading_deg: s.config.heading,
+                recorded_position: [t.x, t.y, t.z],
+                recorded_heading_deg: heading_deg(&s.recorded_pose),
+                columns: s.columns,
+                rows: s.rows,
+                points: count,
+                missing: s.cells() as u64 - count,
+            });
+        }
+        Truth {
+            building: sim.building.name.clone(),
+            seed: sim.seed,
+            step_scale: sim.step_scale(),
+            stories: sim
+                .building
+                .stories
+                .iter()
+                .enumerate()
+                .map(|(index, s)| TruthStory {
+                    index,
+                    floor_z: s.floor,
+                    ceiling_z: s.ceiling,
+                })
+                .collect(),
+            walls: faces
+                .iter()
+                .zip(&per_face)
+                .map(|(f, &n)| TruthWall {
+                    id: f.id,
+                    story: f.story,
+                    kind: f.kind.into(),
+                    start: f.start,
+                    end: f.end,
+                    z_min: f.z_min,
+                    z_max: f.z_max,
+                    normal: f.normal,
+                    returns: n,
+                    seen: n > 0,
+                })
+                .collect(),
+            returns,
+            points,
+            setups,
+        }
+    }
+}
