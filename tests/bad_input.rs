@@ -251,3 +251,13 @@ fn garbage_in_every_reader_is_an_error_not_a_panic() {
         rejected(&path);
     }
 }
+
+/// Found by the PCD fuzz target: a header line holding only a comma.
+#[test]
+fn pcd_header_line_of_separators_only_is_an_error_not_a_panic() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("comma.pcd");
+    std::fs::write(&path, "# .PCD v7\n,\n").unwrap();
+    let err = rejected(&path);
+    assert!(err.contains("file ends before the DATA line"), "{err}");
+}

@@ -109,6 +109,10 @@ fn parse_header<R: Read>(lines: &mut Lines<R>) -> Result<Header, FileError> {
         }
         let mut f = [&b""[..]; MAX_FIELDS];
         let count = split_fields(line, &mut f);
+        if count == 0 {
+            // Only separators: as good as blank.
+            continue;
+        }
         if count > MAX_FIELDS && !line.starts_with(b"VIEWPOINT") {
             return Err(origin.unsupported(format!(
                 "line {n}: more than {MAX_FIELDS} PCD fields are not supported"
