@@ -16,9 +16,9 @@ pub use preview::write_preview;
 pub use scanner::{Label, Return, SimSetup};
 pub use truth::{Truth, TruthSetup, TruthStory, TruthWall};
 
-use crate::building::{Building, Geometry};
+use crate::building::{Building, Geometry, SurfaceInfo};
 use crate::cloud::{Point, Scan, Setup, SetupPoints};
-use crate::raycast::Bvh;
+use crate::raycast::{Bvh, Ray};
 
 pub struct Simulation {
     pub building: Building,
@@ -126,6 +126,17 @@ impl Simulation {
 
     pub(crate) fn bvh(&self) -> &Bvh {
         &self.bvh
+    }
+
+    /// The first surface a noise-free beam from `origin` along `dir` (unit)
+    /// meets, and its distance.
+    pub fn cast(&self, origin: [f64; 3], dir: [f64; 3]) -> Option<(f64, SurfaceInfo)> {
+        let ray = Ray { origin, dir, id: 0 };
+        let hit = self.bvh.closest(&ray, 0.0, f64::INFINITY)?;
+        Some((
+            hit.t,
+            self.geometry.surfaces[self.bvh.primitive(&hit).surface as usize],
+        ))
     }
 }
 
