@@ -5,7 +5,9 @@ use std::path::PathBuf;
 use std::time::Instant;
 
 use clap::{Args, Subcommand};
+use fenestra::building::Building;
 use fenestra::cloud::{Point, Pose, Scan, Setup, SetupPoints};
+use fenestra::simulate::Simulation;
 use fenestra::io::{self, Format};
 
 use super::{Failure, Global};
@@ -14,6 +16,55 @@ use super::{Failure, Global};
 pub enum BenchCommand {
     /// Read throughput of PTX, PTS, PLY, PCD, LAS, LAZ and E57.
     Io(IoArgs),
+    /// Simulator rays per second on one core.
+    Raycast(RaycastArgs),
+}
+
+#[derive(Args)]
+pub struct RaycastArgs {
+    /// Building to scan (the three-story office by default).
+    #[arg(long, default_value = "fixtures/buildings/a_office.toml")]
+    building: PathBuf,
+    /// Angular step scale (smaller: more rays).
+    #[arg(long, default_value_t = 1.0)]
+    step_scale: f64,
+}
+
+fn raycast(args: RaycastArgs) -> Result<(), Failure> {
+    let building = Building::load(&args.building).map_err(|e| Failure { error: e.into(), code: 2 })?;
+    let mut sim = Simulation::new(building, 1);
+    sim.set_step_scale(args.step_scale);
+    println!(
+        "{}: {} primitives, {} surfaces",
+        args.building.display(),
+        sim.geometry.primitives.len(),
+        sim.geometry.surfaces.len()
+    );
+    for setup in sim.setups() {
+        // Closest-hit queries alone, then whole columns (noise, outliers,
+        // intensity), both on this one thread.
+        let start = Instant::now();
+        let mut hits = 0usize;
+        for c in 0..setup.columns {
+            for r in 0..setup.rows {
+                let d = setup.true_pose.rotation * nalgebra::Vector3::from(setup.direction(c, r));
+                hits += usize::from(sim.cast(setup.config.position, [d.x, d.y, d.z]).is_some());
+            }
+        }
+        let cast = start.elapsed().as_secs_f64();
+        let start = Instant::now();
+        let returns: usize = (0..setup.columns).map(|c| sim.column(&setup, c).iter().flatten().count()).sum();
+        let full = start.elapsed().as_secs_f64();
+        let rays = setup.cells() as f64;
+        println!(
+            "setup {}: {} rays, {hits} hit, {returns} returns; cast {:.2} Mrays/s, simulate {:.2} Mrays/s (one core)",
+            setup.index,
+            setup.cells(),
+            rays / cast / 1e6,
+            rays / full / 1e6
+        );
+    }
+    Ok(())
 }
 
 #[derive(Args)]
@@ -74,7 +125,10 @@ fn synthetic_scan(points: usize) -> Scan {
 }
 
 pub fn run(global: &Global, cmd: BenchCommand) -> Result<(), Failure> {
-    let BenchCommand::Io(args) = cmd;
+    let args = match cmd {
+        BenchCommand::Io(args) => args,
+        BenchCommand::Raycast(args) => return raycast(args),
+    };
     let dir = match &args.dir {
         Some(d) => d.clone(),
         None => std::env::temp_dir().join(format!("fenestra-bench-{}", std::process::id())),
