@@ -7,8 +7,8 @@ use std::time::Instant;
 use clap::{Args, Subcommand};
 use fenestra::building::Building;
 use fenestra::cloud::{Point, Pose, Scan, Setup, SetupPoints};
-use fenestra::simulate::Simulation;
 use fenestra::io::{self, Format};
+use fenestra::simulate::Simulation;
 
 use super::{Failure, Global};
 
@@ -31,7 +31,10 @@ pub struct RaycastArgs {
 }
 
 fn raycast(args: RaycastArgs) -> Result<(), Failure> {
-    let building = Building::load(&args.building).map_err(|e| Failure { error: e.into(), code: 2 })?;
+    let building = Building::load(&args.building).map_err(|e| Failure {
+        error: e.into(),
+        code: 2,
+    })?;
     let mut sim = Simulation::new(building, 1);
     sim.set_step_scale(args.step_scale);
     println!(
@@ -53,7 +56,9 @@ fn raycast(args: RaycastArgs) -> Result<(), Failure> {
         }
         let cast = start.elapsed().as_secs_f64();
         let start = Instant::now();
-        let returns: usize = (0..setup.columns).map(|c| sim.column(&setup, c).iter().flatten().count()).sum();
+        let returns: usize = (0..setup.columns)
+            .map(|c| sim.column(&setup, c).iter().flatten().count())
+            .sum();
         let full = start.elapsed().as_secs_f64();
         let rays = setup.cells() as f64;
         println!(
