@@ -7,6 +7,8 @@
 
 pub mod building;
 pub mod cloud;
+pub mod fit;
 pub mod io;
 pub mod raycast;
+pub mod score;
 pub mod simulate;

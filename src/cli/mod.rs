@@ -3,8 +3,10 @@
 
 mod bench;
 mod convert;
+mod fit;
 mod info;
 mod progress;
+mod score;
 mod simulate;
 
 use clap::{Args, Parser, Subcommand};
@@ -40,6 +42,10 @@ enum Command {
     Info(info::InfoArgs),
     /// Convert a point-cloud file to another format.
     Convert(convert::ConvertArgs),
+    /// Fit stories and walls: per-story floor plans.
+    Fit(fit::FitArgs),
+    /// Score a plan against a simulator's ground truth.
+    Score(score::ScoreArgs),
     /// Simulate an exterior scan of a building model, with ground truth.
     Simulate(simulate::SimulateArgs),
     /// Measure throughput in release mode.
@@ -76,6 +82,8 @@ pub fn run(cli: Cli) -> Result<(), Failure> {
     match cli.command {
         Command::Info(args) => info::run(&cli.global, args),
         Command::Convert(args) => convert::run(&cli.global, args),
+        Command::Fit(args) => fit::run(&cli.global, args),
+        Command::Score(args) => score::run(&cli.global, args),
         Command::Simulate(args) => simulate::run(&cli.global, args),
         Command::Bench(cmd) => bench::run(&cli.global, cmd),
     }

@@ -1,0 +1,173 @@
+//! Story and wall fitting: from points in the project frame to a [`Plan`].
+//!
+//! [`Method::Default`] keeps the structure of Johnston & Zakhor's method
+//! (ceilings and story boundaries from horizontal evidence, walls as
+//! vertical planes, plans from their intersection with each story) and
+//! answers each way the paper breaks on exterior scans; ARCHITECTURE.md
+//! says how.
+
+mod cells;
+pub mod line;
+mod openings;
+pub mod plan;
+mod stories;
+mod walls;
+
+pub use plan::{
+    Opening, OpeningKind, Plan, PlanCeiling, PlanSetup, PlanStory, PlanWall, PointCounts,
+};
+
+use serde::Serialize;
+
+/// The points to fit: project frame, each with the setup that saw it.
+#[derive(Debug, Clone, Default)]
+pub struct FitInput {
+    pub points: Vec<[f64; 3]>,
+    /// Index into `setups` for each point.
+    pub setup_of: Vec<u32>,
+    /// Scanner positions.
+    pub setups: Vec<[f64; 3]>,
+}
+
+impl FitInput {
+    pub fn push_scan(&mut self, scan: &crate::cloud::Scan) {
+        for s in &scan.setups {
+            let t = s.setup.pose.translation;
+            let id = self.setups.len() as u32;
+            self.setups.push([t.x, t.y, t.z]);
+            for p in &s.points {
+                self.points.push(p.xyz());
+                self.setup_of.push(id);
+            }
+        }
+    }
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum, Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Method {
+    /// Better on every axis (the default).
+    Default,
+}
+
+/// Parameters of the default method, in metres: physical quantities, so
+/// they carry over between buildings without tuning.
+#[derive(Debug, Clone, Serialize)]
+pub struct Params {
+    /// Expected range noise (1 sigma); points within 3 sigma of a plane are its inliers.
+    pub noise: f64,
+    /// Shorter vertical planes are not walls (cabinet sides, reveals, trunks).
+    pub min_wall_length: f64,
+    /// Lower vertical planes are not walls (car bodies, sills).
+    pub min_wall_height: f64,
+    /// A wall's top must come this close to its story's ceiling (blinds do not).
+    pub ceiling_contact: f64,
+    /// The longest unseen stretch bridged within one wall.
+    pub max_gap: f64,
+    /// Ceilings closer than this are one story.
+    pub min_story_height: f64,
+    /// Smaller horizontal patches are not ceilings or floors, m².
+    pub min_ceiling_area: f64,
+    /// Grid cell for vertical evidence.
+    pub cell: f64,
+}
+
+impl Default for Params {
+    fn default() -> Self {
+        Params {
+            noise: 0.01,
+            min_wall_length: 0.8,
+            min_wall_height: 1.0,
+            ceiling_contact: 0.35,
+            max_gap: 2.0,
+            min_story_height: 2.2,
+            min_ceiling_area: 1.0,
+            cell: 0.05,
+        }
+    }
+}
+
+pub fn fit(input: &FitInput, method: Method) -> Plan {
+    match method {
+        Method::Default => fit_default(input, &Params::default()),
+    }
+}
+
+fn setups_of(input: &FitInput) -> Vec<PlanSetup> {
+    input
+        .setups
+        .iter()
+        .enumerate()
+        .map(|(i, p)| PlanSetup {
+            id: i as u32,
+            position: *p,
+        })
+        .collect()
+}
+
+/// Beams sampled for openings: enough to outline every window.
+const OPENING_SAMPLES: usize = 400_000;
+
+pub fn fit_default(input: &FitInput, params: &Params) -> Plan {
+    let candidates = walls::candidates(input, params);
+    let mut is_wall = vec![false; input.points.len()];
+    for w in &candidates {
+        for &i in &w.inliers {
+            is_wall[i as usize] = true;
+        }
+    }
+    let beams = openings::beams(input, params, &candidates, OPENING_SAMPLES);
+    for (w, r) in is_wall.iter_mut().zip(&beams.in_reveal) {
+        *w |= *r;
+    }
+    let horizontal = stories::find(input, params, &is_wall, &beams.interior);
+    // Openings come from the beams through the candidate walls that stay.
+    let kept_flags = walls::structural_mask(&candidates, &horizontal, params);
+    let mut kept: Vec<walls::Wall> = Vec::new();
+    let mut remap = vec![None; candidates.len()];
+    for (k, (w, stories)) in candidates.into_iter().zip(kept_flags).enumerate() {
+        if let Some(stories) = stories {
+            remap[k] = Some(kept.len() as u32);
+            kept.push(walls::Wall { stories, ..w });
+        }
+    }
+    let beams = openings::Beams {
+        interior: beams.interior,
+        in_reveal: beams.in_reveal,
+        crossings: beams
+            .crossings
+            .into_iter()
+            .filter_map(|c| remap[c.wall as usize].map(|wall| openings::Crossing { wall, ..c }))
+            .collect(),
+    };
+    openings::attach(&mut kept, &beams, &horizontal);
+    let explained = openings::explained(input, params, &kept, &horizontal);
+    let mut wall_list: Vec<PlanWall> = kept.iter().map(|w| w.to_plan()).collect();
+    // Ids in a canonical order (by direction, then position) so that the
+    // same scan always numbers its walls the same way.
+    wall_list.sort_by(|a, b| {
+        let key = |w: &PlanWall| {
+            (
+                (w.normal[1].atan2(w.normal[0]) * 1e4).round() as i64,
+                ((w.start[0] + w.end[0]) * 1e3).round() as i64,
+                ((w.start[1] + w.end[1]) * 1e3).round() as i64,
+            )
+        };
+        key(a).cmp(&key(b))
+    });
+    for (i, w) in wall_list.iter_mut().enumerate() {
+        w.id = i as u32;
+    }
+    Plan {
+        method: "default".into(),
+        parameters: serde_json::to_value(params).unwrap_or_default(),
+        stories: horizontal.stories.clone(),
+        walls: wall_list,
+        ceilings: horizontal.ceilings.clone(),
+        points: PointCounts {
+            total: input.points.len() as u64,
+            explained,
+        },
+        setups: setups_of(input),
+    }
+}

@@ -1,0 +1,90 @@
+//! The plan `fenestra fit` produces (protocol/plan.md): stories, walls with
+//! openings, ceilings, how many points were explained, and how it was made.
+
+use serde::{Deserialize, Serialize};
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct PlanStory {
+    pub index: usize,
+    pub ceiling_z: f64,
+    /// `None` when no floor was seen.
+    pub floor_z: Option<f64>,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Opening {
+    pub kind: OpeningKind,
+    /// Along the wall from its `start`, metres.
+    pub u_start: f64,
+    pub u_end: f64,
+    pub start: [f64; 2],
+    pub end: [f64; 2],
+    pub z_min: f64,
+    pub z_max: f64,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum OpeningKind {
+    Window,
+    Door,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct PlanWall {
+    pub id: u32,
+    /// Indices of the stories the wall spans.
+    pub stories: Vec<usize>,
+    pub start: [f64; 2],
+    pub end: [f64; 2],
+    pub z_min: f64,
+    pub z_max: f64,
+    /// Unit, horizontal, towards the side the wall was seen from.
+    pub normal: [f64; 2],
+    pub inliers: u64,
+    /// RMS distance of the inliers to the wall plane, metres.
+    pub rms: f64,
+    pub openings: Vec<Opening>,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct PlanCeiling {
+    pub story: usize,
+    pub z: f64,
+    pub inliers: u64,
+    /// Extent of its points: `[x_min, y_min, x_max, y_max]`.
+    pub bbox: [f64; 4],
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct PointCounts {
+    pub total: u64,
+    /// Assigned to a wall (with its reveals), a ceiling or a floor.
+    pub explained: u64,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct PlanSetup {
+    pub id: u32,
+    pub position: [f64; 3],
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Plan {
+    pub method: String,
+    pub parameters: serde_json::Value,
+    pub stories: Vec<PlanStory>,
+    pub walls: Vec<PlanWall>,
+    pub ceilings: Vec<PlanCeiling>,
+    pub points: PointCounts,
+    pub setups: Vec<PlanSetup>,
+}
+
+impl Plan {
+    /// Walls that span story `index`.
+    pub fn walls_of(&self, index: usize) -> impl Iterator<Item = &PlanWall> {
+        self.walls
+            .iter()
+            .filter(move |w| w.stories.contains(&index))
+    }
+}

@@ -1,0 +1,144 @@
+//! Stories of the default method, from horizontal evidence only: points
+//! that no wall explains, split by whether their scanner looked up at them
+//! (ceilings, which face down) or down (floors, sills, furniture tops,
+//! ground, which face up). The z-histogram counts distinct plan cells, not
+//! points, so a patch near the scanner does not outweigh a ceiling far
+//! away; peaks closer than a story height are one story (the strongest
+//! wins, so window heads and furniture tops do not become stories).
+
+use super::plan::{PlanCeiling, PlanStory};
+use super::{FitInput, Params};
+
+const Z_BIN: f64 = 0.02;
+const AREA_CELL: f64 = 0.25;
+/// Points this far above (below) their scanner can be ceilings (floors).
+const LOOK_MARGIN: f64 = 0.3;
+
+#[derive(Debug, Clone, Default)]
+pub struct Horizontal {
+    pub stories: Vec<PlanStory>,
+    pub ceilings: Vec<PlanCeiling>,
+    /// Heights of every horizontal plane found (ceilings and floors).
+    pub planes: Vec<f64>,
+}
+
+/// Heights where at least `min_cells` distinct plan cells hold points,
+/// strongest first, each at least `separation` from the stronger ones.
+fn peaks(points: &[[f64; 3]], min_cells: usize, separation: f64) -> Vec<f64> {
+    if points.is_empty() {
+        return Vec::new();
+    }
+    let z0 = points.iter().map(|p| p[2]).fold(f64::INFINITY, f64::min);
+    let mut keys: Vec<(i64, i64, i64)> = points
+        .iter()
+        .map(|p| {
+            (
+                ((p[2] - z0) / Z_BIN) as i64,
+                (p[0] / AREA_CELL).floor() as i64,
+                (p[1] / AREA_CELL).floor() as i64,
+            )
+        })
+        .collect();
+    keys.sort_unstable();
+    keys.dedup();
+    let bins = keys.last().map_or(0, |k| k.0 as usize + 1);
+    let mut hist = vec![0usize; bins + 2];
+    for k in &keys {
+        hist[k.0 as usize + 1] += 1;
+    }
+    let smooth: Vec<usize> = (0..hist.len())
+        .map(|b| {
+            hist[b] + if b > 0 { hist[b - 1] } else { 0 } + hist.get(b + 1).copied().unwrap_or(0)
+        })
+        .collect();
+    let mut candidates: Vec<(usize, usize)> = (1..smooth.len().saturating_sub(1))
+        .filter(|&b| {
+            smooth[b] >= min_cells && smooth[b] >= smooth[b - 1] && smooth[b] > smooth[b + 1]
+        })
+        .map(|b| (smooth[b], b))
+        .collect();
+    candidates.sort_by(|a, b| b.cmp(a));
+    let mut out: Vec<f64> = Vec::new();
+    for (_, b) in candidates {
+        let z = z0 + (b as f64 - 0.5) * Z_BIN;
+        if out.iter().all(|o| (o - z).abs() >= separation) {
+            out.push(z);
+        }
+    }
+    out
+}
+
+/// The median height of the points within `band` of `z`, and how many.
+fn refine(points: &[[f64; 3]], z: f64, band: f64) -> (f64, Vec<[f64; 3]>) {
+    let near: Vec<[f64; 3]> = points
+        .iter()
+        .filter(|p| (p[2] - z).abs() <= band)
+        .copied()
+        .collect();
+    let mut zs: Vec<f64> = near.iter().map(|p| p[2]).collect();
+    if zs.is_empty() {
+        return (z, near);
+    }
+    zs.sort_by(f64::total_cmp);
+    (zs[zs.len() / 2], near)
+}
+
+/// `is_wall[i]`: point i is a wall inlier or reveal; `interior[i]`: its beam passed
+/// through a wall (or its scanner stood inside walls).
+pub fn find(input: &FitInput, params: &Params, is_wall: &[bool], interior: &[bool]) -> Horizontal {
+    let (mut up, mut down) = (Vec::new(), Vec::new());
+    for (i, p) in input.points.iter().enumerate() {
+        if is_wall[i] {
+            continue;
+        }
+        let s = input.setups[input.setup_of[i] as usize];
+        if p[2] > s[2] + LOOK_MARGIN {
+            up.push(*p);
+        } else if p[2] < s[2] - LOOK_MARGIN && interior[i] {
+            down.push(*p);
+        }
+    }
+    let min_cells = (params.min_ceiling_area / (AREA_CELL * AREA_CELL)).ceil() as usize;
+    let band = 3.0 * params.noise;
+    let mut ceilings: Vec<(f64, Vec<[f64; 3]>)> = peaks(&up, min_cells, params.min_story_height)
+        .into_iter()
+        .map(|z| refine(&up, z, band.max(Z_BIN)))
+        .collect();
+    ceilings.sort_by(|a, b| a.0.total_cmp(&b.0));
+    let floor_peaks = peaks(&down, min_cells, 0.5);
+    let mut h = Horizontal::default();
+    for (k, (z, near)) in ceilings.iter().enumerate() {
+        let below = if k == 0 {
+            f64::NEG_INFINITY
+        } else {
+            ceilings[k - 1].0
+        };
+        // The strongest upward-facing plane inside this story, low enough
+        // to leave a story's height above it.
+        let floor_z = floor_peaks
+            .iter()
+            .find(|f| **f > below + 0.1 && **f <= z - params.min_story_height)
+            .map(|f| refine(&down, *f, band.max(Z_BIN)).0);
+        let (mut lo, mut hi) = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]);
+        for p in near {
+            for i in 0..2 {
+                lo[i] = lo[i].min(p[i]);
+                hi[i] = hi[i].max(p[i]);
+            }
+        }
+        h.stories.push(PlanStory {
+            index: k,
+            ceiling_z: *z,
+            floor_z,
+        });
+        h.ceilings.push(PlanCeiling {
+            story: k,
+            z: *z,
+            inliers: near.len() as u64,
+            bbox: [lo[0], lo[1], hi[0], hi[1]],
+        });
+        h.planes.push(*z);
+        h.planes.extend(floor_z);
+    }
+    h
+}

@@ -1,0 +1,253 @@
+//! Walls of the default method: Hough proposals refined by least squares on
+//! the points, split where unseen stretches are too long, cut into height
+//! runs at slabs, merged when collinear, and kept only when they behave
+//! like building structure.
+
+use super::cells::Grid;
+use super::line::Line;
+use super::plan::{Opening, PlanWall};
+use super::stories::Horizontal;
+use super::{FitInput, Params};
+
+/// Gaps in height longer than this separate runs (a slab between stories).
+const SLAB_GAP: f64 = 0.4;
+const Z_STEP: f64 = 0.1;
+
+#[derive(Debug, Clone)]
+pub struct Wall {
+    pub line: Line,
+    pub u: [f64; 2],
+    /// Height runs with points, lowest first.
+    pub runs: Vec<[f64; 2]>,
+    pub inliers: Vec<u32>,
+    pub rms: f64,
+    pub stories: Vec<usize>,
+    pub openings: Vec<Opening>,
+}
+
+impl Wall {
+    pub fn z_min(&self) -> f64 {
+        self.runs.first().map_or(0.0, |r| r[0])
+    }
+
+    pub fn z_max(&self) -> f64 {
+        self.runs.last().map_or(0.0, |r| r[1])
+    }
+
+    pub fn length(&self) -> f64 {
+        self.u[1] - self.u[0]
+    }
+
+    /// Orients the normal towards the scanners that saw the wall.
+    pub fn face_observers(&mut self, input: &FitInput) {
+        let side: f64 = self
+            .inliers
+            .iter()
+            .map(|&i| {
+                let s = input.setups[input.setup_of[i as usize] as usize];
+                self.line.dist([s[0], s[1]])
+            })
+            .sum();
+        if side < 0.0 {
+            self.line = self.line.flipped();
+            self.u = [-self.u[1], -self.u[0]];
+        }
+    }
+
+    pub fn to_plan(&self) -> PlanWall {
+        let w = self;
+        PlanWall {
+            id: 0,
+            stories: w.stories.clone(),
+            start: w.line.at(w.u[0]),
+            end: w.line.at(w.u[1]),
+            z_min: w.z_min(),
+            z_max: w.z_max(),
+            normal: w.line.n,
+            inliers: w.inliers.len() as u64,
+            rms: w.rms,
+            openings: w.openings.clone(),
+        }
+    }
+}
+
+/// Least squares on the points near `line`, twice, the band shrinking to
+/// three sigma of the expected noise.
+fn refine(
+    input: &FitInput,
+    grid: &Grid,
+    params: &Params,
+    line: Line,
+    u: [f64; 2],
+) -> Option<(Line, Vec<u32>, f64)> {
+    let pts = &input.points;
+    let mut line = line;
+    let mut inliers = Vec::new();
+    let mut rms = 0.0;
+    let xy = |i: u32| [pts[i as usize][0], pts[i as usize][1]];
+    for band in [4.0 * params.cell, 6.0 * params.noise, 3.0 * params.noise] {
+        inliers = grid.near_line(pts, &line, u, band.max(3.0 * params.noise), params.cell);
+        let (l, r) = Line::fit(inliers.iter().map(|&i| xy(i)), &line)?;
+        line = l;
+        rms = r;
+    }
+    inliers.retain(|&i| line.dist(xy(i)).abs() <= 3.0 * params.noise);
+    Some((line, inliers, rms))
+}
+
+/// Splits inliers along the wall at gaps longer than `max_gap`, and each
+/// piece's heights into runs.
+fn pieces(input: &FitInput, params: &Params, line: Line, inliers: Vec<u32>, rms: f64) -> Vec<Wall> {
+    let pts = &input.points;
+    let mut by_u: Vec<(f64, u32)> = inliers
+        .iter()
+        .map(|&i| (line.u([pts[i as usize][0], pts[i as usize][1]]), i))
+        .collect();
+    by_u.sort_by(|a, b| a.0.total_cmp(&b.0));
+    let mut out = Vec::new();
+    let mut start = 0;
+    for k in 0..by_u.len() {
+        if k + 1 == by_u.len() || by_u[k + 1].0 - by_u[k].0 > params.max_gap {
+            let members: Vec<u32> = by_u[start..=k].iter().map(|x| x.1).collect();
+            let u = [by_u[start].0, by_u[k].0];
+            start = k + 1;
+            if u[1] - u[0] < params.min_wall_length {
+                continue;
+            }
+            let runs = height_runs(members.iter().map(|&i| pts[i as usize][2]));
+            out.push(Wall {
+                line,
+                u,
+                runs,
+                inliers: members,
+                rms,
+                stories: Vec::new(),
+                openings: Vec::new(),
+            });
+        }
+    }
+    out
+}
+
+/// Height runs of a wall's points: 10 cm bins, split at empty spans over
+/// `SLAB_GAP`; runs thinner than two bins are stray points, not wall.
+fn height_runs(zs: impl Iterator<Item = f64>) -> Vec<[f64; 2]> {
+    let mut zs: Vec<f64> = zs.collect();
+    if zs.is_empty() {
+        return Vec::new();
+    }
+    zs.sort_by(f64::total_cmp);
+    let mut runs = Vec::new();
+    let mut lo = zs[0];
+    let mut count = 1;
+    for w in zs.windows(2) {
+        if w[1] - w[0] > SLAB_GAP {
+            if w[0] - lo >= 2.0 * Z_STEP && count >= 10 {
+                runs.push([lo, w[0]]);
+            }
+            lo = w[1];
+            count = 0;
+        }
+        count += 1;
+    }
+    let last = zs[zs.len() - 1];
+    if last - lo >= 2.0 * Z_STEP && count >= 10 {
+        runs.push([lo, last]);
+    }
+    runs
+}
+
+fn collinear(a: &Wall, b: &Wall, params: &Params) -> bool {
+    let dot = a.line.n[0] * b.line.n[0] + a.line.n[1] * b.line.n[1];
+    if dot.abs() < 1f64.to_radians().cos() {
+        return false;
+    }
+    let bl = if dot < 0.0 { b.line.flipped() } else { b.line };
+    let bu = if dot < 0.0 { [-b.u[1], -b.u[0]] } else { b.u };
+    // Offsets compared where the walls are, gaps along the line.
+    let mid = a.line.at((bu[0] + bu[1]) / 2.0);
+    let offset = bl.dist(mid).abs().max((a.line.d - bl.d).abs());
+    let gap = (bu[0] - a.u[1]).max(a.u[0] - bu[1]);
+    offset <= 3.0 * params.noise.max(params.cell / 2.0) && gap <= params.max_gap
+}
+
+pub fn candidates(input: &FitInput, params: &Params) -> Vec<Wall> {
+    let grid = Grid::build(&input.points, params.cell);
+    let mut walls: Vec<Wall> = Vec::new();
+    for (line, u) in grid.hough(params) {
+        let u = [u[0] - 2.0 * params.cell, u[1] + 2.0 * params.cell];
+        let Some((line, inliers, rms)) = refine(input, &grid, params, line, u) else {
+            continue;
+        };
+        walls.extend(pieces(input, params, line, inliers, rms));
+    }
+    // Merge collinear pieces until nothing changes.
+    let mut merged = true;
+    while merged {
+        merged = false;
+        'outer: for i in 0..walls.len() {
+            for j in i + 1..walls.len() {
+                if collinear(&walls[i], &walls[j], params) {
+                    let b = walls.swap_remove(j);
+                    let a = walls.swap_remove(i);
+                    let mut inliers = a.inliers;
+                    inliers.extend(b.inliers);
+                    inliers.sort_unstable();
+                    inliers.dedup();
+                    let pts = &input.points;
+                    if let Some((line, rms)) = Line::fit(
+                        inliers
+                            .iter()
+                            .map(|&k| [pts[k as usize][0], pts[k as usize][1]]),
+                        &a.line,
+                    ) {
+                        walls.extend(pieces(input, params, line, inliers, rms));
+                    }
+                    merged = true;
+                    break 'outer;
+                }
+            }
+        }
+    }
+    walls.retain(|w| {
+        w.length() >= params.min_wall_length
+            && w.runs.iter().any(|r| r[1] - r[0] >= params.min_wall_height)
+            && w.rms <= 2.0 * params.noise
+    });
+    for w in &mut walls {
+        w.face_observers(input);
+    }
+    walls
+}
+
+/// Which walls behave like building structure, and the stories each
+/// spans (`None`: not structure). A run must reach up to within
+/// `ceiling_contact` of a story's ceiling and be at least `min_wall_height`
+/// tall within that story. Without any ceiling, every candidate stays.
+pub fn structural_mask(walls: &[Wall], h: &Horizontal, params: &Params) -> Vec<Option<Vec<usize>>> {
+    let ceilings: Vec<f64> = h.stories.iter().map(|s| s.ceiling_z).collect();
+    walls
+        .iter()
+        .map(|w| {
+            if ceilings.is_empty() {
+                return Some(Vec::new());
+            }
+            let stories: Vec<usize> = (0..ceilings.len())
+                .filter(|&k| {
+                    let c = ceilings[k];
+                    let below = if k == 0 {
+                        f64::NEG_INFINITY
+                    } else {
+                        ceilings[k - 1]
+                    };
+                    w.runs.iter().any(|r| {
+                        let (lo, hi) = (r[0].max(below), r[1].min(c + params.ceiling_contact));
+                        hi >= c - params.ceiling_contact
+                            && hi - lo >= params.min_wall_height.min(c - below)
+                    })
+                })
+                .collect();
+            (!stories.is_empty()).then_some(stories)
+        })
+        .collect()
+}

@@ -1,0 +1,222 @@
+//! Scores a plan against a simulator's ground truth (metric in
+//! protocol/score.md): stories, wall recall and precision, offsets and
+//! angles of matched walls, coverage of visible wall length, raster IoU.
+
+use serde::Serialize;
+
+use crate::fit::{Plan, PlanWall};
+use crate::simulate::{Truth, TruthWall};
+
+/// Truth walls with fewer returns are not counted against recall.
+pub const MIN_RETURNS: u64 = 200;
+pub const MAX_ANGLE_DEG: f64 = 3.0;
+pub const MAX_OFFSET: f64 = 0.15;
+pub const MIN_OVERLAP: f64 = 0.5;
+pub const PIXEL: f64 = 0.05;
+
+#[derive(Debug, Clone, Serialize)]
+pub struct StoryScore {
+    /// Truth story index.
+    pub story: usize,
+    /// The plan's story matched to it, if any.
+    pub plan_story: Option<usize>,
+    pub ceiling_error: Option<f64>,
+    pub truth_walls: usize,
+    pub detected_walls: usize,
+    pub recall: f64,
+    pub precision: f64,
+    pub median_offset_cm: Option<f64>,
+    pub p90_offset_cm: Option<f64>,
+    pub median_angle_deg: Option<f64>,
+    pub p90_angle_deg: Option<f64>,
+    pub coverage: f64,
+    pub iou: f64,
+}
+
+#[derive(Debug, Clone, Serialize)]
+pub struct Score {
+    pub truth_stories: usize,
+    pub plan_stories: usize,
+    pub stories: Vec<StoryScore>,
+    pub overall: StoryScore,
+    pub explained: f64,
+}
+
+fn len(a: [f64; 2], b: [f64; 2]) -> f64 {
+    (b[0] - a[0]).hypot(b[1] - a[1])
+}
+
+/// Distance of `p` to the infinite line of the truth face, and the
+/// position of `p` along it.
+fn project(t: &TruthWall, p: [f64; 2]) -> (f64, f64) {
+    let l = len(t.start, t.end);
+    let d = [(t.end[0] - t.start[0]) / l, (t.end[1] - t.start[1]) / l];
+    let r = [p[0] - t.start[0], p[1] - t.start[1]];
+    ((r[0] * d[1] - r[1] * d[0]).abs(), r[0] * d[0] + r[1] * d[1])
+}
+
+/// Offset (m), angle error (deg) and overlap along the face (m) when the
+/// detected wall matches the truth face.
+fn matches(t: &TruthWall, w: &PlanWall) -> Option<(f64, f64, [f64; 2])> {
+    let at = (t.end[1] - t.start[1]).atan2(t.end[0] - t.start[0]);
+    let aw = (w.end[1] - w.start[1]).atan2(w.end[0] - w.start[0]);
+    let mut diff = (at - aw).rem_euclid(std::f64::consts::PI);
+    diff = diff.min(std::f64::consts::PI - diff);
+    let angle = diff.to_degrees();
+    let (d0, u0) = project(t, w.start);
+    let (d1, u1) = project(t, w.end);
+    let offset = (d0 + d1) / 2.0;
+    let lt = len(t.start, t.end);
+    let (a, b) = (u0.min(u1), u0.max(u1));
+    let overlap = [a.max(0.0), b.min(lt)];
+    let shorter = lt.min(b - a);
+    (angle < MAX_ANGLE_DEG
+        && offset < MAX_OFFSET
+        && overlap[1] - overlap[0] >= MIN_OVERLAP * shorter)
+        .then_some((offset, angle, overlap))
+}
+
+fn percentile(values: &mut [f64], q: f64) -> Option<f64> {
+    if values.is_empty() {
+        return None;
+    }
+    values.sort_by(f64::total_cmp);
+    let k = ((values.len() - 1) as f64 * q).round() as usize;
+    Some(values[k])
+}
+
+/// Pixels within one pixel of any segment.
+fn raster(segments: &[([f64; 2], [f64; 2])]) -> std::collections::HashSet<(i64, i64)> {
+    let mut out = std::collections::HashSet::new();
+    for (a, b) in segments {
+        let steps = (len(*a, *b) / (PIXEL / 2.0)).ceil().max(1.0) as usize;
+        for i in 0..=steps {
+            let t = i as f64 / steps as f64;
+            let (x, y) = (a[0] + t * (b[0] - a[0]), a[1] + t * (b[1] - a[1]));
+            out.insert(((x / PIXEL).floor() as i64, (y / PIXEL).floor() as i64));
+        }
+    }
+    out
+}
+
+fn score_walls(
+    story: usize,
+    plan_story: Option<usize>,
+    ceiling_error: Option<f64>,
+    truth: &[&TruthWall],
+    walls: &[&PlanWall],
+) -> StoryScore {
+    let counted: Vec<&&TruthWall> = truth.iter().filter(|t| t.returns >= MIN_RETURNS).collect();
+    let (mut offsets, mut angles) = (Vec::new(), Vec::new());
+    let mut recalled = 0;
+    for t in &counted {
+        let best = walls
+            .iter()
+            .filter_map(|w| matches(t, w))
+            .min_by(|a, b| a.0.total_cmp(&b.0));
+        if let Some((o, a, _)) = best {
+            recalled += 1;
+            offsets.push(o * 100.0);
+            angles.push(a);
+        }
+    }
+    let precise = walls
+        .iter()
+        .filter(|w| truth.iter().any(|t| matches(t, w).is_some()))
+        .count();
+    // Coverage: the union of matched overlaps over each seen face's length.
+    let (mut covered, mut visible) = (0.0, 0.0);
+    for t in truth.iter().filter(|t| t.seen) {
+        let mut spans: Vec<[f64; 2]> = walls
+            .iter()
+            .filter_map(|w| matches(t, w).map(|m| m.2))
+            .collect();
+        spans.sort_by(|a, b| a[0].total_cmp(&b[0]));
+        let mut end = f64::NEG_INFINITY;
+        for s in spans {
+            let start = s[0].max(end);
+            if s[1] > start {
+                covered += s[1] - start;
+            }
+            end = end.max(s[1]);
+        }
+        visible += len(t.start, t.end);
+    }
+    let a = raster(&counted.iter().map(|t| (t.start, t.end)).collect::<Vec<_>>());
+    let b = raster(&walls.iter().map(|w| (w.start, w.end)).collect::<Vec<_>>());
+    let union = a.union(&b).count();
+    StoryScore {
+        story,
+        plan_story,
+        ceiling_error,
+        truth_walls: counted.len(),
+        detected_walls: walls.len(),
+        recall: if counted.is_empty() {
+            1.0
+        } else {
+            recalled as f64 / counted.len() as f64
+        },
+        precision: if walls.is_empty() {
+            1.0
+        } else {
+            precise as f64 / walls.len() as f64
+        },
+        median_offset_cm: percentile(&mut offsets.clone(), 0.5),
+        p90_offset_cm: percentile(&mut offsets, 0.9),
+        median_angle_deg: percentile(&mut angles.clone(), 0.5),
+        p90_angle_deg: percentile(&mut angles, 0.9),
+        coverage: if visible > 0.0 {
+            covered / visible
+        } else {
+            1.0
+        },
+        iou: if union == 0 {
+            1.0
+        } else {
+            a.intersection(&b).count() as f64 / union as f64
+        },
+    }
+}
+
+pub fn score(plan: &Plan, truth: &Truth) -> Score {
+    let mut stories = Vec::new();
+    let mut all_truth: Vec<&TruthWall> = Vec::new();
+    let mut all_walls: Vec<&PlanWall> = Vec::new();
+    for ts in &truth.stories {
+        // The plan's story with the nearest ceiling, within half a story.
+        let matched = plan
+            .stories
+            .iter()
+            .map(|s| (s.index, s.ceiling_z - ts.ceiling_z))
+            .filter(|(_, e)| e.abs() < 1.0)
+            .min_by(|a, b| a.1.abs().total_cmp(&b.1.abs()));
+        let truth_walls: Vec<&TruthWall> =
+            truth.walls.iter().filter(|w| w.story == ts.index).collect();
+        let walls: Vec<&PlanWall> = match matched {
+            Some((k, _)) => plan.walls_of(k).collect(),
+            None => Vec::new(),
+        };
+        all_truth.extend(&truth_walls);
+        all_walls.extend(&walls);
+        stories.push(score_walls(
+            ts.index,
+            matched.map(|m| m.0),
+            matched.map(|m| m.1),
+            &truth_walls,
+            &walls,
+        ));
+    }
+    // Overall: pooled over stories (a wall spanning two stories counts in both).
+    let mut overall = score_walls(usize::MAX, None, None, &all_truth, &all_walls);
+    overall.ceiling_error = stories
+        .iter()
+        .filter_map(|s| s.ceiling_error.map(f64::abs))
+        .reduce(f64::max);
+    Score {
+        truth_stories: truth.stories.len(),
+        plan_stories: plan.stories.len(),
+        stories,
+        overall,
+        explained: plan.points.explained as f64 / plan.points.total.max(1) as f64,
+    }
+}
