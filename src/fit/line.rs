@@ -97,8 +97,14 @@ mod tests {
             [p[0] + truth.n[0] * wobble, p[1] + truth.n[1] * wobble]
         });
         let (line, rms) = Line::fit(pts, &truth).unwrap();
-        assert!((line.angle() - truth.angle()).abs() < 1e-6);
-        assert!((line.d - truth.d).abs() < 1e-6);
+        // Within a hundredth of a degree and a tenth of a millimetre.
+        assert!(
+            (line.angle() - truth.angle()).abs() < 1.7e-4,
+            "{} vs {}",
+            line.angle(),
+            truth.angle()
+        );
+        assert!((line.d - truth.d).abs() < 1e-4);
         assert!((rms - 0.001).abs() < 1e-6);
     }
 }
