@@ -54,7 +54,9 @@ pub enum Method {
 /// they carry over between buildings without tuning.
 #[derive(Debug, Clone, Serialize)]
 pub struct Params {
-    /// Expected range noise (1 sigma); points within 3 sigma of a plane are its inliers.
+    /// Range noise (1 sigma) assumed at least; the scan's own, measured on
+    /// its strongest planes, is used when larger. Points within 3 sigma of
+    /// a plane are its inliers.
     pub noise: f64,
     /// Shorter vertical planes are not walls (cabinet sides, reveals, trunks).
     pub min_wall_length: f64,
@@ -77,7 +79,7 @@ impl Default for Params {
         Params {
             noise: 0.01,
             min_wall_length: 0.8,
-            min_wall_height: 1.0,
+            min_wall_height: 0.5,
             ceiling_contact: 0.35,
             max_gap: 2.0,
             min_story_height: 2.2,
@@ -109,7 +111,8 @@ fn setups_of(input: &FitInput) -> Vec<PlanSetup> {
 const OPENING_SAMPLES: usize = 400_000;
 
 pub fn fit_default(input: &FitInput, params: &Params) -> Plan {
-    let candidates = walls::candidates(input, params);
+    let (candidates, measured) = walls::candidates(input, params);
+    let params = &measured;
     let mut is_wall = vec![false; input.points.len()];
     for w in &candidates {
         for &i in &w.inliers {
@@ -123,6 +126,18 @@ pub fn fit_default(input: &FitInput, params: &Params) -> Plan {
     let horizontal = stories::find(input, params, &is_wall, &beams.interior);
     // Openings come from the beams through the candidate walls that stay.
     let kept_flags = walls::structural_mask(&candidates, &horizontal, params);
+    for (w, k) in candidates.iter().zip(&kept_flags) {
+        tracing::debug!(
+            "candidate n {:?} d {:.3} u {:?} runs {:?} inliers {} rms {:.4}: stories {:?}",
+            w.line.n,
+            w.line.d,
+            w.u,
+            w.runs,
+            w.inliers.len(),
+            w.rms,
+            k
+        );
+    }
     let mut kept: Vec<walls::Wall> = Vec::new();
     let mut remap = vec![None; candidates.len()];
     for (k, (w, stories)) in candidates.into_iter().zip(kept_flags).enumerate() {

@@ -4,6 +4,8 @@
 //! points explained are wall inliers, reveals of openings, and points on
 //! ceilings and floors.
 
+#[cfg(test)]
+use super::line::Line;
 use super::plan::{Opening, OpeningKind};
 use super::stories::Horizontal;
 use super::walls::Wall;
@@ -15,7 +17,7 @@ const MIN_OPENING: f64 = 0.3;
 /// Reveals reach this deep behind a wall's face.
 const REVEAL_DEPTH: f64 = 0.6;
 /// Directions tried when asking whether a scanner stands inside walls.
-const ENCLOSURE_RAYS: usize = 16;
+const ENCLOSURE_RAYS: usize = 72;
 
 pub struct Crossing {
     pub wall: u32,
@@ -45,19 +47,25 @@ fn ray_hits(w: &Wall, s: [f64; 2], d: [f64; 2]) -> Option<f64> {
     (t > 0.0 && u >= w.u[0] && u <= w.u[1]).then_some(t)
 }
 
+/// A scanner stands inside when walls surround it over two thirds of the
+/// directions (doors, windows and unseen stretches leave the rest); one
+/// outside has a building in front of it, over half of them at most.
 fn enclosed(walls: &[Wall], s: [f64; 3]) -> bool {
-    !walls.is_empty()
-        && (0..ENCLOSURE_RAYS).all(|k| {
-            let a = std::f64::consts::TAU * k as f64 / ENCLOSURE_RAYS as f64;
+    let surrounded = (0..ENCLOSURE_RAYS)
+        .filter(|k| {
+            let a = std::f64::consts::TAU * *k as f64 / ENCLOSURE_RAYS as f64;
             walls
                 .iter()
                 .any(|w| ray_hits(w, [s[0], s[1]], [a.cos(), a.sin()]).is_some_and(|t| t < 60.0))
         })
+        .count();
+    3 * surrounded >= 2 * ENCLOSURE_RAYS
 }
 
 pub fn beams(input: &FitInput, params: &Params, walls: &[Wall], max_samples: usize) -> Beams {
     let band = 3.0 * params.noise;
     let inside: Vec<bool> = input.setups.iter().map(|s| enclosed(walls, *s)).collect();
+    tracing::debug!("setups inside walls: {inside:?}");
     let stride = input.points.len().div_ceil(max_samples.max(1)).max(1);
     let mut interior = vec![false; input.points.len()];
     let mut in_reveal = vec![false; input.points.len()];
@@ -229,4 +237,38 @@ pub fn explained(input: &FitInput, params: &Params, walls: &[Wall], h: &Horizont
         });
     }
     hit.iter().filter(|h| **h).count() as u64
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn wall(a: [f64; 2], b: [f64; 2]) -> Wall {
+        let line = Line::fit([a, b].into_iter(), &Line::from_angle(0.0, 0.0))
+            .unwrap()
+            .0;
+        let (ua, ub) = (line.u(a), line.u(b));
+        Wall {
+            line,
+            u: [ua.min(ub), ua.max(ub)],
+            runs: vec![[0.0, 3.0]],
+            inliers: Vec::new(),
+            rms: 0.0,
+            stories: Vec::new(),
+            openings: Vec::new(),
+        }
+    }
+
+    #[test]
+    fn a_scanner_inside_a_room_with_a_door_is_enclosed_one_outside_is_not() {
+        let room = [
+            wall([-3.0, -2.0], [8.0, -2.0]),
+            wall([8.0, -2.0], [8.0, 3.0]),
+            wall([8.0, 3.0], [1.0, 3.0]),
+            wall([-1.0, 3.0], [-3.0, 3.0]),
+            wall([-3.0, 3.0], [-3.0, -2.0]),
+        ];
+        assert!(enclosed(&room, [0.0, 0.0, 0.0]));
+        assert!(!enclosed(&room, [2.0, -10.0, 1.6]));
+    }
 }

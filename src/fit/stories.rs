@@ -1,5 +1,6 @@
 //! Stories of the default method, from horizontal evidence only: points
-//! that no wall explains, split by whether their scanner looked up at them
+//! inside the building that no wall explains, split by whether their
+//! scanner looked up at them
 //! (ceilings, which face down) or down (floors, sills, furniture tops,
 //! ground, which face up). The z-histogram counts distinct plan cells, not
 //! points, so a patch near the scanner does not outweigh a ceiling far
@@ -42,9 +43,11 @@ fn peaks(points: &[[f64; 3]], min_cells: usize, separation: f64) -> Vec<f64> {
     keys.sort_unstable();
     keys.dedup();
     let bins = keys.last().map_or(0, |k| k.0 as usize + 1);
-    let mut hist = vec![0usize; bins + 2];
+    // Two empty bins each side, so a peak in the first or last bin is a
+    // local maximum like any other.
+    let mut hist = vec![0usize; bins + 4];
     for k in &keys {
-        hist[k.0 as usize + 1] += 1;
+        hist[k.0 as usize + 2] += 1;
     }
     let smooth: Vec<usize> = (0..hist.len())
         .map(|b| {
@@ -60,7 +63,7 @@ fn peaks(points: &[[f64; 3]], min_cells: usize, separation: f64) -> Vec<f64> {
     candidates.sort_by(|a, b| b.cmp(a));
     let mut out: Vec<f64> = Vec::new();
     for (_, b) in candidates {
-        let z = z0 + (b as f64 - 0.5) * Z_BIN;
+        let z = z0 + (b as f64 - 1.5) * Z_BIN;
         if out.iter().all(|o| (o - z).abs() >= separation) {
             out.push(z);
         }
@@ -88,13 +91,15 @@ fn refine(points: &[[f64; 3]], z: f64, band: f64) -> (f64, Vec<[f64; 3]>) {
 pub fn find(input: &FitInput, params: &Params, is_wall: &[bool], interior: &[bool]) -> Horizontal {
     let (mut up, mut down) = (Vec::new(), Vec::new());
     for (i, p) in input.points.iter().enumerate() {
-        if is_wall[i] {
+        // Only what the beam reached through a wall is inside the building:
+        // tree crowns, car roofs and the ground are not.
+        if is_wall[i] || !interior[i] {
             continue;
         }
         let s = input.setups[input.setup_of[i] as usize];
         if p[2] > s[2] + LOOK_MARGIN {
             up.push(*p);
-        } else if p[2] < s[2] - LOOK_MARGIN && interior[i] {
+        } else if p[2] < s[2] - LOOK_MARGIN {
             down.push(*p);
         }
     }
@@ -106,6 +111,13 @@ pub fn find(input: &FitInput, params: &Params, is_wall: &[bool], interior: &[boo
         .collect();
     ceilings.sort_by(|a, b| a.0.total_cmp(&b.0));
     let floor_peaks = peaks(&down, min_cells, 0.5);
+    tracing::debug!(
+        "{} points above their scanner, {} below; ceiling peaks {:?}, floor peaks {:?}",
+        up.len(),
+        down.len(),
+        ceilings.iter().map(|c| c.0).collect::<Vec<_>>(),
+        floor_peaks
+    );
     let mut h = Horizontal::default();
     for (k, (z, near)) in ceilings.iter().enumerate() {
         let below = if k == 0 {

@@ -9,6 +9,10 @@ use super::plan::{Opening, PlanWall};
 use super::stories::Horizontal;
 use super::{FitInput, Params};
 
+/// Beyond the inlier band, up to this far in front of a wall, a plane has
+/// free space; a tree crown or a bush has more foliage.
+const FLANK: f64 = 0.3;
+
 /// Gaps in height longer than this separate runs (a slab between stories).
 const SLAB_GAP: f64 = 0.4;
 const Z_STEP: f64 = 0.1;
@@ -71,28 +75,77 @@ impl Wall {
     }
 }
 
-/// Least squares on the points near `line`, twice, the band shrinking to
-/// three sigma of the expected noise.
+/// Least squares on the points near `line`, the band shrinking from a few
+/// cells to `band`.
 fn refine(
     input: &FitInput,
     grid: &Grid,
     params: &Params,
     line: Line,
     u: [f64; 2],
+    band: f64,
 ) -> Option<(Line, Vec<u32>, f64)> {
     let pts = &input.points;
     let mut line = line;
     let mut inliers = Vec::new();
     let mut rms = 0.0;
     let xy = |i: u32| [pts[i as usize][0], pts[i as usize][1]];
-    for band in [4.0 * params.cell, 6.0 * params.noise, 3.0 * params.noise] {
-        inliers = grid.near_line(pts, &line, u, band.max(3.0 * params.noise), params.cell);
+    for b in [4.0 * params.cell, 2.0 * band, band] {
+        inliers = grid.near_line(pts, &line, u, b.max(band), params.cell);
         let (l, r) = Line::fit(inliers.iter().map(|&i| xy(i)), &line)?;
         line = l;
         rms = r;
     }
-    inliers.retain(|&i| line.dist(xy(i)).abs() <= 3.0 * params.noise);
+    inliers.retain(|&i| line.dist(xy(i)).abs() <= band);
     Some((line, inliers, rms))
+}
+
+/// A robust sigma of the distances of points to a line (scaled MAD).
+fn robust_sigma(input: &FitInput, line: &Line, inliers: &[u32]) -> f64 {
+    let mut d: Vec<f64> = inliers
+        .iter()
+        .map(|&i| {
+            line.dist([input.points[i as usize][0], input.points[i as usize][1]])
+                .abs()
+        })
+        .collect();
+    if d.is_empty() {
+        return f64::INFINITY;
+    }
+    d.sort_by(f64::total_cmp);
+    1.4826 * d[d.len() / 2]
+}
+
+/// The scan's noise as its strongest planes show it: the median robust
+/// sigma of the Hough proposals, weighted by their points. Never below the
+/// configured floor.
+fn measured_noise(
+    input: &FitInput,
+    grid: &Grid,
+    params: &Params,
+    proposals: &[(Line, [f64; 2])],
+) -> f64 {
+    const PROBE_BAND: f64 = 0.08;
+    let mut sigmas: Vec<(f64, usize)> = proposals
+        .iter()
+        .filter_map(|(line, u)| {
+            let (line, inliers, _) = refine(input, grid, params, *line, *u, PROBE_BAND)?;
+            (inliers.len() >= 50).then(|| (robust_sigma(input, &line, &inliers), inliers.len()))
+        })
+        .collect();
+    if sigmas.is_empty() {
+        return params.noise;
+    }
+    sigmas.sort_by(|a, b| a.0.total_cmp(&b.0));
+    let total: usize = sigmas.iter().map(|s| s.1).sum();
+    let mut acc = 0;
+    for (sigma, n) in &sigmas {
+        acc += n;
+        if 2 * acc >= total {
+            return sigma.max(params.noise);
+        }
+    }
+    params.noise
 }
 
 /// Splits inliers along the wall at gaps longer than `max_gap`, and each
@@ -171,12 +224,23 @@ fn collinear(a: &Wall, b: &Wall, params: &Params) -> bool {
     offset <= 3.0 * params.noise.max(params.cell / 2.0) && gap <= params.max_gap
 }
 
-pub fn candidates(input: &FitInput, params: &Params) -> Vec<Wall> {
+/// Wall candidates, and the parameters with `noise` raised to what the
+/// scan measures.
+pub fn candidates(input: &FitInput, params: &Params) -> (Vec<Wall>, Params) {
     let grid = Grid::build(&input.points, params.cell);
+    let proposals: Vec<(Line, [f64; 2])> = grid
+        .hough(params)
+        .into_iter()
+        .map(|(line, u)| (line, [u[0] - 2.0 * params.cell, u[1] + 2.0 * params.cell]))
+        .collect();
+    let params = &Params {
+        noise: measured_noise(input, &grid, params, &proposals),
+        ..params.clone()
+    };
     let mut walls: Vec<Wall> = Vec::new();
-    for (line, u) in grid.hough(params) {
-        let u = [u[0] - 2.0 * params.cell, u[1] + 2.0 * params.cell];
-        let Some((line, inliers, rms)) = refine(input, &grid, params, line, u) else {
+    for (line, u) in proposals {
+        let Some((line, inliers, rms)) = refine(input, &grid, params, line, u, 3.0 * params.noise)
+        else {
             continue;
         };
         walls.extend(pieces(input, params, line, inliers, rms));
@@ -212,18 +276,46 @@ pub fn candidates(input: &FitInput, params: &Params) -> Vec<Wall> {
     walls.retain(|w| {
         w.length() >= params.min_wall_length
             && w.runs.iter().any(|r| r[1] - r[0] >= params.min_wall_height)
-            && w.rms <= 2.0 * params.noise
+            // Points spread evenly over the inlier band have an RMS of
+            // √3 σ; a plane's points gather at its middle.
+            && w.rms <= 1.25 * params.noise
+            // Enough evidence: on average two points per cell of length.
+            && w.inliers.len() as f64 >= 2.0 * w.length() / params.cell
     });
     for w in &mut walls {
         w.face_observers(input);
     }
-    walls
+    walls.retain(|w| is_planar(input, &grid, params, w));
+    (walls, params.clone())
 }
 
+/// A wall has (nearly) nothing just in front of it: of the points within
+/// `FLANK` on the observed side, most lie in the inlier band. Foliage
+/// tangent to a plane has as much in front as on it.
+fn is_planar(input: &FitInput, grid: &Grid, params: &Params, w: &Wall) -> bool {
+    let band = 3.0 * params.noise;
+    let pts = &input.points;
+    let in_front = grid
+        .near_line(pts, &w.line, w.u, FLANK, params.cell)
+        .into_iter()
+        .filter(|&i| {
+            let d = w.line.dist([pts[i as usize][0], pts[i as usize][1]]);
+            d > band && d <= FLANK
+        })
+        .count();
+    in_front <= w.inliers.len()
+}
+
+/// A run this tall touching a story's ceiling puts a wall that is
+/// structure elsewhere into that story too (a stacked wall seen only just
+/// under the ceiling through the windows above).
+const STACKED_RUN: f64 = 0.2;
+
 /// Which walls behave like building structure, and the stories each
-/// spans (`None`: not structure). A run must reach up to within
-/// `ceiling_contact` of a story's ceiling and be at least `min_wall_height`
-/// tall within that story. Without any ceiling, every candidate stays.
+/// spans (`None`: not structure). Structure has a run that reaches up to
+/// within `ceiling_contact` of a story's ceiling and is `min_wall_height`
+/// tall within that story (blinds, cars and cabinets stop short of it).
+/// Without any ceiling, every candidate stays.
 pub fn structural_mask(walls: &[Wall], h: &Horizontal, params: &Params) -> Vec<Option<Vec<usize>>> {
     let ceilings: Vec<f64> = h.stories.iter().map(|s| s.ceiling_z).collect();
     walls
@@ -232,22 +324,38 @@ pub fn structural_mask(walls: &[Wall], h: &Horizontal, params: &Params) -> Vec<O
             if ceilings.is_empty() {
                 return Some(Vec::new());
             }
-            let stories: Vec<usize> = (0..ceilings.len())
-                .filter(|&k| {
+            // The tallest run under each ceiling that reaches it.
+            let reach: Vec<f64> = (0..ceilings.len())
+                .map(|k| {
                     let c = ceilings[k];
                     let below = if k == 0 {
                         f64::NEG_INFINITY
                     } else {
                         ceilings[k - 1]
                     };
-                    w.runs.iter().any(|r| {
-                        let (lo, hi) = (r[0].max(below), r[1].min(c + params.ceiling_contact));
-                        hi >= c - params.ceiling_contact
-                            && hi - lo >= params.min_wall_height.min(c - below)
-                    })
+                    w.runs
+                        .iter()
+                        .filter_map(|r| {
+                            let (lo, hi) = (r[0].max(below), r[1].min(c + params.ceiling_contact));
+                            (hi >= c - params.ceiling_contact).then_some(hi - lo)
+                        })
+                        .fold(0.0, f64::max)
                 })
                 .collect();
-            (!stories.is_empty()).then_some(stories)
+            let strong = (0..ceilings.len()).any(|k| {
+                let story = ceilings[k]
+                    - if k == 0 {
+                        f64::NEG_INFINITY
+                    } else {
+                        ceilings[k - 1]
+                    };
+                reach[k] >= params.min_wall_height.min(story)
+            });
+            strong.then(|| {
+                (0..ceilings.len())
+                    .filter(|&k| reach[k] >= STACKED_RUN)
+                    .collect()
+            })
         })
         .collect()
 }
