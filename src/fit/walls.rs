@@ -13,6 +13,9 @@ use super::{FitInput, Params};
 /// free space; a tree crown or a bush has more foliage.
 const FLANK: f64 = 0.3;
 
+/// Fewer points do not make a wall (a few stray returns along a line).
+const MIN_INLIERS: usize = 50;
+
 /// Gaps in height longer than this separate runs (a slab between stories).
 const SLAB_GAP: f64 = 0.4;
 const Z_STEP: f64 = 0.1;
@@ -273,14 +276,17 @@ pub fn candidates(input: &FitInput, params: &Params) -> (Vec<Wall>, Params) {
             }
         }
     }
+    for w in &walls {
+        tracing::trace!("piece n {:?} d {:.3} u {:?} runs {:?} inliers {} rms {:.4}", w.line.n, w.line.d, w.u, w.runs, w.inliers.len(), w.rms);
+    }
     walls.retain(|w| {
         w.length() >= params.min_wall_length
             && w.runs.iter().any(|r| r[1] - r[0] >= params.min_wall_height)
             // Points spread evenly over the inlier band have an RMS of
             // √3 σ; a plane's points gather at its middle.
             && w.rms <= 1.25 * params.noise
-            // Enough evidence: on average two points per cell of length.
-            && w.inliers.len() as f64 >= 2.0 * w.length() / params.cell
+            // Enough evidence to fit a plane to.
+            && w.inliers.len() >= MIN_INLIERS
     });
     for w in &mut walls {
         w.face_observers(input);
