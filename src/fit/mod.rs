@@ -1,6 +1,7 @@
 //! Story and wall fitting: from points in the project frame to a [`Plan`].
 //!
-//! [`Method::Default`] keeps the structure of Johnston & Zakhor's method
+//! [`Method::Paper`] is Johnston & Zakhor's method as written, so its
+//! results can be reproduced. [`Method::Default`] keeps its structure
 //! (ceilings and story boundaries from horizontal evidence, walls as
 //! vertical planes, plans from their intersection with each story) and
 //! answers each way the paper breaks on exterior scans; ARCHITECTURE.md
@@ -9,6 +10,7 @@
 mod cells;
 pub mod line;
 mod openings;
+mod paper;
 pub mod plan;
 mod stories;
 mod walls;
@@ -48,6 +50,8 @@ impl FitInput {
 pub enum Method {
     /// Better on every axis (the default).
     Default,
+    /// Johnston & Zakhor as written.
+    Paper,
 }
 
 /// Parameters of the default method, in metres: physical quantities, so
@@ -89,9 +93,12 @@ impl Default for Params {
     }
 }
 
+pub use paper::PaperParams;
+
 pub fn fit(input: &FitInput, method: Method) -> Plan {
     match method {
         Method::Default => fit_default(input, &Params::default()),
+        Method::Paper => paper::fit(input, &PaperParams::default()),
     }
 }
 

@@ -277,7 +277,15 @@ pub fn candidates(input: &FitInput, params: &Params) -> (Vec<Wall>, Params) {
         }
     }
     for w in &walls {
-        tracing::trace!("piece n {:?} d {:.3} u {:?} runs {:?} inliers {} rms {:.4}", w.line.n, w.line.d, w.u, w.runs, w.inliers.len(), w.rms);
+        tracing::trace!(
+            "piece n {:?} d {:.3} u {:?} runs {:?} inliers {} rms {:.4}",
+            w.line.n,
+            w.line.d,
+            w.u,
+            w.runs,
+            w.inliers.len(),
+            w.rms
+        );
     }
     walls.retain(|w| {
         w.length() >= params.min_wall_length

@@ -1,0 +1,317 @@
+//! Johnston & Zakhor's method as written (sections 3 and 4 of the paper),
+//! so its results can be reproduced: a horizontal cross-section plane
+//! steps down from above the highest point; the ceiling is where a given
+//! fraction of the points lies on it; story boundaries are where the count
+//! drops to zero and rises again; walls grow from random seeds on the
+//! cross-section, swept over integer angles and sized by the 30 % gap rule.
+//! Every threshold below is the paper's, named.
+
+use kiddo::{ImmutableKdTree, SquaredEuclidean};
+use rand::{RngExt, SeedableRng};
+use rand_pcg::Pcg64Mcg;
+use serde::Serialize;
+
+use super::FitInput;
+use super::line::Line;
+use super::plan::{Plan, PlanCeiling, PlanStory, PlanWall, PointCounts};
+
+#[derive(Debug, Clone, Serialize)]
+pub struct PaperParams {
+    /// How far the cross-section plane moves per step, m.
+    pub step: f64,
+    /// A point matches a plane within this distance, m.
+    pub match_distance: f64,
+    /// The ceiling is where this fraction of all points matches the plane.
+    pub ceiling_fraction: f64,
+    /// After the count drops to zero, a rise to this fraction of all
+    /// points marks the ceiling of the next story down.
+    pub story_fraction: f64,
+    /// Seeding continues while the unmatched points on the cross-section
+    /// exceed this fraction of the unmatched points left.
+    pub seed_fraction: f64,
+    /// Only points within this distance of the seed count for an angle, m.
+    pub local_radius: f64,
+    /// A seed whose best plane matches fewer points yields no wall.
+    pub min_wall_points: usize,
+    /// Growing a wall stops at a gap over this fraction of its span.
+    pub gap_fraction: f64,
+    /// Floor-plan bitmaps: pixels per metre.
+    pub gamma: f64,
+    /// Walls may miss a story's ceiling by this much in z and still be in
+    /// its plan ("more error in the z dimension is allowed"), m.
+    pub z_tolerance: f64,
+    /// Seeds are drawn from this random stream.
+    pub seed: u64,
+}
+
+impl Default for PaperParams {
+    fn default() -> Self {
+        PaperParams {
+            step: 0.05,
+            match_distance: 0.03,
+            ceiling_fraction: 0.01,
+            story_fraction: 0.005,
+            seed_fraction: 0.001,
+            local_radius: 1.0,
+            min_wall_points: 50,
+            gap_fraction: 0.3,
+            gamma: 20.0,
+            z_tolerance: 0.3,
+            seed: 1,
+        }
+    }
+}
+
+/// Points within `d` of height `z`, by binary search on sorted heights.
+fn matched(sorted_z: &[f64], z: f64, d: f64) -> usize {
+    let lo = sorted_z.partition_point(|v| *v < z - d);
+    let hi = sorted_z.partition_point(|v| *v <= z + d);
+    hi - lo
+}
+
+/// Section 3.1 and 3.2: story ceilings, highest first.
+fn story_ceilings(points: &[[f64; 3]], p: &PaperParams) -> Vec<f64> {
+    let mut zs: Vec<f64> = points.iter().map(|q| q[2]).collect();
+    zs.sort_by(f64::total_cmp);
+    let (Some(&lowest), Some(&highest)) = (zs.first(), zs.last()) else {
+        return Vec::new();
+    };
+    let n = zs.len() as f64;
+    let mut out = Vec::new();
+    let mut z = highest + p.step;
+    // Find the top ceiling.
+    while z >= lowest {
+        if matched(&zs, z, p.match_distance) as f64 >= p.ceiling_fraction * n {
+            out.push(z);
+            break;
+        }
+        z -= p.step;
+    }
+    // Below it: wait for zero, then for the rise.
+    let mut seen_zero = false;
+    z -= p.step;
+    while z >= lowest {
+        let m = matched(&zs, z, p.match_distance);
+        if m == 0 {
+            seen_zero = true;
+        } else if seen_zero && m as f64 >= p.story_fraction * n {
+            out.push(z);
+            seen_zero = false;
+        }
+        z -= p.step;
+    }
+    out
+}
+
+struct PaperWall {
+    line: Line,
+    u: [f64; 2],
+    z: [f64; 2],
+    inliers: Vec<u32>,
+}
+
+pub fn fit(input: &FitInput, p: &PaperParams) -> Plan {
+    let pts = &input.points;
+    let ceilings = story_ceilings(pts, p);
+    let mut rng = Pcg64Mcg::seed_from_u64(p.seed);
+    let tree: Option<ImmutableKdTree<f64, 3>> = ImmutableKdTree::new_from_slice(pts).ok();
+    let mut used = vec![false; pts.len()];
+    let mut unmatched_left = pts.len();
+    let mut by_z: Vec<u32> = (0..pts.len() as u32).collect();
+    by_z.sort_by(|a, b| pts[*a as usize][2].total_cmp(&pts[*b as usize][2]));
+    let sorted_z: Vec<f64> = by_z.iter().map(|&i| pts[i as usize][2]).collect();
+    let lowest = sorted_z.first().copied().unwrap_or(0.0);
+    let mut walls: Vec<PaperWall> = Vec::new();
+    let mut z = ceilings.first().copied().unwrap_or(lowest);
+    let trig: Vec<(f64, f64)> = (0..180)
+        .map(|d| {
+            (
+                f64::from(d).to_radians().cos(),
+                f64::from(d).to_radians().sin(),
+            )
+        })
+        .collect();
+    while z >= lowest {
+        loop {
+            // Unmatched points on the cross-section.
+            let lo = sorted_z.partition_point(|v| *v < z - p.match_distance);
+            let hi = sorted_z.partition_point(|v| *v <= z + p.match_distance);
+            let section: Vec<u32> = by_z[lo..hi]
+                .iter()
+                .copied()
+                .filter(|&i| !used[i as usize])
+                .collect();
+            if section.is_empty()
+                || (section.len() as f64) <= p.seed_fraction * unmatched_left as f64
+            {
+                break;
+            }
+            let seed = section[rng.random_range(0..section.len())] as usize;
+            let s = pts[seed];
+            let Some(tree) = &tree else { break };
+            let local: Vec<u32> = tree
+                .query(&s)
+                .within::<SquaredEuclidean<f64>>(p.local_radius * p.local_radius)
+                .unsorted()
+                .execute()
+                .into_iter()
+                .map(|r| r.item)
+                .filter(|&i| !used[i as usize])
+                .collect();
+            // Integer angles 0..179: the plane through the seed matching most local points.
+            let (best_deg, best_count) = trig
+                .iter()
+                .enumerate()
+                .map(|(deg, (c, si))| {
+                    let count = local
+                        .iter()
+                        .filter(|&&i| {
+                            let q = pts[i as usize];
+                            ((q[0] - s[0]) * c + (q[1] - s[1]) * si).abs() <= p.match_distance
+                        })
+                        .count();
+                    (deg, count)
+                })
+                .max_by_key(|(deg, count)| (*count, std::cmp::Reverse(*deg)))
+                .unwrap_or((0, 0));
+            if best_count < p.min_wall_points {
+                break;
+            }
+            let (c, si) = trig[best_deg];
+            let line = Line {
+                n: [c, si],
+                d: c * s[0] + si * s[1],
+            };
+            // Sizing: every unmatched point near the infinite plane, sorted
+            // along it, grown from the seed while gaps stay under 30 % of
+            // the span between the first and the last.
+            let mut along: Vec<(f64, u32)> = (0..pts.len() as u32)
+                .filter(|&i| {
+                    !used[i as usize]
+                        && line.dist([pts[i as usize][0], pts[i as usize][1]]).abs()
+                            <= p.match_distance
+                })
+                .map(|i| (line.u([pts[i as usize][0], pts[i as usize][1]]), i))
+                .collect();
+            along.sort_by(|a, b| a.0.total_cmp(&b.0));
+            let span = along.last().map_or(0.0, |l| l.0) - along.first().map_or(0.0, |f| f.0);
+            let max_gap = p.gap_fraction * span;
+            let su = line.u([s[0], s[1]]);
+            let at = along
+                .partition_point(|a| a.0 < su)
+                .min(along.len().saturating_sub(1));
+            let (mut a, mut b) = (at, at);
+            while a > 0 && along[a].0 - along[a - 1].0 <= max_gap {
+                a -= 1;
+            }
+            while b + 1 < along.len() && along[b + 1].0 - along[b].0 <= max_gap {
+                b += 1;
+            }
+            let members: Vec<u32> = along[a..=b].iter().map(|x| x.1).collect();
+            if members.len() < p.min_wall_points {
+                used[seed] = true;
+                unmatched_left -= 1;
+                continue;
+            }
+            let zs = members.iter().map(|&i| pts[i as usize][2]);
+            let zr = zs.fold([f64::INFINITY, f64::NEG_INFINITY], |r, v| {
+                [r[0].min(v), r[1].max(v)]
+            });
+            for &i in &members {
+                used[i as usize] = true;
+            }
+            unmatched_left -= members.len();
+            walls.push(PaperWall {
+                line,
+                u: [along[a].0, along[b].0],
+                z: zr,
+                inliers: members,
+            });
+        }
+        z -= p.step;
+    }
+    let mut stories_z = ceilings.clone();
+    stories_z.sort_by(f64::total_cmp);
+    let on_ceiling = |q: &[f64; 3]| {
+        stories_z
+            .iter()
+            .any(|c| (q[2] - c).abs() <= p.match_distance)
+    };
+    let explained = (0..pts.len())
+        .filter(|&i| used[i] || on_ceiling(&pts[i]))
+        .count() as u64;
+    let plan_walls = walls
+        .iter()
+        .enumerate()
+        .map(|(id, w)| {
+            let xy = |i: &u32| [pts[*i as usize][0], pts[*i as usize][1]];
+            let ss: f64 = w.inliers.iter().map(|i| w.line.dist(xy(i)).powi(2)).sum();
+            PlanWall {
+                id: id as u32,
+                stories: stories_z
+                    .iter()
+                    .enumerate()
+                    .filter(|(_, c)| **c >= w.z[0] - p.z_tolerance && **c <= w.z[1] + p.z_tolerance)
+                    .map(|(k, _)| k)
+                    .collect(),
+                start: w.line.at(w.u[0]),
+                end: w.line.at(w.u[1]),
+                z_min: w.z[0],
+                z_max: w.z[1],
+                normal: w.line.n,
+                inliers: w.inliers.len() as u64,
+                rms: (ss / w.inliers.len().max(1) as f64).sqrt(),
+                openings: Vec::new(),
+            }
+        })
+        .collect();
+    Plan {
+        method: "paper".into(),
+        parameters: serde_json::to_value(p).unwrap_or_default(),
+        stories: stories_z
+            .iter()
+            .enumerate()
+            .map(|(index, c)| PlanStory {
+                index,
+                ceiling_z: *c,
+                floor_z: None,
+            })
+            .collect(),
+        walls: plan_walls,
+        ceilings: stories_z
+            .iter()
+            .enumerate()
+            .map(|(k, c)| {
+                let on: Vec<&[f64; 3]> = pts
+                    .iter()
+                    .filter(|q| (q[2] - c).abs() <= p.match_distance)
+                    .collect();
+                let mut bbox = [
+                    f64::INFINITY,
+                    f64::INFINITY,
+                    f64::NEG_INFINITY,
+                    f64::NEG_INFINITY,
+                ];
+                for q in &on {
+                    bbox = [
+                        bbox[0].min(q[0]),
+                        bbox[1].min(q[1]),
+                        bbox[2].max(q[0]),
+                        bbox[3].max(q[1]),
+                    ];
+                }
+                PlanCeiling {
+                    story: k,
+                    z: *c,
+                    inliers: on.len() as u64,
+                    bbox,
+                }
+            })
+            .collect(),
+        points: PointCounts {
+            total: pts.len() as u64,
+            explained,
+        },
+        setups: super::setups_of(input),
+    }
+}
