@@ -4,9 +4,9 @@
 
 use std::path::PathBuf;
 
-use anyhow::Context;
 use clap::Args;
 use fenestra::cloud::Scan;
+use fenestra::export::{self, ExportError};
 use fenestra::fit::{self, FitInput, Method};
 use fenestra::io::{self, Format};
 
@@ -16,9 +16,14 @@ use super::{Failure, Global, read_with_progress};
 pub struct FitArgs {
     #[arg(required = true)]
     scans: Vec<PathBuf>,
-    /// The plan; its extension picks the format (.json). JSON on stdout without it.
+    /// The plan; its extension picks the format: .json, .png (the paper's
+    /// bitmap, one per story), .svg (one per story), .geojson, .dxf. JSON
+    /// on stdout without it.
     #[arg(short, long)]
     out: Option<PathBuf>,
+    /// Only this story, for the per-story formats.
+    #[arg(long)]
+    story: Option<usize>,
     #[arg(long, value_enum, default_value_t = Method::Default)]
     method: Method,
     /// Read the scans as this format whatever their extension says.
@@ -43,12 +48,26 @@ pub fn run(global: &Global, args: FitArgs) -> Result<(), Failure> {
         plan.walls.len(),
         started.elapsed().as_secs_f64()
     );
-    let json = serde_json::to_string_pretty(&plan).map_err(Failure::runtime)?;
     match &args.out {
-        None => println!("{json}"),
-        Some(path) => std::fs::write(path, json + "\n")
-            .with_context(|| format!("writing {}", path.display()))
-            .map_err(Failure::runtime)?,
+        None => println!(
+            "{}",
+            serde_json::to_string_pretty(&plan).map_err(Failure::runtime)?
+        ),
+        Some(path) => {
+            let written = export::write(&plan, path, args.story).map_err(|e| {
+                let code = match e {
+                    ExportError::UnknownFormat { .. } | ExportError::NoSuchStory(_) => 2,
+                    _ => 1,
+                };
+                Failure {
+                    error: e.into(),
+                    code,
+                }
+            })?;
+            for p in written {
+                tracing::info!("wrote {}", p.display());
+            }
+        }
     }
     Ok(())
 }

@@ -102,6 +102,24 @@ pub fn fit(input: &FitInput, method: Method) -> Plan {
     }
 }
 
+fn extent_of(input: &FitInput) -> [f64; 4] {
+    let mut e = [
+        f64::INFINITY,
+        f64::INFINITY,
+        f64::NEG_INFINITY,
+        f64::NEG_INFINITY,
+    ];
+    for p in &input.points {
+        e = [
+            e[0].min(p[0]),
+            e[1].min(p[1]),
+            e[2].max(p[0]),
+            e[3].max(p[1]),
+        ];
+    }
+    if input.points.is_empty() { [0.0; 4] } else { e }
+}
+
 fn setups_of(input: &FitInput) -> Vec<PlanSetup> {
     input
         .setups
@@ -191,5 +209,6 @@ pub fn fit_default(input: &FitInput, params: &Params) -> Plan {
             explained,
         },
         setups: setups_of(input),
+        extent: extent_of(input),
     }
 }

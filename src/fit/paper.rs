@@ -313,5 +313,6 @@ pub fn fit(input: &FitInput, p: &PaperParams) -> Plan {
             explained,
         },
         setups: super::setups_of(input),
+        extent: super::extent_of(input),
     }
 }

@@ -78,6 +78,8 @@ pub struct Plan {
     pub ceilings: Vec<PlanCeiling>,
     pub points: PointCounts,
     pub setups: Vec<PlanSetup>,
+    /// The points' plan extent: `[x_min, y_min, x_max, y_max]`.
+    pub extent: [f64; 4],
 }
 
 impl Plan {

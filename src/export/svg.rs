@@ -1,0 +1,111 @@
+//! One story's plan as SVG: walls shaded by their support (darker: more
+//! inliers), openings drawn over them, ceilings' extent, scanner
+//! positions, a scale bar. y points up in the project frame, down in SVG.
+
+use std::fmt::Write;
+
+use crate::fit::{OpeningKind, Plan};
+
+const MARGIN: f64 = 2.0;
+const PX_PER_M: f64 = 40.0;
+
+pub fn render(plan: &Plan, story: usize) -> String {
+    let [x0, y0, x1, y1] = plan.extent;
+    let (w, h) = (
+        (x1 - x0 + 2.0 * MARGIN) * PX_PER_M,
+        (y1 - y0 + 2.0 * MARGIN) * PX_PER_M,
+    );
+    let px = |x: f64| (x - x0 + MARGIN) * PX_PER_M;
+    let py = |y: f64| (y1 - y + MARGIN) * PX_PER_M;
+    let mut s = String::new();
+    let _ = writeln!(
+        s,
+        r#"<svg xmlns="http://www.w3.org/2000/svg" width="{w:.0}" height="{h:.0}" viewBox="0 0 {w:.1} {h:.1}" font-family="sans-serif">"#
+    );
+    let _ = writeln!(s, r#"<rect width="100%" height="100%" fill="white"/>"#);
+    let name = plan
+        .stories
+        .iter()
+        .find(|st| st.index == story)
+        .map(|st| format!("story {story}, ceiling {:.2} m", st.ceiling_z))
+        .unwrap_or_default();
+    let _ = writeln!(
+        s,
+        r#"<text x="10" y="24" font-size="18">{name} ({} method)</text>"#,
+        plan.method
+    );
+    for c in plan.ceilings.iter().filter(|c| c.story == story) {
+        let [cx0, cy0, cx1, cy1] = c.bbox;
+        let _ = writeln!(
+            s,
+            r##"<rect class="ceiling" x="{:.1}" y="{:.1}" width="{:.1}" height="{:.1}" fill="#fff3c4" stroke="#e0c060" stroke-dasharray="6 4"/>"##,
+            px(cx0),
+            py(cy1),
+            (cx1 - cx0) * PX_PER_M,
+            (cy1 - cy0) * PX_PER_M
+        );
+    }
+    let max_support = plan
+        .walls
+        .iter()
+        .map(|w| w.inliers)
+        .max()
+        .unwrap_or(1)
+        .max(1) as f64;
+    for wall in plan.walls_of(story) {
+        // Support on a log scale: 10 points light grey, the best wall black.
+        let t = ((wall.inliers.max(1) as f64).ln() / max_support.ln().max(1e-9)).clamp(0.0, 1.0);
+        let grey = (200.0 * (1.0 - t)) as u8;
+        let _ = writeln!(
+            s,
+            r#"<line class="wall" data-id="{}" x1="{:.1}" y1="{:.1}" x2="{:.1}" y2="{:.1}" stroke="rgb({grey},{grey},{grey})" stroke-width="6" stroke-linecap="square"><title>wall {} ({} inliers, rms {:.1} mm)</title></line>"#,
+            wall.id,
+            px(wall.start[0]),
+            py(wall.start[1]),
+            px(wall.end[0]),
+            py(wall.end[1]),
+            wall.id,
+            wall.inliers,
+            wall.rms * 1000.0
+        );
+        for o in &wall.openings {
+            let colour = match o.kind {
+                OpeningKind::Window => "#3b8fd9",
+                OpeningKind::Door => "#e08a1e",
+            };
+            let _ = writeln!(
+                s,
+                r#"<line class="opening" x1="{:.1}" y1="{:.1}" x2="{:.1}" y2="{:.1}" stroke="{colour}" stroke-width="10"/>"#,
+                px(o.start[0]),
+                py(o.start[1]),
+                px(o.end[0]),
+                py(o.end[1])
+            );
+        }
+    }
+    for setup in &plan.setups {
+        let _ = writeln!(
+            s,
+            r##"<circle class="setup" cx="{:.1}" cy="{:.1}" r="8" fill="#d62728"><title>setup {}</title></circle>"##,
+            px(setup.position[0]),
+            py(setup.position[1]),
+            setup.id
+        );
+    }
+    // Scale bar: the largest round length under a quarter of the width.
+    let width_m = x1 - x0 + 2.0 * MARGIN;
+    let bar = [1.0, 2.0, 5.0, 10.0, 20.0, 50.0, 100.0]
+        .into_iter()
+        .rev()
+        .find(|b| *b <= width_m / 4.0)
+        .unwrap_or(1.0);
+    let (bx, by) = (20.0, h - 20.0);
+    let _ = writeln!(
+        s,
+        r#"<g class="scale"><line x1="{bx}" y1="{by}" x2="{:.1}" y2="{by}" stroke="black" stroke-width="4"/><text x="{bx}" y="{:.1}" font-size="16">{bar} m</text></g>"#,
+        bx + bar * PX_PER_M,
+        by - 8.0
+    );
+    s.push_str("</svg>\n");
+    s
+}
