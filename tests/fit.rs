@@ -122,7 +122,8 @@ fn fitting_is_deterministic_and_independent_of_point_order() {
     let n = input.points.len();
     let stride = 7919;
     let order: Vec<usize> = (0..n).map(|i| (i * stride) % n).collect();
-    assert_eq!(n % stride != 0, true);
+    // A permutation because the stride is a prime that does not divide n.
+    assert!(n % stride != 0);
     let shuffled = FitInput {
         points: order.iter().map(|&i| input.points[i]).collect(),
         setup_of: order.iter().map(|&i| input.setup_of[i]).collect(),
