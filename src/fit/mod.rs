@@ -136,7 +136,10 @@ fn setups_of(input: &FitInput) -> Vec<PlanSetup> {
 const OPENING_SAMPLES: usize = 400_000;
 
 pub fn fit_default(input: &FitInput, params: &Params) -> Plan {
+    let clock = std::time::Instant::now();
+    let lap = |stage: &str| tracing::debug!("{stage}: {:.3} s", clock.elapsed().as_secs_f64());
     let (candidates, measured) = walls::candidates(input, params);
+    lap("wall candidates");
     let params = &measured;
     let mut is_wall = vec![false; input.points.len()];
     for w in &candidates {
@@ -145,10 +148,12 @@ pub fn fit_default(input: &FitInput, params: &Params) -> Plan {
         }
     }
     let beams = openings::beams(input, params, &candidates, OPENING_SAMPLES);
+    lap("beams");
     for (w, r) in is_wall.iter_mut().zip(&beams.in_reveal) {
         *w |= *r;
     }
     let horizontal = stories::find(input, params, &is_wall, &beams.interior);
+    lap("stories");
     // Openings come from the beams through the candidate walls that stay.
     let kept_flags = walls::structural_mask(&candidates, &horizontal, params);
     for (w, k) in candidates.iter().zip(&kept_flags) {
@@ -182,6 +187,7 @@ pub fn fit_default(input: &FitInput, params: &Params) -> Plan {
     };
     openings::attach(&mut kept, &beams, &horizontal);
     let explained = openings::explained(input, params, &kept, &horizontal);
+    lap("openings and explained points");
     let mut wall_list: Vec<PlanWall> = kept.iter().map(|w| w.to_plan()).collect();
     // Ids in a canonical order (by direction, then position) so that the
     // same scan always numbers its walls the same way.

@@ -86,14 +86,15 @@ fn refine(
     params: &Params,
     line: Line,
     u: [f64; 2],
-    band: f64,
+    bands: &[f64],
 ) -> Option<(Line, Vec<u32>, f64)> {
     let pts = &input.points;
     let mut line = line;
     let mut inliers = Vec::new();
     let mut rms = 0.0;
     let xy = |i: u32| [pts[i as usize][0], pts[i as usize][1]];
-    for b in [4.0 * params.cell, 2.0 * band, band] {
+    let band = bands.last().copied().unwrap_or(3.0 * params.noise);
+    for &b in bands {
         inliers = grid.near_line(pts, &line, u, b.max(band), params.cell);
         let (l, r) = Line::fit(inliers.iter().map(|&i| xy(i)), &line)?;
         line = l;
@@ -129,13 +130,22 @@ fn measured_noise(
     proposals: &[(Line, [f64; 2])],
 ) -> f64 {
     const PROBE_BAND: f64 = 0.08;
-    let mut sigmas: Vec<(f64, usize)> = proposals
-        .iter()
-        .filter_map(|(line, u)| {
-            let (line, inliers, _) = refine(input, grid, params, *line, *u, PROBE_BAND)?;
-            (inliers.len() >= 50).then(|| (robust_sigma(input, &line, &inliers), inliers.len()))
-        })
-        .collect();
+    let mut sigmas: Vec<(f64, usize)> = Vec::new();
+    for (line, u) in proposals.iter() {
+        let Some((refined, inliers, _)) = refine(
+            input,
+            grid,
+            params,
+            *line,
+            *u,
+            &[4.0 * params.cell, 2.0 * PROBE_BAND, PROBE_BAND],
+        ) else {
+            continue;
+        };
+        if inliers.len() >= 50 {
+            sigmas.push((robust_sigma(input, &refined, &inliers), inliers.len()));
+        }
+    }
     if sigmas.is_empty() {
         return params.noise;
     }
@@ -213,6 +223,54 @@ fn height_runs(zs: impl Iterator<Item = f64>) -> Vec<[f64; 2]> {
     runs
 }
 
+/// Collinear pieces (split by the seeding or by unseen stretches) become
+/// one wall: groups of pairwise-collinear pieces are refitted once on the
+/// union of their points.
+fn merge_collinear(input: &FitInput, params: &Params, walls: Vec<Wall>) -> Vec<Wall> {
+    let mut group: Vec<usize> = (0..walls.len()).collect();
+    fn root(group: &mut [usize], mut i: usize) -> usize {
+        while group[i] != i {
+            group[i] = group[group[i]];
+            i = group[i];
+        }
+        i
+    }
+    for i in 0..walls.len() {
+        for j in i + 1..walls.len() {
+            if collinear(&walls[i], &walls[j], params) {
+                let (a, b) = (root(&mut group, i), root(&mut group, j));
+                group[a.max(b)] = a.min(b);
+            }
+        }
+    }
+    let mut members: Vec<Vec<Wall>> = (0..walls.len()).map(|_| Vec::new()).collect();
+    for (i, w) in walls.into_iter().enumerate() {
+        let r = root(&mut group, i);
+        members[r].push(w);
+    }
+    let pts = &input.points;
+    let mut out = Vec::new();
+    for mut set in members.into_iter().filter(|m| !m.is_empty()) {
+        if set.len() == 1 {
+            out.append(&mut set);
+            continue;
+        }
+        let like = set[0].line;
+        let mut inliers: Vec<u32> = set.into_iter().flat_map(|w| w.inliers).collect();
+        inliers.sort_unstable();
+        inliers.dedup();
+        if let Some((line, rms)) = Line::fit(
+            inliers
+                .iter()
+                .map(|&k| [pts[k as usize][0], pts[k as usize][1]]),
+            &like,
+        ) {
+            out.extend(pieces(input, params, line, inliers, rms));
+        }
+    }
+    out
+}
+
 fn collinear(a: &Wall, b: &Wall, params: &Params) -> bool {
     let dot = a.line.n[0] * b.line.n[0] + a.line.n[1] * b.line.n[1];
     if dot.abs() < 1f64.to_radians().cos() {
@@ -230,52 +288,38 @@ fn collinear(a: &Wall, b: &Wall, params: &Params) -> bool {
 /// Wall candidates, and the parameters with `noise` raised to what the
 /// scan measures.
 pub fn candidates(input: &FitInput, params: &Params) -> (Vec<Wall>, Params) {
+    let clock = std::time::Instant::now();
+    let lap = |stage: &str| tracing::debug!("{stage}: {:.3} s", clock.elapsed().as_secs_f64());
     let grid = Grid::build(&input.points, params.cell);
+    lap("grid");
     let proposals: Vec<(Line, [f64; 2])> = grid
         .hough(params)
         .into_iter()
         .map(|(line, u)| (line, [u[0] - 2.0 * params.cell, u[1] + 2.0 * params.cell]))
         .collect();
+    lap("hough");
     let params = &Params {
         noise: measured_noise(input, &grid, params, &proposals),
         ..params.clone()
     };
+    lap("noise");
     let mut walls: Vec<Wall> = Vec::new();
     for (line, u) in proposals {
-        let Some((line, inliers, rms)) = refine(input, &grid, params, line, u, 3.0 * params.noise)
-        else {
+        let band = 3.0 * params.noise;
+        let Some((line, inliers, rms)) = refine(
+            input,
+            &grid,
+            params,
+            line,
+            u,
+            &[4.0 * params.cell, 2.0 * band, band],
+        ) else {
             continue;
         };
         walls.extend(pieces(input, params, line, inliers, rms));
     }
-    // Merge collinear pieces until nothing changes.
-    let mut merged = true;
-    while merged {
-        merged = false;
-        'outer: for i in 0..walls.len() {
-            for j in i + 1..walls.len() {
-                if collinear(&walls[i], &walls[j], params) {
-                    let b = walls.swap_remove(j);
-                    let a = walls.swap_remove(i);
-                    let mut inliers = a.inliers;
-                    inliers.extend(b.inliers);
-                    inliers.sort_unstable();
-                    inliers.dedup();
-                    let pts = &input.points;
-                    if let Some((line, rms)) = Line::fit(
-                        inliers
-                            .iter()
-                            .map(|&k| [pts[k as usize][0], pts[k as usize][1]]),
-                        &a.line,
-                    ) {
-                        walls.extend(pieces(input, params, line, inliers, rms));
-                    }
-                    merged = true;
-                    break 'outer;
-                }
-            }
-        }
-    }
+    lap("refined pieces");
+    walls = merge_collinear(input, params, walls);
     for w in &walls {
         tracing::trace!(
             "piece n {:?} d {:.3} u {:?} runs {:?} inliers {} rms {:.4}",
@@ -299,7 +343,9 @@ pub fn candidates(input: &FitInput, params: &Params) -> (Vec<Wall>, Params) {
     for w in &mut walls {
         w.face_observers(input);
     }
+    lap("merged and filtered");
     walls.retain(|w| is_planar(input, &grid, params, w));
+    lap("free space");
     (walls, params.clone())
 }
 
