@@ -7,6 +7,7 @@ use std::time::Instant;
 use clap::{Args, Subcommand};
 use fenestra::building::Building;
 use fenestra::cloud::{Point, Pose, Scan, Setup, SetupPoints};
+use fenestra::fit::{self, FitInput, Method};
 use fenestra::io::{self, Format};
 use fenestra::simulate::Simulation;
 
@@ -18,6 +19,130 @@ pub enum BenchCommand {
     Io(IoArgs),
     /// Simulator rays per second on one core.
     Raycast(RaycastArgs),
+    /// Fitting time and peak memory at the paper's scales, both methods.
+    Fit(FitBenchArgs),
+    /// One fit in this process (run by `bench fit` for its memory figure).
+    #[command(hide = true)]
+    FitOne {
+        file: PathBuf,
+        #[arg(long, value_enum)]
+        method: Method,
+    },
+}
+
+#[derive(Args)]
+pub struct FitBenchArgs {
+    /// Points per scan: the paper's B, A, C and four times C by default.
+    #[arg(long, value_delimiter = ',', default_values_t = [77_333usize, 630_550, 2_475_973, 10_000_000])]
+    sizes: Vec<usize>,
+    /// The paper's method is skipped above this many points (it is slow).
+    #[arg(long, default_value_t = 2_500_000)]
+    paper_max: usize,
+    /// Where the simulated scans go (a temporary folder otherwise).
+    #[arg(long)]
+    dir: Option<PathBuf>,
+}
+
+/// Peak and current resident memory of this process, MB (Linux).
+fn memory_mb() -> (f64, f64) {
+    let status = std::fs::read_to_string("/proc/self/status").unwrap_or_default();
+    let field = |name: &str| {
+        status
+            .lines()
+            .find(|l| l.starts_with(name))
+            .and_then(|l| l.split_whitespace().nth(1))
+            .and_then(|v| v.parse::<f64>().ok())
+            .map_or(f64::NAN, |kb| kb / 1024.0)
+    };
+    (field("VmHWM:"), field("VmRSS:"))
+}
+
+fn fit_one(file: PathBuf, method: Method) -> Result<(), Failure> {
+    let (scan, _) = io::read_scan(&file, None)?;
+    let mut input = FitInput::default();
+    input.push_scan(&scan);
+    drop(scan);
+    let (_, loaded) = memory_mb();
+    let start = Instant::now();
+    let plan = fit::fit(&input, method);
+    let seconds = start.elapsed().as_secs_f64();
+    let (peak, _) = memory_mb();
+    println!(
+        "{seconds} {peak} {loaded} {} {}",
+        plan.stories.len(),
+        plan.walls.len()
+    );
+    Ok(())
+}
+
+fn fit_bench(args: FitBenchArgs) -> Result<(), Failure> {
+    let dir = match &args.dir {
+        Some(d) => d.clone(),
+        None => std::env::temp_dir().join(format!("fenestra-bench-fit-{}", std::process::id())),
+    };
+    std::fs::create_dir_all(&dir).map_err(Failure::runtime)?;
+    let exe = std::env::current_exe().map_err(Failure::runtime)?;
+    let fixtures = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("fixtures/buildings");
+    println!(
+        "{:<14} {:>10} {:<8} {:>9} {:>10} {:>10} {:>8} {:>6}",
+        "building", "points", "method", "seconds", "loaded MB", "peak MB", "stories", "walls"
+    );
+    for &size in &args.sizes {
+        let name = match size {
+            ..=200_000 => "b_hallway",
+            ..=1_000_000 => "a_office",
+            _ => "c_four_sides",
+        };
+        let building =
+            Building::load(&fixtures.join(format!("{name}.toml"))).map_err(|e| Failure {
+                error: e.into(),
+                code: 2,
+            })?;
+        let mut sim = Simulation::new(building, 1);
+        sim.aim_for_points(size);
+        let scan = fenestra::simulate::to_scan(&sim.run());
+        let path = dir.join(format!("{name}-{size}.e57"));
+        io::write_scan(&path, Some(Format::E57), &scan)?;
+        let points = scan.point_count();
+        drop(scan);
+        for method in [Method::Default, Method::Paper] {
+            if method == Method::Paper && points > args.paper_max {
+                println!("{name:<14} {points:>10} {:<8} {:>9}", "paper", "skipped");
+                continue;
+            }
+            let m = if method == Method::Paper {
+                "paper"
+            } else {
+                "default"
+            };
+            let out = std::process::Command::new(&exe)
+                .args(["bench", "fit-one", "--method", m])
+                .arg(&path)
+                .output()
+                .map_err(Failure::runtime)?;
+            let text = String::from_utf8_lossy(&out.stdout);
+            let v: Vec<&str> = text.split_whitespace().collect();
+            if !out.status.success() || v.len() < 5 {
+                return Err(Failure::runtime(anyhow::anyhow!(
+                    "bench fit-one failed: {}",
+                    String::from_utf8_lossy(&out.stderr)
+                )));
+            }
+            let num = |i: usize| v[i].parse::<f64>().unwrap_or(f64::NAN);
+            println!(
+                "{name:<14} {points:>10} {m:<8} {:>9.3} {:>10.0} {:>10.0} {:>8} {:>6}",
+                num(0),
+                num(2),
+                num(1),
+                v[3],
+                v[4]
+            );
+        }
+    }
+    if args.dir.is_none() {
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+    Ok(())
 }
 
 #[derive(Args)]
@@ -133,6 +258,8 @@ pub fn run(global: &Global, cmd: BenchCommand) -> Result<(), Failure> {
     let args = match cmd {
         BenchCommand::Io(args) => args,
         BenchCommand::Raycast(args) => return raycast(args),
+        BenchCommand::Fit(args) => return fit_bench(args),
+        BenchCommand::FitOne { file, method } => return fit_one(file, method),
     };
     let dir = match &args.dir {
         Some(d) => d.clone(),

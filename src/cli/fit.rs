@@ -29,14 +29,48 @@ pub struct FitArgs {
     /// Read the scans as this format whatever their extension says.
     #[arg(long, value_enum)]
     format: Option<Format>,
+    /// Where the scanner stood, for files whose format carries no setups
+    /// (PLY, PCD, LAS, XYZ...): "x,y,z" in the project frame.
+    #[arg(long, value_parser = parse_xyz)]
+    scanner: Option<[f64; 3]>,
+}
+
+fn parse_xyz(s: &str) -> Result<[f64; 3], String> {
+    let v: Vec<f64> = s
+        .split(',')
+        .map(|p| p.trim().parse::<f64>())
+        .collect::<Result<_, _>>()
+        .map_err(|e| e.to_string())?;
+    match v.as_slice() {
+        [x, y, z] if v.iter().all(|c| c.is_finite()) => Ok([*x, *y, *z]),
+        _ => Err(format!("expected x,y,z, found {s:?}")),
+    }
 }
 
 pub fn run(global: &Global, args: FitArgs) -> Result<(), Failure> {
     let mut input = FitInput::default();
     for path in &args.scans {
-        let mut reader = io::open(path, args.format)?;
+        let format = io::resolve_format(path, args.format)?;
+        let mut reader = io::open(path, Some(format))?;
         let mut scan = Scan::default();
         read_with_progress(global, path, reader.as_mut(), |b| scan.push(b))?;
+        // Fitting reasons about beams: it needs to know where they came from.
+        let unplaced =
+            !format.carries_setups() && scan.setups.iter().all(|s| s.setup.pose.is_identity());
+        if unplaced {
+            match args.scanner {
+                Some(p) => {
+                    for s in &mut scan.setups {
+                        s.setup.pose.translation = p.into();
+                    }
+                }
+                None => tracing::warn!(
+                    "{}: {} carries no scanner position; assuming the origin (pass --scanner x,y,z)",
+                    path.display(),
+                    format.name()
+                ),
+            }
+        }
         input.push_scan(&scan);
     }
     let started = std::time::Instant::now();
