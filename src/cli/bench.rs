@@ -88,10 +88,12 @@ fn fit_bench(args: FitBenchArgs) -> Result<(), Failure> {
         "building", "points", "method", "seconds", "loaded MB", "peak MB", "stories", "walls"
     );
     for &size in &args.sizes {
-        let name = match size {
-            ..=200_000 => "b_hallway",
-            ..=1_000_000 => "a_office",
-            _ => "c_four_sides",
+        let name = if size <= 200_000 {
+            "b_hallway"
+        } else if size <= 1_000_000 {
+            "a_office"
+        } else {
+            "c_four_sides"
         };
         let building =
             Building::load(&fixtures.join(format!("{name}.toml"))).map_err(|e| Failure {
