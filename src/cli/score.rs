@@ -30,7 +30,8 @@ fn load<T: serde::de::DeserializeOwned>(path: &PathBuf) -> Result<T, Failure> {
 }
 
 fn opt(v: Option<f64>, digits: usize) -> String {
-    v.map_or("-".into(), |v| format!("{v:.digits$}"))
+    // Adding zero turns -0.0 into 0.0.
+    v.map_or("-".into(), |v| format!("{:.digits$}", v + 0.0))
 }
 
 fn row(name: &str, s: &StoryScore) -> String {
