@@ -68,9 +68,7 @@ fn default_method_on_every_small_fixture() {
         assert!(o.median_offset_cm.unwrap() <= 1.0, "{name}: offset");
         assert!(o.median_angle_deg.unwrap() <= 0.2, "{name}: angle");
         assert!(o.precision >= 0.95, "{name}: precision {:.3}", o.precision);
-        // Known gap: d_rotated misses the sparsely seen inner face of one
-        // wall (recall 0.90); every other fixture is at 0.95 or above.
-        assert!(o.recall >= 0.9, "{name}: recall {:.3}", o.recall);
+        assert!(o.recall >= 0.95, "{name}: recall {:.3}", o.recall);
         if name != "f_raw_street" {
             assert!(s.explained >= 0.95, "{name}: explained {:.3}", s.explained);
         }

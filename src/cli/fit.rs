@@ -65,7 +65,7 @@ pub fn run(global: &Global, args: FitArgs) -> Result<(), Failure> {
                     }
                 }
                 None => tracing::warn!(
-                    "{}: {} carries no scanner position; assuming the origin (pass --scanner x,y,z)",
+                    "{}: {} records no scanner position; assuming the origin (pass --scanner x,y,z)",
                     path.display(),
                     format.name()
                 ),

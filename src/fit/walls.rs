@@ -298,6 +298,9 @@ pub fn candidates(input: &FitInput, params: &Params) -> (Vec<Wall>, Params) {
         .map(|(line, u)| (line, [u[0] - 2.0 * params.cell, u[1] + 2.0 * params.cell]))
         .collect();
     lap("hough");
+    for (line, u) in &proposals {
+        tracing::trace!("proposal n {:?} d {:.3} u {:?}", line.n, line.d, u);
+    }
     let params = &Params {
         noise: measured_noise(input, &grid, params, &proposals),
         ..params.clone()
@@ -312,7 +315,7 @@ pub fn candidates(input: &FitInput, params: &Params) -> (Vec<Wall>, Params) {
             params,
             line,
             u,
-            &[4.0 * params.cell, 2.0 * band, band],
+            &[2.0 * params.cell, 2.0 * band, band],
         ) else {
             continue;
         };
