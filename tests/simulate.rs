@@ -234,25 +234,17 @@ fn every_fixture_building_simulates_its_small_variant_in_range() {
 }
 
 #[test]
-fn a_bad_building_file_names_the_field() {
+fn a_bad_building_file_names_the_field_or_line() {
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("bad.toml");
-    std::fs::write(&path, BOX.replace("from = 6.0", "from = 9.9")).unwrap();
-    let out = fenestra(&[
-        "simulate",
-        path_str(&path),
-        "--out",
-        path_str(&dir.path().join("x.ptx")),
-    ]);
-    assert_eq!(out.status.code(), Some(2));
-    assert!(stderr(&out).contains("windows[1]"), "{}", stderr(&out));
-    std::fs::write(&path, BOX.replace("ceiling = 3.0", "ceiling = \"high\"")).unwrap();
-    let out = fenestra(&[
-        "simulate",
-        path_str(&path),
-        "--out",
-        path_str(&dir.path().join("x.ptx")),
-    ]);
-    assert_eq!(out.status.code(), Some(2));
-    assert!(stderr(&out).contains("line 7"), "{}", stderr(&out));
+    let out_path = dir.path().join("x.ptx");
+    for (from, to, expected) in [
+        ("from = 6.0", "from = 9.9", "windows[1]"),
+        ("ceiling = 3.0", "ceiling = \"high\"", "line 7"),
+    ] {
+        std::fs::write(&path, BOX.replace(from, to)).unwrap();
+        let out = fenestra(&["simulate", path_str(&path), "--out", path_str(&out_path)]);
+        assert_eq!(out.status.code(), Some(2));
+        assert!(stderr(&out).contains(expected), "{}", stderr(&out));
+    }
 }

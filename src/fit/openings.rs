@@ -11,6 +11,7 @@ use super::stories::Horizontal;
 use super::walls::Wall;
 use super::{FitInput, Params};
 
+/// Cell of a wall's (u, z) opening grid.
 const GRID: f64 = 0.1;
 /// Openings smaller than this (either way) are noise.
 const MIN_OPENING: f64 = 0.3;
