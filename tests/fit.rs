@@ -252,3 +252,89 @@ fn score_cli_prints_the_table() {
     let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     assert_eq!(v["truth_stories"], 2);
 }
+
+/// A small checker for the subset of JSON Schema that
+/// protocol/plan.schema.json uses: types, required fields, enums, array
+/// items and lengths.
+fn conforms(value: &serde_json::Value, schema: &serde_json::Value, at: &str) -> Result<(), String> {
+    use serde_json::Value;
+    if let Some(options) = schema.get("enum").and_then(Value::as_array)
+        && !options.contains(value)
+    {
+        return Err(format!("{at}: {value} not in {options:?}"));
+    }
+    let types: Vec<&str> = match schema.get("type") {
+        Some(Value::String(t)) => vec![t.as_str()],
+        Some(Value::Array(ts)) => ts.iter().filter_map(Value::as_str).collect(),
+        _ => Vec::new(),
+    };
+    let type_ok = types.is_empty()
+        || types.iter().any(|t| match *t {
+            "object" => value.is_object(),
+            "array" => value.is_array(),
+            "number" => value.is_number(),
+            "integer" => value.is_u64() || value.is_i64(),
+            "null" => value.is_null(),
+            "string" => value.is_string(),
+            _ => false,
+        });
+    if !type_ok {
+        return Err(format!("{at}: {value} is not {types:?}"));
+    }
+    if let (Some(obj), Some(required)) = (
+        value.as_object(),
+        schema.get("required").and_then(Value::as_array),
+    ) {
+        for r in required.iter().filter_map(Value::as_str) {
+            if !obj.contains_key(r) {
+                return Err(format!("{at}: missing {r}"));
+            }
+        }
+    }
+    if let (Some(obj), Some(props)) = (
+        value.as_object(),
+        schema.get("properties").and_then(Value::as_object),
+    ) {
+        for (k, sub) in props {
+            if let Some(v) = obj.get(k) {
+                conforms(v, sub, &format!("{at}.{k}"))?;
+            }
+        }
+    }
+    if let Some(items) = value.as_array() {
+        let len = items.len() as u64;
+        if schema
+            .get("minItems")
+            .and_then(Value::as_u64)
+            .is_some_and(|m| len < m)
+            || schema
+                .get("maxItems")
+                .and_then(Value::as_u64)
+                .is_some_and(|m| len > m)
+        {
+            return Err(format!("{at}: {len} items"));
+        }
+        if let Some(sub) = schema.get("items") {
+            for (i, v) in items.iter().enumerate() {
+                conforms(v, sub, &format!("{at}[{i}]"))?;
+            }
+        }
+    }
+    Ok(())
+}
+
+#[test]
+fn plans_of_both_methods_conform_to_the_published_schema() {
+    let schema: serde_json::Value = serde_json::from_slice(
+        &std::fs::read(common::repo().join("protocol/plan.schema.json")).unwrap(),
+    )
+    .unwrap();
+    let (input, _) = simulate_small("e_obstructed");
+    for method in [Method::Default, Method::Paper] {
+        let plan = serde_json::to_value(fit(&input, method)).unwrap();
+        conforms(&plan, &schema, "plan").unwrap();
+    }
+    // The checker does reject what the schema forbids.
+    let broken = serde_json::json!({ "method": "guess" });
+    assert!(conforms(&broken, &schema, "plan").is_err());
+}
