@@ -36,7 +36,7 @@ pub struct FitBenchArgs {
     #[arg(long, value_delimiter = ',', default_values_t = [77_333usize, 630_550, 2_475_973, 10_000_000])]
     sizes: Vec<usize>,
     /// The paper's method is skipped above this many points (it is slow).
-    #[arg(long, default_value_t = 2_500_000)]
+    #[arg(long, default_value_t = 20_000_000)]
     paper_max: usize,
     /// Where the simulated scans go (a temporary folder otherwise).
     #[arg(long)]
