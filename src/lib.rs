@@ -11,5 +11,6 @@ pub mod export;
 pub mod fit;
 pub mod io;
 pub mod raycast;
+pub mod scanner;
 pub mod score;
 pub mod simulate;

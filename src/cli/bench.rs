@@ -19,6 +19,12 @@ pub enum BenchCommand {
     Io(IoArgs),
     /// Simulator rays per second on one core.
     Raycast(RaycastArgs),
+    /// Scanner stream decoding: points per second on one core.
+    Decode {
+        /// Points to encode and decode.
+        #[arg(long, default_value_t = 20_000_000)]
+        points: usize,
+    },
     /// Fitting time and peak memory at the paper's scales, both methods.
     Fit(FitBenchArgs),
     /// One fit in this process (run by `bench fit` for its memory figure).
@@ -55,6 +61,72 @@ fn memory_mb() -> (f64, f64) {
             .map_or(f64::NAN, |kb| kb / 1024.0)
     };
     (field("VmHWM:"), field("VmRSS:"))
+}
+
+fn decode_bench(points: usize) {
+    use fenestra::scanner::{Decoder, Frame, FramePoint, Message, Station, frame::MAX_POINTS};
+    let mut bytes = Vec::new();
+    let mut seq = 0;
+    let mut left = points;
+    while left > 0 {
+        let n = left.min(MAX_POINTS);
+        let pts = (0..n)
+            .map(|i| FramePoint {
+                hz: (seq as f64 * 0.001 + i as f64 * 1e-6) % 6.2,
+                v: 0.5 + (i as f64) * 2e-4,
+                distance: Some(3.0 + (i % 1000) as f64 * 0.01),
+                intensity: 0.5,
+            })
+            .collect();
+        Frame {
+            setup: 0,
+            seq,
+            timestamp_us: u64::from(seq),
+            points: pts,
+        }
+        .encode(&mut bytes);
+        seq += 1;
+        left -= n;
+    }
+    let station = Station {
+        e0: 500_000.0,
+        n0: 5_000_000.0,
+        h0: 300.0,
+        hi: 1.6,
+        orientation: 0.3,
+    };
+    for project in [false, true] {
+        let mut buf = bytes::BytesMut::from(&bytes[..]);
+        let mut decoder = Decoder::new();
+        let start = Instant::now();
+        let (mut count, mut sum) = (0usize, 0.0);
+        while let Some(m) = decoder.next(&mut buf) {
+            if let Message::Frame(f) = m {
+                count += f.points.len();
+                for p in &f.points {
+                    if project {
+                        if let Some(q) = station.point(p) {
+                            sum += q[2];
+                        }
+                    } else {
+                        sum += p.v;
+                    }
+                }
+            }
+        }
+        let s = start.elapsed().as_secs_f64();
+        println!(
+            "{}: {count} points, {:.1} MB in {s:.3} s: {:.1} Mpoints/s, {:.0} MB/s (checksum {sum:.0})",
+            if project {
+                "decode + project"
+            } else {
+                "decode"
+            },
+            bytes.len() as f64 / 1e6,
+            count as f64 / s / 1e6,
+            bytes.len() as f64 / s / 1e6
+        );
+    }
 }
 
 fn fit_one(file: PathBuf, method: Method) -> Result<(), Failure> {
@@ -261,6 +333,10 @@ pub fn run(global: &Global, cmd: BenchCommand) -> Result<(), Failure> {
         BenchCommand::Io(args) => args,
         BenchCommand::Raycast(args) => return raycast(args),
         BenchCommand::Fit(args) => return fit_bench(args),
+        BenchCommand::Decode { points } => {
+            decode_bench(points);
+            return Ok(());
+        }
         BenchCommand::FitOne { file, method } => return fit_one(file, method),
     };
     let dir = match &args.dir {
