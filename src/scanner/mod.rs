@@ -1,12 +1,15 @@
 //! The scanner protocol (protocol/scanner.md): GeoCOM ASCII lines for
 //! control and binary point frames for streaming, on one byte stream.
-//! This module is the pure codec and the geometry of measurements; it does
-//! no I/O.
+//! `codec`, `frame`, `geocom` and `polar` are pure (no I/O); `fake` is the
+//! simulated instrument on tokio.
 
 pub mod codec;
+pub mod fake;
 pub mod frame;
 pub mod geocom;
+pub mod link;
 pub mod polar;
+pub mod rpc;
 
 pub use codec::{Decoder, DecoderStats, Message};
 pub use frame::{Frame, FramePoint};

@@ -1,0 +1,522 @@
+//! The fake scanner: a GeoCOM instrument with the streaming extension
+//! (protocol/scanner.md) serving recorded or simulated setups, with fault
+//! injection for tests. Each connection is one task; the scan itself is
+//! shared, so a client that reconnects finds it where it left it.
+
+use std::collections::VecDeque;
+use std::sync::{Arc, Mutex};
+use std::time::Duration;
+
+use bytes::BytesMut;
+use rand::{RngExt, SeedableRng};
+use rand_pcg::Pcg64Mcg;
+use tokio::io::{AsyncReadExt, AsyncWriteExt};
+use tokio::net::{TcpListener, TcpStream};
+
+use super::codec::{Decoder, Message};
+use super::frame::{Frame, FramePoint, MAX_POINTS};
+use super::geocom::{Line, double, string};
+use super::polar::Station;
+use super::rpc;
+
+pub struct FakeSetup {
+    pub id: u16,
+    pub station: Station,
+    /// In sweep order.
+    pub points: Vec<FramePoint>,
+}
+
+/// Faults to inject, for tests.
+#[derive(Debug, Clone, Default)]
+pub struct Faults {
+    /// Fraction of frames not sent (the client sees a sequence gap).
+    pub drop: f64,
+    /// Fraction of frame bytes with a flipped bit.
+    pub corrupt: f64,
+    /// Probability per frame of random bytes before it.
+    pub garbage: f64,
+    /// Close each connection after this many frames.
+    pub close_after: Option<u64>,
+    /// Stall once per connection after this many frames, for this long.
+    pub stall: Option<(u64, Duration)>,
+    /// A plain GeoCOM instrument: no streaming extension.
+    pub plain: bool,
+}
+
+#[derive(Debug, Clone)]
+pub struct FakeConfig {
+    pub faults: Faults,
+    /// Points per second; `None` is as fast as the link takes them.
+    pub rate: Option<f64>,
+    pub seed: u64,
+    pub name: String,
+    pub serial: u32,
+    /// Points per frame (1..=4096): small frames survive a noisy line.
+    pub points_per_frame: usize,
+}
+
+impl Default for FakeConfig {
+    fn default() -> Self {
+        FakeConfig {
+            faults: Faults::default(),
+            rate: None,
+            seed: 1,
+            name: "FENESTRA-FAKE".into(),
+            serial: 123_456,
+            points_per_frame: 1024,
+        }
+    }
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ScanState {
+    Idle = 0,
+    Scanning = 1,
+    Done = 2,
+    Stopped = 3,
+}
+
+struct Shared {
+    /// Index of the setup the instrument stands on.
+    setup: usize,
+    station: Station,
+    state: ScanState,
+    /// Encoded frames of the current scan.
+    frames: Vec<Vec<u8>>,
+    points_per_frame: Vec<usize>,
+    /// Frames sent live so far (the scan's progress).
+    live: usize,
+    /// Pointing and measurement state for the classic RPCs.
+    hz: f64,
+    v: f64,
+    distance: Option<f64>,
+    precision: usize,
+}
+
+pub struct FakeScanner {
+    setups: Vec<FakeSetup>,
+    config: FakeConfig,
+    shared: Mutex<Shared>,
+    /// Connections so far: each draws its faults from its own stream.
+    connections: std::sync::atomic::AtomicU64,
+}
+
+impl FakeScanner {
+    pub fn new(setups: Vec<FakeSetup>, config: FakeConfig) -> Arc<FakeScanner> {
+        let station = setups.first().map(|s| s.station).unwrap_or_default();
+        Arc::new(FakeScanner {
+            setups,
+            config,
+            connections: std::sync::atomic::AtomicU64::new(0),
+            shared: Mutex::new(Shared {
+                setup: 0,
+                station,
+                state: ScanState::Idle,
+                frames: Vec::new(),
+                points_per_frame: Vec::new(),
+                live: 0,
+                hz: 0.0,
+                v: std::f64::consts::FRAC_PI_2,
+                distance: None,
+                precision: 15,
+            }),
+        })
+    }
+
+    fn lock(&self) -> std::sync::MutexGuard<'_, Shared> {
+        // A panic elsewhere leaves the state usable for a fake instrument.
+        self.shared.lock().unwrap_or_else(|e| e.into_inner())
+    }
+
+    /// Accepts connections until the listener fails; one task each.
+    pub async fn serve(self: Arc<Self>, listener: TcpListener) -> std::io::Result<()> {
+        loop {
+            let (stream, peer) = listener.accept().await?;
+            let me = self.clone();
+            tokio::spawn(async move {
+                if let Err(e) = me.connection(stream).await {
+                    tracing::debug!("fake scanner: {peer}: {e}");
+                }
+            });
+        }
+    }
+
+    async fn connection(self: Arc<Self>, mut stream: TcpStream) -> std::io::Result<()> {
+        let _ = stream.set_nodelay(true);
+        let n = self
+            .connections
+            .fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+        let mut rng =
+            Pcg64Mcg::seed_from_u64(self.config.seed.wrapping_mul(0x9e37_79b9_7f4a_7c15) ^ n);
+        let mut decoder = Decoder::new();
+        let mut inbuf = BytesMut::with_capacity(4096);
+        let mut queue: VecDeque<(usize, usize)> = VecDeque::new();
+        let mut sent = 0u64;
+        let mut stalled = false;
+        let mut credit = 0.0f64;
+        let mut out = Vec::new();
+        loop {
+            // Requests first, then one frame, so replies are never starved.
+            while let Some(msg) = decoder.next(&mut inbuf) {
+                if let Message::Line(line) = msg {
+                    out.clear();
+                    self.answer(line, &mut queue, &mut out);
+                    stream.write_all(&out).await?;
+                }
+            }
+            let next = self.next_frame(&mut queue);
+            let Some((bytes, points)) = next else {
+                // Nothing to send: wait for a request.
+                let n = stream.read_buf(&mut inbuf).await?;
+                if n == 0 {
+                    return Ok(());
+                }
+                continue;
+            };
+            if let Some(rate) = self.config.rate {
+                credit -= points as f64;
+                if credit < 0.0 {
+                    tokio::time::sleep(Duration::from_secs_f64(-credit / rate)).await;
+                    credit = 0.0;
+                }
+            }
+            let f = &self.config.faults;
+            if let Some((after, pause)) = f.stall
+                && !stalled
+                && sent >= after
+            {
+                stalled = true;
+                tokio::time::sleep(pause).await;
+            }
+            out.clear();
+            if f.garbage > 0.0 && rng.random::<f64>() < f.garbage {
+                let n = rng.random_range(1..64);
+                out.extend((0..n).map(|_| rng.random::<u8>()));
+            }
+            if !(f.drop > 0.0 && rng.random::<f64>() < f.drop) {
+                let start = out.len();
+                out.extend_from_slice(&bytes);
+                if f.corrupt > 0.0 {
+                    for b in &mut out[start..] {
+                        if rng.random::<f64>() < f.corrupt {
+                            *b ^= 1 << rng.random_range(0..8);
+                        }
+                    }
+                }
+            }
+            stream.write_all(&out).await?;
+            sent += 1;
+            if f.close_after.is_some_and(|n| sent >= n) {
+                return Ok(());
+            }
+            // Take in whatever requests arrived meanwhile, without waiting.
+            let mut chunk = [0u8; 4096];
+            match stream.try_read(&mut chunk) {
+                Ok(0) => return Ok(()),
+                Ok(n) => inbuf.extend_from_slice(&chunk[..n]),
+                Err(e) if e.kind() == std::io::ErrorKind::WouldBlock => {}
+                Err(e) => return Err(e),
+            }
+        }
+    }
+
+    /// The next frame to send: resends first, then the live scan.
+    fn next_frame(&self, queue: &mut VecDeque<(usize, usize)>) -> Option<(Vec<u8>, usize)> {
+        let mut s = self.lock();
+        while let Some((from, to)) = queue.front_mut() {
+            if *from >= *to || *from >= s.frames.len() {
+                queue.pop_front();
+                continue;
+            }
+            let i = *from;
+            *from += 1;
+            if i >= s.live {
+                s.live = i + 1;
+                if s.live == s.frames.len() && s.state == ScanState::Scanning {
+                    s.state = ScanState::Done;
+                }
+            }
+            return Some((s.frames[i].clone(), s.points_per_frame[i]));
+        }
+        None
+    }
+
+    fn start_scan(&self, s: &mut Shared, window: [f64; 4]) {
+        let setup = &self.setups[s.setup];
+        let [hz0, hz1, v0, v1] = window;
+        let inside = |p: &FramePoint| p.hz >= hz0 && p.hz <= hz1 && p.v >= v0 && p.v <= v1;
+        let points: Vec<FramePoint> = setup.points.iter().copied().filter(inside).collect();
+        s.frames.clear();
+        s.points_per_frame.clear();
+        for (k, chunk) in points
+            .chunks(self.config.points_per_frame.clamp(1, MAX_POINTS))
+            .enumerate()
+        {
+            let mut bytes = Vec::new();
+            Frame {
+                setup: setup.id,
+                seq: k as u32,
+                timestamp_us: k as u64 * 1000,
+                points: chunk.to_vec(),
+            }
+            .encode(&mut bytes);
+            s.frames.push(bytes);
+            s.points_per_frame.push(chunk.len());
+        }
+        s.live = 0;
+        s.state = if s.frames.is_empty() {
+            ScanState::Done
+        } else {
+            ScanState::Scanning
+        };
+    }
+
+    /// The nearest recorded measurement to where the telescope points.
+    fn measure(&self, s: &Shared) -> Option<f64> {
+        let setup = self.setups.get(s.setup)?;
+        setup
+            .points
+            .iter()
+            .filter(|p| p.distance.is_some())
+            .min_by(|a, b| {
+                let da = (a.hz - s.hz).powi(2) + (a.v - s.v).powi(2);
+                let db = (b.hz - s.hz).powi(2) + (b.v - s.v).powi(2);
+                da.total_cmp(&db)
+            })
+            .and_then(|p| p.distance)
+    }
+
+    fn answer(&self, line: Line, queue: &mut VecDeque<(usize, usize)>, out: &mut Vec<u8>) {
+        let (rpc, trid, crc, params) = match line {
+            Line::Abort => {
+                out.extend_from_slice(Line::AbortAnswer.encode(false).as_bytes());
+                return;
+            }
+            Line::Request {
+                rpc,
+                trid,
+                crc,
+                params,
+            } => (rpc, trid.unwrap_or(0), crc, params),
+            _ => return,
+        };
+        let with_crc = crc.is_some();
+        let (rc_com, rc, values) = if crc == Some(false) {
+            (rpc::COM_SRVR_RX_CHECKSUM_ERROR, 0, Vec::new())
+        } else {
+            let (rc, values) = self.call(rpc, &params, queue);
+            if rc == rpc::COM_PROC_UNAVAIL {
+                (rpc::COM_PROC_UNAVAIL, rc, Vec::new())
+            } else {
+                (0, rc, values)
+            }
+        };
+        let reply = Line::Reply {
+            rc_com,
+            trid,
+            crc: None,
+            rc,
+            values,
+        };
+        out.extend_from_slice(reply.encode(with_crc).as_bytes());
+    }
+
+    fn call(
+        &self,
+        rpc_no: u32,
+        params: &[String],
+        queue: &mut VecDeque<(usize, usize)>,
+    ) -> (u32, Vec<String>) {
+        let num = |i: usize| params.get(i).and_then(|p| p.trim().parse::<f64>().ok());
+        let mut s = self.lock();
+        let d = |v: f64, s: &Shared| double(v, s.precision);
+        let ok = |values: Vec<String>| (rpc::GRC_OK, values);
+        match rpc_no {
+            rpc::COM_NULL_PROC => ok(vec![]),
+            rpc::COM_SET_DOUBLE_PRECISION => match num(0) {
+                Some(p) if (0.0..=15.0).contains(&p) => {
+                    s.precision = p as usize;
+                    ok(vec![])
+                }
+                _ => (rpc::GRC_IVPARAM, vec![]),
+            },
+            rpc::COM_GET_DOUBLE_PRECISION => ok(vec![s.precision.to_string()]),
+            rpc::COM_GET_SW_VERSION | rpc::CSV_GET_SW_VERSION => {
+                ok(vec!["1".into(), "0".into(), "0".into()])
+            }
+            rpc::CSV_GET_INSTRUMENT_NO => ok(vec![self.config.serial.to_string()]),
+            rpc::CSV_GET_INSTRUMENT_NAME => ok(vec![string(&self.config.name)]),
+            rpc::TMC_GET_ANGLE5 => ok(vec![d(s.hz, &s), d(s.v, &s)]),
+            rpc::TMC_GET_ANGLE1 => ok(vec![
+                d(s.hz, &s),
+                d(s.v, &s),
+                d(1e-5, &s),
+                "0".into(),
+                "0".into(),
+                "0".into(),
+                d(1e-5, &s),
+                "0".into(),
+                "0".into(),
+            ]),
+            rpc::TMC_DO_MEASURE => match num(0).map(|p| p as u32) {
+                Some(0 | 3) => {
+                    s.distance = None;
+                    ok(vec![])
+                }
+                Some(_) => {
+                    s.distance = self.measure(&s);
+                    ok(vec![])
+                }
+                None => (rpc::GRC_IVPARAM, vec![]),
+            },
+            rpc::TMC_GET_SIMPLE_MEA => match s.distance {
+                Some(dist) => ok(vec![d(s.hz, &s), d(s.v, &s), d(dist, &s)]),
+                None => (rpc::TMC_ANGLE_OK, vec![d(s.hz, &s), d(s.v, &s), "0".into()]),
+            },
+            rpc::TMC_GET_COORDINATE => match s.distance {
+                Some(dist) => {
+                    let p = s.station.project(s.hz, s.v, dist);
+                    let c: Vec<String> = p.iter().map(|v| d(*v, &s)).collect();
+                    ok(vec![
+                        c[0].clone(),
+                        c[1].clone(),
+                        c[2].clone(),
+                        "0".into(),
+                        c[0].clone(),
+                        c[1].clone(),
+                        c[2].clone(),
+                        "0".into(),
+                    ])
+                }
+                None => (rpc::TMC_ANGLE_OK, vec!["0".into(); 8]),
+            },
+            rpc::TMC_GET_STATION => {
+                let st = s.station;
+                ok(vec![d(st.e0, &s), d(st.n0, &s), d(st.h0, &s), d(st.hi, &s)])
+            }
+            rpc::TMC_SET_STATION => {
+                if s.distance.is_some() {
+                    return (rpc::TMC_BUSY, vec![]);
+                }
+                match (num(0), num(1), num(2), num(3)) {
+                    (Some(e0), Some(n0), Some(h0), Some(hi)) => {
+                        s.station = Station {
+                            e0,
+                            n0,
+                            h0,
+                            hi,
+                            ..s.station
+                        };
+                        ok(vec![])
+                    }
+                    _ => (rpc::GRC_IVPARAM, vec![]),
+                }
+            }
+            rpc::BAP_MEAS_DISTANCE_ANGLE => {
+                s.distance = self.measure(&s);
+                match s.distance {
+                    Some(dist) => ok(vec![
+                        d(s.hz, &s),
+                        d(s.v, &s),
+                        d(dist, &s),
+                        params.first().cloned().unwrap_or_else(|| "0".into()),
+                    ]),
+                    None => (rpc::TMC_DIST_ERROR, vec![]),
+                }
+            }
+            rpc::AUT_MAKE_POSITIONING => match (num(0), num(1)) {
+                (Some(hz), Some(v)) => {
+                    s.hz = hz.rem_euclid(std::f64::consts::TAU);
+                    s.v = v;
+                    s.distance = None;
+                    ok(vec![])
+                }
+                _ => (rpc::GRC_IVPARAM, vec![]),
+            },
+            _ if self.config.faults.plain => (rpc::COM_PROC_UNAVAIL, vec![]),
+            rpc::FEN_GET_EXTENSION => ok(vec![
+                "1".into(),
+                "0".into(),
+                super::frame::MAX_FRAME.to_string(),
+                MAX_POINTS.to_string(),
+            ]),
+            rpc::FEN_SET_SCAN_SETUP => {
+                match num(0).and_then(|id| self.setups.iter().position(|x| f64::from(x.id) == id)) {
+                    Some(i) => {
+                        s.setup = i;
+                        s.station = self.setups[i].station;
+                        s.state = ScanState::Idle;
+                        ok(vec![])
+                    }
+                    None => (rpc::GRC_IVPARAM, vec![]),
+                }
+            }
+            rpc::FEN_GET_SCAN_SETUP => {
+                let st = s.station;
+                let id = self.setups.get(s.setup).map_or(0, |x| x.id);
+                ok(vec![
+                    id.to_string(),
+                    d(st.e0, &s),
+                    d(st.n0, &s),
+                    d(st.h0, &s),
+                    d(st.hi, &s),
+                    d(st.orientation, &s),
+                ])
+            }
+            rpc::FEN_START_SCAN => {
+                let w = [num(0), num(1), num(2), num(3)];
+                let window = match w {
+                    [Some(a), Some(b), Some(c), Some(e)] => [a, b, c, e],
+                    _ => [0.0, std::f64::consts::TAU, 0.0, std::f64::consts::PI],
+                };
+                if s.state == ScanState::Scanning {
+                    return (rpc::GRC_SYSBUSY, vec![]);
+                }
+                self.start_scan(&mut s, window);
+                queue.clear();
+                queue.push_back((0, s.frames.len()));
+                ok(vec!["0".into()])
+            }
+            rpc::FEN_STOP_SCAN => {
+                if s.state == ScanState::Scanning {
+                    s.state = ScanState::Stopped;
+                }
+                queue.clear();
+                ok(vec![s.live.saturating_sub(1).to_string()])
+            }
+            rpc::FEN_GET_SCAN_STATUS => {
+                let points: usize = s.points_per_frame[..s.live].iter().sum();
+                let progress = if s.frames.is_empty() {
+                    0.0
+                } else {
+                    s.live as f64 / s.frames.len() as f64
+                };
+                let last = if s.live == 0 { -1 } else { s.live as i64 - 1 };
+                let remaining = self.setups.len() - s.setup - 1;
+                let id = self.setups.get(s.setup).map_or(0, |x| x.id);
+                ok(vec![
+                    (s.state as u32).to_string(),
+                    id.to_string(),
+                    points.to_string(),
+                    s.live.to_string(),
+                    d(progress, &s),
+                    last.to_string(),
+                    s.frames.len().to_string(),
+                    remaining.to_string(),
+                ])
+            }
+            rpc::FEN_RESEND => match (num(0), num(1)) {
+                (Some(from), Some(to)) if from >= 0.0 && to >= from => {
+                    let (from, to) = (
+                        from as usize,
+                        (to as usize).saturating_add(1).min(s.frames.len()),
+                    );
+                    queue.push_front((from, to));
+                    ok(vec![to.saturating_sub(from).to_string()])
+                }
+                _ => (rpc::GRC_IVPARAM, vec![]),
+            },
+            _ => (rpc::COM_PROC_UNAVAIL, vec![]),
+        }
+    }
+}

@@ -1,0 +1,442 @@
+//! The daemon's side of the scanner link: connect, identify the
+//! instrument, read the setup's station, start the scan, and turn frames
+//! into point batches in the project frame. Frames lost to CRC errors or
+//! drops are asked for again (FEN_Resend); a dropped connection is
+//! re-established with capped exponential backoff and the scan resumed
+//! where it stood. Every frame is delivered exactly once.
+
+use std::sync::Arc;
+use std::sync::atomic::{AtomicU64, Ordering};
+use std::time::Duration;
+
+use bytes::BytesMut;
+use tokio::io::{AsyncReadExt, AsyncWriteExt};
+use tokio::net::TcpStream;
+use tokio::sync::mpsc;
+
+use super::codec::{Decoder, Message};
+use super::frame::Frame;
+use super::geocom::Line;
+use super::polar::Station;
+use super::rpc;
+use crate::cloud::{Batch, Point, Pose, Setup};
+
+/// What the link has seen, for the daemon's status.
+#[derive(Debug, Default)]
+pub struct LinkCounters {
+    pub frames: AtomicU64,
+    pub points: AtomicU64,
+    pub bytes: AtomicU64,
+    pub crc_errors: AtomicU64,
+    pub skipped_bytes: AtomicU64,
+    /// Frames asked for again.
+    pub resent: AtomicU64,
+    /// Sequence gaps noticed.
+    pub gaps: AtomicU64,
+    /// Frames received twice (dropped, not delivered).
+    pub duplicates: AtomicU64,
+    pub reconnects: AtomicU64,
+}
+
+#[derive(Debug, Clone)]
+pub struct LinkConfig {
+    /// `host:port`.
+    pub address: String,
+    /// A request unanswered this long ends the connection.
+    pub reply_timeout: Duration,
+    /// No frame for this long: ask for the status (and for what is missing).
+    pub idle: Duration,
+    pub max_backoff: Duration,
+    /// Consecutive failed connections before giving up.
+    pub max_attempts: u32,
+}
+
+impl LinkConfig {
+    pub fn new(address: impl Into<String>) -> LinkConfig {
+        LinkConfig {
+            address: address.into(),
+            reply_timeout: Duration::from_secs(3),
+            idle: Duration::from_millis(200),
+            max_backoff: Duration::from_secs(2),
+            max_attempts: 20,
+        }
+    }
+}
+
+#[derive(Debug, thiserror::Error)]
+pub enum LinkError {
+    #[error("scanner at {address} unreachable after {attempts} attempts: {last}")]
+    Unreachable {
+        address: String,
+        attempts: u32,
+        last: String,
+    },
+    #[error("scanner at {address} has no streaming extension (a plain GeoCOM instrument)")]
+    NoExtension { address: String },
+    #[error("the receiver of point batches has gone")]
+    Closed,
+}
+
+/// Why a connection ended.
+#[derive(Debug)]
+enum Drop {
+    Io(String),
+    Fatal(LinkError),
+}
+
+impl From<std::io::Error> for Drop {
+    fn from(e: std::io::Error) -> Self {
+        Drop::Io(e.to_string())
+    }
+}
+
+/// Progress of one setup's scan, kept across reconnections.
+struct ScanProgress {
+    setup: Arc<Setup>,
+    station: Station,
+    /// Frames delivered, by sequence number.
+    delivered: Vec<bool>,
+    done: usize,
+}
+
+struct Session {
+    config: LinkConfig,
+    counters: Arc<LinkCounters>,
+    tx: mpsc::Sender<Batch>,
+    scan: Option<ScanProgress>,
+    finished_setups: usize,
+}
+
+struct Conn {
+    stream: TcpStream,
+    buf: BytesMut,
+    decoder: Decoder,
+    trid: u16,
+    stats_seen: super::codec::DecoderStats,
+}
+
+/// Reply values, or the return code when it is not OK.
+type Reply = Result<Vec<String>, u32>;
+
+impl Session {
+    async fn connect(&self) -> Result<Conn, Drop> {
+        let stream = tokio::time::timeout(
+            self.config.reply_timeout,
+            TcpStream::connect(&self.config.address),
+        )
+        .await
+        .map_err(|_| Drop::Io("connect timed out".into()))??;
+        let _ = stream.set_nodelay(true);
+        Ok(Conn {
+            stream,
+            buf: BytesMut::with_capacity(1 << 16),
+            decoder: Decoder::new(),
+            trid: 0,
+            stats_seen: Default::default(),
+        })
+    }
+
+    /// Delivers a frame unless it was delivered before.
+    async fn frame(&mut self, f: Frame) -> Result<(), Drop> {
+        self.counters.frames.fetch_add(1, Ordering::Relaxed);
+        let Some(scan) = self.scan.as_mut() else {
+            return Ok(());
+        };
+        let seq = f.seq as usize;
+        if f.setup != scan.setup.id as u16 || seq >= scan.delivered.len() {
+            return Ok(());
+        }
+        if scan.delivered[seq] {
+            self.counters.duplicates.fetch_add(1, Ordering::Relaxed);
+            return Ok(());
+        }
+        if seq > 0 && !scan.delivered[seq - 1] {
+            self.counters.gaps.fetch_add(1, Ordering::Relaxed);
+        }
+        scan.delivered[seq] = true;
+        scan.done += 1;
+        let points: Vec<Point> = f
+            .points
+            .iter()
+            .filter_map(|p| {
+                let [x, y, z] = scan.station.point(p)?;
+                Some(Point {
+                    x,
+                    y,
+                    z,
+                    intensity: Some(p.intensity),
+                    rgb: None,
+                })
+            })
+            .collect();
+        self.counters
+            .points
+            .fetch_add(points.len() as u64, Ordering::Relaxed);
+        let batch = Batch {
+            setup: scan.setup.clone(),
+            points,
+        };
+        self.tx
+            .send(batch)
+            .await
+            .map_err(|_| Drop::Fatal(LinkError::Closed))
+    }
+
+    /// Reads what has arrived (waiting up to `wait`), handling frames;
+    /// returns a reply line if one came.
+    async fn pump(&mut self, conn: &mut Conn, wait: Duration) -> Result<Option<Line>, Drop> {
+        loop {
+            while let Some(msg) = conn.decoder.next(&mut conn.buf) {
+                match msg {
+                    Message::Frame(f) => self.frame(f).await?,
+                    Message::Line(line @ Line::Reply { .. }) => return Ok(Some(line)),
+                    Message::Line(_) => {}
+                }
+            }
+            let s = conn.decoder.stats();
+            self.counters
+                .crc_errors
+                .fetch_add(s.crc_errors - conn.stats_seen.crc_errors, Ordering::Relaxed);
+            self.counters
+                .skipped_bytes
+                .fetch_add(s.skipped - conn.stats_seen.skipped, Ordering::Relaxed);
+            conn.stats_seen = s;
+            match tokio::time::timeout(wait, conn.stream.read_buf(&mut conn.buf)).await {
+                Err(_) => return Ok(None),
+                Ok(Ok(0)) => return Err(Drop::Io("connection closed by the scanner".into())),
+                Ok(Ok(n)) => {
+                    self.counters.bytes.fetch_add(n as u64, Ordering::Relaxed);
+                }
+                Ok(Err(e)) => return Err(e.into()),
+            }
+        }
+    }
+
+    async fn request(
+        &mut self,
+        conn: &mut Conn,
+        rpc_no: u32,
+        params: Vec<String>,
+    ) -> Result<Reply, Drop> {
+        conn.trid = (conn.trid + 1) % 32768;
+        let trid = conn.trid;
+        let line = Line::Request {
+            rpc: rpc_no,
+            trid: Some(trid),
+            crc: None,
+            params,
+        };
+        conn.stream
+            .write_all(format!("\n{}", line.encode(true)).as_bytes())
+            .await?;
+        let deadline = tokio::time::Instant::now() + self.config.reply_timeout;
+        loop {
+            let left = deadline.saturating_duration_since(tokio::time::Instant::now());
+            if left.is_zero() {
+                return Err(Drop::Io(format!("no reply to RPC {rpc_no}")));
+            }
+            if let Some(Line::Reply {
+                rc_com,
+                trid: t,
+                rc,
+                values,
+                crc,
+            }) = self.pump(conn, left).await?
+            {
+                if t != trid || crc == Some(false) {
+                    continue;
+                }
+                if rc_com != 0 {
+                    return Ok(Err(rc_com));
+                }
+                return Ok(if rc == rpc::GRC_OK {
+                    Ok(values)
+                } else {
+                    Err(rc)
+                });
+            }
+        }
+    }
+
+    async fn status(&mut self, conn: &mut Conn) -> Result<Vec<f64>, Drop> {
+        match self.request(conn, rpc::FEN_GET_SCAN_STATUS, vec![]).await? {
+            Ok(v) => Ok(v.iter().map(|x| x.parse().unwrap_or(f64::NAN)).collect()),
+            Err(rc) => Err(Drop::Io(format!("scan status refused ({rc})"))),
+        }
+    }
+
+    /// One connection's life: handshake, then scans until all are done.
+    async fn connection(&mut self) -> Result<(), Drop> {
+        let mut conn = self.connect().await?;
+        let ok = |r: Reply, what: &str| r.map_err(|rc| Drop::Io(format!("{what} refused ({rc})")));
+        ok(
+            self.request(&mut conn, rpc::COM_NULL_PROC, vec![]).await?,
+            "NullProc",
+        )?;
+        let extension = self
+            .request(&mut conn, rpc::FEN_GET_EXTENSION, vec![])
+            .await?;
+        if extension == Err(rpc::COM_PROC_UNAVAIL) {
+            return Err(Drop::Fatal(LinkError::NoExtension {
+                address: self.config.address.clone(),
+            }));
+        }
+        loop {
+            if self.scan.is_none() {
+                let v = ok(
+                    self.request(&mut conn, rpc::FEN_GET_SCAN_SETUP, vec![])
+                        .await?,
+                    "scan setup",
+                )?;
+                let f: Vec<f64> = v.iter().map(|x| x.parse().unwrap_or(f64::NAN)).collect();
+                let [id, e0, n0, h0, hi, orientation] = f[..] else {
+                    return Err(Drop::Io("malformed scan setup".into()));
+                };
+                let station = Station {
+                    e0,
+                    n0,
+                    h0,
+                    hi,
+                    orientation,
+                };
+                let setup = Arc::new(Setup::new(
+                    id as u32,
+                    Pose::from_heading(0.0, [e0, n0, h0 + hi]),
+                ));
+                ok(
+                    self.request(&mut conn, rpc::FEN_START_SCAN, vec![]).await?,
+                    "start scan",
+                )?;
+                let st = self.status(&mut conn).await?;
+                let total = st.get(6).copied().unwrap_or(0.0) as usize;
+                self.scan = Some(ScanProgress {
+                    setup,
+                    station,
+                    delivered: vec![false; total],
+                    done: 0,
+                });
+            } else {
+                // Resuming after a reconnect: everything from the first
+                // missing frame on.
+                let first = self
+                    .scan
+                    .as_ref()
+                    .and_then(|s| s.delivered.iter().position(|d| !d))
+                    .unwrap_or(0);
+                ok(
+                    self.request(
+                        &mut conn,
+                        rpc::FEN_RESEND,
+                        vec![first.to_string(), u32::MAX.to_string()],
+                    )
+                    .await?,
+                    "resend",
+                )?;
+            }
+            // Receive until every frame is in and the scan is over.
+            loop {
+                if self.pump(&mut conn, self.config.idle).await?.is_some() {
+                    continue;
+                }
+                let st = self.status(&mut conn).await?;
+                let state = st.first().copied().unwrap_or(f64::NAN) as u32;
+                let live = st.get(3).copied().unwrap_or(0.0) as usize;
+                let Some(scan) = self.scan.as_ref() else {
+                    break;
+                };
+                let missing: Vec<usize> = (0..live.min(scan.delivered.len()))
+                    .filter(|&i| !scan.delivered[i])
+                    .collect();
+                let finished = state == 2 || state == 3;
+                if missing.is_empty() && finished && scan.done >= live {
+                    break;
+                }
+                // Ask again for the missing frames, as ranges.
+                let mut ranges: Vec<(usize, usize)> = Vec::new();
+                for m in missing {
+                    match ranges.last_mut() {
+                        Some((_, end)) if *end + 1 == m => *end = m,
+                        _ => ranges.push((m, m)),
+                    }
+                }
+                for (a, b) in ranges.into_iter().take(64) {
+                    self.counters
+                        .resent
+                        .fetch_add((b - a + 1) as u64, Ordering::Relaxed);
+                    ok(
+                        self.request(
+                            &mut conn,
+                            rpc::FEN_RESEND,
+                            vec![a.to_string(), b.to_string()],
+                        )
+                        .await?,
+                        "resend",
+                    )?;
+                }
+            }
+            self.finished_setups += 1;
+            let st = self.status(&mut conn).await?;
+            let remaining = st.get(7).copied().unwrap_or(0.0) as usize;
+            let id = self.scan.take().map_or(0, |s| s.setup.id);
+            if remaining == 0 {
+                return Ok(());
+            }
+            ok(
+                self.request(
+                    &mut conn,
+                    rpc::FEN_SET_SCAN_SETUP,
+                    vec![(id + 1).to_string()],
+                )
+                .await?,
+                "next setup",
+            )?;
+        }
+    }
+}
+
+/// Runs the link until every setup's scan is in. Batches go to `tx`.
+pub async fn run(
+    config: LinkConfig,
+    tx: mpsc::Sender<Batch>,
+    counters: Arc<LinkCounters>,
+) -> Result<usize, LinkError> {
+    let mut session = Session {
+        config,
+        counters,
+        tx,
+        scan: None,
+        finished_setups: 0,
+    };
+    let mut failures = 0u32;
+    let mut backoff = Duration::from_millis(50);
+    loop {
+        let progress_before = session.counters.frames.load(Ordering::Relaxed);
+        match session.connection().await {
+            Ok(()) => return Ok(session.finished_setups),
+            Err(Drop::Fatal(e)) => return Err(e),
+            Err(Drop::Io(why)) => {
+                tracing::info!(
+                    "scanner link to {}: {why}; reconnecting",
+                    session.config.address
+                );
+                // A connection that brought frames resets the backoff.
+                if session.counters.frames.load(Ordering::Relaxed) > progress_before {
+                    failures = 0;
+                    backoff = Duration::from_millis(50);
+                } else {
+                    failures += 1;
+                }
+                if failures >= session.config.max_attempts {
+                    return Err(LinkError::Unreachable {
+                        address: session.config.address.clone(),
+                        attempts: failures,
+                        last: why,
+                    });
+                }
+                session.counters.reconnects.fetch_add(1, Ordering::Relaxed);
+                tokio::time::sleep(backoff).await;
+                backoff = (backoff * 2).min(session.config.max_backoff);
+            }
+        }
+    }
+}
