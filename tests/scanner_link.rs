@@ -155,4 +155,9 @@ async fn a_million_points_arrive_exactly_once_through_faults() {
     );
     assert!(load(&c.crc_errors) > 0 && load(&c.gaps) > 0 && load(&c.resent) > 0);
     assert!(load(&c.skipped_bytes) > 0);
+    assert_eq!(
+        load(&c.duplicates),
+        0,
+        "resuming asks for what is missing only"
+    );
 }

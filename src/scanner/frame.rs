@@ -99,7 +99,10 @@ impl Frame {
         out.extend_from_slice(&self.seq.to_le_bytes());
         out.extend_from_slice(&self.timestamp_us.to_le_bytes());
         out.extend_from_slice(&(self.points.len() as u16).to_le_bytes());
-        out.extend_from_slice(&[0, 0]);
+        // The header has its own check, so a corrupt count is refused
+        // before the receiver waits for a body that is not coming.
+        let header_crc = super::geocom::crc16(&out[start..start + 22]);
+        out.extend_from_slice(&header_crc.to_le_bytes());
         for p in &self.points {
             let at = out.len();
             out.resize(at + POINT, 0);
@@ -116,7 +119,12 @@ impl Frame {
             return Err(Reject::Incomplete);
         }
         let count = usize::from(u16::from_le_bytes([b[20], b[21]]));
-        if b[0..2] != SYNC || b[2] != VERSION || !(1..=MAX_POINTS).contains(&count) {
+        let header_crc = u16::from_le_bytes([b[22], b[23]]);
+        if b[0..2] != SYNC
+            || b[2] != VERSION
+            || !(1..=MAX_POINTS).contains(&count)
+            || super::geocom::crc16(&b[..22]) != header_crc
+        {
             return Err(Reject::BadHeader);
         }
         let len = HEADER + POINT * count + 4;

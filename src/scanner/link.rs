@@ -316,13 +316,14 @@ impl Session {
                     done: 0,
                 });
             } else {
-                // Resuming after a reconnect: everything from the first
-                // missing frame on.
+                // Resuming after a reconnect: the live stream from the
+                // frame after the last one in; holes below it are asked
+                // for by the receive loop.
                 let first = self
                     .scan
                     .as_ref()
-                    .and_then(|s| s.delivered.iter().position(|d| !d))
-                    .unwrap_or(0);
+                    .and_then(|s| s.delivered.iter().rposition(|d| *d))
+                    .map_or(0, |last| last + 1);
                 ok(
                     self.request(
                         &mut conn,
@@ -359,7 +360,7 @@ impl Session {
                         _ => ranges.push((m, m)),
                     }
                 }
-                for (a, b) in ranges.into_iter().take(64) {
+                for (a, b) in ranges {
                     self.counters
                         .resent
                         .fetch_add((b - a + 1) as u64, Ordering::Relaxed);
