@@ -3,6 +3,7 @@
 
 mod bench;
 mod convert;
+mod fake_scanner;
 mod fit;
 mod info;
 mod progress;
@@ -42,6 +43,8 @@ enum Command {
     Info(info::InfoArgs),
     /// Convert a point-cloud file to another format.
     Convert(convert::ConvertArgs),
+    /// A simulated scanner on TCP (protocol/scanner.md), for tests and demos.
+    FakeScanner(fake_scanner::FakeScannerArgs),
     /// Fit stories and walls: per-story floor plans.
     Fit(fit::FitArgs),
     /// Score a plan against a simulator's ground truth.
@@ -83,6 +86,7 @@ pub fn run(cli: Cli) -> Result<(), Failure> {
         Command::Info(args) => info::run(&cli.global, args),
         Command::Convert(args) => convert::run(&cli.global, args),
         Command::Fit(args) => fit::run(&cli.global, args),
+        Command::FakeScanner(args) => fake_scanner::run(&cli.global, args),
         Command::Score(args) => score::run(&cli.global, args),
         Command::Simulate(args) => simulate::run(&cli.global, args),
         Command::Bench(cmd) => bench::run(&cli.global, cmd),

@@ -475,7 +475,7 @@ impl FakeScanner {
                 self.start_scan(&mut s, window);
                 queue.clear();
                 queue.push_back((0, s.frames.len()));
-                ok(vec!["0".into()])
+                ok(vec!["0".into(), s.frames.len().to_string()])
             }
             rpc::FEN_STOP_SCAN => {
                 if s.state == ScanState::Scanning {

@@ -303,12 +303,30 @@ impl Session {
                     id as u32,
                     Pose::from_heading(0.0, [e0, n0, h0 + hi]),
                 ));
-                ok(
-                    self.request(&mut conn, rpc::FEN_START_SCAN, vec![]).await?,
-                    "start scan",
-                )?;
-                let st = self.status(&mut conn).await?;
-                let total = st.get(6).copied().unwrap_or(0.0) as usize;
+                // The reply says how many frames the scan has. A scan
+                // already running (started on a connection that died before
+                // its reply) is adopted: its frames come again from 0.
+                let total = match self.request(&mut conn, rpc::FEN_START_SCAN, vec![]).await? {
+                    Ok(v) => v.get(1).and_then(|t| t.parse::<usize>().ok()),
+                    Err(rpc::GRC_SYSBUSY) => None,
+                    Err(rc) => return Err(Drop::Io(format!("start scan refused ({rc})"))),
+                };
+                let total = match total {
+                    Some(t) => t,
+                    None => {
+                        let st = self.status(&mut conn).await?;
+                        ok(
+                            self.request(
+                                &mut conn,
+                                rpc::FEN_RESEND,
+                                vec!["0".into(), u32::MAX.to_string()],
+                            )
+                            .await?,
+                            "resend",
+                        )?;
+                        st.get(6).copied().unwrap_or(0.0) as usize
+                    }
+                };
                 self.scan = Some(ScanProgress {
                     setup,
                     station,

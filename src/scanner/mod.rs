@@ -10,6 +10,7 @@ pub mod geocom;
 pub mod link;
 pub mod polar;
 pub mod rpc;
+pub mod sources;
 
 pub use codec::{Decoder, DecoderStats, Message};
 pub use frame::{Frame, FramePoint};

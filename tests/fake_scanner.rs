@@ -1,0 +1,234 @@
+//! The `fenestra fake-scanner` binary, really started on 127.0.0.1:0:
+//! GeoCOM exchanges over a raw socket, and a whole simulated scan through
+//! the scanner link.
+
+mod common;
+
+use std::io::{BufRead, BufReader, Read, Write};
+use std::net::TcpStream;
+use std::process::{Child, Command, Stdio};
+use std::sync::Arc;
+use std::time::Duration;
+
+use common::{fixture, path_str};
+use fenestra::building::Building;
+use fenestra::scanner::geocom::Line;
+use fenestra::scanner::link::{self, LinkConfig, LinkCounters, LinkError};
+use fenestra::simulate::{Simulation, Truth};
+
+/// The fake scanner as a child process, killed when dropped.
+struct Fake {
+    child: Child,
+    address: String,
+}
+
+impl Drop for Fake {
+    fn drop(&mut self) {
+        let _ = self.child.kill();
+        let _ = self.child.wait();
+    }
+}
+
+fn start(extra: &[&str]) -> Fake {
+    let mut child = Command::new(env!("CARGO_BIN_EXE_fenestra"))
+        .args([
+            "fake-scanner",
+            "--building",
+            path_str(&fixture("buildings/b_hallway.toml")),
+            "--points",
+            "30000",
+        ])
+        .args(extra)
+        .stdout(Stdio::piped())
+        .spawn()
+        .expect("fake scanner starts");
+    let mut line = String::new();
+    BufReader::new(child.stdout.take().expect("stdout"))
+        .read_line(&mut line)
+        .expect("it says where it listens");
+    let address = line
+        .trim()
+        .strip_prefix("listening on ")
+        .expect("listening on ADDR")
+        .to_string();
+    Fake { child, address }
+}
+
+/// Sends one request and reads lines until its reply.
+fn ask(stream: &mut TcpStream, request: &str) -> Line {
+    stream.write_all(request.as_bytes()).unwrap();
+    let mut buf = Vec::new();
+    let mut byte = [0u8; 1];
+    loop {
+        stream.read_exact(&mut byte).unwrap();
+        if byte[0] == b'\n' {
+            let text = String::from_utf8_lossy(&buf).trim().to_string();
+            buf.clear();
+            if !text.is_empty() {
+                return Line::parse(&text).unwrap();
+            }
+        } else {
+            buf.push(byte[0]);
+        }
+    }
+}
+
+fn values(line: Line) -> Vec<f64> {
+    match line {
+        Line::Reply {
+            rc: 0,
+            rc_com: 0,
+            values,
+            ..
+        } => values.iter().map(|v| v.parse().unwrap()).collect(),
+        other => panic!("not an OK reply: {other:?}"),
+    }
+}
+
+#[test]
+fn geocom_requests_get_consistent_answers_with_and_without_crc() {
+    let fake = start(&[]);
+    let mut s = TcpStream::connect(&fake.address).unwrap();
+    s.set_read_timeout(Some(Duration::from_secs(10))).unwrap();
+    // A bare line first, as geocompy probes the link.
+    assert!(matches!(
+        ask(&mut s, "\n%R1Q,0,0:\r\n"),
+        Line::Reply { rc: 0, trid: 0, .. }
+    ));
+    match ask(&mut s, "%R1Q,5004,2:\r\n") {
+        Line::Reply {
+            trid: 2, values, ..
+        } => assert_eq!(values, vec!["\"FENESTRA-FAKE\"".to_string()]),
+        other => panic!("{other:?}"),
+    }
+    // With a CRC the reply carries one, and a wrong CRC is refused.
+    let req = Line::Request {
+        rpc: 5003,
+        trid: Some(3),
+        crc: None,
+        params: vec![],
+    }
+    .encode(true);
+    assert!(matches!(
+        ask(&mut s, &req),
+        Line::Reply {
+            crc: Some(true),
+            rc: 0,
+            ..
+        }
+    ));
+    assert!(matches!(
+        ask(&mut s, "%R1Q,5003,4,1:\r\n"),
+        Line::Reply { rc_com: 3101, .. }
+    ));
+    assert!(matches!(
+        ask(&mut s, "%R1Q,4242,5:\r\n"),
+        Line::Reply { rc_com: 3081, .. }
+    ));
+    // Point, measure, and the coordinate is station + polar measurement.
+    let station = values(ask(&mut s, "%R1Q,2009,6:\r\n"));
+    assert!(matches!(
+        ask(&mut s, "%R1Q,9027,7:0.2,1.5,0,0,0\r\n"),
+        Line::Reply { rc: 0, .. }
+    ));
+    assert!(matches!(
+        ask(&mut s, "%R1Q,2008,8:1,1\r\n"),
+        Line::Reply { rc: 0, .. }
+    ));
+    let mea = values(ask(&mut s, "%R1Q,2108,9:100,1\r\n"));
+    let coord = values(ask(&mut s, "%R1Q,2082,10:100,1\r\n"));
+    let (hz, v, d) = (mea[0], mea[1], mea[2]);
+    assert!(d > 1.0);
+    let e = station[0] + d * v.sin() * hz.sin();
+    let n = station[1] + d * v.sin() * hz.cos();
+    let h = station[2] + station[3] + d * v.cos();
+    assert!(
+        (coord[0] - e).abs() < 1e-6 && (coord[1] - n).abs() < 1e-6 && (coord[2] - h).abs() < 1e-6
+    );
+    // Setting the station while a distance is valid is refused, as on an instrument.
+    assert!(matches!(
+        ask(&mut s, "%R1Q,2010,11:1,2,3,1.5\r\n"),
+        Line::Reply { rc: 1293, .. }
+    ));
+    assert!(matches!(ask(&mut s, "c\r\n"), Line::AbortAnswer));
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn the_link_brings_in_the_whole_simulated_scan_through_faults() {
+    let fake = start(&[
+        "--drop",
+        "0.02",
+        "--garbage",
+        "0.05",
+        "--close-after",
+        "40",
+        "--points-per-frame",
+        "256",
+    ]);
+    // The same simulation in this process: how many returns to expect.
+    let mut sim = Simulation::new(
+        Building::load(&fixture("buildings/b_hallway.toml")).unwrap(),
+        1,
+    );
+    sim.aim_for_points(30_000);
+    let truth = Truth::of(&sim, &sim.run());
+    let (tx, mut rx) = tokio::sync::mpsc::channel(64);
+    let counters = Arc::new(LinkCounters::default());
+    let link = tokio::spawn(link::run(
+        LinkConfig::new(fake.address.clone()),
+        tx,
+        counters.clone(),
+    ));
+    let mut got = 0u64;
+    let count = async {
+        while let Some(b) = rx.recv().await {
+            got += b.points.len() as u64;
+        }
+    };
+    tokio::time::timeout(Duration::from_secs(60), count)
+        .await
+        .expect("the scan ends");
+    assert_eq!(link.await.unwrap().unwrap(), 1);
+    assert_eq!(got, truth.points);
+    assert!(
+        counters
+            .reconnects
+            .load(std::sync::atomic::Ordering::Relaxed)
+            >= 1
+    );
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_plain_geocom_instrument_is_named_as_such() {
+    let fake = start(&["--plain"]);
+    let (tx, _rx) = tokio::sync::mpsc::channel(4);
+    let err = link::run(
+        LinkConfig::new(fake.address.clone()),
+        tx,
+        Arc::new(LinkCounters::default()),
+    )
+    .await
+    .unwrap_err();
+    assert!(matches!(err, LinkError::NoExtension { .. }), "{err}");
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn an_unreachable_scanner_is_a_clear_error() {
+    // A port nothing listens on: bind one, then let it go.
+    let port = std::net::TcpListener::bind("127.0.0.1:0")
+        .unwrap()
+        .local_addr()
+        .unwrap()
+        .port();
+    let mut config = LinkConfig::new(format!("127.0.0.1:{port}"));
+    config.max_attempts = 3;
+    config.max_backoff = Duration::from_millis(100);
+    let (tx, _rx) = tokio::sync::mpsc::channel(4);
+    let err = link::run(config, tx, Arc::new(LinkCounters::default()))
+        .await
+        .unwrap_err();
+    assert!(
+        err.to_string().contains("unreachable after 3 attempts"),
+        "{err}"
+    );
+}
