@@ -25,6 +25,11 @@ pub enum BenchCommand {
         #[arg(long, default_value_t = 20_000_000)]
         points: usize,
     },
+    /// Fake scanner to scanner link over loopback TCP, at full speed.
+    Link {
+        #[arg(long, default_value_t = 10_000_000)]
+        points: usize,
+    },
     /// Fitting time and peak memory at the paper's scales, both methods.
     Fit(FitBenchArgs),
     /// One fit in this process (run by `bench fit` for its memory figure).
@@ -127,6 +132,59 @@ fn decode_bench(points: usize) {
             bytes.len() as f64 / s / 1e6
         );
     }
+}
+
+fn link_bench(points: usize) -> Result<(), Failure> {
+    use fenestra::scanner::fake::{FakeConfig, FakeScanner, FakeSetup};
+    use fenestra::scanner::frame::MAX_POINTS;
+    use fenestra::scanner::link::{self, LinkConfig, LinkCounters};
+    use fenestra::scanner::{FramePoint, Station};
+    let station = Station {
+        e0: 500_000.0,
+        n0: 5_000_000.0,
+        h0: 300.0,
+        hi: 1.6,
+        orientation: 0.0,
+    };
+    let pts = (0..points)
+        .map(|k| FramePoint {
+            hz: 6.0 * k as f64 / points as f64,
+            v: 0.4 + 1.2 * ((k % 997) as f64 / 997.0),
+            distance: Some(3.0 + (k % 113) as f64 * 0.1),
+            intensity: 0.5,
+        })
+        .collect();
+    let setups = vec![FakeSetup {
+        id: 0,
+        station,
+        points: pts,
+    }];
+    let config = FakeConfig {
+        points_per_frame: MAX_POINTS,
+        ..FakeConfig::default()
+    };
+    let runtime = tokio::runtime::Runtime::new().map_err(Failure::runtime)?;
+    runtime.block_on(async move {
+        let listener = tokio::net::TcpListener::bind("127.0.0.1:0").await.map_err(Failure::runtime)?;
+        let address = listener.local_addr().map_err(Failure::runtime)?.to_string();
+        tokio::spawn(FakeScanner::new(setups, config).serve(listener));
+        let (tx, mut rx) = tokio::sync::mpsc::channel(64);
+        let counters = std::sync::Arc::new(LinkCounters::default());
+        let start = Instant::now();
+        let link = tokio::spawn(link::run(LinkConfig::new(address), tx, counters.clone()));
+        let mut got = 0usize;
+        while let Some(b) = rx.recv().await {
+            got += b.points.len();
+        }
+        let seconds = start.elapsed().as_secs_f64();
+        link.await.map_err(Failure::runtime)?.map_err(Failure::runtime)?;
+        println!(
+            "{got} points over loopback TCP in {seconds:.3} s: {:.2} Mpoints/s ({:.0} MB/s on the wire)",
+            got as f64 / seconds / 1e6,
+            counters.bytes.load(std::sync::atomic::Ordering::Relaxed) as f64 / seconds / 1e6
+        );
+        Ok(())
+    })
 }
 
 fn fit_one(file: PathBuf, method: Method) -> Result<(), Failure> {
@@ -333,6 +391,7 @@ pub fn run(global: &Global, cmd: BenchCommand) -> Result<(), Failure> {
         BenchCommand::Io(args) => args,
         BenchCommand::Raycast(args) => return raycast(args),
         BenchCommand::Fit(args) => return fit_bench(args),
+        BenchCommand::Link { points } => return link_bench(points),
         BenchCommand::Decode { points } => {
             decode_bench(points);
             return Ok(());
