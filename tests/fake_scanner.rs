@@ -232,3 +232,61 @@ async fn an_unreachable_scanner_is_a_clear_error() {
         "{err}"
     );
 }
+
+/// geocompy, a real GeoCOM client, completes its handshake with the fake
+/// scanner and gets consistent answers, checksums off and on.
+#[test]
+fn geocompy_talks_to_the_fake_scanner_over_tcp() {
+    if std::env::var_os("FENESTRA_SKIP_INTEROP").is_some() {
+        eprintln!("FENESTRA_SKIP_INTEROP is set: geocompy not checked");
+        return;
+    }
+    let python = std::env::var_os("FENESTRA_PYTHON")
+        .map(std::path::PathBuf::from)
+        .unwrap_or_else(|| common::repo().join(".venv/bin/python"));
+    assert!(
+        python.exists(),
+        "{} not found: run scripts/test",
+        python.display()
+    );
+    let fake = start(&[]);
+    let (host, port) = fake.address.rsplit_once(':').unwrap();
+    for checksum in ["0", "1"] {
+        let out = Command::new(&python)
+            .arg(common::repo().join("tests/interop/geocom_client.py"))
+            .args([host, port, checksum])
+            .output()
+            .unwrap();
+        assert!(
+            out.status.success(),
+            "checksum {checksum}: {}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+        assert_eq!(v["name"], "FENESTRA-FAKE");
+        let f = |k: &str| v[k].as_f64().unwrap();
+        let st: Vec<f64> = v["station"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|x| x.as_f64().unwrap())
+            .collect();
+        let c: Vec<f64> = v["coordinate"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|x| x.as_f64().unwrap())
+            .collect();
+        let (hz, vv, d) = (f("hz"), f("v"), f("distance"));
+        assert!((hz - 0.3).abs() < 1e-9 && (vv - 1.4).abs() < 1e-9 && d > 0.5);
+        let expected = [
+            st[0] + d * vv.sin() * hz.sin(),
+            st[1] + d * vv.sin() * hz.cos(),
+            st[2] + f("hi") + d * vv.cos(),
+        ];
+        for k in 0..3 {
+            // Values travel as decimal text: micrometres.
+            assert!((c[k] - expected[k]).abs() < 1e-5, "{c:?} vs {expected:?}");
+        }
+    }
+}
