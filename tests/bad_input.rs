@@ -261,3 +261,18 @@ fn pcd_header_line_of_separators_only_is_an_error_not_a_panic() {
     let err = rejected(&path);
     assert!(err.contains("file ends before the DATA line"), "{err}");
 }
+
+/// A header may promise enormous records; reading stays within bounded
+/// chunks and ends in an error naming where the file ran out.
+#[test]
+fn very_wide_records_do_not_allocate_beyond_the_chunk_size() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("wide.pcd");
+    std::fs::write(
+        &path,
+        "VERSION 0.7\nFIELDS x y z pad\nSIZE 4 4 4 8\nTYPE F F F F\nCOUNT 1 1 1 65536\nWIDTH 100000\nHEIGHT 1\nPOINTS 100000\nDATA binary\n0123",
+    )
+    .unwrap();
+    let err = rejected(&path);
+    assert!(err.contains("file ends") && err.contains("byte "), "{err}");
+}

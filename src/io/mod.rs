@@ -31,6 +31,16 @@ pub use ptx::PtxReader;
 /// enough that a consumer sees the first points within milliseconds.
 pub const BATCH_POINTS: usize = 65_536;
 
+/// Binary readers read at most this many bytes per chunk, however wide a
+/// file's records are.
+pub const CHUNK_BYTES: usize = 16 << 20;
+
+/// Records per chunk for records of `record` bytes.
+fn chunk_points(record: usize, remaining: u64) -> usize {
+    let by_bytes = (CHUNK_BYTES / record.max(1)).max(1);
+    remaining.min(BATCH_POINTS.min(by_bytes) as u64) as usize
+}
+
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, clap::ValueEnum, serde::Serialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum Format {

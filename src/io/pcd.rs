@@ -9,7 +9,7 @@ use std::sync::Arc;
 
 use super::binary::{Body, Scalar};
 use super::text::{Lines, MAX_FIELDS, parse_f64, parse_u64, split_fields};
-use super::{BATCH_POINTS, Batcher, FileError, Origin, PointReader, Progress};
+use super::{Batcher, FileError, Origin, PointReader, Progress, chunk_points};
 use crate::cloud::{Batch, Point, Pose, Scan, Setup, SkipCounts};
 
 /// LZF never expands more than this (a 3-byte back-reference of 264
@@ -199,7 +199,7 @@ fn parse_header<R: Read>(lines: &mut Lines<R>) -> Result<Header, FileError> {
                             ),
                         )
                     })?;
-                    if counts[i] == 0 || counts[i] > 1 << 20 {
+                    if counts[i] == 0 || counts[i] > 1 << 16 {
                         return Err(origin.at_line(
                             n,
                             format!("field {}: COUNT {} out of range", names[i], counts[i]),
@@ -284,7 +284,7 @@ impl<R: Read + Send> PcdReader<R> {
                     u32::from_le_bytes([sizes[0], sizes[1], sizes[2], sizes[3]]) as u64;
                 let uncompressed =
                     u32::from_le_bytes([sizes[4], sizes[5], sizes[6], sizes[7]]) as u64;
-                let expected = header.points * record as u64;
+                let expected = header.points.saturating_mul(record as u64);
                 if uncompressed != expected {
                     return Err(origin.at_byte(
                         consumed + 4,
@@ -349,7 +349,7 @@ impl<R: Read + Send> PcdReader<R> {
             skipped,
             ..
         } = self;
-        let n = (*points - *next).min(BATCH_POINTS as u64) as usize;
+        let n = chunk_points(*record, *points - *next);
         let left = *points - *next;
         match source {
             Source::Ascii(lines) => {

@@ -8,7 +8,9 @@ use std::sync::Arc;
 use super::binary::{Body, Scalar};
 use super::layout::Layout;
 use super::text::{Lines, MAX_FIELDS, parse_u64, split_fields};
-use super::{BATCH_POINTS, Batcher, FileError, Origin, PointReader, Progress, default_setup};
+use super::{
+    BATCH_POINTS, Batcher, FileError, Origin, PointReader, Progress, chunk_points, default_setup,
+};
 use crate::cloud::{Batch, Point, Pose, Scan, Setup, SkipCounts};
 
 const INTENSITY_NAMES: [&str; 4] = ["intensity", "scalar_intensity", "scalar_Intensity", "i"];
@@ -299,7 +301,10 @@ impl<R: Read + Send> PointReader for PlyReader<R> {
 
 impl<R: Read + Send> PlyReader<R> {
     fn read_chunk(&mut self) -> Result<(), FileError> {
-        let n = self.remaining.min(BATCH_POINTS as u64) as usize;
+        let n = match &self.source {
+            Source::Binary { layout, .. } => chunk_points(layout.record, self.remaining),
+            Source::Ascii { .. } => self.remaining.min(BATCH_POINTS as u64) as usize,
+        };
         match &mut self.source {
             Source::Ascii { lines, layout } => {
                 let origin = lines.origin().clone();
