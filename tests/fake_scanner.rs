@@ -234,9 +234,10 @@ async fn an_unreachable_scanner_is_a_clear_error() {
 }
 
 /// geocompy, a real GeoCOM client, completes its handshake with the fake
-/// scanner and gets consistent answers, checksums off and on.
+/// scanner and gets consistent answers, over TCP and over the pty,
+/// checksums off and on.
 #[test]
-fn geocompy_talks_to_the_fake_scanner_over_tcp() {
+fn geocompy_talks_to_the_fake_scanner_over_tcp_and_serial() {
     if std::env::var_os("FENESTRA_SKIP_INTEROP").is_some() {
         eprintln!("FENESTRA_SKIP_INTEROP is set: geocompy not checked");
         return;
@@ -251,10 +252,18 @@ fn geocompy_talks_to_the_fake_scanner_over_tcp() {
     );
     let fake = start(&[]);
     let (host, port) = fake.address.rsplit_once(':').unwrap();
-    for checksum in ["0", "1"] {
+    let (mut pty_child, pty_path) = start_pty();
+    let cases = [
+        vec!["tcp", host, port, "0"],
+        vec!["tcp", host, port, "1"],
+        vec!["serial", pty_path.as_str(), "0"],
+        vec!["serial", pty_path.as_str(), "1"],
+    ];
+    for args in cases {
+        let checksum = args[args.len() - 1];
         let out = Command::new(&python)
             .arg(common::repo().join("tests/interop/geocom_client.py"))
-            .args([host, port, checksum])
+            .args(&args)
             .output()
             .unwrap();
         assert!(
@@ -289,4 +298,63 @@ fn geocompy_talks_to_the_fake_scanner_over_tcp() {
             assert!((c[k] - expected[k]).abs() < 1e-5, "{c:?} vs {expected:?}");
         }
     }
+    let _ = pty_child.kill();
+    let _ = pty_child.wait();
+}
+
+/// The fake scanner on a pseudo-terminal, as `fenestra fake-scanner --pty`
+/// prints it: the link over the serial path brings the whole scan in.
+fn start_pty() -> (Child, String) {
+    let mut child = Command::new(env!("CARGO_BIN_EXE_fenestra"))
+        .args([
+            "fake-scanner",
+            "--building",
+            path_str(&fixture("buildings/b_hallway.toml")),
+            "--points",
+            "30000",
+            "--pty",
+        ])
+        .stdout(Stdio::piped())
+        .spawn()
+        .expect("fake scanner starts");
+    let mut line = String::new();
+    BufReader::new(child.stdout.take().expect("stdout"))
+        .read_line(&mut line)
+        .expect("it says where the serial side is");
+    let path = line
+        .trim()
+        .strip_prefix("serial on ")
+        .expect("serial on PATH")
+        .to_string();
+    (child, path)
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn the_link_scans_over_a_pty_serial_line() {
+    let (mut child, path) = start_pty();
+    let mut sim = Simulation::new(
+        Building::load(&fixture("buildings/b_hallway.toml")).unwrap(),
+        1,
+    );
+    sim.aim_for_points(30_000);
+    let truth = Truth::of(&sim, &sim.run());
+    let (tx, mut rx) = tokio::sync::mpsc::channel(64);
+    let link = tokio::spawn(link::run(
+        LinkConfig::new(format!("serial://{path}?baud=115200")),
+        tx,
+        Arc::new(LinkCounters::default()),
+    ));
+    let mut got = 0u64;
+    let count = async {
+        while let Some(b) = rx.recv().await {
+            got += b.points.len() as u64;
+        }
+    };
+    let finished = tokio::time::timeout(Duration::from_secs(60), count).await;
+    let result = link.await;
+    let _ = child.kill();
+    let _ = child.wait();
+    finished.expect("the scan ends");
+    assert_eq!(result.unwrap().unwrap(), 1);
+    assert_eq!(got, truth.points);
 }

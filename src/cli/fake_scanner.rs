@@ -24,8 +24,11 @@ pub struct FakeScannerArgs {
     /// Serve a recorded scan (any readable format), setup by setup.
     #[arg(long)]
     replay: Option<PathBuf>,
-    #[arg(long, default_value = "127.0.0.1:0")]
+    #[arg(long, default_value = "127.0.0.1:0", conflicts_with = "pty")]
     listen: String,
+    /// Serve a pseudo-terminal instead of TCP; prints `serial on PATH`.
+    #[arg(long)]
+    pty: bool,
     /// Points per second, or `max`.
     #[arg(long, default_value = "max")]
     rate: String,
@@ -99,15 +102,19 @@ pub fn run(_global: &Global, args: FakeScannerArgs) -> Result<(), Failure> {
     };
     let runtime = tokio::runtime::Runtime::new().map_err(Failure::runtime)?;
     runtime.block_on(async move {
+        let scanner = FakeScanner::new(setups, config);
+        if args.pty {
+            let (master, path) = fenestra::scanner::pty::open().map_err(Failure::runtime)?;
+            println!("serial on {}", path.display());
+            let _ = std::io::stdout().flush();
+            return scanner.connection(master).await.map_err(Failure::runtime);
+        }
         let listener = tokio::net::TcpListener::bind(&args.listen)
             .await
             .map_err(|e| bad(anyhow::anyhow!("--listen {}: {e}", args.listen)))?;
         let addr = listener.local_addr().map_err(Failure::runtime)?;
         println!("listening on {addr}");
         let _ = std::io::stdout().flush();
-        FakeScanner::new(setups, config)
-            .serve(listener)
-            .await
-            .map_err(Failure::runtime)
+        scanner.serve(listener).await.map_err(Failure::runtime)
     })
 }

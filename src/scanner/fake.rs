@@ -8,10 +8,11 @@ use std::sync::{Arc, Mutex};
 use std::time::Duration;
 
 use bytes::BytesMut;
+use futures_util::FutureExt;
 use rand::{RngExt, SeedableRng};
 use rand_pcg::Pcg64Mcg;
-use tokio::io::{AsyncReadExt, AsyncWriteExt};
-use tokio::net::{TcpListener, TcpStream};
+use tokio::io::{AsyncRead, AsyncReadExt, AsyncWrite, AsyncWriteExt};
+use tokio::net::TcpListener;
 
 use super::codec::{Decoder, Message};
 use super::frame::{Frame, FramePoint, MAX_POINTS};
@@ -132,6 +133,7 @@ impl FakeScanner {
     pub async fn serve(self: Arc<Self>, listener: TcpListener) -> std::io::Result<()> {
         loop {
             let (stream, peer) = listener.accept().await?;
+            let _ = stream.set_nodelay(true);
             let me = self.clone();
             tokio::spawn(async move {
                 if let Err(e) = me.connection(stream).await {
@@ -141,8 +143,12 @@ impl FakeScanner {
         }
     }
 
-    async fn connection(self: Arc<Self>, mut stream: TcpStream) -> std::io::Result<()> {
-        let _ = stream.set_nodelay(true);
+    /// Serves one byte stream (a TCP connection, or a pty's master) until
+    /// it closes.
+    pub async fn connection<S: AsyncRead + AsyncWrite + Unpin>(
+        self: Arc<Self>,
+        mut stream: S,
+    ) -> std::io::Result<()> {
         let n = self
             .connections
             .fetch_add(1, std::sync::atomic::Ordering::Relaxed);
@@ -210,12 +216,10 @@ impl FakeScanner {
                 return Ok(());
             }
             // Take in whatever requests arrived meanwhile, without waiting.
-            let mut chunk = [0u8; 4096];
-            match stream.try_read(&mut chunk) {
-                Ok(0) => return Ok(()),
-                Ok(n) => inbuf.extend_from_slice(&chunk[..n]),
-                Err(e) if e.kind() == std::io::ErrorKind::WouldBlock => {}
-                Err(e) => return Err(e),
+            match stream.read_buf(&mut inbuf).now_or_never() {
+                Some(Ok(0)) => return Ok(()),
+                Some(Err(e)) => return Err(e),
+                Some(Ok(_)) | None => {}
             }
         }
     }

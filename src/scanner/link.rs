@@ -10,7 +10,7 @@ use std::sync::atomic::{AtomicU64, Ordering};
 use std::time::Duration;
 
 use bytes::BytesMut;
-use tokio::io::{AsyncReadExt, AsyncWriteExt};
+use tokio::io::{AsyncRead, AsyncReadExt, AsyncWrite, AsyncWriteExt};
 use tokio::net::TcpStream;
 use tokio::sync::mpsc;
 
@@ -40,7 +40,8 @@ pub struct LinkCounters {
 
 #[derive(Debug, Clone)]
 pub struct LinkConfig {
-    /// `host:port`.
+    /// `tcp://host:port` (or just `host:port`), or
+    /// `serial:///dev/ttyUSB0?baud=115200`.
     pub address: String,
     /// A request unanswered this long ends the connection.
     pub reply_timeout: Duration,
@@ -107,8 +108,24 @@ struct Session {
     finished_setups: usize,
 }
 
+/// A TCP connection or a serial line.
+trait Stream: AsyncRead + AsyncWrite + Unpin + Send {}
+impl<T: AsyncRead + AsyncWrite + Unpin + Send> Stream for T {}
+
+/// The device path and baud rate of a `serial://` address.
+fn serial_address(address: &str) -> Option<(String, u32)> {
+    let rest = address.strip_prefix("serial://")?;
+    let (path, query) = rest.split_once('?').unwrap_or((rest, ""));
+    let baud = query
+        .split('&')
+        .find_map(|kv| kv.strip_prefix("baud="))
+        .and_then(|b| b.parse().ok())
+        .unwrap_or(115_200);
+    Some((path.to_string(), baud))
+}
+
 struct Conn {
-    stream: TcpStream,
+    stream: Box<dyn Stream>,
     buf: BytesMut,
     decoder: Decoder,
     trid: u16,
@@ -120,13 +137,28 @@ type Reply = Result<Vec<String>, u32>;
 
 impl Session {
     async fn connect(&self) -> Result<Conn, Drop> {
-        let stream = tokio::time::timeout(
-            self.config.reply_timeout,
-            TcpStream::connect(&self.config.address),
-        )
-        .await
-        .map_err(|_| Drop::Io("connect timed out".into()))??;
-        let _ = stream.set_nodelay(true);
+        let stream: Box<dyn Stream> = match serial_address(&self.config.address) {
+            Some((path, baud)) => {
+                use tokio_serial::SerialPortBuilderExt;
+                let port = tokio_serial::new(&path, baud)
+                    .open_native_async()
+                    .map_err(|e| Drop::Io(format!("{path}: {e}")))?;
+                Box::new(port)
+            }
+            None => {
+                let address = self
+                    .config
+                    .address
+                    .strip_prefix("tcp://")
+                    .unwrap_or(&self.config.address);
+                let stream =
+                    tokio::time::timeout(self.config.reply_timeout, TcpStream::connect(address))
+                        .await
+                        .map_err(|_| Drop::Io("connect timed out".into()))??;
+                let _ = stream.set_nodelay(true);
+                Box::new(stream)
+            }
+        };
         Ok(Conn {
             stream,
             buf: BytesMut::with_capacity(1 << 16),

@@ -9,6 +9,7 @@ pub mod frame;
 pub mod geocom;
 pub mod link;
 pub mod polar;
+pub mod pty;
 pub mod rpc;
 pub mod sources;
 

@@ -1,6 +1,7 @@
 """geocompy (a real third-party GeoCOM client) against the fake scanner.
 
-    geocom_client.py HOST PORT CHECKSUM(0|1)
+    geocom_client.py tcp HOST PORT CHECKSUM(0|1)
+    geocom_client.py serial PATH CHECKSUM(0|1)
 
 Prints a JSON object of what the instrument answered. Exits non-zero when
 any call fails.
@@ -8,7 +9,7 @@ any call fails.
 import json
 import sys
 
-from geocompy.communication import open_socket
+from geocompy.communication import open_serial, open_socket
 from geocompy.geo import GeoCom
 
 
@@ -19,8 +20,11 @@ def ok(response):
 
 
 def main():
-    host, port, checksum = sys.argv[1], int(sys.argv[2]), sys.argv[3] == "1"
-    with open_socket(host, port, "tcp", timeout=10) as conn:
+    if sys.argv[1] == "serial":
+        conn, checksum = open_serial(sys.argv[2], speed=115200, timeout=10), sys.argv[3] == "1"
+    else:
+        conn, checksum = open_socket(sys.argv[2], int(sys.argv[3]), "tcp", timeout=10), sys.argv[4] == "1"
+    with conn:
         tps = GeoCom(conn, checksum=checksum)
         out = {
             "name": ok(tps.csv.get_instrument_name()),
