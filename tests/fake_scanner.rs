@@ -358,3 +358,24 @@ async fn the_link_scans_over_a_pty_serial_line() {
     assert_eq!(result.unwrap().unwrap(), 1);
     assert_eq!(got, truth.points);
 }
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_scanner_that_never_answers_is_a_clear_error() {
+    // Accepts connections and says nothing.
+    let listener = tokio::net::TcpListener::bind("127.0.0.1:0").await.unwrap();
+    let address = listener.local_addr().unwrap().to_string();
+    let silent = tokio::spawn(async move {
+        let mut held = Vec::new();
+        while let Ok((s, _)) = listener.accept().await {
+            held.push(s);
+        }
+    });
+    let mut config = LinkConfig::new(address);
+    config.reply_timeout = Duration::from_millis(200);
+    config.max_attempts = 2;
+    config.max_backoff = Duration::from_millis(50);
+    let (tx, _rx) = tokio::sync::mpsc::channel(4);
+    let err = link::run(config, tx, Arc::new(LinkCounters::default())).await.unwrap_err();
+    silent.abort();
+    assert!(err.to_string().contains("unreachable after 2 attempts: no reply to RPC 0"), "{err}");
+}
