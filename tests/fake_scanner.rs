@@ -375,7 +375,13 @@ async fn a_scanner_that_never_answers_is_a_clear_error() {
     config.max_attempts = 2;
     config.max_backoff = Duration::from_millis(50);
     let (tx, _rx) = tokio::sync::mpsc::channel(4);
-    let err = link::run(config, tx, Arc::new(LinkCounters::default())).await.unwrap_err();
+    let err = link::run(config, tx, Arc::new(LinkCounters::default()))
+        .await
+        .unwrap_err();
     silent.abort();
-    assert!(err.to_string().contains("unreachable after 2 attempts: no reply to RPC 0"), "{err}");
+    assert!(
+        err.to_string()
+            .contains("unreachable after 2 attempts: no reply to RPC 0"),
+        "{err}"
+    );
 }

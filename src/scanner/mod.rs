@@ -11,6 +11,7 @@ pub mod link;
 pub mod polar;
 pub mod pty;
 pub mod rpc;
+pub mod session;
 pub mod sources;
 
 pub use codec::{Decoder, DecoderStats, Message};
