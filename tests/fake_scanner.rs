@@ -385,3 +385,32 @@ async fn a_scanner_that_never_answers_is_a_clear_error() {
         "{err}"
     );
 }
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_plain_geocom_instrument_is_scanned_point_by_point_on_a_grid() {
+    let fake = start(&["--plain"]);
+    let grid = link::Grid {
+        hz: [1.3, 1.9],
+        v: [1.2, 1.6],
+        hz_step: 0.05,
+        v_step: 0.05,
+    };
+    let mut config = LinkConfig::new(fake.address.clone());
+    config.grid = Some(grid);
+    let (tx, mut rx) = tokio::sync::mpsc::channel(64);
+    let link = tokio::spawn(link::run(config, tx, Arc::new(LinkCounters::default())));
+    let (mut columns, mut points) = (0, Vec::new());
+    while let Some(b) = rx.recv().await {
+        columns += 1;
+        points.extend(b.points);
+    }
+    assert_eq!(link.await.unwrap().unwrap(), 1);
+    // 13 columns of 9 directions; every direction looked at hits something.
+    assert_eq!(columns, 13);
+    assert_eq!(points.len(), 13 * 9);
+    assert!(
+        points
+            .iter()
+            .all(|p| p.x.is_finite() && p.z > -1.0 && p.z < 10.0)
+    );
+}

@@ -50,6 +50,43 @@ pub struct LinkConfig {
     pub max_backoff: Duration,
     /// Consecutive failed connections before giving up.
     pub max_attempts: u32,
+    /// For a plain GeoCOM instrument (no streaming extension): the grid to
+    /// measure point by point. Without it such an instrument is an error.
+    pub grid: Option<Grid>,
+}
+
+/// A point-by-point scan window: radians, Hz over columns, V over rows.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Grid {
+    pub hz: [f64; 2],
+    pub v: [f64; 2],
+    pub hz_step: f64,
+    pub v_step: f64,
+}
+
+impl Grid {
+    /// Steps that fit in `span`, both ends included (a hair of slack so
+    /// that 0.6 / 0.05 counts as 12).
+    fn count(span: f64, step: f64) -> usize {
+        (span / step + 1e-9).floor().max(0.0) as usize + 1
+    }
+
+    fn columns(&self) -> usize {
+        Grid::count(self.hz[1] - self.hz[0], self.hz_step)
+    }
+
+    fn rows(&self) -> usize {
+        Grid::count(self.v[1] - self.v[0], self.v_step)
+    }
+
+    /// Direction of cell `k`, column by column.
+    fn cell(&self, k: usize) -> (f64, f64) {
+        let (c, r) = (k / self.rows(), k % self.rows());
+        (
+            self.hz[0] + c as f64 * self.hz_step,
+            self.v[0] + r as f64 * self.v_step,
+        )
+    }
 }
 
 impl LinkConfig {
@@ -60,6 +97,7 @@ impl LinkConfig {
             idle: Duration::from_millis(200),
             max_backoff: Duration::from_secs(2),
             max_attempts: 20,
+            grid: None,
         }
     }
 }
@@ -76,6 +114,8 @@ pub enum LinkError {
     NoExtension { address: String },
     #[error("the receiver of point batches has gone")]
     Closed,
+    #[error("point-by-point grid needs positive, finite steps and ranges")]
+    InvalidGrid,
 }
 
 /// Why a connection ended.
@@ -106,6 +146,8 @@ struct Session {
     tx: mpsc::Sender<Batch>,
     scan: Option<ScanProgress>,
     finished_setups: usize,
+    /// Point-by-point scans: the next grid cell to measure.
+    next_cell: usize,
 }
 
 /// A TCP connection or a serial line.
@@ -297,6 +339,92 @@ impl Session {
         }
     }
 
+    /// A plain GeoCOM instrument: turn to each direction of the grid
+    /// (AUT_MakePositioning), measure (BAP_MeasDistanceAngle), one column
+    /// per batch. Slow, but how total stations are driven. Resumes at the
+    /// next cell after a reconnect.
+    async fn point_by_point(&mut self, conn: &mut Conn, grid: Grid) -> Result<(), Drop> {
+        let finite = [grid.hz[0], grid.hz[1], grid.v[0], grid.v[1]]
+            .iter()
+            .all(|v| v.is_finite());
+        if !(finite
+            && grid.hz_step > 0.0
+            && grid.v_step > 0.0
+            && grid.hz[1] >= grid.hz[0]
+            && grid.v[1] >= grid.v[0])
+        {
+            return Err(Drop::Fatal(LinkError::InvalidGrid));
+        }
+        let f = |v: &[String], i: usize| v.get(i).and_then(|x| x.parse::<f64>().ok());
+        let st = match self.request(conn, rpc::TMC_GET_STATION, vec![]).await? {
+            Ok(v) => v,
+            Err(rc) => return Err(Drop::Io(format!("station refused ({rc})"))),
+        };
+        let (Some(e0), Some(n0), Some(h0), Some(hi)) = (f(&st, 0), f(&st, 1), f(&st, 2), f(&st, 3))
+        else {
+            return Err(Drop::Io("malformed station".into()));
+        };
+        let station = Station {
+            e0,
+            n0,
+            h0,
+            hi,
+            orientation: 0.0,
+        };
+        let setup = Arc::new(Setup::new(0, Pose::from_heading(0.0, [e0, n0, h0 + hi])));
+        let cells = grid.columns() * grid.rows();
+        let mut column = Vec::new();
+        // `next_cell` moves only when a column is delivered, so a column
+        // cut by a disconnect is measured again whole.
+        let mut k = self.next_cell;
+        while k < cells {
+            let (hz, v) = grid.cell(k);
+            let turn = vec![
+                super::geocom::double(hz, 9),
+                super::geocom::double(v, 9),
+                "0".into(),
+                "0".into(),
+                "0".into(),
+            ];
+            if let Err(rc) = self.request(conn, rpc::AUT_MAKE_POSITIONING, turn).await? {
+                return Err(Drop::Io(format!("positioning refused ({rc})")));
+            }
+            // No target (TMC_DIST_ERROR) is a missing return, not a failure.
+            if let Ok(m) = self
+                .request(conn, rpc::BAP_MEAS_DISTANCE_ANGLE, vec!["1".into()])
+                .await?
+                && let (Some(mhz), Some(mv), Some(d)) = (f(&m, 0), f(&m, 1), f(&m, 2))
+            {
+                let [x, y, z] = station.project(mhz, mv, d);
+                column.push(Point {
+                    x,
+                    y,
+                    z,
+                    intensity: None,
+                    rgb: None,
+                });
+            }
+            k += 1;
+            if k % grid.rows() == 0 || k == cells {
+                self.counters.frames.fetch_add(1, Ordering::Relaxed);
+                self.counters
+                    .points
+                    .fetch_add(column.len() as u64, Ordering::Relaxed);
+                let batch = Batch {
+                    setup: setup.clone(),
+                    points: std::mem::take(&mut column),
+                };
+                self.tx
+                    .send(batch)
+                    .await
+                    .map_err(|_| Drop::Fatal(LinkError::Closed))?;
+                self.next_cell = k;
+            }
+        }
+        self.finished_setups = 1;
+        Ok(())
+    }
+
     /// One connection's life: handshake, then scans until all are done.
     async fn connection(&mut self) -> Result<(), Drop> {
         let mut conn = self.connect().await?;
@@ -309,9 +437,12 @@ impl Session {
             .request(&mut conn, rpc::FEN_GET_EXTENSION, vec![])
             .await?;
         if extension == Err(rpc::COM_PROC_UNAVAIL) {
-            return Err(Drop::Fatal(LinkError::NoExtension {
-                address: self.config.address.clone(),
-            }));
+            return match self.config.grid {
+                Some(grid) => self.point_by_point(&mut conn, grid).await,
+                None => Err(Drop::Fatal(LinkError::NoExtension {
+                    address: self.config.address.clone(),
+                })),
+            };
         }
         loop {
             if self.scan.is_none() {
@@ -457,6 +588,7 @@ pub async fn run(
         tx,
         scan: None,
         finished_setups: 0,
+        next_cell: 0,
     };
     let mut failures = 0u32;
     let mut backoff = Duration::from_millis(50);
