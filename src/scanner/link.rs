@@ -405,7 +405,7 @@ impl Session {
                 });
             }
             k += 1;
-            if k % grid.rows() == 0 || k == cells {
+            if k.is_multiple_of(grid.rows()) || k == cells {
                 self.counters.frames.fetch_add(1, Ordering::Relaxed);
                 self.counters
                     .points
