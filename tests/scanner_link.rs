@@ -128,6 +128,9 @@ async fn a_million_points_arrive_exactly_once_through_faults() {
         corrupt: 0.001,
         garbage: 0.02,
         close_after: Some(6_000),
+        // A pause longer than the link's idle time: it asks for the
+        // status, which the stalled scanner answers late.
+        stall: Some((1_000, Duration::from_millis(400))),
         ..Faults::default()
     };
     // 32-point frames (536 bytes) so that 0.1 % byte corruption leaves
