@@ -29,7 +29,9 @@ impl Drop for Fake {
     }
 }
 
-fn start(extra: &[&str]) -> Fake {
+/// Starts `fenestra fake-scanner` on the hallway building and returns it
+/// with what follows `announce` on its first line of output.
+fn spawn_fake(extra: &[&str], announce: &str) -> (Child, String) {
     let mut child = Command::new(env!("CARGO_BIN_EXE_fenestra"))
         .args([
             "fake-scanner",
@@ -45,12 +47,17 @@ fn start(extra: &[&str]) -> Fake {
     let mut line = String::new();
     BufReader::new(child.stdout.take().expect("stdout"))
         .read_line(&mut line)
-        .expect("it says where it listens");
-    let address = line
+        .expect("it says where it is");
+    let at = line
         .trim()
-        .strip_prefix("listening on ")
-        .expect("listening on ADDR")
+        .strip_prefix(announce)
+        .unwrap_or_else(|| panic!("expected {announce:?}, got {line:?}"))
         .to_string();
+    (child, at)
+}
+
+fn start(extra: &[&str]) -> Fake {
+    let (child, address) = spawn_fake(extra, "listening on ");
     Fake { child, address }
 }
 
@@ -305,28 +312,7 @@ fn geocompy_talks_to_the_fake_scanner_over_tcp_and_serial() {
 /// The fake scanner on a pseudo-terminal, as `fenestra fake-scanner --pty`
 /// prints it: the link over the serial path brings the whole scan in.
 fn start_pty() -> (Child, String) {
-    let mut child = Command::new(env!("CARGO_BIN_EXE_fenestra"))
-        .args([
-            "fake-scanner",
-            "--building",
-            path_str(&fixture("buildings/b_hallway.toml")),
-            "--points",
-            "30000",
-            "--pty",
-        ])
-        .stdout(Stdio::piped())
-        .spawn()
-        .expect("fake scanner starts");
-    let mut line = String::new();
-    BufReader::new(child.stdout.take().expect("stdout"))
-        .read_line(&mut line)
-        .expect("it says where the serial side is");
-    let path = line
-        .trim()
-        .strip_prefix("serial on ")
-        .expect("serial on PATH")
-        .to_string();
-    (child, path)
+    spawn_fake(&["--pty"], "serial on ")
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]

@@ -6,30 +6,13 @@
 
 mod common;
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::process::Command;
 
-use common::{path_str, repo, two_setup_scan};
+use common::{path_str, python, repo, two_setup_scan};
 use fenestra::cloud::Pose;
 use fenestra::io::{self, Format};
 use serde_json::Value;
-
-fn python() -> Option<PathBuf> {
-    if std::env::var_os("FENESTRA_SKIP_INTEROP").is_some() {
-        eprintln!("FENESTRA_SKIP_INTEROP is set: interop with pye57 and laspy not checked");
-        return None;
-    }
-    let py = std::env::var_os("FENESTRA_PYTHON")
-        .map(PathBuf::from)
-        .unwrap_or_else(|| repo().join(".venv/bin/python"));
-    assert!(
-        py.exists(),
-        "{} not found: run scripts/test (it creates the venv with pye57 and laspy), \
-         or set FENESTRA_SKIP_INTEROP=1",
-        py.display()
-    );
-    Some(py)
-}
 
 fn peer(py: &Path, verb: &str, file: &Path) -> Value {
     let out = Command::new(py)

@@ -106,3 +106,22 @@ pub fn stderr(out: &Output) -> String {
 pub fn path_str(p: &Path) -> &str {
     p.to_str().expect("test paths are UTF-8")
 }
+
+/// The Python of the interop venv (`scripts/test` makes it, or
+/// FENESTRA_PYTHON names one); `None` when FENESTRA_SKIP_INTEROP is set.
+pub fn python() -> Option<PathBuf> {
+    if std::env::var_os("FENESTRA_SKIP_INTEROP").is_some() {
+        eprintln!("FENESTRA_SKIP_INTEROP is set: interop with third-party tools not checked");
+        return None;
+    }
+    let py = std::env::var_os("FENESTRA_PYTHON")
+        .map(PathBuf::from)
+        .unwrap_or_else(|| repo().join(".venv/bin/python"));
+    assert!(
+        py.exists(),
+        "{} not found: run scripts/test (it creates the venv with pye57, laspy and geocompy), \
+         or set FENESTRA_SKIP_INTEROP=1",
+        py.display()
+    );
+    Some(py)
+}
