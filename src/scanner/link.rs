@@ -433,6 +433,24 @@ impl Session {
             self.request(&mut conn, rpc::COM_NULL_PROC, vec![]).await?,
             "NullProc",
         )?;
+        // Identify the instrument: for the log and the crew.
+        let name = self
+            .request(&mut conn, rpc::CSV_GET_INSTRUMENT_NAME, vec![])
+            .await?;
+        let serial = self
+            .request(&mut conn, rpc::CSV_GET_INSTRUMENT_NO, vec![])
+            .await?;
+        tracing::info!(
+            "scanner at {}: {} serial {}",
+            self.config.address,
+            name.ok()
+                .and_then(|v| v.first().cloned())
+                .unwrap_or_else(|| "(unnamed)".into()),
+            serial
+                .ok()
+                .and_then(|v| v.first().cloned())
+                .unwrap_or_else(|| "?".into())
+        );
         let extension = self
             .request(&mut conn, rpc::FEN_GET_EXTENSION, vec![])
             .await?;
