@@ -18,7 +18,7 @@ pub struct TruthStory {
 pub struct TruthWall {
     pub id: u32,
     pub story: usize,
-    pub kind: FaceKindName,
+    pub kind: FaceKind,
     pub start: [f64; 2],
     pub end: [f64; 2],
     pub z_min: f64,
@@ -27,25 +27,6 @@ pub struct TruthWall {
     /// Returns that hit this face (its visibility).
     pub returns: u64,
     pub seen: bool,
-}
-
-/// `FaceKind` as written in the JSON (kept apart so the file can be read back).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum FaceKindName {
-    Facade,
-    ExteriorInner,
-    Interior,
-}
-
-impl From<FaceKind> for FaceKindName {
-    fn from(k: FaceKind) -> Self {
-        match k {
-            FaceKind::Facade => FaceKindName::Facade,
-            FaceKind::ExteriorInner => FaceKindName::ExteriorInner,
-            FaceKind::Interior => FaceKindName::Interior,
-        }
-    }
 }
 
 #[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
@@ -145,7 +126,7 @@ impl Truth {
                 .map(|(f, &n)| TruthWall {
                     id: f.id,
                     story: f.story,
-                    kind: f.kind.into(),
+                    kind: f.kind,
                     start: f.start,
                     end: f.end,
                     z_min: f.z_min,
