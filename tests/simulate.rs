@@ -121,13 +121,13 @@ fn every_return_is_attributed_once_and_unseen_walls_say_so() {
     let south = truth
         .walls
         .iter()
-        .find(|w| w.start == [0.0, 0.0] && w.end == [10.0, 0.0])
+        .find(|w| w.face.start == [0.0, 0.0] && w.face.end == [10.0, 0.0])
         .unwrap();
     assert!(south.seen && south.returns > 1000);
     let north = truth
         .walls
         .iter()
-        .find(|w| w.start == [10.0, 10.0])
+        .find(|w| w.face.start == [10.0, 10.0])
         .unwrap();
     assert!(!north.seen, "the north facade is behind the building");
     assert!(truth.returns["clutter"] > 0 && truth.returns["exterior_inner"] > 0);

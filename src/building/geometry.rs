@@ -81,7 +81,7 @@ pub enum FaceKind {
 
 /// One side of a wall on one story: a vertical rectangle seen from the
 /// side its normal points to.
-#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct TruthFace {
     pub id: u32,
     pub story: usize,

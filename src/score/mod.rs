@@ -4,6 +4,7 @@
 
 use serde::Serialize;
 
+use crate::building::TruthFace;
 use crate::fit::{Plan, PlanWall};
 use crate::simulate::{Truth, TruthWall};
 
@@ -48,7 +49,7 @@ fn len(a: [f64; 2], b: [f64; 2]) -> f64 {
 
 /// Distance of `p` to the infinite line of the truth face, and the
 /// position of `p` along it.
-fn project(t: &TruthWall, p: [f64; 2]) -> (f64, f64) {
+fn project(t: &TruthFace, p: [f64; 2]) -> (f64, f64) {
     let l = len(t.start, t.end);
     let d = [(t.end[0] - t.start[0]) / l, (t.end[1] - t.start[1]) / l];
     let r = [p[0] - t.start[0], p[1] - t.start[1]];
@@ -57,7 +58,7 @@ fn project(t: &TruthWall, p: [f64; 2]) -> (f64, f64) {
 
 /// Offset (m), angle error (deg) and overlap along the face (m) when the
 /// detected wall matches the truth face.
-fn matches(t: &TruthWall, w: &PlanWall) -> Option<(f64, f64, [f64; 2])> {
+fn matches(t: &TruthFace, w: &PlanWall) -> Option<(f64, f64, [f64; 2])> {
     let at = (t.end[1] - t.start[1]).atan2(t.end[0] - t.start[0]);
     let aw = (w.end[1] - w.start[1]).atan2(w.end[0] - w.start[0]);
     let mut diff = (at - aw).rem_euclid(std::f64::consts::PI);
@@ -112,7 +113,7 @@ fn score_walls(
     for t in &counted {
         let best = walls
             .iter()
-            .filter_map(|w| matches(t, w))
+            .filter_map(|w| matches(&t.face, w))
             .min_by(|a, b| a.0.total_cmp(&b.0));
         if let Some((o, a, _)) = best {
             recalled += 1;
@@ -122,14 +123,14 @@ fn score_walls(
     }
     let precise = walls
         .iter()
-        .filter(|w| truth.iter().any(|t| matches(t, w).is_some()))
+        .filter(|w| truth.iter().any(|t| matches(&t.face, w).is_some()))
         .count();
     // Coverage: the union of matched overlaps over each seen face's length.
     let (mut covered, mut visible) = (0.0, 0.0);
     for t in truth.iter().filter(|t| t.seen) {
         let mut spans: Vec<[f64; 2]> = walls
             .iter()
-            .filter_map(|w| matches(t, w).map(|m| m.2))
+            .filter_map(|w| matches(&t.face, w).map(|m| m.2))
             .collect();
         spans.sort_by(|a, b| a[0].total_cmp(&b[0]));
         let mut end = f64::NEG_INFINITY;
@@ -140,9 +141,14 @@ fn score_walls(
             }
             end = end.max(s[1]);
         }
-        visible += len(t.start, t.end);
+        visible += len(t.face.start, t.face.end);
     }
-    let a = raster(&counted.iter().map(|t| (t.start, t.end)).collect::<Vec<_>>());
+    let a = raster(
+        &counted
+            .iter()
+            .map(|t| (t.face.start, t.face.end))
+            .collect::<Vec<_>>(),
+    );
     let b = raster(&walls.iter().map(|w| (w.start, w.end)).collect::<Vec<_>>());
     let union = a.union(&b).count();
     StoryScore {
@@ -190,8 +196,11 @@ pub fn score(plan: &Plan, truth: &Truth) -> Score {
             .map(|s| (s.index, s.ceiling_z - ts.ceiling_z))
             .filter(|(_, e)| e.abs() < 1.0)
             .min_by(|a, b| a.1.abs().total_cmp(&b.1.abs()));
-        let truth_walls: Vec<&TruthWall> =
-            truth.walls.iter().filter(|w| w.story == ts.index).collect();
+        let truth_walls: Vec<&TruthWall> = truth
+            .walls
+            .iter()
+            .filter(|w| w.face.story == ts.index)
+            .collect();
         let walls: Vec<&PlanWall> = match matched {
             Some((k, _)) => plan.walls_of(k).collect(),
             None => Vec::new(),

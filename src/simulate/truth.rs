@@ -5,7 +5,7 @@
 use std::collections::BTreeMap;
 
 use super::{Label, SetupSweep, Simulation};
-use crate::building::{FaceKind, SurfaceClass};
+use crate::building::{SurfaceClass, TruthFace};
 
 #[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
 pub struct TruthStory {
@@ -14,16 +14,12 @@ pub struct TruthStory {
     pub ceiling_z: f64,
 }
 
+/// A wall face of the geometry with how many returns hit it; the JSON
+/// holds the face's fields inline.
 #[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
 pub struct TruthWall {
-    pub id: u32,
-    pub story: usize,
-    pub kind: FaceKind,
-    pub start: [f64; 2],
-    pub end: [f64; 2],
-    pub z_min: f64,
-    pub z_max: f64,
-    pub normal: [f64; 2],
+    #[serde(flatten)]
+    pub face: TruthFace,
     /// Returns that hit this face (its visibility).
     pub returns: u64,
     pub seen: bool,
@@ -124,14 +120,7 @@ impl Truth {
                 .iter()
                 .zip(&per_face)
                 .map(|(f, &n)| TruthWall {
-                    id: f.id,
-                    story: f.story,
-                    kind: f.kind,
-                    start: f.start,
-                    end: f.end,
-                    z_min: f.z_min,
-                    z_max: f.z_max,
-                    normal: f.normal,
+                    face: f.clone(),
                     returns: n,
                     seen: n > 0,
                 })
