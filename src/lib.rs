@@ -7,6 +7,7 @@
 
 pub mod building;
 pub mod cloud;
+pub mod daemon;
 pub mod export;
 pub mod fit;
 pub mod io;

@@ -10,7 +10,6 @@ use clap::Parser;
 
 fn main() -> ExitCode {
     let args = cli::Cli::parse();
-    cli::init_logging(&args.global);
     match cli::run(args) {
         Ok(()) => ExitCode::SUCCESS,
         Err(failure) => {

@@ -3,14 +3,19 @@
 
 mod bench;
 mod convert;
+mod demo;
+mod export;
 mod fake_scanner;
 mod fit;
 mod info;
 mod progress;
 mod score;
+mod serve;
 mod simulate;
+mod watch;
 
 use clap::{Args, Parser, Subcommand};
+use fenestra::daemon::config::LogFormat;
 
 pub use progress::read_with_progress;
 
@@ -51,6 +56,14 @@ enum Command {
     Score(score::ScoreArgs),
     /// Simulate an exterior scan of a building model, with ground truth.
     Simulate(simulate::SimulateArgs),
+    /// The live daemon: scanner link, incremental fitting, clients.
+    Serve(serve::ServeArgs),
+    /// The terminal client of a running daemon.
+    Watch(watch::WatchArgs),
+    /// A daemon session's stored points, from its journal, as a file.
+    Export(export::ExportArgs),
+    /// A fake scanner and a daemon on this machine: the product at work.
+    Demo(demo::DemoArgs),
     /// Measure throughput in release mode.
     #[command(subcommand)]
     Bench(bench::BenchCommand),
@@ -82,7 +95,16 @@ impl From<fenestra::io::FileError> for Failure {
 }
 
 pub fn run(cli: Cli) -> Result<(), Failure> {
+    // The daemon's commands pick their own log format and level.
     match cli.command {
+        Command::Serve(args) => return serve::run(&cli.global, args),
+        Command::Demo(args) => return demo::run(&cli.global, args),
+        _ => init_logging(&cli.global, LogFormat::Text, "warn"),
+    }
+    match cli.command {
+        Command::Serve(_) | Command::Demo(_) => Ok(()),
+        Command::Watch(args) => watch::run(&cli.global, args),
+        Command::Export(args) => export::run(&cli.global, args),
         Command::Info(args) => info::run(&cli.global, args),
         Command::Convert(args) => convert::run(&cli.global, args),
         Command::Fit(args) => fit::run(&cli.global, args),
@@ -93,19 +115,23 @@ pub fn run(cli: Cli) -> Result<(), Failure> {
     }
 }
 
-pub fn init_logging(global: &Global) {
+/// Logs on stderr: `default` is the level without -q or -v.
+pub fn init_logging(global: &Global, format: LogFormat, default: &str) {
     use tracing_subscriber::EnvFilter;
     let level = match (global.quiet, global.verbose) {
         (true, _) => "error",
-        (false, 0) => "warn",
+        (false, 0) => default,
         (false, 1) => "info",
         (false, 2) => "debug",
         _ => "trace",
     };
     let filter = EnvFilter::try_from_default_env().unwrap_or_else(|_| EnvFilter::new(level));
-    tracing_subscriber::fmt()
+    let builder = tracing_subscriber::fmt()
         .with_env_filter(filter)
         .with_writer(std::io::stderr)
-        .with_target(false)
-        .init();
+        .with_target(false);
+    match format {
+        LogFormat::Json => builder.json().init(),
+        LogFormat::Text => builder.init(),
+    }
 }

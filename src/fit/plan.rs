@@ -56,7 +56,7 @@ pub struct PlanCeiling {
     pub bbox: [f64; 4],
 }
 
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
 pub struct PointCounts {
     pub total: u64,
     /// Assigned to a wall (with its reveals), a ceiling or a floor.

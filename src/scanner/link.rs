@@ -36,6 +36,49 @@ pub struct LinkCounters {
     /// Frames received twice (dropped, not delivered).
     pub duplicates: AtomicU64,
     pub reconnects: AtomicU64,
+    /// A [`LinkState`] as its number.
+    pub state: AtomicU64,
+    /// The setup being scanned, its frame count and the frames in.
+    pub setup: AtomicU64,
+    pub setup_frames: AtomicU64,
+    pub setup_frames_done: AtomicU64,
+    pub setups_done: AtomicU64,
+}
+
+/// Where the link stands, for status messages.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum LinkState {
+    Connecting = 0,
+    Scanning = 1,
+    Reconnecting = 2,
+    Finished = 3,
+    Failed = 4,
+}
+
+impl LinkCounters {
+    pub fn set_state(&self, state: LinkState) {
+        self.state.store(state as u64, Ordering::Relaxed);
+    }
+
+    pub fn state(&self) -> LinkState {
+        match self.state.load(Ordering::Relaxed) {
+            1 => LinkState::Scanning,
+            2 => LinkState::Reconnecting,
+            3 => LinkState::Finished,
+            4 => LinkState::Failed,
+            _ => LinkState::Connecting,
+        }
+    }
+
+    /// Fraction of the current setup's sweep received, 0..=1.
+    pub fn setup_progress(&self) -> f64 {
+        let total = self.setup_frames.load(Ordering::Relaxed);
+        if total == 0 {
+            return 0.0;
+        }
+        self.setup_frames_done.load(Ordering::Relaxed) as f64 / total as f64
+    }
 }
 
 #[derive(Debug, Clone)]
@@ -229,6 +272,9 @@ impl Session {
         }
         scan.delivered[seq] = true;
         scan.done += 1;
+        self.counters
+            .setup_frames_done
+            .store(scan.done as u64, Ordering::Relaxed);
         let points: Vec<Point> = f
             .points
             .iter()
@@ -373,6 +419,9 @@ impl Session {
         };
         let setup = Arc::new(Setup::new(0, Pose::from_heading(0.0, [e0, n0, h0 + hi])));
         let cells = grid.columns() * grid.rows();
+        self.counters
+            .setup_frames
+            .store(grid.columns() as u64, Ordering::Relaxed);
         let mut column = Vec::new();
         // `next_cell` moves only when a column is delivered, so a column
         // cut by a disconnect is measured again whole.
@@ -419,6 +468,9 @@ impl Session {
                     .await
                     .map_err(|_| Drop::Fatal(LinkError::Closed))?;
                 self.next_cell = k;
+                self.counters
+                    .setup_frames_done
+                    .store((k / grid.rows()) as u64, Ordering::Relaxed);
             }
         }
         self.finished_setups = 1;
@@ -433,6 +485,7 @@ impl Session {
             self.request(&mut conn, rpc::COM_NULL_PROC, vec![]).await?,
             "NullProc",
         )?;
+        self.counters.set_state(LinkState::Scanning);
         // Identify the instrument: for the log and the crew.
         let name = self
             .request(&mut conn, rpc::CSV_GET_INSTRUMENT_NAME, vec![])
@@ -508,6 +561,11 @@ impl Session {
                         st.get(6).copied().unwrap_or(0.0) as usize
                     }
                 };
+                self.counters.setup.store(id as u64, Ordering::Relaxed);
+                self.counters
+                    .setup_frames
+                    .store(total as u64, Ordering::Relaxed);
+                self.counters.setup_frames_done.store(0, Ordering::Relaxed);
                 self.scan = Some(ScanProgress {
                     setup,
                     station,
@@ -575,6 +633,9 @@ impl Session {
                 }
             }
             self.finished_setups += 1;
+            self.counters
+                .setups_done
+                .store(self.finished_setups as u64, Ordering::Relaxed);
             let st = self.status(&mut conn).await?;
             let remaining = st.get(7).copied().unwrap_or(0.0) as usize;
             let id = self.scan.take().map_or(0, |s| s.setup.id);
@@ -613,9 +674,16 @@ pub async fn run(
     loop {
         let progress_before = session.counters.frames.load(Ordering::Relaxed);
         match session.connection().await {
-            Ok(()) => return Ok(session.finished_setups),
-            Err(Drop::Fatal(e)) => return Err(e),
+            Ok(()) => {
+                session.counters.set_state(LinkState::Finished);
+                return Ok(session.finished_setups);
+            }
+            Err(Drop::Fatal(e)) => {
+                session.counters.set_state(LinkState::Failed);
+                return Err(e);
+            }
             Err(Drop::Io(why)) => {
+                session.counters.set_state(LinkState::Reconnecting);
                 tracing::info!(
                     "scanner link to {}: {why}; reconnecting",
                     session.config.address
@@ -628,6 +696,7 @@ pub async fn run(
                     failures += 1;
                 }
                 if failures >= session.config.max_attempts {
+                    session.counters.set_state(LinkState::Failed);
                     return Err(LinkError::Unreachable {
                         address: session.config.address.clone(),
                         attempts: failures,

@@ -1,0 +1,112 @@
+//! `fenestra serve --scanner URL`: the live daemon (src/daemon). Prints
+//! where it listens, one line per listener, then runs until SIGINT or
+//! SIGTERM.
+
+use std::io::Write;
+use std::path::PathBuf;
+
+use clap::Args;
+use fenestra::daemon::config::LogFormat;
+use fenestra::daemon::{Config, Daemon, Hooks};
+
+use super::{Failure, Global};
+
+#[derive(Args)]
+pub struct ServeArgs {
+    /// `tcp://HOST:PORT` or `serial:///dev/ttyUSB0?baud=115200`.
+    #[arg(long)]
+    scanner: Option<String>,
+    /// The client protocol on TCP (default 127.0.0.1:2948; "" for none).
+    #[arg(long)]
+    listen: Option<String>,
+    /// The client protocol on a Unix socket too.
+    #[arg(long)]
+    unix: Option<PathBuf>,
+    /// Keep the scan journal here, and resume from it.
+    #[arg(long)]
+    state_dir: Option<PathBuf>,
+    /// A TOML file of options (protocol/config.md); flags override it.
+    #[arg(long)]
+    config: Option<PathBuf>,
+    /// Print the effective configuration and exit.
+    #[arg(long)]
+    print_config: bool,
+    #[arg(long, value_enum)]
+    log_format: Option<LogFormat>,
+}
+
+impl ServeArgs {
+    /// The config file with the flags laid over it.
+    pub fn config(&self) -> Result<Config, Failure> {
+        let bad = |e: anyhow::Error| Failure { error: e, code: 2 };
+        let mut c = match &self.config {
+            Some(path) => Config::load(path).map_err(|e| bad(e.into()))?,
+            None => Config::default(),
+        };
+        if let Some(s) = &self.scanner {
+            c.scanner.address = s.clone();
+        }
+        if let Some(l) = &self.listen {
+            c.listen.tcp = l.clone();
+        }
+        if let Some(u) = &self.unix {
+            c.listen.unix = Some(u.clone());
+        }
+        if let Some(d) = &self.state_dir {
+            c.state_dir = Some(d.clone());
+        }
+        if let Some(f) = self.log_format {
+            c.log.format = f;
+        }
+        Ok(c)
+    }
+}
+
+pub fn run(global: &Global, args: ServeArgs) -> Result<(), Failure> {
+    let config = args.config()?;
+    if args.print_config {
+        print!("{}", config.to_toml());
+        return Ok(());
+    }
+    super::init_logging(global, config.log.format, "info");
+    config.validate().map_err(|e| Failure {
+        error: e.into(),
+        code: 2,
+    })?;
+    let runtime = tokio::runtime::Runtime::new().map_err(Failure::runtime)?;
+    runtime.block_on(async move {
+        let daemon = Daemon::start(config, Hooks::default())
+            .await
+            .map_err(Failure::runtime)?;
+        announce(&daemon);
+        shutdown_signal().await;
+        Ok(())
+    })
+}
+
+/// The lines tests and scripts wait for.
+pub fn announce(daemon: &Daemon) {
+    if let Some(a) = daemon.tcp {
+        println!("client protocol on {a}");
+    }
+    if let Some(p) = &daemon.unix {
+        println!("client protocol on unix:{}", p.display());
+    }
+    let _ = std::io::stdout().flush();
+}
+
+pub async fn shutdown_signal() {
+    use tokio::signal::unix::{SignalKind, signal};
+    match signal(SignalKind::terminate()) {
+        Ok(mut term) => {
+            tokio::select! {
+                _ = tokio::signal::ctrl_c() => {}
+                _ = term.recv() => {}
+            }
+        }
+        Err(_) => {
+            let _ = tokio::signal::ctrl_c().await;
+        }
+    }
+    tracing::info!("shutting down");
+}

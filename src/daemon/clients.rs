@@ -1,0 +1,276 @@
+//! Clients of the daemon over TCP and Unix sockets: one task each, so a
+//! client's errors and slowness stay in its task. A client that stops
+//! reading skips to the latest plan (the watch channel holds only that)
+//! and is dropped once a write has waited `write_timeout`.
+
+use std::collections::VecDeque;
+use std::sync::atomic::{AtomicU64, Ordering};
+use std::sync::{Arc, Mutex};
+use std::time::Duration;
+
+use bytes::BytesMut;
+use tokio::io::{AsyncRead, AsyncReadExt, AsyncWrite, AsyncWriteExt};
+use tokio::sync::{mpsc, watch};
+use tokio_util::codec::{Decoder, LinesCodec, LinesCodecError};
+
+use super::live::Snapshot;
+use super::protocol::{self, Command, Watch};
+use super::status::Status;
+
+/// Plans kept for deltas against a version a client names.
+const HISTORY: usize = 32;
+
+/// What every client task shares.
+pub struct Hub {
+    pub plans: watch::Receiver<Arc<Snapshot>>,
+    pub status: watch::Receiver<Arc<Status>>,
+    pub history: Mutex<VecDeque<Arc<Snapshot>>>,
+    pub clients: Arc<AtomicU64>,
+    pub max_clients: usize,
+    pub max_command_bytes: usize,
+    pub write_timeout: Duration,
+    pub status_interval: Duration,
+}
+
+impl Hub {
+    /// Keeps the last plans for deltas. Runs for the daemon's life.
+    pub async fn record(self: Arc<Hub>) {
+        let mut rx = self.plans.clone();
+        loop {
+            let s = rx.borrow_and_update().clone();
+            if let Ok(mut h) = self.history.lock() {
+                if h.back().is_none_or(|b| b.version != s.version) {
+                    h.push_back(s);
+                }
+                while h.len() > HISTORY {
+                    h.pop_front();
+                }
+            }
+            if rx.changed().await.is_err() {
+                return;
+            }
+        }
+    }
+
+    fn version(&self, v: u64) -> Option<Arc<Snapshot>> {
+        let h = self.history.lock().ok()?;
+        h.iter().find(|s| s.version == v).cloned()
+    }
+}
+
+/// Serves one client until it leaves, misbehaves past its limits, or
+/// stops reading for too long.
+pub async fn serve<S>(stream: S, hub: Arc<Hub>, peer: String)
+where
+    S: AsyncRead + AsyncWrite + Send + 'static,
+{
+    let (reader, mut writer) = tokio::io::split(stream);
+    let n = hub.clients.fetch_add(1, Ordering::Relaxed) + 1;
+    let _count = CountGuard(hub.clients.clone());
+    if n as usize > hub.max_clients {
+        let msg = protocol::error(&format!("too many clients (at most {})", hub.max_clients));
+        let _ = tokio::time::timeout(hub.write_timeout, writer.write_all(msg.as_bytes())).await;
+        tracing::warn!("client {peer}: refused, {} clients already", n - 1);
+        return;
+    }
+    tracing::info!("client {peer}: connected");
+    let (cmd_tx, cmd_rx) = mpsc::channel(16);
+    let reading = tokio::spawn(read_commands(reader, cmd_tx, hub.max_command_bytes));
+    let why = match write_loop(&mut writer, cmd_rx, &hub).await {
+        Ok(()) => "left".to_string(),
+        Err(e) => e,
+    };
+    reading.abort();
+    tracing::info!("client {peer}: {why}");
+}
+
+struct CountGuard(Arc<AtomicU64>);
+
+impl Drop for CountGuard {
+    fn drop(&mut self) {
+        self.0.fetch_sub(1, Ordering::Relaxed);
+    }
+}
+
+/// A command line, or a complaint about one.
+type Incoming = Result<String, String>;
+
+async fn read_commands<R: AsyncRead + Unpin>(
+    mut reader: R,
+    tx: mpsc::Sender<Incoming>,
+    max: usize,
+) {
+    let mut codec = LinesCodec::new_with_max_length(max);
+    let mut buf = BytesMut::with_capacity(1024);
+    loop {
+        loop {
+            let item = match codec.decode(&mut buf) {
+                Ok(Some(line)) => Ok(line),
+                Ok(None) => break,
+                Err(LinesCodecError::MaxLineLengthExceeded) => {
+                    Err(format!("command longer than {max} bytes, discarded"))
+                }
+                Err(LinesCodecError::Io(_)) => return,
+            };
+            if tx.send(item).await.is_err() {
+                return;
+            }
+        }
+        match reader.read_buf(&mut buf).await {
+            Ok(0) | Err(_) => {
+                // A last command without its newline still counts.
+                if let Ok(Some(line)) = codec.decode_eof(&mut buf) {
+                    let _ = tx.send(Ok(line)).await;
+                }
+                return;
+            }
+            Ok(_) => {}
+        }
+    }
+}
+
+/// What one client has been sent.
+struct Sent {
+    watch: Watch,
+    plan: Option<Arc<Snapshot>>,
+    skipped: u64,
+}
+
+async fn write_loop<W: AsyncWrite + Unpin>(
+    writer: &mut W,
+    mut commands: mpsc::Receiver<Incoming>,
+    hub: &Hub,
+) -> Result<(), String> {
+    let timeout = hub.write_timeout;
+    send(writer, timeout, protocol::version()).await?;
+    let mut plans = hub.plans.clone();
+    let mut sent = Sent {
+        watch: Watch::default(),
+        plan: None,
+        skipped: 0,
+    };
+    let mut ticker = tokio::time::interval(hub.status_interval);
+    ticker.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Skip);
+    loop {
+        let watching = sent.watch.enable;
+        tokio::select! {
+            cmd = commands.recv() => {
+                let Some(cmd) = cmd else { return Ok(()) };
+                for msg in answer(cmd, &mut sent, hub, &mut plans) {
+                    send(writer, timeout, msg).await?;
+                }
+            }
+            changed = plans.changed(), if watching && sent.watch.plan => {
+                if changed.is_err() {
+                    return Ok(());
+                }
+                let latest = plans.borrow_and_update().clone();
+                send(writer, timeout, plan_message(&latest, &mut sent)).await?;
+            }
+            _ = ticker.tick(), if watching && sent.watch.status => {
+                let s = hub.status.borrow().clone();
+                send(writer, timeout, protocol::status(&s)).await?;
+            }
+        }
+    }
+}
+
+/// Writes one message, giving up after `timeout`: the client is dropped.
+async fn send<W: AsyncWrite + Unpin>(
+    writer: &mut W,
+    timeout: Duration,
+    msg: String,
+) -> Result<(), String> {
+    match tokio::time::timeout(timeout, writer.write_all(msg.as_bytes())).await {
+        Ok(Ok(())) => Ok(()),
+        Ok(Err(e)) => Err(format!("write failed: {e}")),
+        Err(_) => Err(format!(
+            "dropped: took no data for {:.1} s",
+            timeout.as_secs_f64()
+        )),
+    }
+}
+
+/// PLAN for the latest snapshot: full, or a delta against what this
+/// client has. Counts the versions it never saw.
+fn plan_message(latest: &Arc<Snapshot>, sent: &mut Sent) -> String {
+    if let Some(prev) = &sent.plan {
+        sent.skipped += latest.version.saturating_sub(prev.version + 1);
+    }
+    let msg = match (&sent.plan, sent.watch.delta) {
+        (Some(prev), true) => protocol::delta(latest, prev, sent.skipped),
+        _ => protocol::plan(latest, sent.skipped),
+    };
+    sent.plan = Some(latest.clone());
+    if msg.len() > protocol::MAX_MESSAGE_BYTES {
+        return protocol::error(&format!(
+            "plan version {} is larger than {} bytes; use delta",
+            latest.version,
+            protocol::MAX_MESSAGE_BYTES
+        ));
+    }
+    msg
+}
+
+fn answer(
+    cmd: Incoming,
+    sent: &mut Sent,
+    hub: &Hub,
+    plans: &mut watch::Receiver<Arc<Snapshot>>,
+) -> Vec<String> {
+    let line = match cmd {
+        Ok(line) => line,
+        Err(complaint) => return vec![protocol::error(&complaint)],
+    };
+    if line.trim().is_empty() {
+        return Vec::new();
+    }
+    match protocol::parse(&line, &sent.watch) {
+        Err(e) => vec![protocol::error(&e)],
+        Ok(Command::Version) => vec![protocol::version()],
+        Ok(Command::Devices) => vec![devices(&hub.status.borrow())],
+        Ok(Command::Poll) => {
+            let latest = plans.borrow().clone();
+            vec![protocol::plan(&latest, sent.skipped)]
+        }
+        Ok(Command::Watch { watch, since }) => {
+            let was = sent.watch.enable;
+            sent.watch = watch;
+            if let Some(v) = since {
+                sent.plan = hub.version(v);
+            }
+            let mut out = vec![protocol::watch(&sent.watch)];
+            if sent.watch.enable && !was {
+                // The current state at once, then changes.
+                let latest = plans.borrow_and_update().clone();
+                if sent.watch.plan {
+                    out.push(plan_message(&latest, sent));
+                }
+                if sent.watch.status {
+                    out.push(protocol::status(&hub.status.borrow()));
+                }
+            }
+            out
+        }
+    }
+}
+
+fn devices(s: &Status) -> String {
+    let mut v = serde_json::json!({
+        "class": "DEVICES",
+        "devices": [{
+            "class": "DEVICE",
+            "path": s.address,
+            "driver": "GeoCOM + Fenestra streaming",
+            "state": s.scanner,
+            "error": s.error,
+            "setup": s.setup,
+            "setups_done": s.setups_done,
+            "frames": s.frames,
+            "reconnects": s.reconnects,
+        }]
+    })
+    .to_string();
+    v.push('\n');
+    v
+}

@@ -1,0 +1,259 @@
+//! The daemon's configuration: a TOML file (every option documented in
+//! protocol/config.md), with command-line flags laid over it. Unknown keys
+//! are errors, so a misspelt option never silently does nothing.
+
+use std::path::{Path, PathBuf};
+use std::time::Duration;
+
+use serde::{Deserialize, Serialize};
+
+use crate::scanner::link::LinkConfig;
+
+/// The client protocol's TCP port (gpsd's is 2947; ours is next to it).
+pub const DEFAULT_PORT: u16 = 2948;
+
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields, default)]
+pub struct Config {
+    pub scanner: ScannerConfig,
+    pub listen: ListenConfig,
+    /// Where the scan journal lives; `None` keeps no journal.
+    pub state_dir: Option<PathBuf>,
+    pub store: StoreConfig,
+    pub fit: FitConfig,
+    pub clients: ClientsConfig,
+    pub log: LogConfig,
+}
+
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields, default)]
+pub struct ScannerConfig {
+    /// `tcp://HOST:PORT` or `serial:///dev/ttyUSB0?baud=115200`.
+    pub address: String,
+    /// A request unanswered this long ends the connection, ms.
+    pub reply_timeout_ms: u64,
+    /// No data for this long: ask the scanner for its status, ms.
+    pub idle_ms: u64,
+    /// The longest wait between reconnection attempts, ms.
+    pub max_backoff_ms: u64,
+    /// Consecutive failed connections before the link gives up.
+    pub max_attempts: u32,
+}
+
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields, default)]
+pub struct ListenConfig {
+    /// The client protocol over TCP; empty for none.
+    pub tcp: String,
+    /// The client protocol over a Unix socket.
+    pub unix: Option<PathBuf>,
+}
+
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields, default)]
+pub struct StoreConfig {
+    /// Edge of the deduplication voxel, m: one point is kept per voxel.
+    pub voxel: f64,
+}
+
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields, default)]
+pub struct FitConfig {
+    /// The shortest time between two plan versions, ms.
+    pub publish_interval_ms: u64,
+    /// A full refit starts when the points stored have grown by this
+    /// fraction since the last one...
+    pub refit_growth: f64,
+    /// ...or when this fraction of the new points is near no known wall.
+    pub refit_unexplained: f64,
+}
+
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields, default)]
+pub struct ClientsConfig {
+    /// At most this many clients at once; more are told so and closed.
+    pub max_clients: usize,
+    /// A longer command is answered with ERROR and discarded, bytes.
+    pub max_command_bytes: usize,
+    /// A client that has not taken a message for this long is dropped, ms.
+    pub write_timeout_ms: u64,
+    /// STATUS messages while scanning, ms apart.
+    pub status_interval_ms: u64,
+}
+
+#[derive(Debug, Clone, Copy, Serialize, Deserialize, PartialEq, Eq, clap::ValueEnum)]
+#[serde(rename_all = "lowercase")]
+pub enum LogFormat {
+    Text,
+    Json,
+}
+
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields, default)]
+pub struct LogConfig {
+    pub format: LogFormat,
+}
+
+impl Default for Config {
+    fn default() -> Self {
+        Config {
+            scanner: ScannerConfig::default(),
+            listen: ListenConfig::default(),
+            state_dir: None,
+            store: StoreConfig::default(),
+            fit: FitConfig::default(),
+            clients: ClientsConfig::default(),
+            log: LogConfig::default(),
+        }
+    }
+}
+
+impl Default for ScannerConfig {
+    fn default() -> Self {
+        ScannerConfig {
+            address: String::new(),
+            reply_timeout_ms: 3000,
+            idle_ms: 200,
+            max_backoff_ms: 2000,
+            max_attempts: 20,
+        }
+    }
+}
+
+impl Default for ListenConfig {
+    fn default() -> Self {
+        ListenConfig {
+            tcp: format!("127.0.0.1:{DEFAULT_PORT}"),
+            unix: None,
+        }
+    }
+}
+
+impl Default for StoreConfig {
+    fn default() -> Self {
+        StoreConfig { voxel: 0.01 }
+    }
+}
+
+impl Default for FitConfig {
+    fn default() -> Self {
+        FitConfig {
+            publish_interval_ms: 200,
+            refit_growth: 0.25,
+            refit_unexplained: 0.05,
+        }
+    }
+}
+
+impl Default for ClientsConfig {
+    fn default() -> Self {
+        ClientsConfig {
+            max_clients: 64,
+            max_command_bytes: 4096,
+            write_timeout_ms: 10_000,
+            status_interval_ms: 1000,
+        }
+    }
+}
+
+impl Default for LogConfig {
+    fn default() -> Self {
+        LogConfig {
+            format: LogFormat::Text,
+        }
+    }
+}
+
+#[derive(Debug, thiserror::Error)]
+pub enum ConfigError {
+    #[error("{path}: {source}")]
+    Read {
+        path: PathBuf,
+        source: std::io::Error,
+    },
+    #[error("{path}: {message}")]
+    Parse { path: PathBuf, message: String },
+    #[error("{field}: {message}")]
+    Invalid {
+        field: &'static str,
+        message: String,
+    },
+}
+
+impl Config {
+    pub fn load(path: &Path) -> Result<Config, ConfigError> {
+        let text = std::fs::read_to_string(path).map_err(|source| ConfigError::Read {
+            path: path.to_path_buf(),
+            source,
+        })?;
+        // toml's message names the line and column.
+        toml::from_str(&text).map_err(|e| ConfigError::Parse {
+            path: path.to_path_buf(),
+            message: e.to_string(),
+        })
+    }
+
+    pub fn to_toml(&self) -> String {
+        toml::to_string_pretty(self).unwrap_or_default()
+    }
+
+    pub fn validate(&self) -> Result<(), ConfigError> {
+        let invalid = |field, message: &str| {
+            Err(ConfigError::Invalid {
+                field,
+                message: message.into(),
+            })
+        };
+        if self.scanner.address.is_empty() {
+            return invalid("scanner.address", "no scanner address (--scanner URL)");
+        }
+        if !(self.store.voxel.is_finite() && self.store.voxel > 0.0) {
+            return invalid("store.voxel", "must be a positive length in metres");
+        }
+        if self.clients.max_command_bytes < 16 {
+            return invalid("clients.max_command_bytes", "must be at least 16");
+        }
+        if !(self.fit.refit_growth > 0.0 && self.fit.refit_unexplained > 0.0) {
+            return invalid("fit.refit_growth", "refit fractions must be positive");
+        }
+        Ok(())
+    }
+
+    pub fn link(&self) -> LinkConfig {
+        let s = &self.scanner;
+        LinkConfig {
+            reply_timeout: Duration::from_millis(s.reply_timeout_ms),
+            idle: Duration::from_millis(s.idle_ms),
+            max_backoff: Duration::from_millis(s.max_backoff_ms),
+            max_attempts: s.max_attempts,
+            ..LinkConfig::new(s.address.clone())
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_printed_config_reads_back_as_the_same() {
+        let mut c = Config::default();
+        c.scanner.address = "tcp://127.0.0.1:5000".into();
+        c.state_dir = Some("/var/lib/fenestra".into());
+        let back: Config = toml::from_str(&c.to_toml()).unwrap();
+        assert_eq!(back, c);
+    }
+
+    #[test]
+    fn unknown_keys_are_errors_naming_the_key() {
+        let e = toml::from_str::<Config>("[store]\nvoxle = 0.02\n").unwrap_err();
+        assert!(e.to_string().contains("voxle"), "{e}");
+    }
+
+    #[test]
+    fn partial_files_keep_the_other_defaults() {
+        let c: Config = toml::from_str("[store]\nvoxel = 0.02\n").unwrap();
+        assert_eq!(c.store.voxel, 0.02);
+        assert_eq!(c.fit, FitConfig::default());
+    }
+}

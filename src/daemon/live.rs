@@ -1,0 +1,357 @@
+//! The fitting stage: a thread of its own that owns the point store, the
+//! journal and the fitting state. Batches arrive through a bounded
+//! crossbeam channel; plans leave as immutable versioned snapshots through
+//! a `tokio::sync::watch`, so no client can slow the scanner or the fit.
+//!
+//! Between full refits, walls are updated point by point (tracker.rs) and
+//! a plan is published at most every `publish_interval`. A full refit runs
+//! on a worker thread over a copy of the store when the store has grown by
+//! a fixed fraction or enough points are unexplained, so refits cost O(1)
+//! amortised per point. When the scan ends, one last refit over every
+//! stored point makes the live plan the batch plan of the same points.
+
+use std::sync::atomic::{AtomicU64, Ordering};
+use std::sync::{Arc, Mutex};
+use std::time::{Duration, Instant, SystemTime};
+
+use crossbeam_channel::{Receiver, select};
+use tokio::sync::watch;
+
+use super::journal::Journal;
+use super::store::Store;
+use super::tracker::Tracker;
+use crate::cloud::Batch;
+use crate::fit::{FitInput, Params, Plan, PlanSetup, PointCounts, fit_default};
+
+/// The first refit waits for this many stored points.
+const FIRST_REFIT: usize = 5_000;
+/// Journal records reach the operating system at least this often.
+const FLUSH_EVERY: Duration = Duration::from_millis(100);
+/// ...and the disk this often.
+const SYNC_EVERY: Duration = Duration::from_secs(1);
+
+#[derive(Debug, Clone)]
+pub struct LiveConfig {
+    pub voxel: f64,
+    pub publish_interval: Duration,
+    pub refit_growth: f64,
+    pub refit_unexplained: f64,
+}
+
+/// One published plan. Immutable: shared by every client.
+#[derive(Debug)]
+pub struct Snapshot {
+    pub version: u64,
+    pub time: SystemTime,
+    pub plan: Plan,
+    /// The plan's JSON, serialised once for all clients.
+    pub json: String,
+    /// The last plan of a finished scan.
+    pub complete: bool,
+}
+
+impl Snapshot {
+    pub fn empty() -> Snapshot {
+        let plan = plan_without_walls(&Store::new(1.0));
+        Snapshot {
+            version: 0,
+            time: SystemTime::now(),
+            json: serde_json::to_string(&plan).unwrap_or_default(),
+            plan,
+            complete: false,
+        }
+    }
+}
+
+/// What the fitting stage tells STATUS.
+#[derive(Debug, Default)]
+pub struct FitCounters {
+    pub received: AtomicU64,
+    /// In the store and, when there is a journal, flushed to it.
+    pub stored: AtomicU64,
+    pub refits: AtomicU64,
+    pub last_refit_us: AtomicU64,
+    pub version: AtomicU64,
+    pub unexplained: AtomicU64,
+    pub journal_errors: AtomicU64,
+    pub memory_bytes: AtomicU64,
+}
+
+/// For benchmarks: per batch, seconds from its arrival to the first plan
+/// that includes it.
+pub type Latencies = Arc<Mutex<Vec<f64>>>;
+
+pub struct Stage {
+    config: LiveConfig,
+    store: Store,
+    tracker: Tracker,
+    journal: Option<Journal>,
+    /// The last refit's plan (walls as of the refit) and the store length
+    /// it covered.
+    base: Option<Plan>,
+    covered: usize,
+    plans: watch::Sender<Arc<Snapshot>>,
+    counters: Arc<FitCounters>,
+    latencies: Option<Latencies>,
+    /// Arrival time and store-received count of batches not yet published.
+    waiting: Vec<(Instant, u64)>,
+    dirty: bool,
+}
+
+impl Stage {
+    pub fn new(
+        config: LiveConfig,
+        journal: Option<Journal>,
+        plans: watch::Sender<Arc<Snapshot>>,
+        counters: Arc<FitCounters>,
+        latencies: Option<Latencies>,
+    ) -> Stage {
+        Stage {
+            store: Store::new(config.voxel),
+            config,
+            tracker: Tracker::default(),
+            journal,
+            base: None,
+            covered: 0,
+            plans,
+            counters,
+            latencies,
+            waiting: Vec::new(),
+            dirty: false,
+        }
+    }
+
+    /// Points from a journal: into the store, not written again.
+    pub fn restore(&mut self, batches: Vec<Batch>) {
+        for b in &batches {
+            self.store.insert(b);
+        }
+        self.counters
+            .received
+            .store(self.store.received, Ordering::Relaxed);
+        self.counters
+            .stored
+            .store(self.store.len() as u64, Ordering::Relaxed);
+        self.dirty = true;
+    }
+
+    fn ingest(&mut self, batch: Batch) {
+        let start = self.store.len();
+        let kept = self.store.insert(&batch);
+        if let Some(j) = self.journal.as_mut()
+            && !kept.is_empty()
+            && let Err(e) = j.append(&batch.setup, &kept)
+        {
+            self.counters.journal_errors.fetch_add(1, Ordering::Relaxed);
+            tracing::error!("journal {}: {e}", j.path().display());
+        }
+        self.tracker
+            .offer(self.store.input.points[start..].iter().copied());
+        self.counters
+            .received
+            .store(self.store.received, Ordering::Relaxed);
+        if self.journal.is_none() {
+            self.counters
+                .stored
+                .store(self.store.len() as u64, Ordering::Relaxed);
+        }
+        if self.latencies.is_some() {
+            self.waiting.push((Instant::now(), self.store.received));
+        }
+        self.dirty = true;
+    }
+
+    fn flush(&mut self, sync: bool) {
+        if let Some(j) = self.journal.as_mut() {
+            let r = if sync { j.sync() } else { j.flush() };
+            match r {
+                Ok(()) => self
+                    .counters
+                    .stored
+                    .store(self.store.len() as u64, Ordering::Relaxed),
+                Err(e) => {
+                    self.counters.journal_errors.fetch_add(1, Ordering::Relaxed);
+                    tracing::error!("journal {}: {e}", j.path().display());
+                }
+            }
+        }
+    }
+
+    fn wants_refit(&self) -> bool {
+        let n = self.store.len();
+        if n < FIRST_REFIT || n == self.covered {
+            return false;
+        }
+        let grown = n as f64 >= self.covered as f64 * (1.0 + self.config.refit_growth);
+        let unexplained = self.tracker.unexplained as f64
+            >= self.config.refit_unexplained * n as f64
+            && self.tracker.unexplained >= 1000;
+        self.base.is_none() || grown || unexplained
+    }
+
+    /// Takes a refit of the first `covered` points: its walls replace the
+    /// tracked ones, which then take the points stored since.
+    fn adopt(&mut self, plan: Plan, covered: usize, took: Duration) {
+        self.counters.refits.fetch_add(1, Ordering::Relaxed);
+        self.counters
+            .last_refit_us
+            .store(took.as_micros() as u64, Ordering::Relaxed);
+        let plan = self.tracker.reset(plan);
+        self.tracker
+            .offer(self.store.input.points[covered..].iter().copied());
+        self.base = Some(plan);
+        self.covered = covered;
+        self.dirty = true;
+    }
+
+    fn publish(&mut self, complete: bool) {
+        let mut plan = match self.base.as_ref() {
+            Some(base) => {
+                let mut p = base.clone();
+                p.walls = self.tracker.walls();
+                p
+            }
+            None => plan_without_walls(&self.store),
+        };
+        let base_explained = self.base.as_ref().map_or(0, |b| b.points.explained);
+        plan.points = PointCounts {
+            total: self.store.len() as u64,
+            explained: base_explained + self.tracker.explained,
+        };
+        plan.setups = setups(&self.store.input);
+        plan.extent = merge_extent(plan.extent, &self.store.input, self.covered);
+        let version = self.plans.borrow().version + 1;
+        let snapshot = Snapshot {
+            version,
+            time: SystemTime::now(),
+            json: serde_json::to_string(&plan).unwrap_or_default(),
+            plan,
+            complete,
+        };
+        self.plans.send_replace(Arc::new(snapshot));
+        self.counters.version.store(version, Ordering::Relaxed);
+        self.counters
+            .unexplained
+            .store(self.tracker.unexplained, Ordering::Relaxed);
+        self.counters.memory_bytes.store(
+            (self.store.bytes_per_point() * self.store.len() as f64) as u64,
+            Ordering::Relaxed,
+        );
+        if let Some(l) = &self.latencies {
+            let now = Instant::now();
+            let received = self.store.received;
+            let mut l = l.lock().unwrap_or_else(|e| e.into_inner());
+            for (t, r) in self.waiting.drain(..) {
+                debug_assert!(r <= received);
+                l.push((now - t).as_secs_f64());
+            }
+        }
+        self.dirty = false;
+    }
+
+    /// Runs until the batch channel closes and the last plan is out.
+    pub fn run(mut self, batches: Receiver<Batch>) {
+        let (done_tx, done_rx) = crossbeam_channel::bounded::<(Plan, usize, Duration)>(1);
+        let mut refitting = false;
+        let mut open = true;
+        let (mut last_publish, mut last_flush, mut last_sync) =
+            (Instant::now() - Duration::from_secs(1), Instant::now(), Instant::now());
+        let tick = self.config.publish_interval.min(FLUSH_EVERY) / 2;
+        loop {
+            select! {
+                recv(batches) -> b => match b {
+                    Ok(b) => self.ingest(b),
+                    Err(_) => open = false,
+                },
+                recv(done_rx) -> r => if let Ok((plan, covered, took)) = r {
+                    refitting = false;
+                    self.adopt(plan, covered, took);
+                },
+                default(tick) => {}
+            }
+            let now = Instant::now();
+            if now - last_flush >= FLUSH_EVERY || !open {
+                let sync = now - last_sync >= SYNC_EVERY || !open;
+                self.flush(sync);
+                last_flush = now;
+                if sync {
+                    last_sync = now;
+                }
+            }
+            // While the scan runs, refit when enough has changed; once it
+            // has ended, refit once more over everything.
+            if !refitting && (self.wants_refit() || (!open && self.covered < self.store.len())) {
+                refitting = true;
+                let input = self.store.input.clone();
+                let covered = input.points.len();
+                let tx = done_tx.clone();
+                std::thread::spawn(move || {
+                    let clock = Instant::now();
+                    let plan = fit_default(&input, &Params::default());
+                    let _ = tx.send((plan, covered, clock.elapsed()));
+                });
+            }
+            let finished = !open && !refitting && self.covered == self.store.len();
+            if finished {
+                self.publish(true);
+                tracing::info!(
+                    "scan complete: {} points stored of {} received",
+                    self.store.len(),
+                    self.store.received
+                );
+                return;
+            }
+            if self.dirty && now - last_publish >= self.config.publish_interval {
+                self.publish(false);
+                last_publish = now;
+            }
+        }
+    }
+}
+
+fn setups(input: &FitInput) -> Vec<PlanSetup> {
+    input
+        .setups
+        .iter()
+        .enumerate()
+        .map(|(i, p)| PlanSetup {
+            id: i as u32,
+            position: *p,
+        })
+        .collect()
+}
+
+/// A plan of counts and setups only, before the first refit.
+fn plan_without_walls(store: &Store) -> Plan {
+    Plan {
+        method: "default".into(),
+        parameters: serde_json::to_value(Params::default()).unwrap_or_default(),
+        stories: Vec::new(),
+        walls: Vec::new(),
+        ceilings: Vec::new(),
+        points: PointCounts::default(),
+        setups: setups(&store.input),
+        extent: merge_extent([0.0; 4], &store.input, 0),
+    }
+}
+
+/// The extent of a refit's points grown by the points stored after it.
+fn merge_extent(mut e: [f64; 4], input: &FitInput, from: usize) -> [f64; 4] {
+    if from == 0 {
+        e = [
+            f64::INFINITY,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+            f64::NEG_INFINITY,
+        ];
+    }
+    for p in &input.points[from..] {
+        e = [
+            e[0].min(p[0]),
+            e[1].min(p[1]),
+            e[2].max(p[0]),
+            e[3].max(p[1]),
+        ];
+    }
+    if e[0].is_finite() { e } else { [0.0; 4] }
+}

@@ -1,0 +1,132 @@
+//! STATUS: the link's and the fitting stage's counters gathered into one
+//! message, with rates over the last interval. Refreshed by a task of its
+//! own; clients read the latest through a watch channel.
+
+use std::sync::Arc;
+use std::sync::atomic::Ordering;
+use std::time::{Duration, Instant};
+
+use serde::Serialize;
+use tokio::sync::watch;
+
+use super::live::FitCounters;
+use crate::scanner::link::{LinkCounters, LinkState};
+
+#[derive(Debug, Clone, Serialize, PartialEq)]
+pub struct Status {
+    pub scanner: LinkState,
+    pub address: String,
+    /// Why the link failed, when it did.
+    pub error: Option<String>,
+    pub points_received: u64,
+    pub points_per_second: f64,
+    pub points_stored: u64,
+    pub frames: u64,
+    /// Frames asked for again after a CRC error or a gap.
+    pub frames_resent: u64,
+    /// Frames that arrived damaged or not at all (then asked for again).
+    pub frames_lost: u64,
+    pub crc_errors: u64,
+    pub skipped_bytes: u64,
+    pub reconnects: u64,
+    pub setup: u64,
+    pub setups_done: u64,
+    /// Fraction of the current setup's sweep received.
+    pub setup_progress: f64,
+    pub plan_version: u64,
+    pub refits: u64,
+    /// Duration of the last full refit, seconds.
+    pub refit_seconds: f64,
+    /// Stored points since the last refit near no wall, ceiling or floor.
+    pub unexplained: u64,
+    pub clients: u64,
+    pub uptime_seconds: f64,
+}
+
+impl Default for Status {
+    fn default() -> Self {
+        Status {
+            scanner: LinkState::Connecting,
+            address: String::new(),
+            error: None,
+            points_received: 0,
+            points_per_second: 0.0,
+            points_stored: 0,
+            frames: 0,
+            frames_resent: 0,
+            frames_lost: 0,
+            crc_errors: 0,
+            skipped_bytes: 0,
+            reconnects: 0,
+            setup: 0,
+            setups_done: 0,
+            setup_progress: 0.0,
+            plan_version: 0,
+            refits: 0,
+            refit_seconds: 0.0,
+            unexplained: 0,
+            clients: 0,
+            uptime_seconds: 0.0,
+        }
+    }
+}
+
+/// Everything a status is made from.
+pub struct Sources {
+    pub address: String,
+    pub link: Arc<LinkCounters>,
+    pub fit: Arc<FitCounters>,
+    pub error: Arc<std::sync::Mutex<Option<String>>>,
+    pub clients: Arc<std::sync::atomic::AtomicU64>,
+}
+
+impl Sources {
+    pub fn read(&self, started: Instant) -> Status {
+        let l = &self.link;
+        let f = &self.fit;
+        let get = |a: &std::sync::atomic::AtomicU64| a.load(Ordering::Relaxed);
+        Status {
+            scanner: l.state(),
+            address: self.address.clone(),
+            error: self.error.lock().map(|e| e.clone()).unwrap_or_default(),
+            points_received: get(&f.received),
+            points_per_second: 0.0,
+            points_stored: get(&f.stored),
+            frames: get(&l.frames),
+            frames_resent: get(&l.resent),
+            frames_lost: get(&l.crc_errors) + get(&l.gaps),
+            crc_errors: get(&l.crc_errors),
+            skipped_bytes: get(&l.skipped_bytes),
+            reconnects: get(&l.reconnects),
+            setup: get(&l.setup),
+            setups_done: get(&l.setups_done),
+            setup_progress: l.setup_progress(),
+            plan_version: get(&f.version),
+            refits: get(&f.refits),
+            refit_seconds: get(&f.last_refit_us) as f64 / 1e6,
+            unexplained: get(&f.unexplained),
+            clients: get(&self.clients),
+            uptime_seconds: started.elapsed().as_secs_f64(),
+        }
+    }
+}
+
+/// Refreshes the status every `every`, with the rate over that interval.
+pub async fn run(sources: Sources, tx: watch::Sender<Arc<Status>>, every: Duration) {
+    let started = Instant::now();
+    let mut ticker = tokio::time::interval(every);
+    let mut last: Option<(Instant, u64)> = None;
+    loop {
+        ticker.tick().await;
+        let mut s = sources.read(started);
+        let now = Instant::now();
+        if let Some((t, n)) = last {
+            let dt = (now - t).as_secs_f64();
+            if dt > 0.0 {
+                s.points_per_second = (s.points_received.saturating_sub(n)) as f64 / dt;
+            }
+        }
+        last = Some((now, s.points_received));
+        tx.send_replace(Arc::new(s));
+    }
+}
