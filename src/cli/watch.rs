@@ -69,6 +69,7 @@ async fn watch<S: AsyncRead + AsyncWrite + Unpin>(
             continue;
         };
         let mut new_plan = false;
+        let mut new_status = false;
         match msg["class"].as_str() {
             Some("VERSION") => view.release = msg["release"].as_str().unwrap_or("?").into(),
             Some("PLAN") => {
@@ -76,7 +77,10 @@ async fn watch<S: AsyncRead + AsyncWrite + Unpin>(
                 view.plan_at = Some(Instant::now());
                 view.plan = Some(msg);
             }
-            Some("STATUS") => view.status = Some(msg),
+            Some("STATUS") => {
+                new_status = true;
+                view.status = Some(msg);
+            }
             Some("ERROR") => eprintln!("fenestra watch: {}", msg["message"]),
             _ => {}
         }
@@ -85,19 +89,20 @@ async fn watch<S: AsyncRead + AsyncWrite + Unpin>(
             .as_ref()
             .is_some_and(|p| p["complete"].as_bool() == Some(true));
         let ready = view.plan.is_some() && view.status.is_some();
-        if args.once && ready || args.until_complete && complete {
-            print!("{}", summary(&view, &args.address));
-            return Ok(());
+        // A finished scan is summed up with a status that knows its last
+        // plan, so the counters are final too.
+        let caught_up = view.status.as_ref().zip(view.plan.as_ref()).is_some_and(|(s, p)| {
+            s["plan_version"].as_u64() >= p["version"].as_u64()
+        });
+        if args.once && ready || args.until_complete && complete && new_status && caught_up {
+            return show(&summary(&view, &args.address));
         }
         // At most four redraws a second on a terminal; a block per plan
         // (at most one a second) in a log.
         let gap = if tty { 250 } else { 1000 };
         if ready && (tty || new_plan) && drawn.elapsed() >= Duration::from_millis(gap) {
-            if tty {
-                print!("\x1b[H\x1b[2J");
-            }
-            println!("{}", summary(&view, &args.address));
-            let _ = std::io::stdout().flush();
+            let clear = if tty { "\x1b[H\x1b[2J" } else { "" };
+            show(&format!("{clear}{}\n", summary(&view, &args.address)))?;
             drawn = Instant::now();
         }
     }
@@ -105,6 +110,15 @@ async fn watch<S: AsyncRead + AsyncWrite + Unpin>(
         "{}: the daemon closed the connection",
         args.address
     )))
+}
+
+/// Writes to stdout; a closed stdout (`| head`) ends the watch quietly.
+fn show(text: &str) -> Result<(), Failure> {
+    let mut out = std::io::stdout().lock();
+    match out.write_all(text.as_bytes()).and_then(|()| out.flush()) {
+        Err(e) if e.kind() == std::io::ErrorKind::BrokenPipe => std::process::exit(0),
+        r => r.map_err(Failure::runtime),
+    }
 }
 
 fn summary(v: &View, address: &str) -> String {

@@ -149,7 +149,12 @@ async fn write_loop<W: AsyncWrite + Unpin>(
         plan: None,
         skipped: 0,
     };
-    let mut ticker = tokio::time::interval(hub.status_interval);
+    let mut ended = false;
+    // The first STATUS goes with the WATCH reply, not at once again.
+    let mut ticker = tokio::time::interval_at(
+        tokio::time::Instant::now() + hub.status_interval,
+        hub.status_interval,
+    );
     ticker.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Skip);
     loop {
         let watching = sent.watch.enable;
@@ -160,9 +165,11 @@ async fn write_loop<W: AsyncWrite + Unpin>(
                     send(writer, timeout, msg).await?;
                 }
             }
-            changed = plans.changed(), if watching && sent.watch.plan => {
+            changed = plans.changed(), if watching && sent.watch.plan && !ended => {
                 if changed.is_err() {
-                    return Ok(());
+                    // No plan will come again; status and commands go on.
+                    ended = true;
+                    continue;
                 }
                 let latest = plans.borrow_and_update().clone();
                 send(writer, timeout, plan_message(&latest, &mut sent)).await?;

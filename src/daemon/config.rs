@@ -79,6 +79,10 @@ pub struct ClientsConfig {
     pub write_timeout_ms: u64,
     /// STATUS messages while scanning, ms apart.
     pub status_interval_ms: u64,
+    /// The kernel's send buffer per client, bytes: small, so a slow client
+    /// skips to the latest plan instead of reading old ones from a deep
+    /// queue.
+    pub send_buffer_bytes: usize,
 }
 
 #[derive(Debug, Clone, Copy, Serialize, Deserialize, PartialEq, Eq, clap::ValueEnum)]
@@ -152,6 +156,7 @@ impl Default for ClientsConfig {
             max_command_bytes: 4096,
             write_timeout_ms: 10_000,
             status_interval_ms: 1000,
+            send_buffer_bytes: 256 << 10,
         }
     }
 }

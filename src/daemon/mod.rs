@@ -60,6 +60,8 @@ pub struct Daemon {
     pub fit: Arc<FitCounters>,
     /// Points read back from the journal at start.
     pub resumed_points: u64,
+    /// Keeps the plan channel open after the fitting thread is done.
+    _plan_sender: watch::Sender<Arc<Snapshot>>,
 }
 
 /// Options for tests and benchmarks, not for the config file.
@@ -109,6 +111,7 @@ impl Daemon {
 
         let (plan_tx, plans) = watch::channel(Arc::new(Snapshot::empty()));
         let fit = Arc::new(FitCounters::default());
+        let plan_sender = plan_tx.clone();
         let mut stage = Stage::new(
             LiveConfig {
                 voxel: config.store.voxel,
@@ -177,6 +180,7 @@ impl Daemon {
         });
         tokio::spawn(hub.clone().record());
 
+        let send_buffer = config.clients.send_buffer_bytes;
         let tcp_addr = tcp.as_ref().and_then(|l| l.local_addr().ok());
         if let Some(listener) = tcp {
             let hub = hub.clone();
@@ -185,6 +189,7 @@ impl Daemon {
                     match listener.accept().await {
                         Ok((stream, peer)) => {
                             let _ = stream.set_nodelay(true);
+                            limit_send_buffer(&stream, send_buffer);
                             tokio::spawn(clients::serve(stream, hub.clone(), peer.to_string()));
                         }
                         Err(e) => {
@@ -202,6 +207,7 @@ impl Daemon {
                 loop {
                     match listener.accept().await {
                         Ok((stream, _)) => {
+                            limit_send_buffer(&stream, send_buffer);
                             tokio::spawn(clients::serve(stream, hub.clone(), "unix".into()));
                         }
                         Err(e) => {
@@ -220,7 +226,15 @@ impl Daemon {
             link: link_counters,
             fit,
             resumed_points,
+            _plan_sender: plan_sender,
         })
+    }
+}
+
+fn limit_send_buffer(socket: &impl std::os::fd::AsFd, bytes: usize) {
+    use nix::sys::socket::{setsockopt, sockopt};
+    if let Err(e) = setsockopt(socket, sockopt::SndBuf, &bytes) {
+        tracing::debug!("SO_SNDBUF: {e}");
     }
 }
 

@@ -159,7 +159,7 @@ impl FakeScanner {
         let mut queue: VecDeque<(usize, usize)> = VecDeque::new();
         let mut sent = 0u64;
         let mut stalled = false;
-        let mut credit = 0.0f64;
+        let (started, mut paced) = (tokio::time::Instant::now(), 0.0f64);
         let mut out = Vec::new();
         loop {
             // Requests first, then one frame, so replies are never starved.
@@ -179,12 +179,12 @@ impl FakeScanner {
                 }
                 continue;
             };
+            // A schedule, not a sleep per frame: timer granularity then
+            // costs no rate.
             if let Some(rate) = self.config.rate {
-                credit -= points as f64;
-                if credit < 0.0 {
-                    tokio::time::sleep(Duration::from_secs_f64(-credit / rate)).await;
-                    credit = 0.0;
-                }
+                paced += points as f64;
+                let due = started + Duration::from_secs_f64(paced / rate);
+                tokio::time::sleep_until(due).await;
             }
             let f = &self.config.faults;
             if let Some((after, pause)) = f.stall

@@ -1,6 +1,8 @@
 //! Fixtures and comparisons shared by the integration tests.
 #![allow(dead_code)]
 
+pub mod process;
+
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 

@@ -1,0 +1,123 @@
+//! Real `fenestra` processes for tests, and a client of the daemon's
+//! protocol over a real socket. Everything bounded: processes are killed
+//! when dropped, reads time out.
+
+use std::io::{BufRead, BufReader, Write};
+use std::net::TcpStream;
+use std::process::{Child, ChildStdout, Command, Stdio};
+use std::time::{Duration, Instant};
+
+use serde_json::Value;
+
+/// A `fenestra` child process, killed when dropped.
+pub struct Process {
+    pub child: Child,
+    pub stdout: BufReader<ChildStdout>,
+}
+
+impl Process {
+    /// Starts `fenestra ARGS` and waits for a stdout line starting with
+    /// each of `announces`, in order; returns what follows each.
+    pub fn start(args: &[&str], announces: &[&str]) -> (Process, Vec<String>) {
+        let mut child = Command::new(env!("CARGO_BIN_EXE_fenestra"))
+            .args(args)
+            .stdout(Stdio::piped())
+            .spawn()
+            .expect("fenestra starts");
+        let mut stdout = BufReader::new(child.stdout.take().expect("stdout"));
+        let mut found = Vec::new();
+        for announce in announces {
+            loop {
+                let mut line = String::new();
+                let n = stdout.read_line(&mut line).expect("stdout readable");
+                assert!(n > 0, "fenestra {args:?} ended before saying {announce:?}");
+                if let Some(rest) = line.trim().strip_prefix(announce) {
+                    found.push(rest.to_string());
+                    break;
+                }
+            }
+        }
+        (Process { child, stdout }, found)
+    }
+
+    /// The fake scanner on a building, on 127.0.0.1:0; returns its address.
+    pub fn fake_scanner(building: &str, extra: &[&str]) -> (Process, String) {
+        let path = super::fixture(&format!("buildings/{building}.toml"));
+        let mut args = vec!["fake-scanner", "--building", super::path_str(&path)];
+        args.extend_from_slice(extra);
+        let (p, mut at) = Process::start(&args, &["listening on "]);
+        (p, at.remove(0))
+    }
+
+    /// `fenestra serve` on 127.0.0.1:0; returns its client address.
+    pub fn serve(scanner: &str, extra: &[&str]) -> (Process, String) {
+        let scanner = format!("tcp://{scanner}");
+        let mut args = vec!["serve", "--scanner", &scanner, "--listen", "127.0.0.1:0"];
+        args.extend_from_slice(extra);
+        let (p, mut at) = Process::start(&args, &["client protocol on "]);
+        (p, at.remove(0))
+    }
+
+    /// SIGKILL: no chance to flush or clean up.
+    pub fn kill(&mut self) {
+        let _ = self.child.kill();
+        let _ = self.child.wait();
+    }
+}
+
+impl Drop for Process {
+    fn drop(&mut self) {
+        self.kill();
+    }
+}
+
+/// A client of the daemon: NDJSON over TCP.
+pub struct Client {
+    reader: BufReader<TcpStream>,
+    writer: TcpStream,
+}
+
+/// No test waits longer than this for one message.
+const READ_TIMEOUT: Duration = Duration::from_secs(60);
+
+impl Client {
+    pub fn connect(address: &str) -> Client {
+        let stream = TcpStream::connect(address).expect("daemon accepts");
+        stream.set_read_timeout(Some(READ_TIMEOUT)).unwrap();
+        Client {
+            writer: stream.try_clone().unwrap(),
+            reader: BufReader::new(stream),
+        }
+    }
+
+    pub fn send(&mut self, command: &str) {
+        self.writer.write_all(command.as_bytes()).unwrap();
+        self.writer.write_all(b"\n").unwrap();
+    }
+
+    /// The next message, `None` when the daemon closed the connection.
+    pub fn next(&mut self) -> Option<Value> {
+        let mut line = String::new();
+        let n = self.reader.read_line(&mut line).expect("a message in time");
+        (n > 0).then(|| serde_json::from_str(&line).expect("each line is JSON"))
+    }
+
+    /// The next message of `class` matching `accept`, skipping others;
+    /// gives up after `limit`.
+    pub fn until(&mut self, class: &str, limit: Duration, accept: impl Fn(&Value) -> bool) -> Value {
+        let start = Instant::now();
+        while start.elapsed() < limit {
+            let msg = self.next().expect("the daemon keeps the connection");
+            if msg["class"] == class && accept(&msg) {
+                return msg;
+            }
+        }
+        panic!("no {class} message as wanted within {limit:?}");
+    }
+
+    /// Subscribes and waits for the plan of the finished scan.
+    pub fn complete_plan(&mut self) -> Value {
+        self.send("?WATCH={\"plan\":true,\"status\":true};");
+        self.until("PLAN", Duration::from_secs(240), |m| m["complete"] == true)
+    }
+}
