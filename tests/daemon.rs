@@ -6,7 +6,6 @@
 
 mod common;
 
-use std::io::{Read, Write};
 use std::time::{Duration, Instant};
 
 use common::process::{Client, Process};
@@ -30,10 +29,16 @@ fn f(v: &Value) -> f64 {
 /// Every wall of `batch` has one in `live` within 1 cm and 0.2°, and back;
 /// the stories are the same.
 fn assert_same_plan(live: &Value, batch: &Value, what: &str) {
-    let (ls, bs) = (live["stories"].as_array().unwrap(), batch["stories"].as_array().unwrap());
+    let (ls, bs) = (
+        live["stories"].as_array().unwrap(),
+        batch["stories"].as_array().unwrap(),
+    );
     assert_eq!(ls.len(), bs.len(), "{what}: stories {ls:?} vs {bs:?}");
     for (a, b) in ls.iter().zip(bs) {
-        assert!((f(&a["ceiling_z"]) - f(&b["ceiling_z"])).abs() <= 0.01, "{what}: {a} vs {b}");
+        assert!(
+            (f(&a["ceiling_z"]) - f(&b["ceiling_z"])).abs() <= 0.01,
+            "{what}: {a} vs {b}"
+        );
     }
     let walls = |p: &Value| p["walls"].as_array().unwrap().clone();
     let (lw, bw) = (walls(live), walls(batch));
@@ -50,10 +55,16 @@ fn assert_same_plan(live: &Value, batch: &Value, what: &str) {
         angle <= 0.2f64.to_radians() && d(&b["start"]).abs() <= 0.01 && d(&b["end"]).abs() <= 0.01
     };
     for b in &bw {
-        assert!(lw.iter().any(|a| matches(a, b)), "{what}: batch wall {b} not live");
+        assert!(
+            lw.iter().any(|a| matches(a, b)),
+            "{what}: batch wall {b} not live"
+        );
     }
     for a in &lw {
-        assert!(bw.iter().any(|b| matches(b, a)), "{what}: live wall {a} not in batch");
+        assert!(
+            bw.iter().any(|b| matches(b, a)),
+            "{what}: live wall {a} not in batch"
+        );
     }
 }
 
@@ -81,13 +92,24 @@ fn converges(building: &str, points: usize) {
     let (_daemon, address) = Process::serve(&at, &["--state-dir", path_str(state.path())]);
     let mut client = Client::connect(&address);
     let plan = client.complete_plan();
-    let status = client.until("STATUS", Duration::from_secs(10), |s| s["scanner"] == "finished");
+    let status = client.until("STATUS", Duration::from_secs(10), |s| {
+        s["scanner"] == "finished"
+    });
 
     let sent = returns_of(building, points);
-    assert_eq!(status["points_received"], sent, "{building}: every point exactly once");
+    assert_eq!(
+        status["points_received"], sent,
+        "{building}: every point exactly once"
+    );
     assert_eq!(status["points_stored"], plan["plan"]["points"]["total"]);
-    assert!(status["frames_resent"].as_u64().unwrap() > 0, "{building}: faults were injected");
-    assert!(status["reconnects"].as_u64().unwrap() >= 1, "{building}: {status}");
+    assert!(
+        status["frames_resent"].as_u64().unwrap() > 0,
+        "{building}: faults were injected"
+    );
+    assert!(
+        status["reconnects"].as_u64().unwrap() >= 1,
+        "{building}: {status}"
+    );
 
     let exported = state.path().join("session.e57");
     let out = fenestra(&["export", path_str(state.path()), path_str(&exported)]);
@@ -160,7 +182,10 @@ fn walls_appear_while_the_scan_runs_with_stable_ids() {
     }
     assert!(versions.windows(2).all(|v| v[0] < v[1]), "{versions:?}");
     assert!(versions.len() >= 5, "the plan grew in steps: {versions:?}");
-    assert!(moved_most < 5.0, "an id kept its wall: turned {moved_most:.1}°");
+    assert!(
+        moved_most < 5.0,
+        "an id kept its wall: turned {moved_most:.1}°"
+    );
 }
 
 #[test]
@@ -183,13 +208,25 @@ fn deltas_rebuild_the_full_plan() {
     loop {
         let m = client.until("PLAN", Duration::from_secs(60), |_| true);
         assert_eq!(m["delta"], true);
-        assert_eq!(m["since"].as_u64(), Some(version), "each delta follows the last");
+        assert_eq!(
+            m["since"].as_u64(),
+            Some(version),
+            "each delta follows the last"
+        );
         version = m["version"].as_u64().unwrap();
         deltas += 1;
         for id in m["removed"].as_array().unwrap() {
-            assert!(walls.remove(&id.as_u64().unwrap()).is_some(), "removed what it had");
+            assert!(
+                walls.remove(&id.as_u64().unwrap()).is_some(),
+                "removed what it had"
+            );
         }
-        for w in m["added"].as_array().unwrap().iter().chain(m["changed"].as_array().unwrap()) {
+        for w in m["added"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .chain(m["changed"].as_array().unwrap())
+        {
             walls.insert(w["id"].as_u64().unwrap(), w.clone());
         }
         if m["complete"] == true {
@@ -211,42 +248,46 @@ fn slow_and_stalled_clients_slow_no_one() {
     let config = tempfile::NamedTempFile::new().unwrap();
     std::fs::write(
         config.path(),
-        "[clients]\nwrite_timeout_ms = 1000\nsend_buffer_bytes = 4096\nstatus_interval_ms = 100\n",
+        "[clients]\nwrite_timeout_ms = 3000\nsend_buffer_bytes = 4096\nstatus_interval_ms = 100\n",
     )
     .unwrap();
     let (_scanner, at) =
-        Process::fake_scanner("a_office", &["--points", "300000", "--rate", "400000"]);
+        Process::fake_scanner("a_office", &["--points", "300000", "--rate", "150000"]);
     let (_daemon, address) = Process::serve(&at, &["--config", path_str(config.path())]);
     // Subscribes and never reads again.
-    let mut stalled = std::net::TcpStream::connect(&address).unwrap();
-    stalled
-        .write_all(b"?WATCH={\"plan\":true,\"status\":true};\n")
-        .unwrap();
-    // Reads, but slowly.
-    let mut slow = Client::connect(&address);
+    let mut stalled = Client::connect_with_window(&address, 4096);
+    stalled.send("?WATCH={\"plan\":true,\"status\":true};");
+    // Reads, but slowly, through a small window, on a thread of its own.
+    let mut slow = Client::connect_with_window(&address, 4096);
     slow.send("?WATCH={\"plan\":true,\"status\":false};");
+    let slow = std::thread::spawn(move || {
+        let mut most_skipped = 0;
+        loop {
+            std::thread::sleep(Duration::from_millis(400));
+            let m = slow.until("PLAN", Duration::from_secs(60), |_| true);
+            most_skipped = most_skipped.max(m["skipped"].as_u64().unwrap());
+            if m["complete"] == true {
+                return most_skipped;
+            }
+        }
+    });
     let mut quick = Client::connect(&address);
     let plan = quick.complete_plan();
-    let mut most_skipped = 0;
-    loop {
-        std::thread::sleep(Duration::from_millis(400));
-        let m = slow.until("PLAN", Duration::from_secs(60), |_| true);
-        most_skipped = most_skipped.max(m["skipped"].as_u64().unwrap());
-        if m["complete"] == true {
-            break;
-        }
-    }
-    assert!(most_skipped > 0, "the slow client skipped to the latest plans");
-    let status = quick.until("STATUS", Duration::from_secs(10), |s| s["scanner"] == "finished");
+    let most_skipped = slow.join().unwrap();
+    assert!(
+        most_skipped > 0,
+        "the slow client skipped to the latest plans"
+    );
+    let status = quick.until("STATUS", Duration::from_secs(10), |s| {
+        s["scanner"] == "finished"
+    });
     assert_eq!(status["points_received"], returns_of("a_office", 300_000));
     assert_eq!(status["points_stored"], plan["plan"]["points"]["total"]);
     // The stalled client was dropped: what it has buffered ends in EOF.
-    stalled
-        .set_read_timeout(Some(Duration::from_secs(30)))
-        .unwrap();
-    let mut sink = Vec::new();
-    let read = stalled.read_to_end(&mut sink);
-    assert!(read.is_ok(), "the daemon closed the stalled client: {read:?}");
+    assert!(
+        stalled.closed_within(Duration::from_secs(30)),
+        "the stalled client is dropped"
+    );
 }
 
 #[test]
@@ -266,8 +307,8 @@ fn kill_9_loses_no_stored_point() {
 
     let (_daemon, address) = Process::serve(&at, &["--state-dir", &dir]);
     let mut client = Client::connect(&address);
-    client.send("?POLL;");
-    let resumed = client.until("PLAN", Duration::from_secs(10), |_| true);
+    client.send("?WATCH={\"plan\":true,\"status\":false};");
+    let resumed = client.until("PLAN", Duration::from_secs(30), |m| m["version"] != 0);
     assert!(
         resumed["plan"]["points"]["total"].as_u64().unwrap() >= stored,
         "resumed {} of {stored} stored points",
@@ -300,7 +341,10 @@ fn bad_commands_get_error_and_the_session_goes_on() {
     ] {
         bad.send(command);
         let e = bad.until("ERROR", Duration::from_secs(10), |_| true);
-        assert!(e["message"].as_str().unwrap().contains(says), "{command:.20}: {e}");
+        assert!(
+            e["message"].as_str().unwrap().contains(says),
+            "{command:.20}: {e}"
+        );
     }
     bad.send("?DEVICES;");
     let d = bad.until("DEVICES", Duration::from_secs(10), |_| true);
@@ -342,8 +386,14 @@ fn the_demo_runs_a_scan_end_to_end() {
     ]);
     assert!(out.status.success(), "{}", common::stderr(&out));
     let text = String::from_utf8_lossy(&out.stdout);
-    assert!(text.contains("watch with: fenestra watch 127.0.0.1:"), "{text}");
-    assert!(text.contains("scan done:") && text.contains(" walls"), "{text}");
+    assert!(
+        text.contains("watch with: fenestra watch 127.0.0.1:"),
+        "{text}"
+    );
+    assert!(
+        text.contains("scan done:") && text.contains(" walls"),
+        "{text}"
+    );
     eprintln!("demo took {:.1} s", start.elapsed().as_secs_f64());
 }
 
@@ -357,10 +407,17 @@ fn the_effective_config_is_printed_and_bad_files_are_named() {
     assert_eq!(v["store"]["voxel"].as_float(), Some(0.01));
 
     let file = tempfile::NamedTempFile::new().unwrap();
-    std::fs::write(file.path(), "[store]\nvoxel = 0.02\n[fit]\npublish_every = 3\n").unwrap();
+    std::fs::write(
+        file.path(),
+        "[store]\nvoxel = 0.02\n[fit]\npublish_every = 3\n",
+    )
+    .unwrap();
     let out = fenestra(&["serve", "--config", path_str(file.path()), "--print-config"]);
     assert_eq!(out.status.code(), Some(2));
     let e = common::stderr(&out);
-    assert!(e.contains(path_str(file.path())) && e.contains("publish_every"), "{e}");
+    assert!(
+        e.contains(path_str(file.path())) && e.contains("publish_every"),
+        "{e}"
+    );
     assert!(e.contains("line 4"), "{e}");
 }

@@ -4,8 +4,8 @@
 use std::path::PathBuf;
 
 use clap::Args;
-use fenestra::daemon::journal;
 use fenestra::cloud::Scan;
+use fenestra::daemon::journal;
 use fenestra::io::{self, Format};
 
 use super::{Failure, Global};

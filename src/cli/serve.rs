@@ -86,6 +86,9 @@ pub fn run(global: &Global, args: ServeArgs) -> Result<(), Failure> {
 
 /// The lines tests and scripts wait for.
 pub fn announce(daemon: &Daemon) {
+    if daemon.resumed_points > 0 {
+        println!("resumed {} points from the journal", daemon.resumed_points);
+    }
     if let Some(a) = daemon.tcp {
         println!("client protocol on {a}");
     }

@@ -91,9 +91,11 @@ async fn watch<S: AsyncRead + AsyncWrite + Unpin>(
         let ready = view.plan.is_some() && view.status.is_some();
         // A finished scan is summed up with a status that knows its last
         // plan, so the counters are final too.
-        let caught_up = view.status.as_ref().zip(view.plan.as_ref()).is_some_and(|(s, p)| {
-            s["plan_version"].as_u64() >= p["version"].as_u64()
-        });
+        let caught_up = view
+            .status
+            .as_ref()
+            .zip(view.plan.as_ref())
+            .is_some_and(|(s, p)| s["plan_version"].as_u64() >= p["version"].as_u64());
         if args.once && ready || args.until_complete && complete && new_status && caught_up {
             return show(&summary(&view, &args.address));
         }

@@ -12,7 +12,7 @@ use crate::scanner::link::LinkConfig;
 /// The client protocol's TCP port (gpsd's is 2947; ours is next to it).
 pub const DEFAULT_PORT: u16 = 2948;
 
-#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+#[derive(Debug, Clone, Default, Serialize, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields, default)]
 pub struct Config {
     pub scanner: ScannerConfig,
@@ -96,20 +96,6 @@ pub enum LogFormat {
 #[serde(deny_unknown_fields, default)]
 pub struct LogConfig {
     pub format: LogFormat,
-}
-
-impl Default for Config {
-    fn default() -> Self {
-        Config {
-            scanner: ScannerConfig::default(),
-            listen: ListenConfig::default(),
-            state_dir: None,
-            store: StoreConfig::default(),
-            fit: FitConfig::default(),
-            clients: ClientsConfig::default(),
-            log: LogConfig::default(),
-        }
-    }
 }
 
 impl Default for ScannerConfig {

@@ -239,7 +239,9 @@ fn u32_at(b: &[u8], i: usize) -> Option<u32> {
 
 fn decode_setup(b: &[u8]) -> Option<Setup> {
     let id = u32_at(b, 0)?;
-    let v: Vec<f64> = (0..12).map(|k| f64_at(b, 4 + 8 * k)).collect::<Option<_>>()?;
+    let v: Vec<f64> = (0..12)
+        .map(|k| f64_at(b, 4 + 8 * k))
+        .collect::<Option<_>>()?;
     let rotation = Matrix3::from_row_slice(&v[..9]);
     let translation = Vector3::new(v[9], v[10], v[11]);
     let pose = Pose::new(rotation, translation).ok()?;

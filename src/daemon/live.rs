@@ -121,8 +121,13 @@ impl Stage {
         }
     }
 
-    /// Points from a journal: into the store, not written again.
+    /// Points from a journal: into the store (not written again), fitted
+    /// and published before anything new is taken, so a restarted daemon
+    /// shows the plan it had at once.
     pub fn restore(&mut self, batches: Vec<Batch>) {
+        if batches.is_empty() {
+            return;
+        }
         for b in &batches {
             self.store.insert(b);
         }
@@ -132,7 +137,10 @@ impl Stage {
         self.counters
             .stored
             .store(self.store.len() as u64, Ordering::Relaxed);
-        self.dirty = true;
+        let clock = Instant::now();
+        let plan = fit_default(&self.store.input, &Params::default());
+        self.adopt(plan, self.store.len(), clock.elapsed());
+        self.publish(false);
     }
 
     fn ingest(&mut self, batch: Batch) {
@@ -249,13 +257,18 @@ impl Stage {
         self.dirty = false;
     }
 
-    /// Runs until the batch channel closes and the last plan is out.
-    pub fn run(mut self, batches: Receiver<Batch>) {
+    /// Restores `journal` and runs until the batch channel closes and the
+    /// last plan is out.
+    pub fn run(mut self, journal: Vec<Batch>, batches: Receiver<Batch>) {
+        self.restore(journal);
         let (done_tx, done_rx) = crossbeam_channel::bounded::<(Plan, usize, Duration)>(1);
         let mut refitting = false;
         let mut open = true;
-        let (mut last_publish, mut last_flush, mut last_sync) =
-            (Instant::now() - Duration::from_secs(1), Instant::now(), Instant::now());
+        let (mut last_publish, mut last_flush, mut last_sync) = (
+            Instant::now() - Duration::from_secs(1),
+            Instant::now(),
+            Instant::now(),
+        );
         let tick = self.config.publish_interval.min(FLUSH_EVERY) / 2;
         loop {
             select! {

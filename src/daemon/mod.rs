@@ -86,15 +86,16 @@ impl Daemon {
         if resumed_points > 0 {
             tracing::info!("resumed {resumed_points} points from the journal");
         }
-        let tcp = match config.listen.tcp.as_str() {
-            "" => None,
-            address => Some(TcpListener::bind(address).await.map_err(|source| {
-                DaemonError::Listen {
-                    address: address.into(),
-                    source,
-                }
-            })?),
-        };
+        let tcp =
+            match config.listen.tcp.as_str() {
+                "" => None,
+                address => Some(TcpListener::bind(address).await.map_err(|source| {
+                    DaemonError::Listen {
+                        address: address.into(),
+                        source,
+                    }
+                })?),
+            };
         let unix = match &config.listen.unix {
             Some(path) => {
                 // A socket file left by a daemon that died.
@@ -112,7 +113,7 @@ impl Daemon {
         let (plan_tx, plans) = watch::channel(Arc::new(Snapshot::empty()));
         let fit = Arc::new(FitCounters::default());
         let plan_sender = plan_tx.clone();
-        let mut stage = Stage::new(
+        let stage = Stage::new(
             LiveConfig {
                 voxel: config.store.voxel,
                 publish_interval: Duration::from_millis(config.fit.publish_interval_ms),
@@ -124,11 +125,10 @@ impl Daemon {
             fit.clone(),
             hooks.latencies,
         );
-        stage.restore(recovered.batches);
         let (batch_tx, batch_rx) = crossbeam_channel::bounded::<Batch>(BATCH_QUEUE);
         std::thread::Builder::new()
             .name("fitting".into())
-            .spawn(move || stage.run(batch_rx))
+            .spawn(move || stage.run(recovered.batches, batch_rx))
             .map_err(|source| DaemonError::Listen {
                 address: "fitting thread".into(),
                 source,
@@ -139,8 +139,7 @@ impl Daemon {
         let (tx, rx) = mpsc::channel::<Batch>(BATCH_QUEUE);
         tokio::spawn(forward(rx, batch_tx));
         {
-            let (config, counters, error) =
-                (config.link(), link_counters.clone(), error.clone());
+            let (config, counters, error) = (config.link(), link_counters.clone(), error.clone());
             tokio::spawn(async move {
                 let address = config.address.clone();
                 match link::run(config, tx, counters).await {

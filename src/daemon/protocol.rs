@@ -154,7 +154,12 @@ pub fn delta(s: &Snapshot, before: &Snapshot, skipped: u64) -> String {
     let old: rustc_hash::FxHashMap<u32, &PlanWall> =
         before.plan.walls.iter().map(|w| (w.id, w)).collect();
     let ids: rustc_hash::FxHashSet<u32> = s.plan.walls.iter().map(|w| w.id).collect();
-    let added: Vec<&PlanWall> = s.plan.walls.iter().filter(|w| !old.contains_key(&w.id)).collect();
+    let added: Vec<&PlanWall> = s
+        .plan
+        .walls
+        .iter()
+        .filter(|w| !old.contains_key(&w.id))
+        .collect();
     let changed: Vec<&PlanWall> = s
         .plan
         .walls
@@ -213,10 +218,22 @@ mod tests {
     #[test]
     fn bad_commands_say_what_was_wrong() {
         let w = Watch::default();
-        assert!(parse("?FOO;", &w).unwrap_err().contains("unknown command ?FOO"));
+        assert!(
+            parse("?FOO;", &w)
+                .unwrap_err()
+                .contains("unknown command ?FOO")
+        );
         assert!(parse("hello", &w).unwrap_err().contains("start with '?'"));
-        assert!(parse("?WATCH={\"plan\":1}", &w).unwrap_err().contains("?WATCH"));
-        assert!(parse("?WATCH={\"colour\":true}", &w).unwrap_err().contains("colour"));
+        assert!(
+            parse("?WATCH={\"plan\":1}", &w)
+                .unwrap_err()
+                .contains("?WATCH")
+        );
+        assert!(
+            parse("?WATCH={\"colour\":true}", &w)
+                .unwrap_err()
+                .contains("colour")
+        );
         assert!(parse("?POLL={}", &w).unwrap_err().contains("no arguments"));
     }
 

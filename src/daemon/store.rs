@@ -128,7 +128,10 @@ mod tests {
     fn batch(setup: u32, points: &[[f64; 3]]) -> Batch {
         Batch {
             setup: Arc::new(Setup::new(setup, Pose::identity())),
-            points: points.iter().map(|p| Point::new(p[0], p[1], p[2])).collect(),
+            points: points
+                .iter()
+                .map(|p| Point::new(p[0], p[1], p[2]))
+                .collect(),
         }
     }
 

@@ -82,7 +82,33 @@ const READ_TIMEOUT: Duration = Duration::from_secs(60);
 
 impl Client {
     pub fn connect(address: &str) -> Client {
-        let stream = TcpStream::connect(address).expect("daemon accepts");
+        Client::from(TcpStream::connect(address).expect("daemon accepts"))
+    }
+
+    /// With a receive buffer of about `bytes`, set before connecting (the
+    /// window is agreed then): a client on a slow link.
+    pub fn connect_with_window(address: &str, bytes: usize) -> Client {
+        use nix::sys::socket::{
+            AddressFamily, SockFlag, SockType, SockaddrIn, connect, setsockopt, socket, sockopt,
+        };
+        let addr: std::net::SocketAddrV4 = address.parse().expect("an IPv4 address");
+        let fd = socket(
+            AddressFamily::Inet,
+            SockType::Stream,
+            SockFlag::empty(),
+            None,
+        )
+        .unwrap();
+        setsockopt(&fd, sockopt::RcvBuf, &bytes).unwrap();
+        connect(
+            std::os::fd::AsRawFd::as_raw_fd(&fd),
+            &SockaddrIn::from(addr),
+        )
+        .unwrap();
+        Client::from(TcpStream::from(fd))
+    }
+
+    fn from(stream: TcpStream) -> Client {
         stream.set_read_timeout(Some(READ_TIMEOUT)).unwrap();
         Client {
             writer: stream.try_clone().unwrap(),
@@ -102,9 +128,31 @@ impl Client {
         (n > 0).then(|| serde_json::from_str(&line).expect("each line is JSON"))
     }
 
+    /// Whether the daemon closes the connection within `limit` (reading,
+    /// and throwing away, what it sent: its last line may be cut short).
+    pub fn closed_within(&mut self, limit: Duration) -> bool {
+        use std::io::Read;
+        let start = Instant::now();
+        let mut buf = [0u8; 65536];
+        while start.elapsed() < limit {
+            match self.reader.read(&mut buf) {
+                Ok(0) => return true,
+                Ok(_) => {}
+                Err(e) if e.kind() == std::io::ErrorKind::ConnectionReset => return true,
+                Err(_) => return false,
+            }
+        }
+        false
+    }
+
     /// The next message of `class` matching `accept`, skipping others;
     /// gives up after `limit`.
-    pub fn until(&mut self, class: &str, limit: Duration, accept: impl Fn(&Value) -> bool) -> Value {
+    pub fn until(
+        &mut self,
+        class: &str,
+        limit: Duration,
+        accept: impl Fn(&Value) -> bool,
+    ) -> Value {
         let start = Instant::now();
         while start.elapsed() < limit {
             let msg = self.next().expect("the daemon keeps the connection");
