@@ -303,8 +303,14 @@ impl Session {
     }
 
     /// Reads what has arrived (waiting up to `wait`), handling frames;
-    /// returns a reply line if one came.
-    async fn pump(&mut self, conn: &mut Conn, wait: Duration) -> Result<Option<Line>, Drop> {
+    /// returns a reply line if one came, or `None` once the wait is over
+    /// or (with `until_complete`) every frame of the setup is in.
+    async fn pump(
+        &mut self,
+        conn: &mut Conn,
+        wait: Duration,
+        until_complete: bool,
+    ) -> Result<Option<Line>, Drop> {
         loop {
             while let Some(msg) = conn.decoder.next(&mut conn.buf) {
                 match msg {
@@ -312,6 +318,15 @@ impl Session {
                     Message::Line(line @ Line::Reply { .. }) => return Ok(Some(line)),
                     Message::Line(_) => {}
                 }
+            }
+            // The last frame in: ask for the status now, not after `idle`.
+            if until_complete
+                && self
+                    .scan
+                    .as_ref()
+                    .is_some_and(|s| s.done >= s.delivered.len())
+            {
+                return Ok(None);
             }
             let s = conn.decoder.stats();
             self.counters
@@ -361,7 +376,7 @@ impl Session {
                 rc,
                 values,
                 crc,
-            }) = self.pump(conn, left).await?
+            }) = self.pump(conn, left, false).await?
             {
                 if t != trid || crc == Some(false) {
                     continue;
@@ -591,11 +606,16 @@ impl Session {
                     "resend",
                 )?;
             }
-            // Receive until every frame is in and the scan is over.
+            // Receive until every frame is in and the scan is over. The
+            // first time all frames are in, the status is asked at once;
+            // after that at the idle pace, so a slow scanner is not polled
+            // in a tight loop.
+            let mut early = true;
             loop {
-                if self.pump(&mut conn, self.config.idle).await?.is_some() {
+                if self.pump(&mut conn, self.config.idle, early).await?.is_some() {
                     continue;
                 }
+                early = !self.scan.as_ref().is_some_and(|s| s.done >= s.delivered.len());
                 let st = self.status(&mut conn).await?;
                 let state = st.first().copied().unwrap_or(f64::NAN) as u32;
                 let live = st.get(3).copied().unwrap_or(0.0) as usize;

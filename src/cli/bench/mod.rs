@@ -1,6 +1,8 @@
 //! `fenestra bench io`: reading throughput per format on a generated scan,
 //! in MB/s and points/s. Run it from a release build.
 
+mod ingest;
+
 use std::path::PathBuf;
 use std::time::Instant;
 
@@ -30,6 +32,8 @@ pub enum BenchCommand {
         #[arg(long, default_value_t = 10_000_000)]
         points: usize,
     },
+    /// The daemon end to end: ingest rate, plan latency, memory per point.
+    Ingest(ingest::IngestArgs),
     /// Fitting time and peak memory at the paper's scales, both methods.
     Fit(FitBenchArgs),
     /// One fit in this process (run by `bench fit` for its memory figure).
@@ -391,6 +395,7 @@ pub fn run(global: &Global, cmd: BenchCommand) -> Result<(), Failure> {
         BenchCommand::Io(args) => args,
         BenchCommand::Raycast(args) => return raycast(args),
         BenchCommand::Fit(args) => return fit_bench(args),
+        BenchCommand::Ingest(args) => return ingest::run(args),
         BenchCommand::Link { points } => return link_bench(points),
         BenchCommand::Decode { points } => {
             decode_bench(points);
