@@ -8,6 +8,7 @@ use std::fs::{File, OpenOptions};
 use std::io::{BufWriter, Read, Seek, SeekFrom, Write};
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 
 use nalgebra::{Matrix3, Vector3};
 
@@ -52,6 +53,15 @@ pub struct Journal {
     path: PathBuf,
     file: BufWriter<File>,
     written_setups: rustc_hash::FxHashSet<u32>,
+    /// Points handed to the operating system so far (see `flush`).
+    flushed: Arc<AtomicU64>,
+    stop: Arc<AtomicBool>,
+}
+
+impl Drop for Journal {
+    fn drop(&mut self) {
+        self.stop.store(true, Ordering::Relaxed);
+    }
 }
 
 impl Journal {
@@ -92,6 +102,8 @@ impl Journal {
             path,
             file: BufWriter::with_capacity(1 << 20, file),
             written_setups,
+            flushed: Arc::new(AtomicU64::new(recovered.points)),
+            stop: Arc::new(AtomicBool::new(false)),
         };
         Ok((journal, recovered))
     }
@@ -132,15 +144,53 @@ impl Journal {
     }
 
     /// Hands what is buffered to the operating system: it survives the
-    /// process being killed.
-    pub fn flush(&mut self) -> std::io::Result<()> {
-        self.file.flush()
+    /// process being killed. `points` is how many points the journal then
+    /// holds, for the syncer.
+    pub fn flush(&mut self, points: u64) -> std::io::Result<()> {
+        self.file.flush()?;
+        self.flushed.store(points, Ordering::Release);
+        Ok(())
     }
 
     /// Flushes and waits for the disk: it survives a power cut.
     pub fn sync(&mut self) -> std::io::Result<()> {
         self.file.flush()?;
         self.file.get_ref().sync_data()
+    }
+
+    /// A thread that puts what was flushed on the disk every `every`
+    /// (fdatasync can take long: never on the fitting thread) and then
+    /// tells `durable` how many points are safe.
+    pub fn spawn_syncer(
+        &self,
+        every: std::time::Duration,
+        durable: impl Fn(u64) + Send + 'static,
+    ) -> std::io::Result<()> {
+        let file = self.file.get_ref().try_clone()?;
+        let (flushed, stop, path) = (self.flushed.clone(), self.stop.clone(), self.path.clone());
+        std::thread::Builder::new()
+            .name("journal sync".into())
+            .spawn(move || {
+                let mut done = u64::MAX;
+                loop {
+                    let stopping = stop.load(Ordering::Relaxed);
+                    let n = flushed.load(Ordering::Acquire);
+                    if n != done {
+                        match file.sync_data() {
+                            Ok(()) => {
+                                durable(n);
+                                done = n;
+                            }
+                            Err(e) => tracing::error!("journal {}: {e}", path.display()),
+                        }
+                    }
+                    if stopping {
+                        return;
+                    }
+                    std::thread::sleep(every);
+                }
+            })?;
+        Ok(())
     }
 }
 
@@ -306,7 +356,7 @@ mod tests {
         j.append(&setup(0), &points(3)).unwrap();
         j.append(&setup(7), &points(2)).unwrap();
         j.append(&setup(0), &points(1)).unwrap();
-        j.flush().unwrap();
+        j.flush(0).unwrap();
         drop(j);
         let (_, r) = Journal::open(dir.path()).unwrap();
         assert_eq!(r.points, 6);
@@ -321,10 +371,10 @@ mod tests {
         let dir = tempfile::tempdir().unwrap();
         let (mut j, _) = Journal::open(dir.path()).unwrap();
         j.append(&setup(0), &points(10)).unwrap();
-        j.flush().unwrap();
+        j.flush(0).unwrap();
         let good = std::fs::metadata(j.path()).unwrap().len();
         j.append(&setup(0), &points(10)).unwrap();
-        j.flush().unwrap();
+        j.flush(0).unwrap();
         let path = j.path().to_path_buf();
         drop(j);
         let full = std::fs::metadata(&path).unwrap().len();
@@ -337,7 +387,7 @@ mod tests {
         assert_eq!(std::fs::metadata(&path).unwrap().len(), good);
         // And appending goes on from the good end.
         j.append(&setup(0), &points(1)).unwrap();
-        j.flush().unwrap();
+        j.flush(0).unwrap();
         drop(j);
         assert_eq!(read_dir(dir.path()).unwrap().points, 11);
     }
@@ -348,7 +398,7 @@ mod tests {
         let (mut j, _) = Journal::open(dir.path()).unwrap();
         j.append(&setup(0), &points(4)).unwrap();
         j.append(&setup(0), &points(4)).unwrap();
-        j.flush().unwrap();
+        j.flush(0).unwrap();
         let path = j.path().to_path_buf();
         drop(j);
         let mut bytes = std::fs::read(&path).unwrap();

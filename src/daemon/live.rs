@@ -21,14 +21,13 @@ use super::journal::Journal;
 use super::store::Store;
 use super::tracker::Tracker;
 use crate::cloud::Batch;
-use crate::fit::{FitInput, Params, Plan, PlanSetup, PointCounts, fit_default};
+use crate::fit::{Params, Plan, PlanSetup, PointCounts, fit_default};
 
 /// The first refit waits for this many stored points.
 const FIRST_REFIT: usize = 5_000;
-/// Journal records reach the operating system at least this often.
+/// Journal records reach the operating system, and then the disk, at
+/// least this often.
 const FLUSH_EVERY: Duration = Duration::from_millis(100);
-/// ...and the disk this often.
-const SYNC_EVERY: Duration = Duration::from_secs(1);
 
 #[derive(Debug, Clone)]
 pub struct LiveConfig {
@@ -138,23 +137,24 @@ impl Stage {
             .stored
             .store(self.store.len() as u64, Ordering::Relaxed);
         let clock = Instant::now();
-        let plan = fit_default(&self.store.input, &Params::default());
+        let plan = fit_default(&self.store.freeze().to_fit_input(), &Params::default());
         self.adopt(plan, self.store.len(), clock.elapsed());
         self.publish(false);
     }
 
     fn ingest(&mut self, batch: Batch) {
-        let start = self.store.len();
         let kept = self.store.insert(&batch);
         if let Some(j) = self.journal.as_mut()
             && !kept.is_empty()
-            && let Err(e) = j.append(&batch.setup, &kept)
         {
-            self.counters.journal_errors.fetch_add(1, Ordering::Relaxed);
-            tracing::error!("journal {}: {e}", j.path().display());
+            let points: Vec<_> = kept.iter().map(|&k| batch.points[k]).collect();
+            if let Err(e) = j.append(&batch.setup, &points) {
+                self.counters.journal_errors.fetch_add(1, Ordering::Relaxed);
+                tracing::error!("journal {}: {e}", j.path().display());
+            }
         }
         self.tracker
-            .offer(self.store.input.points[start..].iter().copied());
+            .offer(kept.iter().map(|&k| batch.points[k].xyz()));
         self.counters
             .received
             .store(self.store.received, Ordering::Relaxed);
@@ -169,14 +169,15 @@ impl Stage {
         self.dirty = true;
     }
 
-    fn flush(&mut self, sync: bool) {
+    /// The journal's buffer to the operating system; its syncer makes it
+    /// durable and only then counts it stored. `last` waits for the disk.
+    fn flush(&mut self, last: bool) {
+        let n = self.store.len() as u64;
         if let Some(j) = self.journal.as_mut() {
-            let r = if sync { j.sync() } else { j.flush() };
+            let r = if last { j.sync() } else { j.flush(n) };
             match r {
-                Ok(()) => self
-                    .counters
-                    .stored
-                    .store(self.store.len() as u64, Ordering::Relaxed),
+                Ok(()) if last => self.counters.stored.store(n, Ordering::Relaxed),
+                Ok(()) => {}
                 Err(e) => {
                     self.counters.journal_errors.fetch_add(1, Ordering::Relaxed);
                     tracing::error!("journal {}: {e}", j.path().display());
@@ -204,9 +205,14 @@ impl Stage {
         self.counters
             .last_refit_us
             .store(took.as_micros() as u64, Ordering::Relaxed);
+        let clock = Instant::now();
         let plan = self.tracker.reset(plan);
-        self.tracker
-            .offer(self.store.input.points[covered..].iter().copied());
+        self.tracker.offer(self.store.points_from(covered));
+        tracing::debug!(
+            "adopted a refit of {covered} points; {} since offered in {:.3} s",
+            self.store.len() - covered,
+            clock.elapsed().as_secs_f64()
+        );
         self.base = Some(plan);
         self.covered = covered;
         self.dirty = true;
@@ -226,8 +232,8 @@ impl Stage {
             total: self.store.len() as u64,
             explained: base_explained + self.tracker.explained,
         };
-        plan.setups = setups(&self.store.input);
-        plan.extent = merge_extent(plan.extent, &self.store.input, self.covered);
+        plan.setups = setups(&self.store.positions);
+        plan.extent = extent(&self.store);
         let version = self.plans.borrow().version + 1;
         let snapshot = Snapshot {
             version,
@@ -264,11 +270,8 @@ impl Stage {
         let (done_tx, done_rx) = crossbeam_channel::bounded::<(Plan, usize, Duration)>(1);
         let mut refitting = false;
         let mut open = true;
-        let (mut last_publish, mut last_flush, mut last_sync) = (
-            Instant::now() - Duration::from_secs(1),
-            Instant::now(),
-            Instant::now(),
-        );
+        let (mut last_publish, mut last_flush) =
+            (Instant::now() - Duration::from_secs(1), Instant::now());
         let tick = self.config.publish_interval.min(FLUSH_EVERY) / 2;
         loop {
             select! {
@@ -284,23 +287,20 @@ impl Stage {
             }
             let now = Instant::now();
             if now - last_flush >= FLUSH_EVERY || !open {
-                let sync = now - last_sync >= SYNC_EVERY || !open;
-                self.flush(sync);
+                self.flush(!open);
                 last_flush = now;
-                if sync {
-                    last_sync = now;
-                }
             }
             // While the scan runs, refit when enough has changed; once it
             // has ended, refit once more over everything.
             if !refitting && (self.wants_refit() || (!open && self.covered < self.store.len())) {
                 refitting = true;
-                let input = self.store.input.clone();
-                let covered = input.points.len();
+                let frozen = self.store.freeze();
+                let covered = frozen.len();
                 let tx = done_tx.clone();
                 std::thread::spawn(move || {
+                    lower_priority();
                     let clock = Instant::now();
-                    let plan = fit_default(&input, &Params::default());
+                    let plan = fit_default(&frozen.to_fit_input(), &Params::default());
                     let _ = tx.send((plan, covered, clock.elapsed()));
                 });
             }
@@ -322,9 +322,18 @@ impl Stage {
     }
 }
 
-fn setups(input: &FitInput) -> Vec<PlanSetup> {
-    input
-        .setups
+/// Refits yield the processor to ingest: points are never slowed for a
+/// plan, which can lag a little instead (Linux: nice 10 for this thread).
+fn lower_priority() {
+    // SAFETY: plain system calls on the calling thread, no pointers.
+    let r = unsafe { libc::setpriority(libc::PRIO_PROCESS, libc::gettid() as libc::id_t, 10) };
+    if r != 0 {
+        tracing::debug!("setpriority: {}", std::io::Error::last_os_error());
+    }
+}
+
+fn setups(positions: &[[f64; 3]]) -> Vec<PlanSetup> {
+    positions
         .iter()
         .enumerate()
         .map(|(i, p)| PlanSetup {
@@ -343,28 +352,15 @@ fn plan_without_walls(store: &Store) -> Plan {
         walls: Vec::new(),
         ceilings: Vec::new(),
         points: PointCounts::default(),
-        setups: setups(&store.input),
-        extent: merge_extent([0.0; 4], &store.input, 0),
+        setups: setups(&store.positions),
+        extent: extent(store),
     }
 }
 
-/// The extent of a refit's points grown by the points stored after it.
-fn merge_extent(mut e: [f64; 4], input: &FitInput, from: usize) -> [f64; 4] {
-    if from == 0 {
-        e = [
-            f64::INFINITY,
-            f64::INFINITY,
-            f64::NEG_INFINITY,
-            f64::NEG_INFINITY,
-        ];
+fn extent(store: &Store) -> [f64; 4] {
+    if store.is_empty() {
+        [0.0; 4]
+    } else {
+        store.extent
     }
-    for p in &input.points[from..] {
-        e = [
-            e[0].min(p[0]),
-            e[1].min(p[1]),
-            e[2].max(p[0]),
-            e[3].max(p[1]),
-        ];
-    }
-    if e[0].is_finite() { e } else { [0.0; 4] }
 }

@@ -612,10 +612,17 @@ impl Session {
             // in a tight loop.
             let mut early = true;
             loop {
-                if self.pump(&mut conn, self.config.idle, early).await?.is_some() {
+                if self
+                    .pump(&mut conn, self.config.idle, early)
+                    .await?
+                    .is_some()
+                {
                     continue;
                 }
-                early = !self.scan.as_ref().is_some_and(|s| s.done >= s.delivered.len());
+                early = self
+                    .scan
+                    .as_ref()
+                    .is_none_or(|s| s.done < s.delivered.len());
                 let st = self.status(&mut conn).await?;
                 let state = st.first().copied().unwrap_or(f64::NAN) as u32;
                 let live = st.get(3).copied().unwrap_or(0.0) as usize;
