@@ -242,6 +242,21 @@ mod tests {
     }
 
     #[test]
+    fn the_documented_example_is_a_valid_config() {
+        let doc = include_str!("../../protocol/config.md");
+        let example: String = doc
+            .lines()
+            .filter_map(|l| l.strip_prefix("    "))
+            .map(|l| format!("{l}\n"))
+            .collect();
+        let c: Config = toml::from_str(&example).unwrap();
+        c.validate().unwrap();
+        assert_eq!(c.listen.unix.as_deref(), Some("/run/fenestra/fenestra.sock".as_ref()));
+        let defaults = Config::default();
+        assert_eq!((c.store, c.fit, c.clients), (defaults.store, defaults.fit, defaults.clients));
+    }
+
+    #[test]
     fn partial_files_keep_the_other_defaults() {
         let c: Config = toml::from_str("[store]\nvoxel = 0.02\n").unwrap();
         assert_eq!(c.store.voxel, 0.02);

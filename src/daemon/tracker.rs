@@ -277,3 +277,85 @@ fn overlap(old: &PlanWall, new: &PlanWall, line: &Line) -> f64 {
     let ((a0, a1), (b0, b1)) = (span(old), span(new));
     a1.min(b1) - a0.max(b0)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::fit::{PlanCeiling, PointCounts};
+
+    fn wall(id: u32, start: [f64; 2], end: [f64; 2], normal: [f64; 2]) -> PlanWall {
+        PlanWall {
+            id,
+            stories: vec![0],
+            start,
+            end,
+            z_min: 0.0,
+            z_max: 2.5,
+            normal,
+            inliers: 1000,
+            rms: 0.005,
+            openings: Vec::new(),
+        }
+    }
+
+    fn plan(walls: Vec<PlanWall>) -> Plan {
+        Plan {
+            method: "default".into(),
+            parameters: serde_json::json!({ "noise": 0.01 }),
+            stories: Vec::new(),
+            walls,
+            ceilings: vec![PlanCeiling {
+                story: 0,
+                z: 2.6,
+                inliers: 10,
+                bbox: [0.0, 0.0, 5.0, 5.0],
+            }],
+            points: PointCounts::default(),
+            setups: Vec::new(),
+            extent: [0.0; 4],
+        }
+    }
+
+    #[test]
+    fn points_on_a_wall_extend_it_and_pull_its_line() {
+        let mut t = Tracker::default();
+        t.reset(plan(vec![wall(0, [0.0, 0.0], [4.0, 0.0], [0.0, 1.0])]));
+        // As many points again, 1 cm off the line, and reaching past its end.
+        let pts = (0..1000).map(|i| [i as f64 * 0.0044, 0.01, 1.0]);
+        t.offer(pts);
+        let w = &t.walls()[0];
+        assert_eq!((t.explained, t.unexplained), (1000, 0));
+        assert!((w.start[1] - 0.005).abs() < 1e-3, "{w:?}");
+        assert!((w.end[0] - 4.396).abs() < 1e-3, "{w:?}");
+        assert!(w.normal[1] > 0.9999, "still facing the same way");
+        assert_eq!(w.inliers, 2000);
+    }
+
+    #[test]
+    fn points_far_from_walls_and_levels_are_unexplained() {
+        let mut t = Tracker::default();
+        t.reset(plan(vec![wall(0, [0.0, 0.0], [4.0, 0.0], [0.0, 1.0])]));
+        t.offer([[2.0, 1.0, 1.0], [2.0, 0.1, 1.0], [9.0, 0.0, 1.0], [2.0, 2.0, 2.6]].into_iter());
+        assert_eq!((t.explained, t.unexplained), (1, 3));
+    }
+
+    #[test]
+    fn a_refitted_wall_keeps_the_id_of_the_wall_it_continues() {
+        let mut t = Tracker::default();
+        let first = t.reset(plan(vec![
+            wall(0, [0.0, 0.0], [4.0, 0.0], [0.0, 1.0]),
+            wall(1, [0.0, 0.0], [0.0, 3.0], [1.0, 0.0]),
+        ]));
+        let ids: Vec<u32> = first.walls.iter().map(|w| w.id).collect();
+        // The refit numbers walls its own way; one wall is new.
+        let second = t.reset(plan(vec![
+            wall(0, [5.0, 5.0], [9.0, 5.0], [0.0, -1.0]),
+            wall(1, [0.02, 0.01], [0.0, 3.5], [1.0, 0.0]),
+            wall(2, [-0.5, 0.03], [4.5, 0.0], [0.0, 1.0]),
+        ]));
+        let got: Vec<u32> = second.walls.iter().map(|w| w.id).collect();
+        assert_eq!(got[1], ids[1]);
+        assert_eq!(got[2], ids[0]);
+        assert!(!ids.contains(&got[0]), "a new wall gets a new id: {got:?}");
+    }
+}
