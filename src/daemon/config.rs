@@ -251,9 +251,15 @@ mod tests {
             .collect();
         let c: Config = toml::from_str(&example).unwrap();
         c.validate().unwrap();
-        assert_eq!(c.listen.unix.as_deref(), Some("/run/fenestra/fenestra.sock".as_ref()));
+        assert_eq!(
+            c.listen.unix.as_deref(),
+            Some("/run/fenestra/fenestra.sock".as_ref())
+        );
         let defaults = Config::default();
-        assert_eq!((c.store, c.fit, c.clients), (defaults.store, defaults.fit, defaults.clients));
+        assert_eq!(
+            (c.store, c.fit, c.clients),
+            (defaults.store, defaults.fit, defaults.clients)
+        );
     }
 
     #[test]

@@ -21,7 +21,7 @@ use super::journal::Journal;
 use super::store::Store;
 use super::tracker::Tracker;
 use crate::cloud::Batch;
-use crate::fit::{Params, Plan, PlanSetup, PointCounts, fit_default};
+use crate::fit::{Params, Plan, PointCounts, fit_default, plan_setups};
 
 /// The first refit waits for this many stored points.
 const FIRST_REFIT: usize = 5_000;
@@ -232,7 +232,7 @@ impl Stage {
             total: self.store.len() as u64,
             explained: base_explained + self.tracker.explained,
         };
-        plan.setups = setups(&self.store.positions);
+        plan.setups = plan_setups(&self.store.positions);
         plan.extent = extent(&self.store);
         let version = self.plans.borrow().version + 1;
         let snapshot = Snapshot {
@@ -332,17 +332,6 @@ fn lower_priority() {
     }
 }
 
-fn setups(positions: &[[f64; 3]]) -> Vec<PlanSetup> {
-    positions
-        .iter()
-        .enumerate()
-        .map(|(i, p)| PlanSetup {
-            id: i as u32,
-            position: *p,
-        })
-        .collect()
-}
-
 /// A plan of counts and setups only, before the first refit.
 fn plan_without_walls(store: &Store) -> Plan {
     Plan {
@@ -352,7 +341,7 @@ fn plan_without_walls(store: &Store) -> Plan {
         walls: Vec::new(),
         ceilings: Vec::new(),
         points: PointCounts::default(),
-        setups: setups(&store.positions),
+        setups: plan_setups(&store.positions),
         extent: extent(store),
     }
 }

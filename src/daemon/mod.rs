@@ -182,40 +182,10 @@ impl Daemon {
         let send_buffer = config.clients.send_buffer_bytes;
         let tcp_addr = tcp.as_ref().and_then(|l| l.local_addr().ok());
         if let Some(listener) = tcp {
-            let hub = hub.clone();
-            tokio::spawn(async move {
-                loop {
-                    match listener.accept().await {
-                        Ok((stream, peer)) => {
-                            let _ = stream.set_nodelay(true);
-                            limit_send_buffer(&stream, send_buffer);
-                            tokio::spawn(clients::serve(stream, hub.clone(), peer.to_string()));
-                        }
-                        Err(e) => {
-                            // Out of descriptors, say: wait, do not spin.
-                            tracing::warn!("accept: {e}");
-                            tokio::time::sleep(Duration::from_millis(100)).await;
-                        }
-                    }
-                }
-            });
+            tokio::spawn(accept(Listener::Tcp(listener), hub.clone(), send_buffer));
         }
         if let Some(listener) = unix {
-            let hub = hub.clone();
-            tokio::spawn(async move {
-                loop {
-                    match listener.accept().await {
-                        Ok((stream, _)) => {
-                            limit_send_buffer(&stream, send_buffer);
-                            tokio::spawn(clients::serve(stream, hub.clone(), "unix".into()));
-                        }
-                        Err(e) => {
-                            tracing::warn!("accept: {e}");
-                            tokio::time::sleep(Duration::from_millis(100)).await;
-                        }
-                    }
-                }
-            });
+            tokio::spawn(accept(Listener::Unix(listener), hub.clone(), send_buffer));
         }
         Ok(Daemon {
             tcp: tcp_addr,
@@ -227,6 +197,33 @@ impl Daemon {
             resumed_points,
             _plan_sender: plan_sender,
         })
+    }
+}
+
+enum Listener {
+    Tcp(TcpListener),
+    Unix(UnixListener),
+}
+
+/// Accepts clients for the daemon's life, a task each.
+async fn accept(listener: Listener, hub: Arc<clients::Hub>, send_buffer: usize) {
+    loop {
+        let accepted = match &listener {
+            Listener::Tcp(l) => l.accept().await.map(|(stream, peer)| {
+                let _ = stream.set_nodelay(true);
+                limit_send_buffer(&stream, send_buffer);
+                tokio::spawn(clients::serve(stream, hub.clone(), peer.to_string()));
+            }),
+            Listener::Unix(l) => l.accept().await.map(|(stream, _)| {
+                limit_send_buffer(&stream, send_buffer);
+                tokio::spawn(clients::serve(stream, hub.clone(), "unix".into()));
+            }),
+        };
+        if let Err(e) = accepted {
+            // Out of descriptors, say: wait, do not spin.
+            tracing::warn!("accept: {e}");
+            tokio::time::sleep(Duration::from_millis(100)).await;
+        }
     }
 }
 

@@ -335,7 +335,15 @@ mod tests {
     fn points_far_from_walls_and_levels_are_unexplained() {
         let mut t = Tracker::default();
         t.reset(plan(vec![wall(0, [0.0, 0.0], [4.0, 0.0], [0.0, 1.0])]));
-        t.offer([[2.0, 1.0, 1.0], [2.0, 0.1, 1.0], [9.0, 0.0, 1.0], [2.0, 2.0, 2.6]].into_iter());
+        t.offer(
+            [
+                [2.0, 1.0, 1.0],
+                [2.0, 0.1, 1.0],
+                [9.0, 0.0, 1.0],
+                [2.0, 2.0, 2.6],
+            ]
+            .into_iter(),
+        );
         assert_eq!((t.explained, t.unexplained), (1, 3));
     }
 

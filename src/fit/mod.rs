@@ -120,9 +120,9 @@ fn extent_of(input: &FitInput) -> [f64; 4] {
     if input.points.is_empty() { [0.0; 4] } else { e }
 }
 
-fn setups_of(input: &FitInput) -> Vec<PlanSetup> {
-    input
-        .setups
+/// Scanner positions as the plan lists them, numbered in order.
+pub fn plan_setups(positions: &[[f64; 3]]) -> Vec<PlanSetup> {
+    positions
         .iter()
         .enumerate()
         .map(|(i, p)| PlanSetup {
@@ -214,7 +214,7 @@ pub fn fit_default(input: &FitInput, params: &Params) -> Plan {
             total: input.points.len() as u64,
             explained,
         },
-        setups: setups_of(input),
+        setups: plan_setups(&input.setups),
         extent: extent_of(input),
     }
 }

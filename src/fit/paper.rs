@@ -312,7 +312,7 @@ pub fn fit(input: &FitInput, p: &PaperParams) -> Plan {
             total: pts.len() as u64,
             explained,
         },
-        setups: super::setups_of(input),
+        setups: super::plan_setups(&input.setups),
         extent: super::extent_of(input),
     }
 }
