@@ -378,6 +378,8 @@ fn the_demo_runs_a_scan_end_to_end() {
         "demo",
         "--listen",
         "127.0.0.1:0",
+        "--http",
+        "127.0.0.1:0",
         "--points",
         "60000",
         "--rate",

@@ -27,6 +27,9 @@ pub struct DemoArgs {
     /// The client protocol's address.
     #[arg(long, default_value = "127.0.0.1:2948")]
     listen: String,
+    /// The field page's address.
+    #[arg(long, default_value = "127.0.0.1:2949")]
+    http: String,
     /// Points per second from the fake scanner (a real one: 0.1 to 2 M).
     #[arg(long, default_value_t = 100_000.0)]
     rate: f64,
@@ -75,6 +78,7 @@ pub fn run(global: &Global, args: DemoArgs) -> Result<(), Failure> {
         let mut config = Config::default();
         config.scanner.address = format!("tcp://{scanner_addr}");
         config.listen.tcp = args.listen.clone();
+        config.listen.http = args.http.clone();
         config.state_dir = Some(state_dir);
         let daemon = Daemon::start(config, Hooks::default())
             .await

@@ -19,6 +19,9 @@ pub struct ServeArgs {
     /// The client protocol on TCP (default 127.0.0.1:2948; "" for none).
     #[arg(long)]
     listen: Option<String>,
+    /// The field page and HTTP API (default 127.0.0.1:2949; "" for none).
+    #[arg(long)]
+    http: Option<String>,
     /// The client protocol on a Unix socket too.
     #[arg(long)]
     unix: Option<PathBuf>,
@@ -48,6 +51,9 @@ impl ServeArgs {
         }
         if let Some(l) = &self.listen {
             c.listen.tcp = l.clone();
+        }
+        if let Some(h) = &self.http {
+            c.listen.http = h.clone();
         }
         if let Some(u) = &self.unix {
             c.listen.unix = Some(u.clone());
@@ -94,6 +100,9 @@ pub fn announce(daemon: &Daemon) {
     }
     if let Some(p) = &daemon.unix {
         println!("client protocol on unix:{}", p.display());
+    }
+    if let Some(a) = daemon.http {
+        println!("page on http://{a}/");
     }
     let _ = std::io::stdout().flush();
 }

@@ -11,6 +11,8 @@ use crate::scanner::link::LinkConfig;
 
 /// The client protocol's TCP port (gpsd's is 2947; ours is next to it).
 pub const DEFAULT_PORT: u16 = 2948;
+/// The HTTP API and the field page.
+pub const DEFAULT_HTTP_PORT: u16 = 2949;
 
 #[derive(Debug, Clone, Default, Serialize, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields, default)]
@@ -47,6 +49,8 @@ pub struct ListenConfig {
     pub tcp: String,
     /// The client protocol over a Unix socket.
     pub unix: Option<PathBuf>,
+    /// The field page and the HTTP API (protocol/http.md); empty for none.
+    pub http: String,
 }
 
 #[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
@@ -115,6 +119,7 @@ impl Default for ListenConfig {
         ListenConfig {
             tcp: format!("127.0.0.1:{DEFAULT_PORT}"),
             unix: None,
+            http: format!("127.0.0.1:{DEFAULT_HTTP_PORT}"),
         }
     }
 }

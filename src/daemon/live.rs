@@ -62,9 +62,16 @@ impl Snapshot {
     }
 }
 
+/// Upper bounds of the refit-duration histogram, seconds (`/metrics`).
+pub const REFIT_BUCKETS: [f64; 8] = [0.01, 0.03, 0.1, 0.3, 1.0, 3.0, 10.0, 30.0];
+
 /// What the fitting stage tells STATUS.
 #[derive(Debug, Default)]
 pub struct FitCounters {
+    /// Refits per bucket of [`REFIT_BUCKETS`] (not cumulative), and the
+    /// sum of their durations.
+    pub refit_histogram: [AtomicU64; 8],
+    pub refit_total_us: AtomicU64,
     pub received: AtomicU64,
     /// In the store and, when there is a journal, flushed to it.
     pub stored: AtomicU64,
@@ -201,10 +208,15 @@ impl Stage {
     /// Takes a refit of the first `covered` points: its walls replace the
     /// tracked ones, which then take the points stored since.
     fn adopt(&mut self, plan: Plan, covered: usize, took: Duration) {
-        self.counters.refits.fetch_add(1, Ordering::Relaxed);
-        self.counters
-            .last_refit_us
+        let c = &self.counters;
+        c.refits.fetch_add(1, Ordering::Relaxed);
+        c.last_refit_us
             .store(took.as_micros() as u64, Ordering::Relaxed);
+        c.refit_total_us
+            .fetch_add(took.as_micros() as u64, Ordering::Relaxed);
+        if let Some(k) = REFIT_BUCKETS.iter().position(|b| took.as_secs_f64() <= *b) {
+            c.refit_histogram[k].fetch_add(1, Ordering::Relaxed);
+        }
         let clock = Instant::now();
         let plan = self.tracker.reset(plan);
         self.tracker.offer(self.store.points_from(covered));

@@ -11,6 +11,7 @@
 
 pub mod clients;
 pub mod config;
+pub mod http;
 pub mod journal;
 pub mod live;
 pub mod protocol;
@@ -54,6 +55,7 @@ pub enum DaemonError {
 pub struct Daemon {
     pub tcp: Option<SocketAddr>,
     pub unix: Option<PathBuf>,
+    pub http: Option<SocketAddr>,
     pub plans: watch::Receiver<Arc<Snapshot>>,
     pub status: watch::Receiver<Arc<Status>>,
     pub link: Arc<LinkCounters>,
@@ -88,6 +90,16 @@ impl Daemon {
         }
         let tcp =
             match config.listen.tcp.as_str() {
+                "" => None,
+                address => Some(TcpListener::bind(address).await.map_err(|source| {
+                    DaemonError::Listen {
+                        address: address.into(),
+                        source,
+                    }
+                })?),
+            };
+        let http =
+            match config.listen.http.as_str() {
                 "" => None,
                 address => Some(TcpListener::bind(address).await.map_err(|source| {
                     DaemonError::Listen {
@@ -187,8 +199,21 @@ impl Daemon {
         if let Some(listener) = unix {
             tokio::spawn(accept(Listener::Unix(listener), hub.clone(), send_buffer));
         }
+        let http_addr = http.as_ref().and_then(|l| l.local_addr().ok());
+        if let Some(listener) = http {
+            let app = http::router(Arc::new(http::HttpState {
+                hub: hub.clone(),
+                fit: fit.clone(),
+            }));
+            tokio::spawn(async move {
+                if let Err(e) = axum::serve(listener, app).await {
+                    tracing::error!("http: {e}");
+                }
+            });
+        }
         Ok(Daemon {
             tcp: tcp_addr,
+            http: http_addr,
             unix: config.listen.unix.clone(),
             plans,
             status,

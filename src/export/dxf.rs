@@ -20,6 +20,15 @@ fn line(a: [f64; 2], b: [f64; 2], z: f64, layer: &str) -> Entity {
 }
 
 pub fn write(plan: &Plan, path: &Path) -> Result<(), ExportError> {
+    let bytes = render(plan).map_err(|message| ExportError::Encode {
+        path: path.display().to_string(),
+        message,
+    })?;
+    std::fs::write(path, bytes).map_err(super::io_err(path))
+}
+
+/// The DXF file's bytes.
+pub fn render(plan: &Plan) -> Result<Vec<u8>, String> {
     let mut drawing = Drawing::new();
     for story in &plan.stories {
         for name in [
@@ -48,8 +57,7 @@ pub fn write(plan: &Plan, path: &Path) -> Result<(), ExportError> {
             }
         }
     }
-    drawing.save_file(path).map_err(|e| ExportError::Encode {
-        path: path.display().to_string(),
-        message: e.to_string(),
-    })
+    let mut out = Vec::new();
+    drawing.save(&mut out).map_err(|e| e.to_string())?;
+    Ok(out)
 }

@@ -2,9 +2,9 @@
 //! (SVG), GeoJSON and DXF. Coordinates stay in the project frame (metres).
 
 mod bitmap;
-mod dxf;
-mod geojson;
-mod svg;
+pub mod dxf;
+pub mod geojson;
+pub mod svg;
 
 use std::path::{Path, PathBuf};
 

@@ -13,6 +13,8 @@ use serde_json::Value;
 pub struct Process {
     pub child: Child,
     pub stdout: BufReader<ChildStdout>,
+    /// `fenestra serve`'s page and HTTP API, `http://127.0.0.1:PORT/`.
+    pub page: Option<String>,
 }
 
 impl Process {
@@ -37,7 +39,15 @@ impl Process {
                 }
             }
         }
-        (Process { child, stdout }, found)
+        let page = None;
+        (
+            Process {
+                child,
+                stdout,
+                page,
+            },
+            found,
+        )
     }
 
     /// The fake scanner on a building, on 127.0.0.1:0; returns its address.
@@ -49,12 +59,15 @@ impl Process {
         (p, at.remove(0))
     }
 
-    /// `fenestra serve` on 127.0.0.1:0; returns its client address.
+    /// `fenestra serve` on 127.0.0.1:0 (client protocol and HTTP);
+    /// returns its client address. The page's is in `page`.
     pub fn serve(scanner: &str, extra: &[&str]) -> (Process, String) {
         let scanner = format!("tcp://{scanner}");
         let mut args = vec!["serve", "--scanner", &scanner, "--listen", "127.0.0.1:0"];
+        args.extend_from_slice(&["--http", "127.0.0.1:0"]);
         args.extend_from_slice(extra);
-        let (p, mut at) = Process::start(&args, &["client protocol on "]);
+        let (mut p, mut at) = Process::start(&args, &["client protocol on ", "page on "]);
+        p.page = Some(at.remove(1));
         (p, at.remove(0))
     }
 

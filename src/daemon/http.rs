@@ -1,0 +1,264 @@
+//! The daemon over HTTP (protocol/http.md), on axum: the field page at `/`
+//! (compiled in: the field has no internet), the plan as JSON, SVG, PNG,
+//! GeoJSON and DXF, the status, Prometheus metrics, and `/ws`, a
+//! WebSocket that carries the client protocol's messages: each WebSocket
+//! is bridged to an ordinary client task, so it gets the same commands,
+//! the same latest-wins plans and the same limits as a TCP client.
+
+use std::sync::Arc;
+use std::sync::atomic::Ordering;
+
+use axum::Router;
+use axum::extract::ws::{Message, WebSocket, WebSocketUpgrade};
+use axum::extract::{Query, State};
+use axum::http::{StatusCode, header};
+use axum::response::{IntoResponse, Response};
+use axum::routing::get;
+use futures_util::{SinkExt, StreamExt};
+use serde::Deserialize;
+use tokio::io::{AsyncBufReadExt, AsyncWriteExt, BufReader};
+
+use super::clients::{self, Hub};
+use super::live::{FitCounters, REFIT_BUCKETS};
+use crate::export;
+
+pub struct HttpState {
+    pub hub: Arc<Hub>,
+    pub fit: Arc<FitCounters>,
+}
+
+pub fn router(state: Arc<HttpState>) -> Router {
+    Router::new()
+        .route(
+            "/",
+            get(|| async { page("text/html; charset=utf-8", include_str!("page/index.html")) }),
+        )
+        .route(
+            "/app.js",
+            get(|| async {
+                page(
+                    "text/javascript; charset=utf-8",
+                    include_str!("page/app.js"),
+                )
+            }),
+        )
+        .route("/api/plan", get(plan_json))
+        .route("/api/plan.svg", get(plan_svg))
+        .route("/api/plan.png", get(plan_png))
+        .route("/api/plan.geojson", get(plan_geojson))
+        .route("/api/plan.dxf", get(plan_dxf))
+        .route("/api/status", get(status))
+        .route("/metrics", get(metrics))
+        .route("/ws", get(websocket))
+        .with_state(state)
+}
+
+fn page(kind: &'static str, body: &'static str) -> Response {
+    ([(header::CONTENT_TYPE, kind)], body).into_response()
+}
+
+fn not_found(message: String) -> Response {
+    (StatusCode::NOT_FOUND, message + "\n").into_response()
+}
+
+/// Headers every plan carries: its version, and no caching.
+fn versioned(kind: &'static str, version: u64, body: impl IntoResponse) -> Response {
+    (
+        [
+            (header::CONTENT_TYPE, kind.to_string()),
+            (header::CACHE_CONTROL, "no-store".to_string()),
+            (
+                header::HeaderName::from_static("x-plan-version"),
+                version.to_string(),
+            ),
+        ],
+        body,
+    )
+        .into_response()
+}
+
+async fn plan_json(State(s): State<Arc<HttpState>>) -> Response {
+    let snap = s.hub.plans.borrow().clone();
+    versioned("application/json", snap.version, snap.json.clone())
+}
+
+async fn plan_geojson(State(s): State<Arc<HttpState>>) -> Response {
+    let snap = s.hub.plans.borrow().clone();
+    versioned(
+        "application/geo+json",
+        snap.version,
+        export::geojson::render(&snap.plan),
+    )
+}
+
+async fn plan_dxf(State(s): State<Arc<HttpState>>) -> Response {
+    let snap = s.hub.plans.borrow().clone();
+    match export::dxf::render(&snap.plan) {
+        Ok(bytes) => versioned("image/vnd.dxf", snap.version, bytes),
+        Err(e) => (StatusCode::INTERNAL_SERVER_ERROR, e).into_response(),
+    }
+}
+
+#[derive(Deserialize)]
+struct StoryQuery {
+    story: Option<usize>,
+}
+
+/// The story asked for (the first one when none is), if the plan has it.
+fn story_of(plan: &crate::fit::Plan, q: &StoryQuery) -> Result<usize, Response> {
+    match q.story {
+        Some(k) if plan.stories.iter().any(|s| s.index == k) => Ok(k),
+        Some(k) => Err(not_found(format!(
+            "no story {k}: the plan has {} stories",
+            plan.stories.len()
+        ))),
+        None => plan
+            .stories
+            .first()
+            .map(|s| s.index)
+            .ok_or_else(|| not_found("no story found yet".into())),
+    }
+}
+
+async fn plan_svg(State(s): State<Arc<HttpState>>, Query(q): Query<StoryQuery>) -> Response {
+    let snap = s.hub.plans.borrow().clone();
+    match story_of(&snap.plan, &q) {
+        Ok(k) => versioned(
+            "image/svg+xml",
+            snap.version,
+            export::svg::render(&snap.plan, k),
+        ),
+        Err(r) => r,
+    }
+}
+
+async fn plan_png(State(s): State<Arc<HttpState>>, Query(q): Query<StoryQuery>) -> Response {
+    let snap = s.hub.plans.borrow().clone();
+    let k = match story_of(&snap.plan, &q) {
+        Ok(k) => k,
+        Err(r) => return r,
+    };
+    let mut bytes = std::io::Cursor::new(Vec::new());
+    match export::story_bitmap(&snap.plan, k).write_to(&mut bytes, image::ImageFormat::Png) {
+        Ok(()) => versioned("image/png", snap.version, bytes.into_inner()),
+        Err(e) => (StatusCode::INTERNAL_SERVER_ERROR, e.to_string()).into_response(),
+    }
+}
+
+async fn status(State(s): State<Arc<HttpState>>) -> Response {
+    let st = s.hub.status.borrow().clone();
+    (
+        [(header::CONTENT_TYPE, "application/json")],
+        serde_json::to_string(&*st).unwrap_or_default(),
+    )
+        .into_response()
+}
+
+/// Prometheus text exposition format, version 0.0.4.
+async fn metrics(State(s): State<Arc<HttpState>>) -> Response {
+    let st = s.hub.status.borrow().clone();
+    let mut out = String::new();
+    let mut metric = |name: &str, kind: &str, help: &str, value: f64| {
+        out += &format!("# HELP fenestra_{name} {help}\n# TYPE fenestra_{name} {kind}\n");
+        out += &format!("fenestra_{name} {value}\n");
+    };
+    metric(
+        "points_received_total",
+        "counter",
+        "Points received from the scanner, each once.",
+        st.points_received as f64,
+    );
+    metric(
+        "points_stored",
+        "gauge",
+        "Points in the voxel store and on disk.",
+        st.points_stored as f64,
+    );
+    metric(
+        "points_per_second",
+        "gauge",
+        "Points received per second, recently.",
+        st.points_per_second,
+    );
+    metric(
+        "frames_total",
+        "counter",
+        "Point frames received.",
+        st.frames as f64,
+    );
+    metric(
+        "frames_resent_total",
+        "counter",
+        "Frames asked for again.",
+        st.frames_resent as f64,
+    );
+    metric(
+        "frames_lost_total",
+        "counter",
+        "Frames damaged or missing before a resend.",
+        st.frames_lost as f64,
+    );
+    metric(
+        "reconnects_total",
+        "counter",
+        "Scanner connections re-established.",
+        st.reconnects as f64,
+    );
+    metric("clients", "gauge", "Clients connected.", st.clients as f64);
+    metric(
+        "plan_version",
+        "gauge",
+        "Version of the latest plan.",
+        st.plan_version as f64,
+    );
+    let name = "fenestra_refit_duration_seconds";
+    out += &format!("# HELP {name} Duration of full refits.\n# TYPE {name} histogram\n");
+    let mut cumulative = 0;
+    for (k, bound) in REFIT_BUCKETS.iter().enumerate() {
+        cumulative += s.fit.refit_histogram[k].load(Ordering::Relaxed);
+        out += &format!("{name}_bucket{{le=\"{bound}\"}} {cumulative}\n");
+    }
+    let count = s.fit.refits.load(Ordering::Relaxed);
+    out += &format!("{name}_bucket{{le=\"+Inf\"}} {count}\n");
+    let sum = s.fit.refit_total_us.load(Ordering::Relaxed) as f64 / 1e6;
+    out += &format!("{name}_sum {sum}\n{name}_count {count}\n");
+    ([(header::CONTENT_TYPE, "text/plain; version=0.0.4")], out).into_response()
+}
+
+async fn websocket(State(s): State<Arc<HttpState>>, ws: WebSocketUpgrade) -> Response {
+    let hub = s.hub.clone();
+    ws.max_message_size(hub.max_command_bytes)
+        .on_upgrade(move |socket| bridge(socket, hub))
+}
+
+/// One WebSocket as one protocol client: lines to text frames and back.
+async fn bridge(socket: WebSocket, hub: Arc<Hub>) {
+    let (ours, theirs) = tokio::io::duplex(1 << 16);
+    let client = tokio::spawn(clients::serve(theirs, hub, "websocket".into()));
+    let (mut to_page, mut from_page) = socket.split();
+    let (reader, mut writer) = tokio::io::split(ours);
+    let mut lines = BufReader::new(reader).lines();
+    loop {
+        tokio::select! {
+            line = lines.next_line() => match line {
+                Ok(Some(line)) => {
+                    if to_page.send(Message::Text(line.into())).await.is_err() {
+                        break;
+                    }
+                }
+                _ => break,
+            },
+            msg = from_page.next() => match msg {
+                Some(Ok(Message::Text(text))) => {
+                    let sent = writer.write_all(text.as_bytes()).await;
+                    if sent.is_err() || writer.write_all(b"\n").await.is_err() {
+                        break;
+                    }
+                }
+                Some(Ok(Message::Close(_))) | Some(Err(_)) | None => break,
+                Some(Ok(_)) => {}
+            },
+        }
+    }
+    client.abort();
+}

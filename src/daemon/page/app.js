@@ -1,0 +1,154 @@
+// The field page: the client protocol over /ws, drawn as SVG.
+"use strict";
+const $ = (id) => document.getElementById(id);
+const NS = "http://www.w3.org/2000/svg";
+const state = { plan: null, version: 0, planAt: 0, story: 0, view: null, retry: 1000 };
+
+function el(tag, attrs, parent) {
+  const e = document.createElementNS(NS, tag);
+  for (const [k, v] of Object.entries(attrs)) e.setAttribute(k, v);
+  parent.appendChild(e);
+  return e;
+}
+
+function connect() {
+  const ws = new WebSocket((location.protocol === "https:" ? "wss://" : "ws://") + location.host + "/ws");
+  ws.onopen = () => {
+    state.retry = 1000;
+    $("link").textContent = "live"; $("link").className = "up";
+    $("banner").classList.remove("show");
+    ws.send('?WATCH={"plan":true,"status":true};');
+  };
+  ws.onmessage = (ev) => {
+    const m = JSON.parse(ev.data);
+    if (m.class === "PLAN" && m.plan) {
+      state.plan = m.plan; state.version = m.version; state.planAt = Date.now();
+      $("version").textContent = m.version + (m.complete ? " (complete)" : "");
+      draw();
+    } else if (m.class === "STATUS") {
+      showStatus(m);
+    }
+  };
+  ws.onclose = () => {
+    $("link").textContent = "offline"; $("link").className = "down";
+    $("banner").classList.add("show");
+    setTimeout(connect, state.retry);
+    state.retry = Math.min(state.retry * 2, 5000);
+  };
+}
+
+function showStatus(s) {
+  $("scanner").textContent = s.scanner;
+  $("setup").textContent = s.setup;
+  $("progress").value = s.setup_progress;
+  $("received").textContent = s.points_received.toLocaleString("en");
+  $("stored").textContent = s.points_stored.toLocaleString("en");
+  $("rate").textContent = Math.round(s.points_per_second).toLocaleString("en");
+  $("resent").textContent = s.frames_resent;
+  $("lost").textContent = s.frames_lost;
+}
+
+setInterval(() => {
+  if (state.planAt) $("age").textContent = ((Date.now() - state.planAt) / 1000).toFixed(0) + " s";
+}, 1000);
+
+function stories(plan) {
+  const box = $("stories");
+  const have = plan.stories.map((s) => s.index);
+  if (!have.includes(state.story) && have.length) state.story = have[0];
+  if (box.dataset.have !== have.join(",")) {
+    box.dataset.have = have.join(",");
+    box.textContent = "";
+    for (const k of have) {
+      const b = document.createElement("button");
+      b.textContent = k; b.dataset.story = k;
+      b.onclick = () => { state.story = k; draw(); };
+      box.appendChild(b);
+    }
+  }
+  for (const b of box.children) b.setAttribute("aria-pressed", String(Number(b.dataset.story) === state.story));
+}
+
+function draw() {
+  const plan = state.plan;
+  if (!plan) return;
+  stories(plan);
+  const [x0, y0, x1, y1] = plan.extent;
+  if (!state.view) state.view = { cx: (x0 + x1) / 2, cy: (y0 + y1) / 2, span: Math.max(x1 - x0, y1 - y0, 10) * 1.1 };
+  const layers = ["fov", "ceilings", "walls", "openings", "setups"];
+  for (const id of layers) $(id).textContent = "";
+  const story = plan.stories.find((s) => s.index === state.story);
+  const walls = plan.walls.filter((w) => w.stories.includes(state.story));
+  // Fields of view: from each scanner to the plan's extent.
+  for (const s of plan.setups) {
+    const [sx, sy] = s.position;
+    const corners = [[x0, y0], [x1, y0], [x1, y1], [x0, y1]]
+      .map(([x, y]) => [Math.atan2(y - sy, x - sx), x, y]).sort((a, b) => a[0] - b[0]);
+    const pts = [[sx, sy], ...corners.map((c) => [c[1], c[2]])].map((p) => p.join(",")).join(" ");
+    el("polygon", { points: pts, fill: "#ffd000", "fill-opacity": 0.12, stroke: "none" }, $("fov"));
+    el("circle", { cx: sx, cy: sy, r: 0.5, fill: "#d06000", "data-setup": s.id }, $("setups"));
+  }
+  for (const c of plan.ceilings.filter((c) => c.story === state.story)) {
+    const [a, b, cc, d] = c.bbox;
+    el("rect", { x: a, y: b, width: cc - a, height: d - b, fill: "none", stroke: "#666",
+      "stroke-width": 0.08, "stroke-dasharray": "0.4 0.3" }, $("ceilings"));
+  }
+  // Walls: darker where more points per metre support them.
+  for (const w of walls) {
+    const len = Math.hypot(w.end[0] - w.start[0], w.end[1] - w.start[1]) || 1;
+    const support = Math.min(1, w.inliers / (len * 400));
+    el("line", { x1: w.start[0], y1: w.start[1], x2: w.end[0], y2: w.end[1], stroke: "#000",
+      "stroke-opacity": 0.35 + 0.65 * support, "stroke-width": 0.18, "stroke-linecap": "square",
+      "data-wall-id": w.id }, $("walls"));
+    for (const o of w.openings) {
+      el("line", { x1: o.start[0], y1: o.start[1], x2: o.end[0], y2: o.end[1],
+        stroke: o.kind === "door" ? "#b00000" : "#0050d0", "stroke-width": 0.3 }, $("openings"));
+    }
+  }
+  $("plan").dataset.story = story ? story.index : "";
+  $("plan").dataset.walls = walls.length;
+  place();
+}
+
+// World metres to the screen: y up, pan and zoom through one transform.
+function place() {
+  const v = state.view;
+  if (!v) return;
+  const box = $("view").getBoundingClientRect();
+  const scale = Math.min(box.width, box.height) / v.span;
+  $("world").setAttribute("transform",
+    `translate(${box.width / 2} ${box.height / 2}) scale(${scale} ${-scale}) translate(${-v.cx} ${-v.cy})`);
+  // Scale bar: a round length near a fifth of the width.
+  const target = box.width / 5 / scale;
+  const nice = [1, 2, 5, 10, 20, 50, 100, 200, 500].find((n) => n >= target) || 1000;
+  const g = $("scale"); g.textContent = "";
+  const px = nice * scale, y = box.height - 24;
+  el("rect", { x: 20, y: y - 8, width: px, height: 10, fill: "#000" }, g);
+  const t = el("text", { x: 20, y: y - 16, "font-size": 20, fill: "#000" }, g);
+  t.textContent = nice + " m";
+}
+
+function zoom(f) { if (state.view) { state.view.span *= f; place(); } }
+function pan(dx, dy) { if (state.view) { state.view.cx += dx * state.view.span; state.view.cy += dy * state.view.span; place(); } }
+$("zoom-in").onclick = () => zoom(1 / 1.4);
+$("zoom-out").onclick = () => zoom(1.4);
+$("fit").onclick = () => { state.view = null; draw(); };
+$("view").addEventListener("wheel", (e) => { e.preventDefault(); zoom(e.deltaY > 0 ? 1.15 : 1 / 1.15); }, { passive: false });
+let drag = null;
+$("view").addEventListener("pointerdown", (e) => { drag = [e.clientX, e.clientY]; });
+window.addEventListener("pointerup", () => { drag = null; });
+window.addEventListener("pointermove", (e) => {
+  if (!drag || !state.view) return;
+  const box = $("view").getBoundingClientRect();
+  const k = 1 / Math.min(box.width, box.height);
+  pan(-(e.clientX - drag[0]) * k, (e.clientY - drag[1]) * k);
+  drag = [e.clientX, e.clientY];
+});
+window.addEventListener("keydown", (e) => {
+  const keys = { "+": () => zoom(1 / 1.4), "=": () => zoom(1 / 1.4), "-": () => zoom(1.4),
+    "0": () => { state.view = null; draw(); }, "ArrowLeft": () => pan(-0.1, 0), "ArrowRight": () => pan(0.1, 0),
+    "ArrowUp": () => pan(0, 0.1), "ArrowDown": () => pan(0, -0.1) };
+  if (keys[e.key]) { keys[e.key](); e.preventDefault(); }
+});
+window.addEventListener("resize", place);
+connect();

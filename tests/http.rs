@@ -1,0 +1,214 @@
+//! The daemon's HTTP API and WebSocket (protocol/http.md), really started
+//! on 127.0.0.1:0 with a fake scanner, spoken to over real sockets.
+
+mod common;
+
+use std::io::{Read, Write};
+use std::net::TcpStream;
+use std::time::Duration;
+
+use common::process::{Client, Process};
+use serde_json::Value;
+
+struct Reply {
+    status: u16,
+    headers: String,
+    body: Vec<u8>,
+}
+
+/// One HTTP/1.1 request on its own connection.
+fn get(base: &str, path: &str) -> Reply {
+    let host = base.trim_start_matches("http://").trim_end_matches('/');
+    let mut s = TcpStream::connect(host).unwrap();
+    s.set_read_timeout(Some(Duration::from_secs(30))).unwrap();
+    write!(
+        s,
+        "GET {path} HTTP/1.1\r\nHost: {host}\r\nConnection: close\r\n\r\n"
+    )
+    .unwrap();
+    let mut raw = Vec::new();
+    s.read_to_end(&mut raw).unwrap();
+    let split = raw
+        .windows(4)
+        .position(|w| w == b"\r\n\r\n")
+        .expect("a header");
+    let headers = String::from_utf8_lossy(&raw[..split]).to_string();
+    let status = headers.split_whitespace().nth(1).unwrap().parse().unwrap();
+    let mut body = raw[split + 4..].to_vec();
+    if headers
+        .to_ascii_lowercase()
+        .contains("transfer-encoding: chunked")
+    {
+        body = unchunk(&body);
+    }
+    Reply {
+        status,
+        headers,
+        body,
+    }
+}
+
+fn unchunk(mut b: &[u8]) -> Vec<u8> {
+    let mut out = Vec::new();
+    loop {
+        let line = b.windows(2).position(|w| w == b"\r\n").unwrap();
+        let n = usize::from_str_radix(std::str::from_utf8(&b[..line]).unwrap().trim(), 16).unwrap();
+        if n == 0 {
+            return out;
+        }
+        out.extend_from_slice(&b[line + 2..line + 2 + n]);
+        b = &b[line + 2 + n + 2..];
+    }
+}
+
+/// A daemon with a finished scan of the hallway.
+fn finished() -> (Process, Process, String, Value) {
+    let (scanner, at) = Process::fake_scanner("b_hallway", &["--points", "60000"]);
+    let (daemon, address) = Process::serve(&at, &[]);
+    let plan = Client::connect(&address).complete_plan();
+    let page = daemon.page.clone().unwrap();
+    (scanner, daemon, page, plan)
+}
+
+#[test]
+fn every_endpoint_serves_the_current_plan() {
+    let (_s, _d, page, plan) = finished();
+    let version = plan["version"].as_u64().unwrap().to_string();
+
+    let r = get(&page, "/api/plan");
+    assert_eq!(r.status, 200);
+    assert!(
+        r.headers
+            .to_ascii_lowercase()
+            .contains(&format!("x-plan-version: {version}"))
+    );
+    let json: Value = serde_json::from_slice(&r.body).unwrap();
+    assert_eq!(
+        json, plan["plan"],
+        "the same JSON as the client protocol and `fenestra fit`"
+    );
+
+    let svg = get(&page, "/api/plan.svg?story=0");
+    assert_eq!(svg.status, 200);
+    assert!(String::from_utf8_lossy(&svg.body).contains("<svg"));
+    let png = get(&page, "/api/plan.png?story=0");
+    assert_eq!(png.status, 200);
+    assert_eq!(&png.body[..8], b"\x89PNG\r\n\x1a\n");
+    let geo: Value = serde_json::from_slice(&get(&page, "/api/plan.geojson").body).unwrap();
+    assert_eq!(geo["type"], "FeatureCollection");
+    let dxf = get(&page, "/api/plan.dxf");
+    assert_eq!(dxf.status, 200);
+    assert!(String::from_utf8_lossy(&dxf.body).contains("LINE"));
+
+    let status: Value = serde_json::from_slice(&get(&page, "/api/status").body).unwrap();
+    assert_eq!(status["points_stored"], plan["plan"]["points"]["total"]);
+
+    let missing = get(&page, "/api/plan.svg?story=7");
+    assert_eq!(missing.status, 404);
+    assert!(String::from_utf8_lossy(&missing.body).contains("no story 7"));
+    assert_eq!(get(&page, "/nothing-here").status, 404);
+
+    let html = get(&page, "/");
+    assert_eq!(html.status, 200);
+    assert!(String::from_utf8_lossy(&html.body).contains("/app.js"));
+    assert_eq!(get(&page, "/app.js").status, 200);
+}
+
+/// The Prometheus text format's rules: HELP and TYPE before a family's
+/// samples, names and labels well formed, values numbers, histogram
+/// buckets cumulative and ending in +Inf equal to _count.
+#[test]
+fn metrics_are_prometheus_text() {
+    let (_s, _d, page, _) = finished();
+    let r = get(&page, "/metrics");
+    assert_eq!(r.status, 200);
+    assert!(
+        r.headers.contains("text/plain; version=0.0.4"),
+        "{}",
+        r.headers
+    );
+    let text = String::from_utf8(r.body).unwrap();
+    let mut typed = std::collections::HashMap::new();
+    let mut buckets = Vec::new();
+    let mut count = None;
+    for line in text.lines() {
+        if let Some(rest) = line.strip_prefix("# TYPE ") {
+            let (name, kind) = rest.split_once(' ').unwrap();
+            assert!(["counter", "gauge", "histogram"].contains(&kind), "{line}");
+            typed.insert(name.to_string(), kind.to_string());
+            continue;
+        }
+        if line.starts_with("# HELP ") {
+            continue;
+        }
+        let (series, value) = line.rsplit_once(' ').unwrap();
+        let value: f64 = value.parse().unwrap_or_else(|_| panic!("a number: {line}"));
+        let name = series.split('{').next().unwrap();
+        assert!(
+            name.chars()
+                .all(|c| c.is_ascii_alphanumeric() || c == '_' || c == ':'),
+            "{line}"
+        );
+        let family = ["_bucket", "_sum", "_count"]
+            .iter()
+            .find_map(|s| {
+                name.strip_suffix(s)
+                    .filter(|f| typed.get(*f).is_some_and(|k| k == "histogram"))
+            })
+            .unwrap_or(name);
+        assert!(typed.contains_key(family), "no TYPE before {line}");
+        if name == "fenestra_refit_duration_seconds_bucket" {
+            buckets.push(value);
+        }
+        if name == "fenestra_refit_duration_seconds_count" {
+            count = Some(value);
+        }
+        if name == "fenestra_points_received_total" {
+            assert!(value > 0.0);
+        }
+    }
+    assert!(
+        buckets.windows(2).all(|w| w[0] <= w[1]),
+        "cumulative: {buckets:?}"
+    );
+    assert_eq!(buckets.last().copied(), count);
+    assert!(count.unwrap() >= 1.0, "refits were timed");
+}
+
+#[test]
+fn the_websocket_speaks_the_client_protocol() {
+    let (_s, _d, page, plan) = finished();
+    let url = page.replace("http://", "ws://") + "ws";
+    let (mut ws, _) = tungstenite::connect(url).unwrap();
+    let text = |ws: &mut tungstenite::WebSocket<_>| -> Value {
+        loop {
+            if let tungstenite::Message::Text(t) = ws.read().unwrap() {
+                return serde_json::from_str(&t).unwrap();
+            }
+        }
+    };
+    assert_eq!(text(&mut ws)["class"], "VERSION");
+    ws.send(tungstenite::Message::Text("?POLL;".into()))
+        .unwrap();
+    let m = text(&mut ws);
+    assert_eq!(m["class"], "PLAN");
+    assert_eq!(m["plan"], plan["plan"]);
+    ws.send(tungstenite::Message::Text("?NOPE;".into()))
+        .unwrap();
+    assert_eq!(text(&mut ws)["class"], "ERROR");
+    ws.send(tungstenite::Message::Text(
+        "?WATCH={\"plan\":false};".into(),
+    ))
+    .unwrap();
+    assert_eq!(text(&mut ws)["class"], "WATCH");
+    // STATUS follows, at least once a second, until the link is seen done.
+    for _ in 0..10 {
+        let m = text(&mut ws);
+        assert_eq!(m["class"], "STATUS");
+        if m["scanner"] == "finished" {
+            assert_eq!(m["points_stored"], plan["plan"]["points"]["total"]);
+            return;
+        }
+    }
+    panic!("no STATUS saying the scan finished");
+}
