@@ -3,63 +3,11 @@
 
 mod common;
 
-use std::io::{Read, Write};
-use std::net::TcpStream;
 use std::time::Duration;
 
+use common::http::get;
 use common::process::{Client, Process};
 use serde_json::Value;
-
-struct Reply {
-    status: u16,
-    headers: String,
-    body: Vec<u8>,
-}
-
-/// One HTTP/1.1 request on its own connection.
-fn get(base: &str, path: &str) -> Reply {
-    let host = base.trim_start_matches("http://").trim_end_matches('/');
-    let mut s = TcpStream::connect(host).unwrap();
-    s.set_read_timeout(Some(Duration::from_secs(30))).unwrap();
-    write!(
-        s,
-        "GET {path} HTTP/1.1\r\nHost: {host}\r\nConnection: close\r\n\r\n"
-    )
-    .unwrap();
-    let mut raw = Vec::new();
-    s.read_to_end(&mut raw).unwrap();
-    let split = raw
-        .windows(4)
-        .position(|w| w == b"\r\n\r\n")
-        .expect("a header");
-    let headers = String::from_utf8_lossy(&raw[..split]).to_string();
-    let status = headers.split_whitespace().nth(1).unwrap().parse().unwrap();
-    let mut body = raw[split + 4..].to_vec();
-    if headers
-        .to_ascii_lowercase()
-        .contains("transfer-encoding: chunked")
-    {
-        body = unchunk(&body);
-    }
-    Reply {
-        status,
-        headers,
-        body,
-    }
-}
-
-fn unchunk(mut b: &[u8]) -> Vec<u8> {
-    let mut out = Vec::new();
-    loop {
-        let line = b.windows(2).position(|w| w == b"\r\n").unwrap();
-        let n = usize::from_str_radix(std::str::from_utf8(&b[..line]).unwrap().trim(), 16).unwrap();
-        if n == 0 {
-            return out;
-        }
-        out.extend_from_slice(&b[line + 2..line + 2 + n]);
-        b = &b[line + 2 + n + 2..];
-    }
-}
 
 /// A daemon with a finished scan of the hallway.
 fn finished() -> (Process, Process, String, Value) {
@@ -67,6 +15,15 @@ fn finished() -> (Process, Process, String, Value) {
     let (daemon, address) = Process::serve(&at, &[]);
     let plan = Client::connect(&address).complete_plan();
     let page = daemon.page.clone().unwrap();
+    // STATUS is refreshed four times a second: wait for it to catch up.
+    let start = std::time::Instant::now();
+    while get(&page, "/api/status").json()["scanner"] != "finished" {
+        assert!(
+            start.elapsed() < Duration::from_secs(10),
+            "status never says finished"
+        );
+        std::thread::sleep(Duration::from_millis(50));
+    }
     (scanner, daemon, page, plan)
 }
 

@@ -1,6 +1,7 @@
 //! Fixtures and comparisons shared by the integration tests.
 #![allow(dead_code)]
 
+pub mod http;
 pub mod process;
 
 use std::path::{Path, PathBuf};

@@ -62,9 +62,14 @@ impl Process {
     /// `fenestra serve` on 127.0.0.1:0 (client protocol and HTTP);
     /// returns its client address. The page's is in `page`.
     pub fn serve(scanner: &str, extra: &[&str]) -> (Process, String) {
+        Process::serve_with_http(scanner, "127.0.0.1:0", extra)
+    }
+
+    /// `fenestra serve` with its page on `http` (to restart on the same).
+    pub fn serve_with_http(scanner: &str, http: &str, extra: &[&str]) -> (Process, String) {
         let scanner = format!("tcp://{scanner}");
         let mut args = vec!["serve", "--scanner", &scanner, "--listen", "127.0.0.1:0"];
-        args.extend_from_slice(&["--http", "127.0.0.1:0"]);
+        args.extend_from_slice(&["--http", http]);
         args.extend_from_slice(extra);
         let (mut p, mut at) = Process::start(&args, &["client protocol on ", "page on "]);
         p.page = Some(at.remove(1));

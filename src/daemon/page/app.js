@@ -74,7 +74,15 @@ function draw() {
   if (!plan) return;
   stories(plan);
   const [x0, y0, x1, y1] = plan.extent;
-  if (!state.view) state.view = { cx: (x0 + x1) / 2, cy: (y0 + y1) / 2, span: Math.max(x1 - x0, y1 - y0, 10) * 1.1 };
+  // The whole plan and every scanner in view, until the user pans or zooms.
+  if (!state.moved) {
+    let [a, b, c, d] = [x0, y0, x1, y1];
+    for (const s of plan.setups) {
+      a = Math.min(a, s.position[0]); b = Math.min(b, s.position[1]);
+      c = Math.max(c, s.position[0]); d = Math.max(d, s.position[1]);
+    }
+    state.view = { cx: (a + c) / 2, cy: (b + d) / 2, span: Math.max(c - a, d - b, 10) * 1.1 };
+  }
   const layers = ["fov", "ceilings", "walls", "openings", "setups"];
   for (const id of layers) $(id).textContent = "";
   const story = plan.stories.find((s) => s.index === state.story);
@@ -116,11 +124,12 @@ function place() {
   if (!v) return;
   const box = $("view").getBoundingClientRect();
   const scale = Math.min(box.width, box.height) / v.span;
+  if (!(scale > 0)) return;
   $("world").setAttribute("transform",
     `translate(${box.width / 2} ${box.height / 2}) scale(${scale} ${-scale}) translate(${-v.cx} ${-v.cy})`);
-  // Scale bar: a round length near a fifth of the width.
+  // Scale bar: the longest round length within a fifth of the width.
   const target = box.width / 5 / scale;
-  const nice = [1, 2, 5, 10, 20, 50, 100, 200, 500].find((n) => n >= target) || 1000;
+  const nice = [500, 200, 100, 50, 20, 10, 5, 2, 1].find((n) => n <= target) || 0.5;
   const g = $("scale"); g.textContent = "";
   const px = nice * scale, y = box.height - 24;
   el("rect", { x: 20, y: y - 8, width: px, height: 10, fill: "#000" }, g);
@@ -128,11 +137,17 @@ function place() {
   t.textContent = nice + " m";
 }
 
-function zoom(f) { if (state.view) { state.view.span *= f; place(); } }
-function pan(dx, dy) { if (state.view) { state.view.cx += dx * state.view.span; state.view.cy += dy * state.view.span; place(); } }
+function zoom(f) { if (state.view) { state.moved = true; state.view.span *= f; place(); } }
+function pan(dx, dy) {
+  if (!state.view) return;
+  state.moved = true;
+  state.view.cx += dx * state.view.span; state.view.cy += dy * state.view.span;
+  place();
+}
+function refit() { state.moved = false; draw(); }
 $("zoom-in").onclick = () => zoom(1 / 1.4);
 $("zoom-out").onclick = () => zoom(1.4);
-$("fit").onclick = () => { state.view = null; draw(); };
+$("fit").onclick = refit;
 $("view").addEventListener("wheel", (e) => { e.preventDefault(); zoom(e.deltaY > 0 ? 1.15 : 1 / 1.15); }, { passive: false });
 let drag = null;
 $("view").addEventListener("pointerdown", (e) => { drag = [e.clientX, e.clientY]; });
@@ -146,7 +161,7 @@ window.addEventListener("pointermove", (e) => {
 });
 window.addEventListener("keydown", (e) => {
   const keys = { "+": () => zoom(1 / 1.4), "=": () => zoom(1 / 1.4), "-": () => zoom(1.4),
-    "0": () => { state.view = null; draw(); }, "ArrowLeft": () => pan(-0.1, 0), "ArrowRight": () => pan(0.1, 0),
+    "0": refit, "ArrowLeft": () => pan(-0.1, 0), "ArrowRight": () => pan(0.1, 0),
     "ArrowUp": () => pan(0, 0.1), "ArrowDown": () => pan(0, -0.1) };
   if (keys[e.key]) { keys[e.key](); e.preventDefault(); }
 });

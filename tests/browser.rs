@@ -1,0 +1,273 @@
+//! The field page in real headless Chromium, driven over WebDriver
+//! (chromedriver) from this test: walls appear as the scan proceeds,
+//! switching stories changes the drawing, the status numbers are the
+//! daemon's, and the page recovers when the daemon restarts. Saves a
+//! screenshot to target/test-artifacts/field-page.png.
+
+mod common;
+
+use std::process::{Child, Command, Stdio};
+use std::time::{Duration, Instant};
+
+use common::http::{self, Reply};
+use common::path_str;
+use common::process::{Client, Process};
+use serde_json::{Value, json};
+
+const CHROMIUM: &str = "/usr/bin/chromium";
+const CHROMEDRIVER: &str = "/usr/bin/chromedriver";
+
+struct Driver {
+    child: Child,
+    base: String,
+    session: String,
+    _profile: tempfile::TempDir,
+}
+
+impl Drop for Driver {
+    fn drop(&mut self) {
+        let _ = http::request(
+            &self.base,
+            "DELETE",
+            &format!("/session/{}", self.session),
+            None,
+            &[],
+        );
+        let _ = self.child.kill();
+        let _ = self.child.wait();
+    }
+}
+
+fn free_port() -> u16 {
+    std::net::TcpListener::bind("127.0.0.1:0")
+        .unwrap()
+        .local_addr()
+        .unwrap()
+        .port()
+}
+
+impl Driver {
+    fn start() -> Driver {
+        assert!(
+            std::path::Path::new(CHROMIUM).exists() && std::path::Path::new(CHROMEDRIVER).exists(),
+            "{CHROMIUM} and {CHROMEDRIVER} are needed: apt-get install chromium chromium-driver \
+             (.ci/run does)"
+        );
+        let port = free_port();
+        let child = Command::new(CHROMEDRIVER)
+            .arg(format!("--port={port}"))
+            .stdout(Stdio::null())
+            .spawn()
+            .expect("chromedriver starts");
+        let base = format!("http://127.0.0.1:{port}");
+        let start = Instant::now();
+        while std::net::TcpStream::connect(("127.0.0.1", port)).is_err() {
+            assert!(
+                start.elapsed() < Duration::from_secs(20),
+                "chromedriver never listened"
+            );
+            std::thread::sleep(Duration::from_millis(50));
+        }
+        let profile = tempfile::tempdir().unwrap();
+        let caps = json!({"capabilities": {"alwaysMatch": {
+            "browserName": "chrome",
+            "goog:chromeOptions": {
+                "binary": CHROMIUM,
+                "args": [
+                    "--headless", "--no-sandbox", "--disable-gpu", "--no-first-run",
+                    "--disable-background-networking", "--disable-component-update",
+                    "--disable-sync", "--disable-quic", "--window-size=1280,800",
+                    format!("--user-data-dir={}", path_str(profile.path())),
+                ]
+            }
+        }}});
+        let r = http::post(&base, "/session", &caps);
+        assert_eq!(r.status, 200, "{}", String::from_utf8_lossy(&r.body));
+        let session = r.json()["value"]["sessionId"].as_str().unwrap().to_string();
+        Driver {
+            child,
+            base,
+            session,
+            _profile: profile,
+        }
+    }
+
+    fn call(&self, path: &str, body: Value) -> Reply {
+        let r = http::post(
+            &self.base,
+            &format!("/session/{}{path}", self.session),
+            &body,
+        );
+        assert_eq!(
+            r.status,
+            200,
+            "{path}: {}",
+            String::from_utf8_lossy(&r.body)
+        );
+        r
+    }
+
+    fn open(&self, url: &str) {
+        self.call("/url", json!({ "url": url }));
+    }
+
+    /// Runs JavaScript in the page; returns its value.
+    fn js(&self, script: &str) -> Value {
+        self.call("/execute/sync", json!({ "script": script, "args": [] }))
+            .json()["value"]
+            .clone()
+    }
+
+    /// Waits (bounded) until `script` returns something truthy.
+    fn wait_for(&self, script: &str, what: &str, limit: Duration) -> Value {
+        let start = Instant::now();
+        loop {
+            let v = self.js(script);
+            if !(v.is_null() || v == false || v == 0 || v == "") {
+                return v;
+            }
+            assert!(start.elapsed() < limit, "{what}: not within {limit:?}");
+            std::thread::sleep(Duration::from_millis(100));
+        }
+    }
+
+    fn screenshot(&self, name: &str) {
+        let r = http::get(&self.base, &format!("/session/{}/screenshot", self.session));
+        let b64 = r.json()["value"].as_str().unwrap().to_string();
+        let dir = common::repo().join("target/test-artifacts");
+        std::fs::create_dir_all(&dir).unwrap();
+        std::fs::write(dir.join(name), decode_base64(&b64)).unwrap();
+    }
+}
+
+fn decode_base64(s: &str) -> Vec<u8> {
+    let val = |c: u8| match c {
+        b'A'..=b'Z' => c - b'A',
+        b'a'..=b'z' => c - b'a' + 26,
+        b'0'..=b'9' => c - b'0' + 52,
+        b'+' => 62,
+        _ => 63,
+    };
+    let bytes: Vec<u8> = s
+        .bytes()
+        .filter(|c| *c != b'=' && !c.is_ascii_whitespace())
+        .collect();
+    let mut out = Vec::with_capacity(bytes.len() * 3 / 4);
+    for chunk in bytes.chunks(4) {
+        let v: Vec<u32> = chunk.iter().map(|&c| val(c) as u32).collect();
+        let n = v.iter().fold(0u32, |a, x| a << 6 | x) << (6 * (4 - v.len()));
+        out.extend_from_slice(&n.to_be_bytes()[1..v.len()]);
+    }
+    out
+}
+
+fn number(v: &Value) -> u64 {
+    v.as_str()
+        .unwrap_or("")
+        .replace(',', "")
+        .parse()
+        .unwrap_or(0)
+}
+
+#[test]
+fn the_field_page_follows_the_scan_and_survives_a_restart() {
+    let (_scanner, at) =
+        Process::fake_scanner("a_office", &["--points", "300000", "--rate", "120000"]);
+    let state = tempfile::tempdir().unwrap();
+    let dir = path_str(state.path()).to_string();
+    let http_at = format!("127.0.0.1:{}", free_port());
+    let (mut daemon, address) = Process::serve_with_http(&at, &http_at, &["--state-dir", &dir]);
+    let page = daemon.page.clone().unwrap();
+
+    let browser = Driver::start();
+    browser.open(&page);
+    browser.wait_for(
+        "return document.getElementById('link').textContent === 'live'",
+        "connected",
+        Duration::from_secs(20),
+    );
+
+    // Walls appear while the scan runs: fewer early than at the end.
+    let early = browser.wait_for(
+        "return document.querySelectorAll('#walls line').length",
+        "first walls",
+        Duration::from_secs(60),
+    );
+    let mut client = Client::connect(&address);
+    let plan = client.complete_plan();
+    browser.wait_for(
+        "return document.getElementById('version').textContent.includes('complete')",
+        "the complete plan on the page",
+        Duration::from_secs(20),
+    );
+    let story0 = browser.js("return Array.from(document.querySelectorAll('#walls line')).map(l => l.dataset.wallId).join(',')");
+    let late = story0.as_str().unwrap().split(',').count() as u64;
+    assert!(
+        late > early.as_u64().unwrap(),
+        "walls grew: {early} then {late}"
+    );
+    let expected0 = plan["plan"]["walls"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter(|w| w["stories"].as_array().unwrap().contains(&json!(0)))
+        .count() as u64;
+    assert_eq!(late, expected0, "the page draws story 0's walls");
+
+    // The status numbers are the daemon's.
+    let status = client.until("STATUS", Duration::from_secs(10), |s| {
+        s["scanner"] == "finished"
+    });
+    let stored = browser.wait_for(
+        &format!("return document.getElementById('stored').textContent.replace(/,/g, '') === '{}' && document.getElementById('stored').textContent", status["points_stored"]),
+        "stored count",
+        Duration::from_secs(10),
+    );
+    assert_eq!(number(&stored), status["points_stored"].as_u64().unwrap());
+    let received = browser.js("return document.getElementById('received').textContent");
+    assert_eq!(
+        number(&received),
+        status["points_received"].as_u64().unwrap()
+    );
+    assert_eq!(
+        browser.js("return document.getElementById('scanner').textContent"),
+        "finished"
+    );
+
+    // Another story, another drawing.
+    let last = plan["plan"]["stories"].as_array().unwrap().last().unwrap()["index"]
+        .as_u64()
+        .unwrap();
+    assert!(last > 0, "the office has several stories");
+    browser.js(&format!(
+        "document.querySelector('#stories [data-story=\"{last}\"]').click()"
+    ));
+    let other = browser.js("return Array.from(document.querySelectorAll('#walls line')).map(l => l.dataset.wallId).join(',')");
+    assert_eq!(
+        browser.js("return document.getElementById('plan').dataset.story"),
+        last.to_string()
+    );
+    assert_ne!(other, story0, "story {last} draws other walls");
+    browser.js("document.querySelector('#stories [data-story=\"0\"]').click()");
+    browser.screenshot("field-page.png");
+
+    // The daemon goes away: the page says so; it comes back: the page
+    // reconnects by itself and shows the plan again.
+    daemon.kill();
+    browser.wait_for(
+        "return document.getElementById('banner').classList.contains('show')",
+        "the banner",
+        Duration::from_secs(15),
+    );
+    let (_daemon, _) = Process::serve_with_http(&at, &http_at, &["--state-dir", &dir]);
+    browser.wait_for(
+        "return document.getElementById('link').textContent === 'live'",
+        "reconnected",
+        Duration::from_secs(30),
+    );
+    browser.wait_for(
+        "return document.querySelectorAll('#walls line').length > 0 && !document.getElementById('banner').classList.contains('show')",
+        "the plan after the restart",
+        Duration::from_secs(30),
+    );
+}
