@@ -85,7 +85,9 @@ pub fn run(global: &Global, args: ServeArgs) -> Result<(), Failure> {
             .await
             .map_err(Failure::runtime)?;
         announce(&daemon);
+        fenestra::daemon::notify::notify("READY=1");
         shutdown_signal().await;
+        fenestra::daemon::notify::notify("STOPPING=1");
         Ok(())
     })
 }

@@ -18,6 +18,7 @@ use crossbeam_channel::{Receiver, select};
 use tokio::sync::watch;
 
 use super::journal::Journal;
+use super::notify::{notify, watchdog_interval};
 use super::store::Store;
 use super::tracker::Tracker;
 use crate::cloud::Batch;
@@ -285,6 +286,8 @@ impl Stage {
         let (mut last_publish, mut last_flush) =
             (Instant::now() - Duration::from_secs(1), Instant::now());
         let tick = self.config.publish_interval.min(FLUSH_EVERY) / 2;
+        let watchdog = watchdog_interval();
+        let mut last_watchdog = Instant::now();
         loop {
             select! {
                 recv(batches) -> b => match b {
@@ -316,6 +319,13 @@ impl Stage {
                     let _ = tx.send((plan, covered, clock.elapsed()));
                 });
             }
+            if let Some(every) = watchdog
+                && now - last_watchdog >= every
+            {
+                // From this loop: it proves ingest and fitting go on.
+                notify("WATCHDOG=1");
+                last_watchdog = now;
+            }
             let finished = !open && !refitting && self.covered == self.store.len();
             if finished {
                 self.publish(true);
@@ -324,7 +334,12 @@ impl Stage {
                     self.store.len(),
                     self.store.received
                 );
-                return;
+                // The daemon keeps serving the plan; this thread has
+                // nothing left to do but say it is alive.
+                loop {
+                    std::thread::sleep(watchdog.unwrap_or(Duration::from_secs(3600)));
+                    notify("WATCHDOG=1");
+                }
             }
             if self.dirty && now - last_publish >= self.config.publish_interval {
                 self.publish(false);

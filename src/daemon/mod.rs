@@ -14,6 +14,7 @@ pub mod config;
 pub mod http;
 pub mod journal;
 pub mod live;
+pub mod notify;
 pub mod protocol;
 pub mod status;
 pub mod store;

@@ -116,6 +116,7 @@ pub async fn run(sources: Sources, tx: watch::Sender<Arc<Status>>, every: Durati
     let started = Instant::now();
     let mut ticker = tokio::time::interval(every);
     let mut last: Option<(Instant, u64)> = None;
+    let mut told = started;
     loop {
         ticker.tick().await;
         let mut s = sources.read(started);
@@ -127,6 +128,16 @@ pub async fn run(sources: Sources, tx: watch::Sender<Arc<Status>>, every: Durati
             }
         }
         last = Some((now, s.points_received));
+        if now.duration_since(told) >= Duration::from_secs(1) {
+            super::notify::notify(&format!(
+                "STATUS=scanner {:?}, {:.2} M points/s, {} points stored, plan v{}",
+                s.scanner,
+                s.points_per_second / 1e6,
+                s.points_stored,
+                s.plan_version
+            ));
+            told = now;
+        }
         tx.send_replace(Arc::new(s));
     }
 }

@@ -21,8 +21,18 @@ impl Process {
     /// Starts `fenestra ARGS` and waits for a stdout line starting with
     /// each of `announces`, in order; returns what follows each.
     pub fn start(args: &[&str], announces: &[&str]) -> (Process, Vec<String>) {
+        Process::start_with_env(args, &[], announces)
+    }
+
+    /// `start` with environment variables set for the process.
+    pub fn start_with_env(
+        args: &[&str],
+        env: &[(&str, &str)],
+        announces: &[&str],
+    ) -> (Process, Vec<String>) {
         let mut child = Command::new(env!("CARGO_BIN_EXE_fenestra"))
             .args(args)
+            .envs(env.iter().copied())
             .stdout(Stdio::piped())
             .spawn()
             .expect("fenestra starts");
