@@ -184,7 +184,9 @@ impl Stage {
         if let Some(j) = self.journal.as_mut() {
             let r = if last { j.sync() } else { j.flush(n) };
             match r {
-                Ok(()) if last => self.counters.stored.store(n, Ordering::Relaxed),
+                Ok(()) if last => {
+                    self.counters.stored.fetch_max(n, Ordering::Relaxed);
+                }
                 Ok(()) => {}
                 Err(e) => {
                     self.counters.journal_errors.fetch_add(1, Ordering::Relaxed);
@@ -285,24 +287,44 @@ impl Stage {
         let mut open = true;
         let (mut last_publish, mut last_flush) =
             (Instant::now() - Duration::from_secs(1), Instant::now());
+        if let Some(j) = &self.journal {
+            let counters = self.counters.clone();
+            // Never backwards: the last flush may have counted more.
+            let syncer = j.spawn_syncer(FLUSH_EVERY, move |n| {
+                counters.stored.fetch_max(n, Ordering::Relaxed);
+            });
+            if let Err(e) = syncer {
+                tracing::error!("journal syncer: {e}");
+            }
+        }
         let tick = self.config.publish_interval.min(FLUSH_EVERY) / 2;
         let watchdog = watchdog_interval();
         let mut last_watchdog = Instant::now();
         loop {
-            select! {
-                recv(batches) -> b => match b {
-                    Ok(b) => self.ingest(b),
-                    Err(_) => open = false,
-                },
-                recv(done_rx) -> r => if let Ok((plan, covered, took)) = r {
-                    refitting = false;
-                    self.adopt(plan, covered, took);
-                },
-                default(tick) => {}
+            // A closed batch channel is always ready: once it is, wait on
+            // the refit alone, or this loop would spin through the last one.
+            let refit = if open {
+                select! {
+                    recv(batches) -> b => {
+                        match b {
+                            Ok(b) => self.ingest(b),
+                            Err(_) => open = false,
+                        }
+                        None
+                    },
+                    recv(done_rx) -> r => r.ok(),
+                    default(tick) => None,
+                }
+            } else {
+                done_rx.recv_timeout(tick).ok()
+            };
+            if let Some((plan, covered, took)) = refit {
+                refitting = false;
+                self.adopt(plan, covered, took);
             }
             let now = Instant::now();
-            if now - last_flush >= FLUSH_EVERY || !open {
-                self.flush(!open);
+            if now - last_flush >= FLUSH_EVERY {
+                self.flush(false);
                 last_flush = now;
             }
             // While the scan runs, refit when enough has changed; once it
@@ -328,6 +350,7 @@ impl Stage {
             }
             let finished = !open && !refitting && self.covered == self.store.len();
             if finished {
+                self.flush(true);
                 self.publish(true);
                 tracing::info!(
                     "scan complete: {} points stored of {} received",
