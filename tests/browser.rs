@@ -215,9 +215,7 @@ fn the_field_page_follows_the_scan_and_survives_a_restart() {
     assert_eq!(late, expected0, "the page draws story 0's walls");
 
     // The status numbers are the daemon's.
-    let status = client.until("STATUS", Duration::from_secs(10), |s| {
-        s["scanner"] == "finished"
-    });
+    let status = client.final_status(&plan);
     let stored = browser.wait_for(
         &format!("return document.getElementById('stored').textContent.replace(/,/g, '') === '{}' && document.getElementById('stored').textContent", status["points_stored"]),
         "stored count",

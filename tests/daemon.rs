@@ -92,9 +92,7 @@ fn converges(building: &str, points: usize) {
     let (_daemon, address) = Process::serve(&at, &["--state-dir", path_str(state.path())]);
     let mut client = Client::connect(&address);
     let plan = client.complete_plan();
-    let status = client.until("STATUS", Duration::from_secs(10), |s| {
-        s["scanner"] == "finished"
-    });
+    let status = client.final_status(&plan);
 
     let sent = returns_of(building, points);
     assert_eq!(
@@ -278,9 +276,7 @@ fn slow_and_stalled_clients_slow_no_one() {
         most_skipped > 0,
         "the slow client skipped to the latest plans"
     );
-    let status = quick.until("STATUS", Duration::from_secs(10), |s| {
-        s["scanner"] == "finished"
-    });
+    let status = quick.final_status(&plan);
     assert_eq!(status["points_received"], returns_of("a_office", 300_000));
     assert_eq!(status["points_stored"], plan["plan"]["points"]["total"]);
     // The stalled client was dropped: what it has buffered ends in EOF.

@@ -52,7 +52,7 @@ pub struct Snapshot {
 
 impl Snapshot {
     pub fn empty() -> Snapshot {
-        let plan = plan_without_walls(&Store::new(1.0));
+        let plan = plan_without_walls();
         Snapshot {
             version: 0,
             time: SystemTime::now(),
@@ -100,8 +100,8 @@ pub struct Stage {
     plans: watch::Sender<Arc<Snapshot>>,
     counters: Arc<FitCounters>,
     latencies: Option<Latencies>,
-    /// Arrival time and store-received count of batches not yet published.
-    waiting: Vec<(Instant, u64)>,
+    /// Arrival times of batches not yet in a published plan.
+    waiting: Vec<Instant>,
     dirty: bool,
 }
 
@@ -172,7 +172,7 @@ impl Stage {
                 .store(self.store.len() as u64, Ordering::Relaxed);
         }
         if self.latencies.is_some() {
-            self.waiting.push((Instant::now(), self.store.received));
+            self.waiting.push(Instant::now());
         }
         self.dirty = true;
     }
@@ -240,7 +240,7 @@ impl Stage {
                 p.walls = self.tracker.walls();
                 p
             }
-            None => plan_without_walls(&self.store),
+            None => plan_without_walls(),
         };
         let base_explained = self.base.as_ref().map_or(0, |b| b.points.explained);
         plan.points = PointCounts {
@@ -268,12 +268,8 @@ impl Stage {
         );
         if let Some(l) = &self.latencies {
             let now = Instant::now();
-            let received = self.store.received;
             let mut l = l.lock().unwrap_or_else(|e| e.into_inner());
-            for (t, r) in self.waiting.drain(..) {
-                debug_assert!(r <= received);
-                l.push((now - t).as_secs_f64());
-            }
+            l.extend(self.waiting.drain(..).map(|t| (now - t).as_secs_f64()));
         }
         self.dirty = false;
     }
@@ -308,7 +304,11 @@ impl Stage {
                     recv(batches) -> b => {
                         match b {
                             Ok(b) => self.ingest(b),
-                            Err(_) => open = false,
+                            // The scan is over: everything to disk now.
+                            Err(_) => {
+                                open = false;
+                                self.flush(true);
+                            }
                         }
                         None
                     },
@@ -382,8 +382,9 @@ fn lower_priority() {
     }
 }
 
-/// A plan of counts and setups only, before the first refit.
-fn plan_without_walls(store: &Store) -> Plan {
+/// A plan with nothing fitted yet, before the first refit (`publish`
+/// fills in counts, setups and extent).
+fn plan_without_walls() -> Plan {
     Plan {
         method: "default".into(),
         parameters: serde_json::to_value(Params::default()).unwrap_or_default(),
@@ -391,8 +392,8 @@ fn plan_without_walls(store: &Store) -> Plan {
         walls: Vec::new(),
         ceilings: Vec::new(),
         points: PointCounts::default(),
-        setups: plan_setups(&store.positions),
-        extent: extent(store),
+        setups: Vec::new(),
+        extent: [0.0; 4],
     }
 }
 

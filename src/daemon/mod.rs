@@ -89,26 +89,8 @@ impl Daemon {
         if resumed_points > 0 {
             tracing::info!("resumed {resumed_points} points from the journal");
         }
-        let tcp =
-            match config.listen.tcp.as_str() {
-                "" => None,
-                address => Some(TcpListener::bind(address).await.map_err(|source| {
-                    DaemonError::Listen {
-                        address: address.into(),
-                        source,
-                    }
-                })?),
-            };
-        let http =
-            match config.listen.http.as_str() {
-                "" => None,
-                address => Some(TcpListener::bind(address).await.map_err(|source| {
-                    DaemonError::Listen {
-                        address: address.into(),
-                        source,
-                    }
-                })?),
-            };
+        let tcp = bind(&config.listen.tcp).await?;
+        let http = bind(&config.listen.http).await?;
         let unix = match &config.listen.unix {
             Some(path) => {
                 // A socket file left by a daemon that died.
@@ -224,6 +206,20 @@ impl Daemon {
             _plan_sender: plan_sender,
         })
     }
+}
+
+/// A TCP listener on `address`, or none for "".
+async fn bind(address: &str) -> Result<Option<TcpListener>, DaemonError> {
+    if address.is_empty() {
+        return Ok(None);
+    }
+    let listener = TcpListener::bind(address)
+        .await
+        .map_err(|source| DaemonError::Listen {
+            address: address.into(),
+            source,
+        })?;
+    Ok(Some(listener))
 }
 
 enum Listener {

@@ -12,7 +12,7 @@ use tokio::sync::watch;
 use super::live::FitCounters;
 use crate::scanner::link::{LinkCounters, LinkState};
 
-#[derive(Debug, Clone, Serialize, PartialEq)]
+#[derive(Debug, Clone, Default, Serialize, PartialEq)]
 pub struct Status {
     pub scanner: LinkState,
     pub address: String,
@@ -41,34 +41,6 @@ pub struct Status {
     pub unexplained: u64,
     pub clients: u64,
     pub uptime_seconds: f64,
-}
-
-impl Default for Status {
-    fn default() -> Self {
-        Status {
-            scanner: LinkState::Connecting,
-            address: String::new(),
-            error: None,
-            points_received: 0,
-            points_per_second: 0.0,
-            points_stored: 0,
-            frames: 0,
-            frames_resent: 0,
-            frames_lost: 0,
-            crc_errors: 0,
-            skipped_bytes: 0,
-            reconnects: 0,
-            setup: 0,
-            setups_done: 0,
-            setup_progress: 0.0,
-            plan_version: 0,
-            refits: 0,
-            refit_seconds: 0.0,
-            unexplained: 0,
-            clients: 0,
-            uptime_seconds: 0.0,
-        }
-    }
 }
 
 /// Everything a status is made from.

@@ -46,9 +46,10 @@ pub struct LinkCounters {
 }
 
 /// Where the link stands, for status messages.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, serde::Serialize)]
 #[serde(rename_all = "snake_case")]
 pub enum LinkState {
+    #[default]
     Connecting = 0,
     Scanning = 1,
     Reconnecting = 2,

@@ -191,6 +191,15 @@ impl Client {
         panic!("no {class} message as wanted within {limit:?}");
     }
 
+    /// The STATUS that knows `plan` (a complete PLAN): the scan finished and
+    /// the counters final.
+    pub fn final_status(&mut self, plan: &Value) -> Value {
+        let version = plan["version"].as_u64();
+        self.until("STATUS", Duration::from_secs(10), |s| {
+            s["scanner"] == "finished" && s["plan_version"].as_u64() >= version
+        })
+    }
+
     /// Subscribes and waits for the plan of the finished scan.
     pub fn complete_plan(&mut self) -> Value {
         self.send("?WATCH={\"plan\":true,\"status\":true};");
