@@ -1,8 +1,10 @@
 //! The field page in real headless Chromium, driven over WebDriver
 //! (chromedriver) from this test: walls appear as the scan proceeds,
 //! switching stories changes the drawing, the status numbers are the
-//! daemon's, and the page recovers when the daemon restarts. Saves a
-//! screenshot to target/test-artifacts/field-page.png.
+//! daemon's, the coverage layer is the daemon's, and the page recovers
+//! when the daemon restarts; on a daemon beyond loopback it asks for the
+//! token and, given the control token, stops and starts the scanner.
+//! Saves a screenshot to target/test-artifacts/field-page.png.
 
 mod common;
 
@@ -247,6 +249,30 @@ fn the_field_page_follows_the_scan_and_survives_a_restart() {
     );
     assert_ne!(other, story0, "story {last} draws other walls");
     browser.js("document.querySelector('#stories [data-story=\"0\"]').click()");
+
+    // The coverage layer draws the daemon's cells of the story shown, and
+    // the button hides it.
+    let coverage = http::get(&page, "/api/coverage").json();
+    let seen = |k: usize| {
+        coverage["stories"][k]["counts"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .filter(|n| n.as_u64() > Some(0))
+            .count() as u64
+    };
+    assert!(seen(0) > 100, "the scan reached into story 0");
+    let drawn = "Number(document.getElementById('coverage').dataset.cells)";
+    let cells = &format!("return {drawn}");
+    browser.wait_for(
+        &format!("return {drawn} === {}", seen(0)),
+        "story 0's coverage",
+        Duration::from_secs(10),
+    );
+    browser.js("document.getElementById('show-coverage').click()");
+    assert_eq!(browser.js(cells), 0, "hidden");
+    browser.js("document.getElementById('show-coverage').click()");
+    assert_eq!(browser.js(cells).as_u64(), Some(seen(0)));
     browser.screenshot("field-page.png");
 
     // The daemon goes away: the page says so; it comes back: the page
@@ -267,5 +293,79 @@ fn the_field_page_follows_the_scan_and_survives_a_restart() {
         "return document.querySelectorAll('#walls line').length > 0 && !document.getElementById('banner').classList.contains('show')",
         "the plan after the restart",
         Duration::from_secs(30),
+    );
+}
+
+#[test]
+fn beyond_loopback_the_page_asks_for_the_token_and_the_control_token_controls() {
+    let (_scanner, at) =
+        Process::fake_scanner("a_office", &["--points", "300000", "--rate", "40000"]);
+    let state = tempfile::tempdir().unwrap();
+    let scanner = format!("tcp://{at}");
+    let args = [
+        "serve",
+        "--scanner",
+        &scanner,
+        "--listen",
+        "127.0.0.1:0",
+        "--http",
+        "0.0.0.0:0",
+        "--state-dir",
+        path_str(state.path()),
+    ];
+    let (_daemon, at) = Process::start(&args, &["page on ", "watch token: ", "control token: "]);
+    let page = at[0].replace("0.0.0.0", "127.0.0.1");
+    let (watch, control) = (&at[1], &at[2]);
+    let browser = Driver::start();
+    browser.open(&page);
+    browser.wait_for(
+        "return document.getElementById('login').classList.contains('show')",
+        "the token form",
+        Duration::from_secs(20),
+    );
+    let submit = |token: &str| {
+        browser.js(&format!(
+            "document.getElementById('token').value = '{token}'; \
+             document.querySelector('#login button').click()"
+        ));
+    };
+    submit("a-wrong-token");
+    browser.wait_for(
+        "return document.getElementById('login-why').textContent.includes('refused')",
+        "a wrong token refused",
+        Duration::from_secs(20),
+    );
+    // A watch token watches, without the scanner's buttons.
+    submit(watch);
+    browser.wait_for(
+        "return document.querySelectorAll('#walls line').length > 0",
+        "walls with the watch token",
+        Duration::from_secs(60),
+    );
+    assert_eq!(
+        browser.js("return document.getElementById('controls').hidden"),
+        true
+    );
+    // The control token, kept by the browser across a reload.
+    browser.js(&format!(
+        "localStorage.setItem('fenestra-token', '{control}')"
+    ));
+    browser.open(&page);
+    browser.wait_for(
+        "return !document.getElementById('controls').hidden && document.getElementById('link').textContent === 'live'",
+        "the scanner's buttons",
+        Duration::from_secs(20),
+    );
+    browser.js("document.getElementById('scan-stop').click()");
+    browser.wait_for(
+        "return document.getElementById('scanner').textContent === 'stopped' && !document.getElementById('scan-start').disabled",
+        "stopped from the page",
+        Duration::from_secs(20),
+    );
+    browser.js("document.getElementById('scan-start').click()");
+    browser.wait_for(
+        "return document.getElementById('scanner').textContent === 'finished'",
+        "the scan finished after starting again",
+        Duration::from_secs(120),
     );
 }

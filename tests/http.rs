@@ -60,6 +60,54 @@ fn every_endpoint_serves_the_current_plan() {
     let status: Value = serde_json::from_slice(&get(&page, "/api/status").body).unwrap();
     assert_eq!(status["points_stored"], plan["plan"]["points"]["total"]);
 
+    // Coverage: per story, points per cell of a grid over the plan.
+    let cov = get(&page, "/api/coverage");
+    assert_eq!(cov.status, 200);
+    let cov = cov.json();
+    let total = plan["plan"]["points"]["total"].as_u64().unwrap();
+    let stories = cov["stories"].as_array().unwrap();
+    assert_eq!(
+        stories.len(),
+        plan["plan"]["stories"].as_array().unwrap().len()
+    );
+    let extent: Vec<f64> = plan["plan"]["extent"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|v| v.as_f64().unwrap())
+        .collect();
+    let mut counted = 0;
+    for g in stories {
+        let counts: Vec<u64> = g["counts"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|n| n.as_u64().unwrap())
+            .collect();
+        let (columns, rows) = (g["columns"].as_u64().unwrap(), g["rows"].as_u64().unwrap());
+        assert_eq!(counts.len() as u64, columns * rows);
+        assert_eq!(counts.iter().max().copied(), g["max"].as_u64());
+        counted += counts.iter().sum::<u64>();
+        // Every cell with points lies within the plan's extent.
+        let (cell, o) = (g["cell"].as_f64().unwrap(), &g["origin"]);
+        let (x0, y0) = (o[0].as_f64().unwrap(), o[1].as_f64().unwrap());
+        for (k, _) in counts.iter().enumerate().filter(|(_, n)| **n > 0) {
+            let (c, r) = ((k as u64 % columns) as f64, (k as u64 / columns) as f64);
+            let (x, y) = (x0 + (c + 0.5) * cell, y0 + (r + 0.5) * cell);
+            assert!(
+                x >= extent[0] - cell
+                    && x <= extent[2] + cell
+                    && y >= extent[1] - cell
+                    && y <= extent[3] + cell,
+                "cell ({x}, {y}) outside {extent:?}"
+            );
+        }
+    }
+    assert!(
+        counted <= total && counted * 2 >= total,
+        "most stored points are between a floor and a ceiling: {counted} of {total}"
+    );
+
     let missing = get(&page, "/api/plan.svg?story=7");
     assert_eq!(missing.status, 404);
     assert!(String::from_utf8_lossy(&missing.body).contains("no story 7"));
@@ -154,14 +202,23 @@ fn the_websocket_speaks_the_client_protocol() {
         .unwrap();
     assert_eq!(text(&mut ws)["class"], "ERROR");
     ws.send(tungstenite::Message::Text(
-        "?WATCH={\"plan\":false};".into(),
+        "?WATCH={\"plan\":false,\"coverage\":true};".into(),
     ))
     .unwrap();
     assert_eq!(text(&mut ws)["class"], "WATCH");
-    // STATUS follows, at least once a second, until the link is seen done.
+    // STATUS follows, at least once a second, until the link is seen done;
+    // COVERAGE once (it does not change after the scan).
+    let mut coverage = 0;
     for _ in 0..10 {
-        let m = text(&mut ws);
+        let mut m = text(&mut ws);
+        if m["class"] == "COVERAGE" {
+            coverage += 1;
+            let api = get(&page, "/api/coverage").json();
+            assert_eq!(m["stories"], api["stories"], "the same as /api/coverage");
+            m = text(&mut ws);
+        }
         assert_eq!(m["class"], "STATUS");
+        assert!(coverage <= 1, "COVERAGE only when it changed");
         if m["scanner"] == "finished" {
             assert_eq!(m["points_stored"], plan["plan"]["points"]["total"]);
             return;

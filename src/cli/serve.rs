@@ -106,6 +106,17 @@ pub fn announce(daemon: &Daemon) {
     if let Some(a) = daemon.http {
         println!("page on http://{a}/");
     }
+    match &daemon.tokens {
+        // Shown this once: afterwards they are read from the state directory.
+        Some((t, true)) => {
+            println!("watch token: {}", t.watch);
+            println!("control token: {}", t.control);
+        }
+        Some((_, false)) => {
+            println!("beyond loopback a token is needed (config [auth] or the state directory)")
+        }
+        None => {}
+    }
     let _ = std::io::stdout().flush();
 }
 

@@ -23,6 +23,9 @@ pub struct WatchArgs {
     /// Exit after the plan of a finished scan.
     #[arg(long)]
     until_complete: bool,
+    /// The watch or control token, for a daemon listening beyond loopback.
+    #[arg(long, env = "FENESTRA_TOKEN", hide_env_values = true)]
+    token: Option<String>,
 }
 
 pub fn run(_global: &Global, args: WatchArgs) -> Result<(), Failure> {
@@ -57,7 +60,11 @@ async fn watch<S: AsyncRead + AsyncWrite + Unpin>(
     args: &WatchArgs,
 ) -> Result<(), Failure> {
     let (r, mut w) = tokio::io::split(stream);
-    w.write_all(b"?WATCH={\"plan\":true,\"status\":true};\n")
+    let mut request = serde_json::json!({ "plan": true, "status": true });
+    if let Some(t) = &args.token {
+        request["token"] = t.as_str().into();
+    }
+    w.write_all(format!("?WATCH={request};\n").as_bytes())
         .await
         .map_err(Failure::runtime)?;
     let mut lines = BufReader::new(r).lines();
@@ -80,6 +87,14 @@ async fn watch<S: AsyncRead + AsyncWrite + Unpin>(
             Some("STATUS") => {
                 new_status = true;
                 view.status = Some(msg);
+            }
+            // Refused for want of a token: waiting would show nothing.
+            Some("ERROR") if msg["code"].is_u64() => {
+                return Err(Failure::runtime(anyhow::anyhow!(
+                    "{}: {} (--token)",
+                    args.address,
+                    msg["message"].as_str().unwrap_or("refused")
+                )));
             }
             Some("ERROR") => eprintln!("fenestra watch: {}", msg["message"]),
             _ => {}

@@ -13,9 +13,11 @@ use tokio::io::{AsyncRead, AsyncReadExt, AsyncWrite, AsyncWriteExt};
 use tokio::sync::{mpsc, watch};
 use tokio_util::codec::{Decoder, LinesCodec, LinesCodecError};
 
+use super::auth::{Access, Tokens};
 use super::live::Snapshot;
 use super::protocol::{self, Command, Watch};
 use super::status::Status;
+use crate::scanner::link::{Control, LinkState};
 
 /// Plans kept for deltas against a version a client names.
 const HISTORY: usize = 32;
@@ -30,6 +32,10 @@ pub struct Hub {
     pub max_command_bytes: usize,
     pub write_timeout: Duration,
     pub status_interval: Duration,
+    /// What the crew wants of the scanner; the link follows it.
+    pub control: watch::Sender<Control>,
+    /// Set when some listener is beyond loopback.
+    pub tokens: Option<Tokens>,
 }
 
 impl Hub {
@@ -56,11 +62,42 @@ impl Hub {
         let h = self.history.lock().ok()?;
         h.iter().find(|s| s.version == v).cloned()
     }
+
+    /// What a presented token allows.
+    pub fn access(&self, token: &str) -> Access {
+        self.tokens
+            .as_ref()
+            .map_or(Access::None, |t| t.access(token))
+    }
+
+    /// Whether one more client fits.
+    pub fn full(&self) -> bool {
+        self.clients.load(Ordering::Relaxed) as usize >= self.max_clients
+    }
+
+    /// Carries out a control command, or says why not.
+    pub fn command(&self, control: Control) -> Result<LinkState, String> {
+        let state = self.status.borrow().scanner;
+        if matches!(state, LinkState::Finished | LinkState::Failed) {
+            return Err(format!("the scanner link has {}", describe(state)));
+        }
+        self.control.send_replace(control);
+        Ok(state)
+    }
+}
+
+fn describe(state: LinkState) -> &'static str {
+    match state {
+        LinkState::Finished => "finished: every setup is scanned",
+        LinkState::Failed => "failed (see STATUS error)",
+        _ => "not ended",
+    }
 }
 
 /// Serves one client until it leaves, misbehaves past its limits, or
-/// stops reading for too long.
-pub async fn serve<S>(stream: S, hub: Arc<Hub>, peer: String)
+/// stops reading for too long. `access` is what it may do before it
+/// shows a token.
+pub async fn serve<S>(stream: S, hub: Arc<Hub>, peer: String, access: Access)
 where
     S: AsyncRead + AsyncWrite + Send + 'static,
 {
@@ -76,7 +113,7 @@ where
     tracing::info!("client {peer}: connected");
     let (cmd_tx, cmd_rx) = mpsc::channel(16);
     let reading = tokio::spawn(read_commands(reader, cmd_tx, hub.max_command_bytes));
-    let why = match write_loop(&mut writer, cmd_rx, &hub).await {
+    let why = match write_loop(&mut writer, cmd_rx, &hub, access).await {
         Ok(()) => "left".to_string(),
         Err(e) => e,
     };
@@ -134,12 +171,16 @@ struct Sent {
     watch: Watch,
     plan: Option<Arc<Snapshot>>,
     skipped: u64,
+    access: Access,
+    /// The coverage version last sent.
+    coverage: u64,
 }
 
 async fn write_loop<W: AsyncWrite + Unpin>(
     writer: &mut W,
     mut commands: mpsc::Receiver<Incoming>,
     hub: &Hub,
+    access: Access,
 ) -> Result<(), String> {
     let timeout = hub.write_timeout;
     send(writer, timeout, protocol::version()).await?;
@@ -148,6 +189,8 @@ async fn write_loop<W: AsyncWrite + Unpin>(
         watch: Watch::default(),
         plan: None,
         skipped: 0,
+        access,
+        coverage: 0,
     };
     let mut ended = false;
     // The first STATUS goes with the WATCH reply, not at once again.
@@ -174,9 +217,15 @@ async fn write_loop<W: AsyncWrite + Unpin>(
                 let latest = plans.borrow_and_update().clone();
                 send(writer, timeout, plan_message(&latest, &mut sent)).await?;
             }
-            _ = ticker.tick(), if watching && sent.watch.status => {
-                let s = hub.status.borrow().clone();
-                send(writer, timeout, protocol::status(&s)).await?;
+            _ = ticker.tick(), if watching && (sent.watch.status || sent.watch.coverage) => {
+                if sent.watch.status {
+                    let s = hub.status.borrow().clone();
+                    send(writer, timeout, protocol::status(&s)).await?;
+                }
+                let latest = plans.borrow().clone();
+                if let Some(msg) = coverage_message(&latest, &mut sent) {
+                    send(writer, timeout, msg).await?;
+                }
             }
         }
     }
@@ -219,6 +268,17 @@ fn plan_message(latest: &Arc<Snapshot>, sent: &mut Sent) -> String {
     msg
 }
 
+/// COVERAGE when this client wants it and has not had this version.
+fn coverage_message(latest: &Snapshot, sent: &mut Sent) -> Option<String> {
+    if !sent.watch.coverage || sent.coverage == latest.coverage_version {
+        return None;
+    }
+    sent.coverage = latest.coverage_version;
+    Some(protocol::coverage(latest))
+}
+
+const NEEDS_TOKEN: &str = "this listener needs a token: ?WATCH={\"token\":\"...\"}";
+
 fn answer(
     cmd: Incoming,
     sent: &mut Sent,
@@ -232,15 +292,46 @@ fn answer(
     if line.trim().is_empty() {
         return Vec::new();
     }
-    match protocol::parse(&line, &sent.watch) {
-        Err(e) => vec![protocol::error(&e)],
-        Ok(Command::Version) => vec![protocol::version()],
-        Ok(Command::Devices) => vec![devices(&hub.status.borrow())],
-        Ok(Command::Poll) => {
+    let command = match protocol::parse(&line, &sent.watch) {
+        Err(e) => return vec![protocol::error(&e)],
+        Ok(c) => c,
+    };
+    if let Command::Watch {
+        token: Some(token), ..
+    } = &command
+    {
+        match hub.access(token) {
+            Access::None if sent.access == Access::None => {
+                return vec![protocol::refused(401, "wrong token")];
+            }
+            a => sent.access = sent.access.max(a),
+        }
+    }
+    if sent.access == Access::None && command != Command::Version {
+        return vec![protocol::refused(401, NEEDS_TOKEN)];
+    }
+    match command {
+        Command::Version => vec![protocol::version()],
+        Command::Devices => vec![devices(&hub.status.borrow())],
+        Command::Scanner(None) => {
+            vec![protocol::scanner(
+                *hub.control.borrow(),
+                hub.status.borrow().scanner,
+            )]
+        }
+        Command::Scanner(Some(_)) if sent.access < Access::Control => vec![protocol::refused(
+            403,
+            "this token may only watch; the control token may stop and start the scanner",
+        )],
+        Command::Scanner(Some(c)) => match hub.command(c) {
+            Ok(state) => vec![protocol::scanner(c, state)],
+            Err(e) => vec![protocol::error(&e)],
+        },
+        Command::Poll => {
             let latest = plans.borrow().clone();
             vec![protocol::plan(&latest, sent.skipped)]
         }
-        Ok(Command::Watch { watch, since }) => {
+        Command::Watch { watch, since, .. } => {
             let was = sent.watch.enable;
             sent.watch = watch;
             if let Some(v) = since {
@@ -256,6 +347,7 @@ fn answer(
                 if sent.watch.status {
                     out.push(protocol::status(&hub.status.borrow()));
                 }
+                out.extend(coverage_message(&latest, sent));
             }
             out
         }

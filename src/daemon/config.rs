@@ -24,7 +24,19 @@ pub struct Config {
     pub store: StoreConfig,
     pub fit: FitConfig,
     pub clients: ClientsConfig,
+    pub auth: AuthConfig,
     pub log: LogConfig,
+}
+
+/// Tokens for listeners beyond loopback (auth.rs). Unset ones are kept in
+/// the state directory, generated on the first start that needs them.
+#[derive(Debug, Clone, Default, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields, default)]
+pub struct AuthConfig {
+    /// Reads plans and status.
+    pub watch_token: Option<String>,
+    /// Also stops and starts the scanner.
+    pub control_token: Option<String>,
 }
 
 #[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
@@ -87,6 +99,8 @@ pub struct ClientsConfig {
     /// skips to the latest plan instead of reading old ones from a deep
     /// queue.
     pub send_buffer_bytes: usize,
+    /// An HTTP request's line and headers, and its body, at most, bytes.
+    pub max_request_bytes: usize,
 }
 
 #[derive(Debug, Clone, Copy, Serialize, Deserialize, PartialEq, Eq, clap::ValueEnum)]
@@ -148,6 +162,7 @@ impl Default for ClientsConfig {
             write_timeout_ms: 10_000,
             status_interval_ms: 1000,
             send_buffer_bytes: 256 << 10,
+            max_request_bytes: 16 << 10,
         }
     }
 }
@@ -212,6 +227,18 @@ impl Config {
         if !(self.fit.refit_growth > 0.0 && self.fit.refit_unexplained > 0.0) {
             return invalid("fit.refit_growth", "refit fractions must be positive");
         }
+        if self.clients.max_request_bytes < 1024 {
+            return invalid("clients.max_request_bytes", "must be at least 1024");
+        }
+        let (w, c) = (&self.auth.watch_token, &self.auth.control_token);
+        for (field, token) in [("auth.watch_token", w), ("auth.control_token", c)] {
+            if token.as_ref().is_some_and(|t| t.trim().len() < 16) {
+                return invalid(field, "a token needs at least 16 characters");
+            }
+        }
+        if w.is_some() && w == c {
+            return invalid("auth.control_token", "must differ from the watch token");
+        }
         Ok(())
     }
 
@@ -265,6 +292,7 @@ mod tests {
             (c.store, c.fit, c.clients),
             (defaults.store, defaults.fit, defaults.clients)
         );
+        assert!(c.auth.watch_token.is_some() && c.auth.control_token.is_some());
     }
 
     #[test]

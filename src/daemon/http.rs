@@ -4,27 +4,62 @@
 //! WebSocket that carries the client protocol's messages: each WebSocket
 //! is bridged to an ordinary client task, so it gets the same commands,
 //! the same latest-wins plans and the same limits as a TCP client.
+//!
+//! Every request passes [`guard`] first: size limits, a cap on requests
+//! in flight, and on a listener beyond loopback a token (auth.rs); only
+//! the page's own files are served without one, so it can ask for it.
 
 use std::sync::Arc;
 use std::sync::atomic::Ordering;
 
-use axum::Router;
 use axum::extract::ws::{Message, WebSocket, WebSocketUpgrade};
-use axum::extract::{Query, State};
+use axum::extract::{Extension, Path, Query, Request, State};
 use axum::http::{StatusCode, header};
+use axum::middleware::{self, Next};
 use axum::response::{IntoResponse, Response};
-use axum::routing::get;
+use axum::routing::{get, post};
+use axum::{Json, Router};
 use futures_util::{SinkExt, StreamExt};
 use serde::Deserialize;
 use tokio::io::{AsyncBufReadExt, AsyncWriteExt, BufReader};
 
+use tokio::sync::Semaphore;
+
+use super::auth::Access;
 use super::clients::{self, Hub};
 use super::live::{FitCounters, REFIT_BUCKETS};
 use crate::export;
+use crate::scanner::link::Control;
 
 pub struct HttpState {
-    pub hub: Arc<Hub>,
-    pub fit: Arc<FitCounters>,
+    hub: Arc<Hub>,
+    fit: Arc<FitCounters>,
+    /// What a request may do without a token (the listener's access).
+    open: Access,
+    max_request_bytes: usize,
+    /// Requests being answered (a WebSocket only while it is upgraded;
+    /// then it counts among the hub's clients).
+    in_flight: Arc<Semaphore>,
+    max_in_flight: usize,
+}
+
+impl HttpState {
+    pub fn new(
+        hub: Arc<Hub>,
+        fit: Arc<FitCounters>,
+        open: Access,
+        max_request_bytes: usize,
+    ) -> Self {
+        let max_in_flight = hub.max_clients;
+        HttpState {
+            hub,
+            fit,
+            open,
+            max_request_bytes,
+            in_flight: Arc::new(Semaphore::new(max_in_flight)),
+            max_in_flight,
+        }
+    }
 }
 
 pub fn router(state: Arc<HttpState>) -> Router {
@@ -47,10 +82,139 @@ pub fn router(state: Arc<HttpState>) -> Router {
         .route("/api/plan.png", get(plan_png))
         .route("/api/plan.geojson", get(plan_geojson))
         .route("/api/plan.dxf", get(plan_dxf))
+        .route("/api/coverage", get(coverage))
         .route("/api/status", get(status))
+        .route("/api/access", get(access))
+        .route("/api/scanner", get(scanner))
+        .route("/api/scanner/{action}", post(control))
         .route("/metrics", get(metrics))
         .route("/ws", get(websocket))
+        .layer(middleware::from_fn_with_state(state.clone(), guard))
         .with_state(state)
+}
+
+/// Files anyone may fetch: the page, which then asks for the token.
+const PUBLIC: [&str; 2] = ["/", "/app.js"];
+
+#[derive(Deserialize)]
+struct TokenQuery {
+    token: Option<String>,
+}
+
+/// A plain-text answer with its status.
+fn refuse(code: StatusCode, message: String) -> Response {
+    (code, message + "\n").into_response()
+}
+
+/// Limits, then access: the request goes on with an [`Access`] among its
+/// extensions, or is answered here.
+async fn guard(State(s): State<Arc<HttpState>>, mut req: Request, next: Next) -> Response {
+    let max = s.max_request_bytes;
+    let target = req.uri().path_and_query().map_or(0, |p| p.as_str().len());
+    if target > max {
+        let m = format!("request target of {target} bytes; at most {max}");
+        return refuse(StatusCode::URI_TOO_LONG, m);
+    }
+    let head = target
+        + req
+            .headers()
+            .iter()
+            .map(|(k, v)| k.as_str().len() + v.len() + 4)
+            .sum::<usize>();
+    if head > max {
+        let m = format!("request line and headers of {head} bytes; at most {max}");
+        return refuse(StatusCode::REQUEST_HEADER_FIELDS_TOO_LARGE, m);
+    }
+    let body = req
+        .headers()
+        .get(header::CONTENT_LENGTH)
+        .and_then(|v| v.to_str().ok()?.parse::<u64>().ok())
+        .unwrap_or(0);
+    if body > max as u64 {
+        let m = format!("request body of {body} bytes; at most {max}");
+        return refuse(StatusCode::PAYLOAD_TOO_LARGE, m);
+    }
+    let Ok(_permit) = s.in_flight.clone().try_acquire_owned() else {
+        let m = format!("too many requests at once (at most {})", s.max_in_flight);
+        return (
+            StatusCode::SERVICE_UNAVAILABLE,
+            [(header::RETRY_AFTER, "1")],
+            m + "\n",
+        )
+            .into_response();
+    };
+    let bearer = req
+        .headers()
+        .get(header::AUTHORIZATION)
+        .and_then(|v| v.to_str().ok()?.strip_prefix("Bearer "))
+        .map(str::to_string);
+    let token = bearer.or_else(|| {
+        Query::<TokenQuery>::try_from_uri(req.uri())
+            .ok()
+            .and_then(|q| q.0.token)
+    });
+    let access = s
+        .open
+        .max(token.as_deref().map_or(Access::None, |t| s.hub.access(t)));
+    if access == Access::None && !PUBLIC.contains(&req.uri().path()) {
+        let why = if token.is_some() {
+            "wrong token"
+        } else {
+            "a token is required"
+        };
+        return (
+            StatusCode::UNAUTHORIZED,
+            [(header::WWW_AUTHENTICATE, "Bearer realm=\"fenestra\"")],
+            format!("{why}: send Authorization: Bearer TOKEN, or ?token=TOKEN\n"),
+        )
+            .into_response();
+    }
+    req.extensions_mut().insert(access);
+    next.run(req).await
+}
+
+async fn access(Extension(access): Extension<Access>) -> Response {
+    let name = if access == Access::Control {
+        "control"
+    } else {
+        "watch"
+    };
+    Json(serde_json::json!({ "access": name })).into_response()
+}
+
+async fn scanner(State(s): State<Arc<HttpState>>) -> Response {
+    let (action, state) = (*s.hub.control.borrow(), s.hub.status.borrow().scanner);
+    Json(serde_json::json!({ "action": action, "state": state })).into_response()
+}
+
+/// `POST /api/scanner/start` and `/api/scanner/stop`.
+async fn control(
+    State(s): State<Arc<HttpState>>,
+    Extension(access): Extension<Access>,
+    Path(action): Path<String>,
+) -> Response {
+    let control = match action.as_str() {
+        "start" => Control::Start,
+        "stop" => Control::Stop,
+        other => return not_found(format!("no scanner action {other:?}: start or stop")),
+    };
+    if access < Access::Control {
+        let m = "this token may only watch; the control token may stop and start the scanner";
+        return refuse(StatusCode::FORBIDDEN, m.into());
+    }
+    match s.hub.command(control) {
+        Ok(state) => Json(serde_json::json!({ "action": control, "state": state })).into_response(),
+        Err(e) => refuse(StatusCode::CONFLICT, e),
+    }
+}
+
+async fn coverage(State(s): State<Arc<HttpState>>) -> Response {
+    let snap = s.hub.plans.borrow().clone();
+    let body = format!(
+        "{{\"version\":{},\"stories\":{}}}",
+        snap.coverage_version, snap.coverage_json
+    );
+    versioned("application/json", snap.version, body)
 }
 
 fn page(kind: &'static str, body: &'static str) -> Response {
@@ -225,16 +389,26 @@ async fn metrics(State(s): State<Arc<HttpState>>) -> Response {
     ([(header::CONTENT_TYPE, "text/plain; version=0.0.4")], out).into_response()
 }
 
-async fn websocket(State(s): State<Arc<HttpState>>, ws: WebSocketUpgrade) -> Response {
+async fn websocket(
+    State(s): State<Arc<HttpState>>,
+    Extension(access): Extension<Access>,
+    ws: WebSocketUpgrade,
+) -> Response {
     let hub = s.hub.clone();
+    // Refused before the upgrade, so the page sees why.
+    if hub.full() {
+        let m = format!("too many clients (at most {})", hub.max_clients);
+        return refuse(StatusCode::SERVICE_UNAVAILABLE, m);
+    }
     ws.max_message_size(hub.max_command_bytes)
-        .on_upgrade(move |socket| bridge(socket, hub))
+        .on_upgrade(move |socket| bridge(socket, hub, access))
 }
 
 /// One WebSocket as one protocol client: lines to text frames and back.
-async fn bridge(socket: WebSocket, hub: Arc<Hub>) {
+/// The token it came with (in its URL) counts as shown.
+async fn bridge(socket: WebSocket, hub: Arc<Hub>, access: Access) {
     let (ours, theirs) = tokio::io::duplex(1 << 16);
-    let client = tokio::spawn(clients::serve(theirs, hub, "websocket".into()));
+    let client = tokio::spawn(clients::serve(theirs, hub, "websocket".into(), access));
     let (mut to_page, mut from_page) = socket.split();
     let (reader, mut writer) = tokio::io::split(ours);
     let mut lines = BufReader::new(reader).lines();

@@ -48,6 +48,11 @@ pub struct Snapshot {
     pub json: String,
     /// The last plan of a finished scan.
     pub complete: bool,
+    /// Points per plan cell, per story (a JSON array of
+    /// [`StoryCoverage`](super::coverage::StoryCoverage)), as of
+    /// `coverage_version`: rebuilt at most every [`COVERAGE_EVERY`].
+    pub coverage_json: Arc<str>,
+    pub coverage_version: u64,
 }
 
 impl Snapshot {
@@ -59,9 +64,15 @@ impl Snapshot {
             json: serde_json::to_string(&plan).unwrap_or_default(),
             plan,
             complete: false,
+            coverage_json: "[]".into(),
+            coverage_version: 0,
         }
     }
 }
+
+/// Coverage grids are rebuilt at most this often (they change slowly and
+/// cost a pass over the coverage cells).
+pub const COVERAGE_EVERY: Duration = Duration::from_secs(1);
 
 /// Upper bounds of the refit-duration histogram, seconds (`/metrics`).
 pub const REFIT_BUCKETS: [f64; 8] = [0.01, 0.03, 0.1, 0.3, 1.0, 3.0, 10.0, 30.0];
@@ -103,6 +114,8 @@ pub struct Stage {
     /// Arrival times of batches not yet in a published plan.
     waiting: Vec<Instant>,
     dirty: bool,
+    /// The last coverage built: when, and for which plan version.
+    coverage: (Instant, u64, Arc<str>),
 }
 
 impl Stage {
@@ -125,6 +138,7 @@ impl Stage {
             latencies,
             waiting: Vec::new(),
             dirty: false,
+            coverage: (Instant::now(), 0, "[]".into()),
         }
     }
 
@@ -250,12 +264,20 @@ impl Stage {
         plan.setups = plan_setups(&self.store.positions);
         plan.extent = extent(&self.store);
         let version = self.plans.borrow().version + 1;
+        let (built, _, _) = self.coverage;
+        if complete || self.coverage.1 == 0 || built.elapsed() >= COVERAGE_EVERY {
+            let grids = self.store.coverage.grids(&plan.stories);
+            let json = serde_json::to_string(&grids).unwrap_or_else(|_| "[]".into());
+            self.coverage = (Instant::now(), version, json.into());
+        }
         let snapshot = Snapshot {
             version,
             time: SystemTime::now(),
             json: serde_json::to_string(&plan).unwrap_or_default(),
             plan,
             complete,
+            coverage_json: self.coverage.2.clone(),
+            coverage_version: self.coverage.1,
         };
         self.plans.send_replace(Arc::new(snapshot));
         self.counters.version.store(version, Ordering::Relaxed);

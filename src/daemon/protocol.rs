@@ -7,6 +7,7 @@ use serde::{Deserialize, Serialize};
 use super::live::Snapshot;
 use super::status::Status;
 use crate::fit::PlanWall;
+use crate::scanner::link::{Control, LinkState};
 
 pub const PROTO_MAJOR: u32 = 1;
 pub const PROTO_MINOR: u32 = 0;
@@ -22,6 +23,8 @@ pub struct Watch {
     pub status: bool,
     /// PLAN messages after the first as deltas against the previous one.
     pub delta: bool,
+    /// COVERAGE messages (points per plan cell), at most one a second.
+    pub coverage: bool,
 }
 
 impl Default for Watch {
@@ -31,6 +34,7 @@ impl Default for Watch {
             plan: true,
             status: true,
             delta: false,
+            coverage: false,
         }
     }
 }
@@ -42,8 +46,17 @@ struct WatchRequest {
     plan: Option<bool>,
     status: Option<bool>,
     delta: Option<bool>,
+    coverage: Option<bool>,
     /// The first delta is against this version, if the server still has it.
     since: Option<u64>,
+    /// Required on listeners beyond loopback (auth.rs).
+    token: Option<String>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct ScannerRequest {
+    action: Control,
 }
 
 #[derive(Debug, Clone, PartialEq)]
@@ -52,7 +65,10 @@ pub enum Command {
     Watch {
         watch: Watch,
         since: Option<u64>,
+        token: Option<String>,
     },
+    /// `?SCANNER;` reports; `?SCANNER={"action":"stop"|"start"}` controls.
+    Scanner(Option<Control>),
     Poll,
     Devices,
     Version,
@@ -69,7 +85,7 @@ pub fn parse(line: &str, current: &Watch) -> Result<Command, String> {
     match name {
         "?WATCH" => {
             let mut watch = current.clone();
-            let mut since = None;
+            let (mut since, mut token) = (None, None);
             if let Some(json) = json {
                 let r: WatchRequest =
                     serde_json::from_str(json).map_err(|e| format!("?WATCH: {e}"))?;
@@ -78,10 +94,24 @@ pub fn parse(line: &str, current: &Watch) -> Result<Command, String> {
                 watch.plan = r.plan.unwrap_or(watch.plan);
                 watch.status = r.status.unwrap_or(watch.status);
                 watch.delta = r.delta.unwrap_or(watch.delta);
+                watch.coverage = r.coverage.unwrap_or(watch.coverage);
                 since = r.since;
+                token = r.token;
             }
-            Ok(Command::Watch { watch, since })
+            Ok(Command::Watch {
+                watch,
+                since,
+                token,
+            })
         }
+        "?SCANNER" => match json {
+            None => Ok(Command::Scanner(None)),
+            Some(json) => {
+                let r: ScannerRequest =
+                    serde_json::from_str(json).map_err(|e| format!("?SCANNER: {e}"))?;
+                Ok(Command::Scanner(Some(r.action)))
+            }
+        },
         "?POLL" | "?DEVICES" | "?VERSION" if json.is_some() => {
             Err(format!("{name} takes no arguments"))
         }
@@ -123,6 +153,26 @@ pub fn watch(w: &Watch) -> String {
 
 pub fn error(message: &str) -> String {
     line(serde_json::json!({ "class": "ERROR", "message": message }))
+}
+
+/// An ERROR for a command the client may not give: `code` 401 (no valid
+/// token) or 403 (a watch token asking for control), as in HTTP.
+pub fn refused(code: u16, message: &str) -> String {
+    line(serde_json::json!({ "class": "ERROR", "code": code, "message": message }))
+}
+
+/// What the crew asked of the scanner, and where the link stands.
+pub fn scanner(control: Control, state: LinkState) -> String {
+    line(serde_json::json!({ "class": "SCANNER", "action": control, "state": state }))
+}
+
+/// Points per plan cell of every story, built by hand around the JSON
+/// serialised once.
+pub fn coverage(s: &Snapshot) -> String {
+    format!(
+        "{{\"class\":\"COVERAGE\",\"version\":{},\"stories\":{}}}\n",
+        s.coverage_version, s.coverage_json
+    )
 }
 
 pub fn status(s: &Status) -> String {
@@ -197,15 +247,52 @@ mod tests {
     #[test]
     fn watch_changes_only_what_it_names() {
         let w = Watch::default();
-        let Ok(Command::Watch { watch, since }) = parse("?WATCH={\"status\":false};", &w) else {
+        let Ok(Command::Watch {
+            watch,
+            since,
+            token,
+        }) = parse("?WATCH={\"status\":false};", &w)
+        else {
             panic!()
         };
-        assert!(watch.enable && watch.plan && !watch.status && !watch.delta);
-        assert_eq!(since, None);
+        assert!(watch.enable && watch.plan && !watch.status && !watch.delta && !watch.coverage);
+        assert_eq!((since, token), (None, None));
         let Ok(Command::Watch { watch: again, .. }) = parse("?WATCH;", &watch) else {
             panic!()
         };
         assert_eq!(again, watch);
+    }
+
+    #[test]
+    fn the_token_rides_in_watch_and_is_not_part_of_it() {
+        let Ok(Command::Watch { watch, token, .. }) = parse(
+            "?WATCH={\"token\":\"abc\",\"coverage\":true}",
+            &Watch::default(),
+        ) else {
+            panic!()
+        };
+        assert_eq!(token.as_deref(), Some("abc"));
+        assert!(watch.coverage);
+        assert!(!self::watch(&watch).contains("abc"));
+    }
+
+    #[test]
+    fn scanner_commands_name_an_action() {
+        let w = Watch::default();
+        assert_eq!(parse("?SCANNER;", &w), Ok(Command::Scanner(None)));
+        assert_eq!(
+            parse("?SCANNER={\"action\":\"stop\"};", &w),
+            Ok(Command::Scanner(Some(Control::Stop)))
+        );
+        assert_eq!(
+            parse("?SCANNER={\"action\":\"start\"}", &w),
+            Ok(Command::Scanner(Some(Control::Start)))
+        );
+        assert!(
+            parse("?SCANNER={\"action\":\"explode\"}", &w)
+                .unwrap_err()
+                .contains("explode")
+        );
     }
 
     #[test]
@@ -246,6 +333,9 @@ mod tests {
             (plan(&Snapshot::empty(), 0), "PLAN"),
             (delta(&Snapshot::empty(), &Snapshot::empty(), 2), "PLAN"),
             (status(&Status::default()), "STATUS"),
+            (refused(401, "no"), "ERROR"),
+            (scanner(Control::Stop, LinkState::Stopped), "SCANNER"),
+            (coverage(&Snapshot::empty()), "COVERAGE"),
         ] {
             assert_eq!(m.matches('\n').count(), 1, "{m}");
             let v: serde_json::Value = serde_json::from_str(&m).unwrap();

@@ -11,6 +11,7 @@ use std::sync::Arc;
 
 use rustc_hash::{FxHashMap, FxHashSet};
 
+use super::coverage;
 use crate::cloud::{Batch, Setup};
 use crate::fit::FitInput;
 
@@ -40,6 +41,8 @@ pub struct Store {
     pub received: u64,
     /// Plan extent of the stored points: `[x_min, y_min, x_max, y_max]`.
     pub extent: [f64; 4],
+    /// Stored points per coverage cell.
+    pub coverage: coverage::Counts,
 }
 
 /// The store as it stood at one moment, for a refit on another thread.
@@ -92,6 +95,7 @@ impl Store {
                 f64::NEG_INFINITY,
                 f64::NEG_INFINITY,
             ],
+            coverage: coverage::Counts::default(),
         }
     }
 
@@ -145,6 +149,7 @@ impl Store {
             self.len += 1;
             let e = &mut self.extent;
             *e = [e[0].min(p.x), e[1].min(p.y), e[2].max(p.x), e[3].max(p.y)];
+            self.coverage.add(p.xyz());
             kept.push(k);
         }
         kept

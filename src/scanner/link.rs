@@ -12,7 +12,7 @@ use std::time::Duration;
 use bytes::BytesMut;
 use tokio::io::{AsyncRead, AsyncReadExt, AsyncWrite, AsyncWriteExt};
 use tokio::net::TcpStream;
-use tokio::sync::mpsc;
+use tokio::sync::{mpsc, watch};
 
 use super::codec::{Decoder, Message};
 use super::frame::Frame;
@@ -55,7 +55,29 @@ pub enum LinkState {
     Reconnecting = 2,
     Finished = 3,
     Failed = 4,
+    /// Held by a stop command until told to scan again.
+    Stopped = 5,
 }
+
+/// What the crew wants of the scanner: streaming scans only.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Control {
+    /// Scan every setup (the default).
+    #[default]
+    Start,
+    /// Stop the running sweep now and start none until `Start`: the frames
+    /// already sent are kept, and the setup is scanned again from its
+    /// start on `Start`.
+    Stop,
+}
+
+/// FEN_GetScanStatus states (protocol/scanner.md).
+const SCAN_DONE: u32 = 2;
+const SCAN_STOPPED: u32 = 3;
+
+/// How often a held link proves the scanner is still there.
+const KEEPALIVE: Duration = Duration::from_secs(1);
 
 impl LinkCounters {
     pub fn set_state(&self, state: LinkState) {
@@ -68,6 +90,7 @@ impl LinkCounters {
             2 => LinkState::Reconnecting,
             3 => LinkState::Finished,
             4 => LinkState::Failed,
+            5 => LinkState::Stopped,
             _ => LinkState::Connecting,
         }
     }
@@ -192,6 +215,18 @@ struct Session {
     finished_setups: usize,
     /// Point-by-point scans: the next grid cell to measure.
     next_cell: usize,
+    control: watch::Receiver<Control>,
+    /// FEN_StopScan went out for the running sweep.
+    stop_sent: bool,
+}
+
+/// What a [`Session::pump`] waits for besides a reply.
+#[derive(Clone, Copy)]
+enum Until {
+    /// A reply, or the wait is over.
+    Reply,
+    /// Also: a stop command, and (with `all_in`) the setup's last frame.
+    Frames { all_in: bool },
 }
 
 /// A TCP connection or a serial line.
@@ -303,14 +338,18 @@ impl Session {
             .map_err(|_| Drop::Fatal(LinkError::Closed))
     }
 
+    fn stop_wanted(&self) -> bool {
+        *self.control.borrow() == Control::Stop
+    }
+
     /// Reads what has arrived (waiting up to `wait`), handling frames;
     /// returns a reply line if one came, or `None` once the wait is over
-    /// or (with `until_complete`) every frame of the setup is in.
+    /// or what `until` names has happened.
     async fn pump(
         &mut self,
         conn: &mut Conn,
         wait: Duration,
-        until_complete: bool,
+        until: Until,
     ) -> Result<Option<Line>, Drop> {
         loop {
             while let Some(msg) = conn.decoder.next(&mut conn.buf) {
@@ -320,14 +359,15 @@ impl Session {
                     Message::Line(_) => {}
                 }
             }
-            // The last frame in: ask for the status now, not after `idle`.
-            if until_complete
-                && self
+            if let Until::Frames { all_in } = until {
+                // The last frame in: ask for the status now, not after `idle`.
+                let complete = self
                     .scan
                     .as_ref()
-                    .is_some_and(|s| s.done >= s.delivered.len())
-            {
-                return Ok(None);
+                    .is_some_and(|s| s.done >= s.delivered.len());
+                if (all_in && complete) || (self.stop_wanted() && !self.stop_sent) {
+                    return Ok(None);
+                }
             }
             let s = conn.decoder.stats();
             self.counters
@@ -377,7 +417,7 @@ impl Session {
                 rc,
                 values,
                 crc,
-            }) = self.pump(conn, left, false).await?
+            }) = self.pump(conn, left, Until::Reply).await?
             {
                 if t != trid || crc == Some(false) {
                     continue;
@@ -493,6 +533,30 @@ impl Session {
         Ok(())
     }
 
+    /// Waits while the crew wants the scanner stopped, asking it for a
+    /// null reply now and then so a dead link is still noticed.
+    async fn hold(&mut self, conn: &mut Conn) -> Result<(), Drop> {
+        let mut control = self.control.clone();
+        while self.stop_wanted() {
+            self.counters.set_state(LinkState::Stopped);
+            tokio::select! {
+                changed = control.changed() => {
+                    if changed.is_err() {
+                        // Nobody can say `Start` any more: hold for good.
+                        tokio::time::sleep(KEEPALIVE).await;
+                    }
+                }
+                _ = tokio::time::sleep(KEEPALIVE) => {
+                    if let Err(rc) = self.request(conn, rpc::COM_NULL_PROC, vec![]).await? {
+                        return Err(Drop::Io(format!("NullProc refused ({rc})")));
+                    }
+                }
+            }
+        }
+        self.counters.set_state(LinkState::Scanning);
+        Ok(())
+    }
+
     /// One connection's life: handshake, then scans until all are done.
     async fn connection(&mut self) -> Result<(), Drop> {
         let mut conn = self.connect().await?;
@@ -533,6 +597,7 @@ impl Session {
         }
         loop {
             if self.scan.is_none() {
+                self.hold(&mut conn).await?;
                 let v = ok(
                     self.request(&mut conn, rpc::FEN_GET_SCAN_SETUP, vec![])
                         .await?,
@@ -612,13 +677,23 @@ impl Session {
             // after that at the idle pace, so a slow scanner is not polled
             // in a tight loop.
             let mut early = true;
-            loop {
+            self.stop_sent = false;
+            let state = loop {
                 if self
-                    .pump(&mut conn, self.config.idle, early)
+                    .pump(&mut conn, self.config.idle, Until::Frames { all_in: early })
                     .await?
                     .is_some()
                 {
                     continue;
+                }
+                if self.stop_wanted() && !self.stop_sent {
+                    // What was sent stays; the holes below it are asked
+                    // for as usual, then the link holds.
+                    ok(
+                        self.request(&mut conn, rpc::FEN_STOP_SCAN, vec![]).await?,
+                        "stop scan",
+                    )?;
+                    self.stop_sent = true;
                 }
                 early = self
                     .scan
@@ -628,14 +703,14 @@ impl Session {
                 let state = st.first().copied().unwrap_or(f64::NAN) as u32;
                 let live = st.get(3).copied().unwrap_or(0.0) as usize;
                 let Some(scan) = self.scan.as_ref() else {
-                    break;
+                    break state;
                 };
                 let missing: Vec<usize> = (0..live.min(scan.delivered.len()))
                     .filter(|&i| !scan.delivered[i])
                     .collect();
-                let finished = state == 2 || state == 3;
+                let finished = state == SCAN_DONE || state == SCAN_STOPPED;
                 if missing.is_empty() && finished && scan.done >= live {
-                    break;
+                    break state;
                 }
                 // Ask again for the missing frames, as ranges.
                 let mut ranges: Vec<(usize, usize)> = Vec::new();
@@ -659,6 +734,12 @@ impl Session {
                         "resend",
                     )?;
                 }
+            };
+            if self.stop_sent && state == SCAN_STOPPED {
+                // We stopped it before its end: scanned again, whole, on
+                // `Start`. (Stopped at the instrument, it counts as done.)
+                self.scan = None;
+                continue;
             }
             self.finished_setups += 1;
             self.counters
@@ -689,6 +770,16 @@ pub async fn run(
     tx: mpsc::Sender<Batch>,
     counters: Arc<LinkCounters>,
 ) -> Result<usize, LinkError> {
+    run_controlled(config, tx, counters, watch::channel(Control::Start).1).await
+}
+
+/// [`run`], stopped and started again by `control`.
+pub async fn run_controlled(
+    config: LinkConfig,
+    tx: mpsc::Sender<Batch>,
+    counters: Arc<LinkCounters>,
+    control: watch::Receiver<Control>,
+) -> Result<usize, LinkError> {
     let mut session = Session {
         config,
         counters,
@@ -696,6 +787,8 @@ pub async fn run(
         scan: None,
         finished_setups: 0,
         next_cell: 0,
+        control,
+        stop_sent: false,
     };
     let mut failures = 0u32;
     let mut backoff = Duration::from_millis(50);

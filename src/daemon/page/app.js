@@ -2,7 +2,8 @@
 "use strict";
 const $ = (id) => document.getElementById(id);
 const NS = "http://www.w3.org/2000/svg";
-const state = { plan: null, version: 0, planAt: 0, story: 0, view: null, retry: 1000 };
+const state = { plan: null, version: 0, planAt: 0, story: 0, view: null, retry: 1000,
+  coverage: [], showCoverage: true, access: "" };
 
 function el(tag, attrs, parent) {
   const e = document.createElementNS(NS, tag);
@@ -11,13 +12,52 @@ function el(tag, attrs, parent) {
   return e;
 }
 
-function connect() {
-  const ws = new WebSocket((location.protocol === "https:" ? "wss://" : "ws://") + location.host + "/ws");
+// The token, for a daemon listening beyond loopback: from a link's
+// ?token= once, then kept in this browser.
+const TOKEN_KEY = "fenestra-token";
+const given = new URLSearchParams(location.search).get("token");
+if (given) {
+  localStorage.setItem(TOKEN_KEY, given);
+  history.replaceState(null, "", location.pathname);
+}
+const token = () => localStorage.getItem(TOKEN_KEY) || "";
+const auth = () => (token() ? { Authorization: "Bearer " + token() } : {});
+
+function offline() {
+  $("link").textContent = "offline"; $("link").className = "down";
+  $("banner").classList.add("show");
+  setTimeout(connect, state.retry);
+  state.retry = Math.min(state.retry * 2, 5000);
+}
+
+function askToken(refused) {
+  $("link").textContent = "token needed"; $("link").className = "down";
+  $("login-why").textContent = refused ? "That token was refused." : "This daemon needs a token.";
+  $("login").classList.add("show");
+  $("token").focus();
+}
+$("login").onsubmit = (e) => {
+  e.preventDefault();
+  localStorage.setItem(TOKEN_KEY, $("token").value.trim());
+  $("login").classList.remove("show");
+  connect();
+};
+
+async function connect() {
+  // Asked first over plain HTTP: a refused WebSocket does not say why.
+  let r;
+  try { r = await fetch("/api/access", { headers: auth(), cache: "no-store" }); } catch (e) { offline(); return; }
+  if (r.status === 401) { askToken(Boolean(token())); return; }
+  if (!r.ok) { offline(); return; }
+  state.access = (await r.json()).access;
+  $("controls").hidden = state.access !== "control";
+  const q = token() ? "?token=" + encodeURIComponent(token()) : "";
+  const ws = new WebSocket((location.protocol === "https:" ? "wss://" : "ws://") + location.host + "/ws" + q);
   ws.onopen = () => {
     state.retry = 1000;
     $("link").textContent = "live"; $("link").className = "up";
     $("banner").classList.remove("show");
-    ws.send('?WATCH={"plan":true,"status":true};');
+    ws.send('?WATCH={"plan":true,"status":true,"coverage":true};');
   };
   ws.onmessage = (ev) => {
     const m = JSON.parse(ev.data);
@@ -25,15 +65,21 @@ function connect() {
       state.plan = m.plan; state.version = m.version; state.planAt = Date.now();
       $("version").textContent = m.version + (m.complete ? " (complete)" : "");
       draw();
+    } else if (m.class === "COVERAGE") {
+      state.coverage = m.stories;
+      drawCoverage();
     } else if (m.class === "STATUS") {
       showStatus(m);
     }
   };
-  ws.onclose = () => {
-    $("link").textContent = "offline"; $("link").className = "down";
-    $("banner").classList.add("show");
-    setTimeout(connect, state.retry);
-    state.retry = Math.min(state.retry * 2, 5000);
+  ws.onclose = offline;
+}
+
+// Stop and start the scanner (the control token's buttons).
+for (const action of ["stop", "start"]) {
+  $("scan-" + action).onclick = async () => {
+    const r = await fetch("/api/scanner/" + action, { method: "POST", headers: auth() });
+    $("scan-said").textContent = r.ok ? "" : (await r.text()).trim();
   };
 }
 
@@ -45,6 +91,8 @@ function showStatus(s) {
   $("stored").textContent = s.points_stored.toLocaleString("en");
   $("rate").textContent = Math.round(s.points_per_second).toLocaleString("en");
   $("resent").textContent = s.frames_resent;
+  $("scan-stop").disabled = s.scanner === "stopped" || s.scanner === "finished";
+  $("scan-start").disabled = s.scanner !== "stopped";
   $("lost").textContent = s.frames_lost;
 }
 
@@ -68,6 +116,39 @@ function stories(plan) {
   }
   for (const b of box.children) b.setAttribute("aria-pressed", String(Number(b.dataset.story) === state.story));
 }
+
+// Points per plan cell as one image under the plan: the darker the more
+// points; cells nothing reached stay white, so unseen rooms stand out.
+function drawCoverage() {
+  const layer = $("coverage");
+  layer.textContent = "";
+  const g = state.coverage.find((c) => c.story === state.story);
+  layer.dataset.cells = 0;
+  if (!state.showCoverage || !g || !g.columns) return;
+  const canvas = document.createElement("canvas");
+  canvas.width = g.columns; canvas.height = g.rows;
+  const ctx = canvas.getContext("2d");
+  const img = ctx.createImageData(g.columns, g.rows);
+  const top = Math.log1p(g.max);
+  let seen = 0;
+  g.counts.forEach((n, k) => {
+    if (!n) return;
+    seen++;
+    const a = 0.4 + 0.6 * Math.log1p(n) / top;
+    img.data.set([0, 120, 110, Math.round(255 * a)], 4 * k);
+  });
+  ctx.putImageData(img, 0, 0);
+  // Row 0 is the lowest y: the world's y-up transform puts it at the bottom.
+  el("image", { href: canvas.toDataURL(), x: g.origin[0], y: g.origin[1], width: g.columns * g.cell,
+    height: g.rows * g.cell, preserveAspectRatio: "none", style: "image-rendering: pixelated",
+    opacity: 0.85 }, layer);
+  layer.dataset.cells = seen;
+}
+$("show-coverage").onclick = () => {
+  state.showCoverage = !state.showCoverage;
+  $("show-coverage").setAttribute("aria-pressed", String(state.showCoverage));
+  drawCoverage();
+};
 
 function draw() {
   const plan = state.plan;
@@ -115,6 +196,7 @@ function draw() {
   }
   $("plan").dataset.story = story ? story.index : "";
   $("plan").dataset.walls = walls.length;
+  drawCoverage();
   place();
 }
 
@@ -160,6 +242,7 @@ window.addEventListener("pointermove", (e) => {
   drag = [e.clientX, e.clientY];
 });
 window.addEventListener("keydown", (e) => {
+  if (e.target instanceof HTMLInputElement) return;
   const keys = { "+": () => zoom(1 / 1.4), "=": () => zoom(1 / 1.4), "-": () => zoom(1.4),
     "0": refit, "ArrowLeft": () => pan(-0.1, 0), "ArrowRight": () => pan(0.1, 0),
     "ArrowUp": () => pan(0, 0.1), "ArrowDown": () => pan(0, -0.1) };
