@@ -201,6 +201,18 @@ fn tcp_clients_show_their_token_in_watch() {
     c.send("?SCANNER;");
     let m = c.until("SCANNER", Duration::from_secs(10), |_| true);
     assert_eq!(m["action"], "start", "nothing was stopped");
+
+    // The terminal client: refused with the reason, then let in.
+    let out = common::fenestra(&["watch", &r.client, "--once"]);
+    assert!(!out.status.success());
+    assert!(
+        common::stderr(&out).contains("needs a token"),
+        "{}",
+        common::stderr(&out)
+    );
+    let out = common::fenestra(&["watch", &r.client, "--once", "--token", &r.watch]);
+    assert!(out.status.success(), "{}", common::stderr(&out));
+    assert!(String::from_utf8_lossy(&out.stdout).contains("walls"));
 }
 
 #[test]

@@ -37,6 +37,10 @@ pub enum AuthError {
     Empty { path: PathBuf },
 }
 
+/// Why a watch token cannot stop or start the scanner (HTTP 403).
+pub const WATCH_ONLY: &str =
+    "this token may only watch; the control token may stop and start the scanner";
+
 /// The two tokens.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct Tokens {

@@ -13,7 +13,7 @@ use tokio::io::{AsyncRead, AsyncReadExt, AsyncWrite, AsyncWriteExt};
 use tokio::sync::{mpsc, watch};
 use tokio_util::codec::{Decoder, LinesCodec, LinesCodecError};
 
-use super::auth::{Access, Tokens};
+use super::auth::{Access, Tokens, WATCH_ONLY};
 use super::live::Snapshot;
 use super::protocol::{self, Command, Watch};
 use super::status::Status;
@@ -78,19 +78,15 @@ impl Hub {
     /// Carries out a control command, or says why not.
     pub fn command(&self, control: Control) -> Result<LinkState, String> {
         let state = self.status.borrow().scanner;
-        if matches!(state, LinkState::Finished | LinkState::Failed) {
-            return Err(format!("the scanner link has {}", describe(state)));
-        }
-        self.control.send_replace(control);
-        Ok(state)
-    }
-}
-
-fn describe(state: LinkState) -> &'static str {
-    match state {
-        LinkState::Finished => "finished: every setup is scanned",
-        LinkState::Failed => "failed (see STATUS error)",
-        _ => "not ended",
+        let ended = match state {
+            LinkState::Finished => "finished: every setup is scanned",
+            LinkState::Failed => "failed (see STATUS error)",
+            _ => {
+                self.control.send_replace(control);
+                return Ok(state);
+            }
+        };
+        Err(format!("the scanner link has {ended}"))
     }
 }
 
@@ -319,10 +315,9 @@ fn answer(
                 hub.status.borrow().scanner,
             )]
         }
-        Command::Scanner(Some(_)) if sent.access < Access::Control => vec![protocol::refused(
-            403,
-            "this token may only watch; the control token may stop and start the scanner",
-        )],
+        Command::Scanner(Some(_)) if sent.access < Access::Control => {
+            vec![protocol::refused(403, WATCH_ONLY)]
+        }
         Command::Scanner(Some(c)) => match hub.command(c) {
             Ok(state) => vec![protocol::scanner(c, state)],
             Err(e) => vec![protocol::error(&e)],

@@ -27,9 +27,24 @@ pub struct Counts {
 }
 
 impl Counts {
-    pub fn add(&mut self, p: [f64; 3]) {
-        let key = p.map(|v| (v / CELL).floor() as i32);
-        *self.cells.entry(key).or_insert(0) += 1;
+    /// Counts `points`. Points of a scan line arrive in order, so runs in
+    /// one cell are counted first and the map is touched once per run.
+    pub fn add(&mut self, points: impl IntoIterator<Item = [f64; 3]>) {
+        let mut run: Option<([i32; 3], u32)> = None;
+        for p in points {
+            let key = p.map(|v| (v / CELL).floor() as i32);
+            match &mut run {
+                Some((k, n)) if *k == key => *n += 1,
+                _ => {
+                    if let Some((k, n)) = run.replace((key, 1)) {
+                        *self.cells.entry(k).or_insert(0) += n;
+                    }
+                }
+            }
+        }
+        if let Some((k, n)) = run {
+            *self.cells.entry(k).or_insert(0) += n;
+        }
     }
 
     /// The grid of every story of `stories` (lowest first). Their height
@@ -137,17 +152,21 @@ mod tests {
     #[test]
     fn each_story_counts_the_points_between_its_floor_and_ceiling() {
         let mut c = Counts::default();
-        c.add([0.1, 0.1, 1.0]);
-        c.add([0.2, 0.1, 2.9]); // at the ceiling of the ground floor
-        c.add([1.1, 0.6, 1.0]);
-        c.add([1.1, 0.6, 4.5]); // upstairs
+        c.add([
+            [0.1, 0.1, 1.0],
+            [0.12, 0.1, 1.0], // a run in one cell
+            [0.2, 0.1, 2.9],  // at the ceiling of the ground floor
+            [1.1, 0.6, 1.0],
+            [0.1, 0.1, 1.0], // back in the first cell
+        ]);
+        c.add([[1.1, 0.6, 4.5]]); // upstairs
         let g = c.grids(&[story(0, Some(0.0), 2.9), story(1, None, 5.8)]);
         assert_eq!((g[0].columns, g[0].rows), (5, 3));
         assert_eq!(g[0].origin, [0.0, 0.0]);
-        assert_eq!(g[0].counts[0], 2);
+        assert_eq!(g[0].counts[0], 4);
         assert_eq!(g[0].counts[2 * 5 + 4], 1);
-        assert_eq!(g[0].counts.iter().sum::<u32>(), 3);
-        assert_eq!(g[0].max, 2);
+        assert_eq!(g[0].counts.iter().sum::<u32>(), 5);
+        assert_eq!(g[0].max, 4);
         // The upper story starts where the lower one's range ends.
         assert_eq!(
             (g[1].columns, g[1].rows, g[1].counts.clone()),
@@ -159,8 +178,7 @@ mod tests {
     #[test]
     fn negative_coordinates_have_their_own_cells() {
         let mut c = Counts::default();
-        c.add([-0.1, -0.1, 1.0]);
-        c.add([0.1, 0.1, 1.0]);
+        c.add([[-0.1, -0.1, 1.0], [0.1, 0.1, 1.0]]);
         let g = c.grids(&[story(0, Some(0.0), 3.0)]);
         assert_eq!((g[0].columns, g[0].rows), (2, 2));
         assert_eq!(g[0].origin, [-CELL, -CELL]);
@@ -170,8 +188,7 @@ mod tests {
     #[test]
     fn a_vast_site_gets_coarser_cells_not_a_vast_message() {
         let mut c = Counts::default();
-        c.add([0.0, 0.0, 1.0]);
-        c.add([1000.0, 1000.0, 1.0]);
+        c.add([[0.0, 0.0, 1.0], [1000.0, 1000.0, 1.0]]);
         let g = &c.grids(&[story(0, Some(0.0), 3.0)])[0];
         assert!(g.columns * g.rows <= MAX_CELLS);
         assert!(g.cell > CELL);

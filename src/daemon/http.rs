@@ -25,11 +25,11 @@ use tokio::io::{AsyncBufReadExt, AsyncWriteExt, BufReader};
 
 use tokio::sync::Semaphore;
 
-use super::auth::Access;
+use super::auth::{Access, WATCH_ONLY};
 use super::clients::{self, Hub};
 use super::live::{FitCounters, REFIT_BUCKETS};
 use crate::export;
-use crate::scanner::link::Control;
+use crate::scanner::link::{Control, LinkState};
 
 pub struct HttpState {
     hub: Arc<Hub>,
@@ -182,9 +182,12 @@ async fn access(Extension(access): Extension<Access>) -> Response {
     Json(serde_json::json!({ "access": name })).into_response()
 }
 
-async fn scanner(State(s): State<Arc<HttpState>>) -> Response {
-    let (action, state) = (*s.hub.control.borrow(), s.hub.status.borrow().scanner);
+fn scanner_json(action: Control, state: LinkState) -> Response {
     Json(serde_json::json!({ "action": action, "state": state })).into_response()
+}
+
+async fn scanner(State(s): State<Arc<HttpState>>) -> Response {
+    scanner_json(*s.hub.control.borrow(), s.hub.status.borrow().scanner)
 }
 
 /// `POST /api/scanner/start` and `/api/scanner/stop`.
@@ -199,11 +202,10 @@ async fn control(
         other => return not_found(format!("no scanner action {other:?}: start or stop")),
     };
     if access < Access::Control {
-        let m = "this token may only watch; the control token may stop and start the scanner";
-        return refuse(StatusCode::FORBIDDEN, m.into());
+        return refuse(StatusCode::FORBIDDEN, WATCH_ONLY.into());
     }
     match s.hub.command(control) {
-        Ok(state) => Json(serde_json::json!({ "action": control, "state": state })).into_response(),
+        Ok(state) => scanner_json(control, state),
         Err(e) => refuse(StatusCode::CONFLICT, e),
     }
 }

@@ -149,9 +149,10 @@ impl Store {
             self.len += 1;
             let e = &mut self.extent;
             *e = [e[0].min(p.x), e[1].min(p.y), e[2].max(p.x), e[3].max(p.y)];
-            self.coverage.add(p.xyz());
             kept.push(k);
         }
+        self.coverage
+            .add(kept.iter().map(|&k| batch.points[k].xyz()));
         kept
     }
 
