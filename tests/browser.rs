@@ -301,19 +301,13 @@ fn beyond_loopback_the_page_asks_for_the_token_and_the_control_token_controls() 
     let (_scanner, at) =
         Process::fake_scanner("a_office", &["--points", "300000", "--rate", "40000"]);
     let state = tempfile::tempdir().unwrap();
-    let scanner = format!("tcp://{at}");
-    let args = [
-        "serve",
-        "--scanner",
-        &scanner,
-        "--listen",
+    let (_daemon, at) = Process::serve_on(
+        &at,
         "127.0.0.1:0",
-        "--http",
         "0.0.0.0:0",
-        "--state-dir",
-        path_str(state.path()),
-    ];
-    let (_daemon, at) = Process::start(&args, &["page on ", "watch token: ", "control token: "]);
+        &["--state-dir", path_str(state.path())],
+        &["page on ", "watch token: ", "control token: "],
+    );
     let page = at[0].replace("0.0.0.0", "127.0.0.1");
     let (watch, control) = (&at[1], &at[2]);
     let browser = Driver::start();

@@ -31,20 +31,11 @@ fn through_loopback(announced: &str) -> String {
 
 fn remote(state: &std::path::Path) -> Remote {
     let (scanner, at) = Process::fake_scanner("b_hallway", &["--points", "60000"]);
-    let scanner_url = format!("tcp://{at}");
-    let args = [
-        "serve",
-        "--scanner",
-        &scanner_url,
-        "--listen",
+    let (daemon, at) = Process::serve_on(
+        &at,
         "0.0.0.0:0",
-        "--http",
         "0.0.0.0:0",
-        "--state-dir",
-        common::path_str(state),
-    ];
-    let (daemon, at) = Process::start(
-        &args,
+        &["--state-dir", common::path_str(state)],
         &[
             "client protocol on ",
             "page on ",
@@ -222,20 +213,13 @@ fn tokens_are_printed_once_and_kept() {
     let (watch, control) = (first.watch.clone(), first.control.clone());
     drop(first);
     let (_scanner, at) = Process::fake_scanner("b_hallway", &["--points", "20000"]);
-    let url = format!("tcp://{at}");
-    let args = [
-        "serve",
-        "--scanner",
-        &url,
-        "--listen",
+    let (mut daemon, at) = Process::serve_on(
+        &at,
         "0.0.0.0:0",
-        "--http",
         "0.0.0.0:0",
-        "--state-dir",
-        common::path_str(state.path()),
-    ];
-    let (mut daemon, at) =
-        Process::start(&args, &["page on ", "beyond loopback a token is needed"]);
+        &["--state-dir", common::path_str(state.path())],
+        &["page on ", "beyond loopback a token is needed"],
+    );
     let page = through_loopback(&at[0]);
     assert_eq!(
         with_token(&page, "/api/access", &watch).json()["access"],
@@ -246,11 +230,13 @@ fn tokens_are_printed_once_and_kept() {
         "control"
     );
     daemon.kill();
-    let mut rest = String::new();
-    daemon.stdout.read_to_string(&mut rest).unwrap();
+    let rest: Vec<String> =
+        std::iter::from_fn(|| daemon.lines.recv_timeout(Duration::from_secs(10)).ok()).collect();
     assert!(
-        !rest.contains(&watch) && !rest.contains(&control),
-        "printed again: {rest}"
+        !rest
+            .iter()
+            .any(|l| l.contains(&watch) || l.contains(&control)),
+        "printed again: {rest:?}"
     );
 }
 

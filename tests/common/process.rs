@@ -4,7 +4,8 @@
 
 use std::io::{BufRead, BufReader, Write};
 use std::net::TcpStream;
-use std::process::{Child, ChildStdout, Command, Stdio};
+use std::process::{Child, Command, Stdio};
+use std::sync::mpsc::Receiver;
 use std::time::{Duration, Instant};
 
 use serde_json::Value;
@@ -12,10 +13,14 @@ use serde_json::Value;
 /// A `fenestra` child process, killed when dropped.
 pub struct Process {
     pub child: Child,
-    pub stdout: BufReader<ChildStdout>,
+    /// Its stdout, line by line (read on a thread, so waits are bounded).
+    pub lines: Receiver<String>,
     /// `fenestra serve`'s page and HTTP API, `http://127.0.0.1:PORT/`.
     pub page: Option<String>,
 }
+
+/// No test waits longer than this for a process to announce itself.
+const ANNOUNCE_TIMEOUT: Duration = Duration::from_secs(60);
 
 impl Process {
     /// Starts `fenestra ARGS` and waits for a stdout line starting with
@@ -36,13 +41,21 @@ impl Process {
             .stdout(Stdio::piped())
             .spawn()
             .expect("fenestra starts");
-        let mut stdout = BufReader::new(child.stdout.take().expect("stdout"));
+        let stdout = BufReader::new(child.stdout.take().expect("stdout"));
+        let (tx, lines) = std::sync::mpsc::channel();
+        std::thread::spawn(move || {
+            for line in stdout.lines().map_while(Result::ok) {
+                if tx.send(line).is_err() {
+                    return;
+                }
+            }
+        });
         let mut found = Vec::new();
         for announce in announces {
             loop {
-                let mut line = String::new();
-                let n = stdout.read_line(&mut line).expect("stdout readable");
-                assert!(n > 0, "fenestra {args:?} ended before saying {announce:?}");
+                let line = lines
+                    .recv_timeout(ANNOUNCE_TIMEOUT)
+                    .unwrap_or_else(|e| panic!("fenestra {args:?} did not say {announce:?}: {e}"));
                 if let Some(rest) = line.trim().strip_prefix(announce) {
                     found.push(rest.to_string());
                     break;
@@ -50,14 +63,7 @@ impl Process {
             }
         }
         let page = None;
-        (
-            Process {
-                child,
-                stdout,
-                page,
-            },
-            found,
-        )
+        (Process { child, lines, page }, found)
     }
 
     /// The fake scanner on a building, on 127.0.0.1:0; returns its address.
@@ -77,13 +83,27 @@ impl Process {
 
     /// `fenestra serve` with its page on `http` (to restart on the same).
     pub fn serve_with_http(scanner: &str, http: &str, extra: &[&str]) -> (Process, String) {
-        let scanner = format!("tcp://{scanner}");
-        let mut args = vec!["serve", "--scanner", &scanner, "--listen", "127.0.0.1:0"];
-        args.extend_from_slice(&["--http", http]);
-        args.extend_from_slice(extra);
-        let (mut p, mut at) = Process::start(&args, &["client protocol on ", "page on "]);
+        let announces = ["client protocol on ", "page on "];
+        let (mut p, mut at) = Process::serve_on(scanner, "127.0.0.1:0", http, extra, &announces);
         p.page = Some(at.remove(1));
         (p, at.remove(0))
+    }
+
+    /// `fenestra serve` against the scanner at `scanner` (HOST:PORT), the
+    /// client protocol on `listen` and the page on `http`, waiting for
+    /// each of `announces` (as [`Process::start`]).
+    pub fn serve_on(
+        scanner: &str,
+        listen: &str,
+        http: &str,
+        extra: &[&str],
+        announces: &[&str],
+    ) -> (Process, Vec<String>) {
+        let scanner = format!("tcp://{scanner}");
+        let mut args = vec!["serve", "--scanner", &scanner, "--listen", listen];
+        args.extend_from_slice(&["--http", http]);
+        args.extend_from_slice(extra);
+        Process::start(&args, announces)
     }
 
     /// SIGKILL: no chance to flush or clean up.
