@@ -372,6 +372,51 @@ async fn a_scanner_that_never_answers_is_a_clear_error() {
     );
 }
 
+/// Stopped from the daemon's side, a point-by-point scan measures nothing
+/// until started again, then goes on from the next direction: every
+/// direction once.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_point_by_point_scan_stops_and_goes_on_where_it_stood() {
+    let fake = start(&["--plain"]);
+    let mut config = LinkConfig::new(fake.address.clone());
+    config.grid = Some(link::Grid {
+        hz: [1.3, 1.9],
+        v: [1.2, 1.6],
+        hz_step: 0.05,
+        v_step: 0.05,
+    });
+    // A channel of one: the link is never more than two columns ahead.
+    let (tx, mut rx) = tokio::sync::mpsc::channel(1);
+    let (control, control_rx) = tokio::sync::watch::channel(link::Control::Start);
+    let counters = Arc::new(LinkCounters::default());
+    let link = tokio::spawn(link::run_controlled(
+        config,
+        tx,
+        counters.clone(),
+        control_rx,
+    ));
+    let mut points = Vec::new();
+    for _ in 0..3 {
+        points.extend(rx.recv().await.unwrap().points);
+    }
+    control.send_replace(link::Control::Stop);
+    // At most the column queued and the one waiting to be were sent before
+    // the stop took hold.
+    let mut late = 0;
+    while let Ok(Some(b)) = tokio::time::timeout(Duration::from_millis(1500), rx.recv()).await {
+        late += 1;
+        points.extend(b.points);
+    }
+    assert!(late <= 2, "{late} columns after the stop");
+    assert_eq!(counters.state(), link::LinkState::Stopped);
+    control.send_replace(link::Control::Start);
+    while let Some(b) = rx.recv().await {
+        points.extend(b.points);
+    }
+    assert_eq!(link.await.unwrap().unwrap(), 1);
+    assert_eq!(points.len(), 13 * 9, "every direction once");
+}
+
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn a_plain_geocom_instrument_is_scanned_point_by_point_on_a_grid() {
     let fake = start(&["--plain"]);

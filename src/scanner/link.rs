@@ -59,7 +59,7 @@ pub enum LinkState {
     Stopped = 5,
 }
 
-/// What the crew wants of the scanner: streaming scans only.
+/// What the crew wants of the scanner.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Control {
@@ -67,8 +67,9 @@ pub enum Control {
     #[default]
     Start,
     /// Stop the running sweep now and start none until `Start`: the frames
-    /// already sent are kept, and the setup is scanned again from its
-    /// start on `Start`.
+    /// already sent are kept, and on `Start` a streaming setup is scanned
+    /// again from its start (a point-by-point grid goes on from the next
+    /// direction).
     Stop,
 }
 
@@ -444,7 +445,7 @@ impl Session {
     /// A plain GeoCOM instrument: turn to each direction of the grid
     /// (AUT_MakePositioning), measure (BAP_MeasDistanceAngle), one column
     /// per batch. Slow, but how total stations are driven. Resumes at the
-    /// next cell after a reconnect.
+    /// next cell after a reconnect, and after a stop at the next direction.
     async fn point_by_point(&mut self, conn: &mut Conn, grid: Grid) -> Result<(), Drop> {
         let finite = [grid.hz[0], grid.hz[1], grid.v[0], grid.v[1]]
             .iter()
@@ -483,6 +484,8 @@ impl Session {
         // cut by a disconnect is measured again whole.
         let mut k = self.next_cell;
         while k < cells {
+            // Held between two directions; going on where it stopped.
+            self.hold(conn).await?;
             let (hz, v) = grid.cell(k);
             let turn = vec![
                 super::geocom::double(hz, 9),
