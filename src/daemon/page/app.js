@@ -91,7 +91,7 @@ function showStatus(s) {
   $("stored").textContent = s.points_stored.toLocaleString("en");
   $("rate").textContent = Math.round(s.points_per_second).toLocaleString("en");
   $("resent").textContent = s.frames_resent;
-  $("scan-stop").disabled = s.scanner === "stopped" || s.scanner === "finished";
+  $("scan-stop").disabled = ["stopped", "finished", "failed"].includes(s.scanner);
   $("scan-start").disabled = s.scanner !== "stopped";
   $("lost").textContent = s.frames_lost;
 }
