@@ -10,6 +10,8 @@ use std::net::SocketAddr;
 use std::path::{Path, PathBuf};
 
 use rand::RngExt;
+
+use super::config::AuthConfig;
 use subtle::ConstantTimeEq;
 
 /// What a client may do, in increasing order.
@@ -77,7 +79,7 @@ pub fn listener_access(address: &SocketAddr) -> Access {
 /// Returns the tokens and whether they were just generated (to be printed
 /// this once).
 pub fn load(
-    configured: (Option<&str>, Option<&str>),
+    configured: &AuthConfig,
     state_dir: Option<&Path>,
     address: &SocketAddr,
 ) -> Result<(Tokens, bool), AuthError> {
@@ -95,8 +97,8 @@ pub fn load(
         Ok(t)
     };
     let tokens = Tokens {
-        watch: token(configured.0, "watch-token")?,
-        control: token(configured.1, "control-token")?,
+        watch: token(configured.watch_token.as_deref(), "watch-token")?,
+        control: token(configured.control_token.as_deref(), "control-token")?,
     };
     Ok((tokens, generated))
 }
@@ -165,21 +167,28 @@ mod tests {
     fn tokens_are_generated_once_then_read_back() {
         let dir = tempfile::tempdir().unwrap();
         let any: SocketAddr = "0.0.0.0:2949".parse().unwrap();
-        let (first, new) = load((None, None), Some(dir.path()), &any).unwrap();
+        let none = AuthConfig::default();
+        let (first, new) = load(&none, Some(dir.path()), &any).unwrap();
         assert!(new);
         assert_eq!(first.watch.len(), 64);
         assert_ne!(first.watch, first.control);
-        let (again, new) = load((None, None), Some(dir.path()), &any).unwrap();
+        let (again, new) = load(&none, Some(dir.path()), &any).unwrap();
         assert!(!new);
         assert_eq!(again, first);
-        let (given, _) = load((Some("a"), None), Some(dir.path()), &any).unwrap();
+        let watch_only = AuthConfig {
+            watch_token: Some("a".into()),
+            control_token: None,
+        };
+        let (given, _) = load(&watch_only, Some(dir.path()), &any).unwrap();
         assert_eq!((given.watch.as_str(), given.control), ("a", first.control));
     }
 
     #[test]
     fn without_config_or_state_dir_there_is_no_token_to_give() {
         let any: SocketAddr = "0.0.0.0:2949".parse().unwrap();
-        let e = load((None, None), None, &any).unwrap_err().to_string();
+        let e = load(&AuthConfig::default(), None, &any)
+            .unwrap_err()
+            .to_string();
         assert!(
             e.contains("0.0.0.0:2949") && e.contains("watch_token"),
             "{e}"

@@ -37,10 +37,10 @@ pub struct HttpState {
     /// What a request may do without a token (the listener's access).
     open: Access,
     max_request_bytes: usize,
-    /// Requests being answered (a WebSocket only while it is upgraded;
-    /// then it counts among the hub's clients).
+    /// Requests being answered, at most the hub's `max_clients` (a
+    /// WebSocket only while it is upgraded; then it counts among the
+    /// hub's clients).
     in_flight: Arc<Semaphore>,
-    max_in_flight: usize,
 }
 
 impl HttpState {
@@ -50,14 +50,12 @@ impl HttpState {
         open: Access,
         max_request_bytes: usize,
     ) -> Self {
-        let max_in_flight = hub.max_clients;
         HttpState {
+            in_flight: Arc::new(Semaphore::new(hub.max_clients)),
             hub,
             fit,
             open,
             max_request_bytes,
-            in_flight: Arc::new(Semaphore::new(max_in_flight)),
-            max_in_flight,
         }
     }
 }
@@ -135,7 +133,7 @@ async fn guard(State(s): State<Arc<HttpState>>, mut req: Request, next: Next) ->
         return refuse(StatusCode::PAYLOAD_TOO_LARGE, m);
     }
     let Ok(_permit) = s.in_flight.clone().try_acquire_owned() else {
-        let m = format!("too many requests at once (at most {})", s.max_in_flight);
+        let m = format!("too many requests at once (at most {})", s.hub.max_clients);
         return (
             StatusCode::SERVICE_UNAVAILABLE,
             [(header::RETRY_AFTER, "1")],
@@ -199,7 +197,12 @@ async fn control(
     let control = match action.as_str() {
         "start" => Control::Start,
         "stop" => Control::Stop,
-        other => return not_found(format!("no scanner action {other:?}: start or stop")),
+        other => {
+            return refuse(
+                StatusCode::NOT_FOUND,
+                format!("no scanner action {other:?}: start or stop"),
+            );
+        }
     };
     if access < Access::Control {
         return refuse(StatusCode::FORBIDDEN, WATCH_ONLY.into());
@@ -221,10 +224,6 @@ async fn coverage(State(s): State<Arc<HttpState>>) -> Response {
 
 fn page(kind: &'static str, body: &'static str) -> Response {
     ([(header::CONTENT_TYPE, kind)], body).into_response()
-}
-
-fn not_found(message: String) -> Response {
-    (StatusCode::NOT_FOUND, message + "\n").into_response()
 }
 
 /// Headers every plan carries: its version, and no caching.
@@ -274,15 +273,15 @@ struct StoryQuery {
 fn story_of(plan: &crate::fit::Plan, q: &StoryQuery) -> Result<usize, Response> {
     match q.story {
         Some(k) if plan.stories.iter().any(|s| s.index == k) => Ok(k),
-        Some(k) => Err(not_found(format!(
-            "no story {k}: the plan has {} stories",
-            plan.stories.len()
-        ))),
+        Some(k) => Err(refuse(
+            StatusCode::NOT_FOUND,
+            format!("no story {k}: the plan has {} stories", plan.stories.len()),
+        )),
         None => plan
             .stories
             .first()
             .map(|s| s.index)
-            .ok_or_else(|| not_found("no story found yet".into())),
+            .ok_or_else(|| refuse(StatusCode::NOT_FOUND, "no story found yet".into())),
     }
 }
 

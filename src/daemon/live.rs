@@ -114,8 +114,8 @@ pub struct Stage {
     /// Arrival times of batches not yet in a published plan.
     waiting: Vec<Instant>,
     dirty: bool,
-    /// The last coverage built: when, and for which plan version.
-    coverage: (Instant, u64, Arc<str>),
+    /// When coverage was last built (the latest snapshot holds it).
+    coverage_built: Option<Instant>,
 }
 
 impl Stage {
@@ -138,7 +138,7 @@ impl Stage {
             latencies,
             waiting: Vec::new(),
             dirty: false,
-            coverage: (Instant::now(), 0, "[]".into()),
+            coverage_built: None,
         }
     }
 
@@ -264,20 +264,26 @@ impl Stage {
         plan.setups = plan_setups(&self.store.positions);
         plan.extent = extent(&self.store);
         let version = self.plans.borrow().version + 1;
-        let (built, _, _) = self.coverage;
-        if complete || self.coverage.1 == 0 || built.elapsed() >= COVERAGE_EVERY {
+        let stale = self
+            .coverage_built
+            .is_none_or(|t| t.elapsed() >= COVERAGE_EVERY);
+        let (coverage_json, coverage_version) = if complete || stale {
             let grids = self.store.coverage.grids(&plan.stories);
+            self.coverage_built = Some(Instant::now());
             let json = serde_json::to_string(&grids).unwrap_or_else(|_| "[]".into());
-            self.coverage = (Instant::now(), version, json.into());
-        }
+            (Arc::from(json), version)
+        } else {
+            let last = self.plans.borrow();
+            (last.coverage_json.clone(), last.coverage_version)
+        };
         let snapshot = Snapshot {
             version,
             time: SystemTime::now(),
             json: serde_json::to_string(&plan).unwrap_or_default(),
             plan,
             complete,
-            coverage_json: self.coverage.2.clone(),
-            coverage_version: self.coverage.1,
+            coverage_json,
+            coverage_version,
         };
         self.plans.send_replace(Arc::new(snapshot));
         self.counters.version.store(version, Ordering::Relaxed);

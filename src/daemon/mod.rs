@@ -121,10 +121,7 @@ impl Daemon {
             .find(|a| auth::listener_access(a) == auth::Access::None);
         let tokens = match open {
             Some(address) => Some(auth::load(
-                (
-                    config.auth.watch_token.as_deref(),
-                    config.auth.control_token.as_deref(),
-                ),
+                &config.auth,
                 config.state_dir.as_deref(),
                 &address,
             )?),
