@@ -94,6 +94,32 @@ pub struct TruthFace {
     pub normal: [f64; 2],
 }
 
+/// A window or door: the hole through a wall, on the wall's first face
+/// (the facade of an exterior wall), `thickness` deep.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct TruthOpening {
+    pub story: usize,
+    pub kind: OpeningClass,
+    /// An exterior wall's opening (false: an interior wall's door).
+    pub exterior: bool,
+    pub start: [f64; 2],
+    pub end: [f64; 2],
+    pub z_min: f64,
+    pub z_max: f64,
+    pub thickness: f64,
+    /// Unit, horizontal, from `start`'s face into the wall.
+    pub inward: [f64; 2],
+    /// A beam can pass (glass windows and doors; opaque panes cannot).
+    pub transmits: bool,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum OpeningClass {
+    Window,
+    Door,
+}
+
 /// What a primitive's returns are attributed to.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SurfaceInfo {
@@ -107,6 +133,7 @@ pub struct Geometry {
     /// Indexed by `Primitive::surface`.
     pub surfaces: Vec<SurfaceInfo>,
     pub faces: Vec<TruthFace>,
+    pub openings: Vec<TruthOpening>,
 }
 
 /// Foliage stops a beam with this probability per blob it crosses.
@@ -196,6 +223,7 @@ struct Builder {
     primitives: Vec<Primitive>,
     surfaces: Vec<SurfaceInfo>,
     faces: Vec<TruthFace>,
+    openings: Vec<TruthOpening>,
 }
 
 impl Builder {
@@ -242,6 +270,31 @@ impl Builder {
             normal: facing,
         });
         id
+    }
+
+    #[allow(clippy::too_many_arguments)]
+    fn opening(
+        &mut self,
+        frame: &WallFrame,
+        hole: Rect2,
+        story: usize,
+        kind: OpeningClass,
+        exterior: bool,
+        thickness: f64,
+        transmits: bool,
+    ) {
+        self.openings.push(TruthOpening {
+            story,
+            kind,
+            exterior,
+            start: frame.at(hole.u[0], 0.0),
+            end: frame.at(hole.u[1], 0.0),
+            z_min: hole.z[0],
+            z_max: hole.z[1],
+            thickness,
+            inward: frame.normal,
+            transmits,
+        });
     }
 
     /// A truth face and its visible parts (the face minus `holes`).
@@ -353,6 +406,7 @@ impl Geometry {
             primitives: Vec::new(),
             surfaces: Vec::new(),
             faces: Vec::new(),
+            openings: Vec::new(),
         };
         let t = b.exterior_thickness;
         let ground_z = b.ground.as_ref().map(|gr| gr.z);
@@ -389,6 +443,8 @@ impl Geometry {
                             u: [w.from + shift, w.to + shift],
                             z: [story.floor + w.sill, story.floor + w.head],
                         };
+                        let transmits = w.kind != WindowKind::Opaque;
+                        g.opening(&frame, hole, k, OpeningClass::Window, true, t, transmits);
                         match w.kind {
                             WindowKind::Glass => {}
                             WindowKind::Blinds => {
@@ -404,10 +460,12 @@ impl Geometry {
                     }
                 }
                 for d in b.doors.iter().filter(|d| d.wall == e && d.story == k) {
-                    holes.push(Rect2 {
+                    let hole = Rect2 {
                         u: [d.from, d.to],
                         z: [story.floor, story.floor + d.head],
-                    });
+                    };
+                    g.opening(&frame, hole, k, OpeningClass::Door, true, t, true);
+                    holes.push(hole);
                 }
                 let reveals: Vec<Shape> = holes
                     .iter()
@@ -484,6 +542,17 @@ impl Geometry {
                         z: [story.floor, (story.floor + d.head).min(story.ceiling)],
                     })
                     .collect();
+                for hole in &holes {
+                    g.opening(
+                        &frame,
+                        *hole,
+                        k,
+                        OpeningClass::Door,
+                        false,
+                        w.thickness,
+                        true,
+                    );
+                }
                 let face = Rect2 { u: [0.0, len], z };
                 g.wall_face(
                     &frame,
@@ -596,6 +665,7 @@ impl Geometry {
             primitives: g.primitives,
             surfaces: g.surfaces,
             faces: g.faces,
+            openings: g.openings,
         }
     }
 }

@@ -6,5 +6,7 @@ pub mod geometry;
 pub mod model;
 mod openings;
 
-pub use geometry::{FaceKind, Geometry, SurfaceClass, SurfaceInfo, TruthFace};
+pub use geometry::{
+    FaceKind, Geometry, OpeningClass, SurfaceClass, SurfaceInfo, TruthFace, TruthOpening,
+};
 pub use model::{Building, BuildingError};

@@ -203,9 +203,12 @@ fn summary(v: &View, address: &str) -> String {
             .iter()
             .map(|w| w["openings"].as_array().map_or(0, |o| o.len()))
             .sum();
-        let floor = st["floor_z"]
-            .as_f64()
-            .map_or("unseen".to_string(), |z| format!("{z:.2} m"));
+        let floor = match (st["floor_source"].as_str(), st["floor_range"].as_array()) {
+            (Some("inferred"), Some(r)) => {
+                format!("{:.2} to {:.2} m (inferred)", f(&r[0]), f(&r[1]))
+            }
+            _ => format!("{:.2} m", f(&st["floor_z"])),
+        };
         out += &format!(
             "  story {i}: ceiling {:.2} m, floor {floor}: {} walls, {length:.1} m of wall, {openings} openings\n",
             f(&st["ceiling_z"]),

@@ -7,7 +7,7 @@
 use rustc_hash::FxHashMap;
 use serde::Serialize;
 
-use crate::fit::PlanStory;
+use crate::fit::{FloorSource, PlanStory};
 
 /// Edge of a coverage cell, m: finer than a room, coarser than the noise.
 pub const CELL: f64 = 0.25;
@@ -17,8 +17,6 @@ const MAX_CELLS: usize = 1 << 18;
 /// Points this far above a story's ceiling still count for it: the
 /// ceiling's own returns scatter around its height.
 const CEILING_MARGIN: f64 = 0.15;
-/// A story without a floor seen reaches this far below its ceiling.
-const STOREY_WITHOUT_FLOOR: f64 = 4.0;
 
 /// Points per `CELL`-sized cube.
 #[derive(Debug, Default, Clone)]
@@ -54,11 +52,11 @@ impl Counts {
         stories
             .iter()
             .map(|s| {
-                let floor = s.floor_z.unwrap_or(if below.is_finite() {
-                    below
-                } else {
-                    s.ceiling_z - STOREY_WITHOUT_FLOOR
-                });
+                // A seen floor, or the lowest an inferred one may be.
+                let floor = match s.floor_source {
+                    FloorSource::Seen => s.floor_z,
+                    FloorSource::Inferred => s.floor_range[0],
+                };
                 let top = s.ceiling_z + CEILING_MARGIN;
                 let grid = self.grid(s.index, floor.max(below), top);
                 below = top;
@@ -141,11 +139,18 @@ pub struct StoryCoverage {
 mod tests {
     use super::*;
 
+    /// A story with its floor seen, or inferred 2.3 to 4 m under the ceiling.
     fn story(index: usize, floor_z: Option<f64>, ceiling_z: f64) -> PlanStory {
+        let (floor_source, floor_range) = match floor_z {
+            Some(z) => (FloorSource::Seen, [z, z]),
+            None => (FloorSource::Inferred, [ceiling_z - 4.0, ceiling_z - 2.3]),
+        };
         PlanStory {
             index,
             ceiling_z,
-            floor_z,
+            floor_z: floor_z.unwrap_or((floor_range[0] + floor_range[1]) / 2.0),
+            floor_source,
+            floor_range,
         }
     }
 

@@ -10,7 +10,7 @@
 use rustc_hash::FxHashMap;
 
 use crate::fit::line::Line;
-use crate::fit::{Plan, PlanWall};
+use crate::fit::{FloorSource, Plan, PlanWall};
 
 /// Plan tiles for finding a point's walls, m.
 const TILE: f64 = 1.0;
@@ -228,8 +228,12 @@ impl Tracker {
             }
         }
         self.levels = plan.ceilings.iter().map(|c| c.z).collect();
-        self.levels
-            .extend(plan.stories.iter().filter_map(|s| s.floor_z));
+        self.levels.extend(
+            plan.stories
+                .iter()
+                .filter(|s| s.floor_source == FloorSource::Seen)
+                .map(|s| s.floor_z),
+        );
         self.offered = 0;
         self.unexplained = 0;
         self.explained = 0;

@@ -8,6 +8,8 @@
 //! says how.
 
 mod cells;
+mod floors;
+mod hull;
 pub mod line;
 mod openings;
 mod paper;
@@ -16,7 +18,8 @@ mod stories;
 mod walls;
 
 pub use plan::{
-    Opening, OpeningKind, Plan, PlanCeiling, PlanSetup, PlanStory, PlanWall, PointCounts,
+    FloorSource, Opening, OpeningKind, Plan, PlanCeiling, PlanSetup, PlanStory, PlanWall,
+    PointCounts,
 };
 
 use serde::Serialize;
@@ -141,57 +144,117 @@ pub fn fit_default(input: &FitInput, params: &Params) -> Plan {
     let (candidates, measured) = walls::candidates(input, params);
     lap("wall candidates");
     let params = &measured;
-    let mut is_wall = vec![false; input.points.len()];
-    for w in &candidates {
+    // Ceilings from what the candidates leave unexplained; the candidates
+    // that reach a ceiling are structure.
+    let beams = openings::beams(input, params, &candidates, 0);
+    let is_wall = wall_mask(input, &candidates, &beams);
+    let mut horizontal = stories::find(input, params, &is_wall, &beams.interior);
+    lap("ceilings");
+    let mut kept = structure(candidates, &horizontal, params);
+    // The beams again, through structure only: a car's side is not a wall
+    // the ground behind it is inside of.
+    let beams = openings::beams(input, params, &kept, OPENING_SAMPLES);
+    lap("beams");
+    floors(input, params, &kept, &beams, &mut horizontal);
+    lap("floors");
+    openings::attach(&mut kept, &beams, &horizontal);
+    let explained = openings::explained(input, params, &kept, &horizontal);
+    lap("openings and explained points");
+    Plan {
+        method: "default".into(),
+        parameters: serde_json::to_value(params).unwrap_or_default(),
+        stories: horizontal.stories.clone(),
+        walls: numbered(kept.iter().map(|w| w.to_plan()).collect()),
+        ceilings: horizontal.ceilings.clone(),
+        points: PointCounts {
+            total: input.points.len() as u64,
+            explained,
+        },
+        setups: plan_setups(&input.setups),
+        extent: extent_of(input),
+    }
+}
+
+/// Wall inliers and reveal points.
+fn wall_mask(input: &FitInput, walls: &[walls::Wall], beams: &openings::Beams) -> Vec<bool> {
+    let mut is_wall = beams.in_reveal.clone();
+    is_wall.resize(input.points.len(), false);
+    for w in walls {
         for &i in &w.inliers {
             is_wall[i as usize] = true;
         }
     }
-    let beams = openings::beams(input, params, &candidates, OPENING_SAMPLES);
-    lap("beams");
-    for (w, r) in is_wall.iter_mut().zip(&beams.in_reveal) {
-        *w |= *r;
-    }
-    let horizontal = stories::find(input, params, &is_wall, &beams.interior);
-    lap("stories");
-    // Openings come from the beams through the candidate walls that stay.
-    let kept_flags = walls::structural_mask(&candidates, &horizontal, params);
-    for (w, k) in candidates.iter().zip(&kept_flags) {
+    is_wall
+}
+
+/// The candidates that behave like structure, with the stories they span.
+fn structure(
+    candidates: Vec<walls::Wall>,
+    h: &stories::Horizontal,
+    params: &Params,
+) -> Vec<walls::Wall> {
+    let flags = walls::structural_mask(&candidates, h, params);
+    candidates
+        .into_iter()
+        .zip(flags)
+        .filter_map(|(w, stories)| {
+            tracing::debug!(
+                "candidate n {:?} d {:.3} u {:?} runs {:?} inliers {} rms {:.4}: stories {:?}",
+                w.line.n,
+                w.line.d,
+                w.u,
+                w.runs,
+                w.inliers.len(),
+                w.rms,
+                stories
+            );
+            stories.map(|stories| walls::Wall { stories, ..w })
+        })
+        .collect()
+}
+
+/// Every story's floor, seen or inferred, from the beams through structure.
+fn floors(
+    input: &FitInput,
+    params: &Params,
+    kept: &[walls::Wall],
+    beams: &openings::Beams,
+    h: &mut stories::Horizontal,
+) {
+    let is_wall = wall_mask(input, kept, beams);
+    // Inside the walls' hull: a beam through a window front and back ends
+    // on the ground behind the building, which is not inside.
+    let hull = hull::Hull::of(
+        kept.iter()
+            .flat_map(|w| [w.line.at(w.u[0]), w.line.at(w.u[1])]),
+    );
+    let interior: Vec<bool> = input
+        .points
+        .iter()
+        .zip(&beams.interior)
+        .map(|(p, &inside)| inside && hull.contains([p[0], p[1]]))
+        .collect();
+    let ceilings: Vec<f64> = h.stories.iter().map(|s| s.ceiling_z).collect();
+    let evidence = stories::floor_evidence(input, params, &is_wall, &interior, &ceilings);
+    h.stories = floors::assign(&evidence);
+    for s in &h.stories {
         tracing::debug!(
-            "candidate n {:?} d {:.3} u {:?} runs {:?} inliers {} rms {:.4}: stories {:?}",
-            w.line.n,
-            w.line.d,
-            w.u,
-            w.runs,
-            w.inliers.len(),
-            w.rms,
-            k
+            "story {}: floor {:.3} {:?} {:?}",
+            s.index,
+            s.floor_z,
+            s.floor_source,
+            s.floor_range
         );
-    }
-    let mut kept: Vec<walls::Wall> = Vec::new();
-    let mut remap = vec![None; candidates.len()];
-    for (k, (w, stories)) in candidates.into_iter().zip(kept_flags).enumerate() {
-        if let Some(stories) = stories {
-            remap[k] = Some(kept.len() as u32);
-            kept.push(walls::Wall { stories, ..w });
+        if s.floor_source == FloorSource::Seen {
+            h.planes.push(s.floor_z);
         }
     }
-    let beams = openings::Beams {
-        interior: beams.interior,
-        in_reveal: beams.in_reveal,
-        crossings: beams
-            .crossings
-            .into_iter()
-            .filter_map(|c| remap[c.wall as usize].map(|wall| openings::Crossing { wall, ..c }))
-            .collect(),
-    };
-    openings::attach(&mut kept, &beams, &horizontal);
-    let explained = openings::explained(input, params, &kept, &horizontal);
-    lap("openings and explained points");
-    let mut wall_list: Vec<PlanWall> = kept.iter().map(|w| w.to_plan()).collect();
-    // Ids in a canonical order (by direction, then position) so that the
-    // same scan always numbers its walls the same way.
-    wall_list.sort_by(|a, b| {
+}
+
+/// Ids in a canonical order (by direction, then position) so that the
+/// same scan always numbers its walls the same way.
+fn numbered(mut walls: Vec<PlanWall>) -> Vec<PlanWall> {
+    walls.sort_by(|a, b| {
         let key = |w: &PlanWall| {
             (
                 (w.normal[1].atan2(w.normal[0]) * 1e4).round() as i64,
@@ -201,20 +264,8 @@ pub fn fit_default(input: &FitInput, params: &Params) -> Plan {
         };
         key(a).cmp(&key(b))
     });
-    for (i, w) in wall_list.iter_mut().enumerate() {
+    for (i, w) in walls.iter_mut().enumerate() {
         w.id = i as u32;
     }
-    Plan {
-        method: "default".into(),
-        parameters: serde_json::to_value(params).unwrap_or_default(),
-        stories: horizontal.stories.clone(),
-        walls: wall_list,
-        ceilings: horizontal.ceilings.clone(),
-        points: PointCounts {
-            total: input.points.len() as u64,
-            explained,
-        },
-        setups: plan_setups(&input.setups),
-        extent: extent_of(input),
-    }
+    walls
 }

@@ -90,7 +90,7 @@ pub fn beams(input: &FitInput, params: &Params, walls: &[Wall], max_samples: usi
             }
             interior[i] = true;
             in_reveal[i] |= dp.abs() <= REVEAL_DEPTH;
-            if i % stride == 0 {
+            if max_samples > 0 && i % stride == 0 {
                 crossings.push(Crossing {
                     wall: k as u32,
                     u,
@@ -128,7 +128,7 @@ pub fn attach(walls: &mut [Wall], beams: &Beams, h: &Horizontal) {
         let iz = (((c.z - w.z_min()) / GRID) as usize).min(nz - 1);
         grids[c.wall as usize][iz * nu + iu] = true;
     }
-    let floors: Vec<f64> = h.stories.iter().filter_map(|s| s.floor_z).collect();
+    let floors: Vec<f64> = h.stories.iter().map(|s| s.floor_range[1]).collect();
     for (k, w) in walls.iter_mut().enumerate() {
         let (nu, nz) = dims[k];
         w.openings = components(&grids[k], nu, nz)
@@ -257,6 +257,7 @@ mod tests {
             rms: 0.0,
             stories: Vec::new(),
             openings: Vec::new(),
+            unseen: Vec::new(),
         }
     }
 

@@ -13,7 +13,7 @@ use serde::Serialize;
 
 use super::FitInput;
 use super::line::Line;
-use super::plan::{Plan, PlanCeiling, PlanStory, PlanWall, PointCounts};
+use super::plan::{Plan, PlanCeiling, PlanWall, PointCounts};
 
 #[derive(Debug, Clone, Serialize)]
 pub struct PaperParams {
@@ -262,21 +262,15 @@ pub fn fit(input: &FitInput, p: &PaperParams) -> Plan {
                 inliers: w.inliers.len() as u64,
                 rms: (ss / w.inliers.len().max(1) as f64).sqrt(),
                 openings: Vec::new(),
+                unseen: Vec::new(),
             }
         })
         .collect();
     Plan {
         method: "paper".into(),
         parameters: serde_json::to_value(p).unwrap_or_default(),
-        stories: stories_z
-            .iter()
-            .enumerate()
-            .map(|(index, c)| PlanStory {
-                index,
-                ceiling_z: *c,
-                floor_z: None,
-            })
-            .collect(),
+        // The paper finds no floors: each is inferred from the priors.
+        stories: super::floors::inferred_from_ceilings(&stories_z),
         walls: plan_walls,
         ceilings: stories_z
             .iter()

@@ -7,8 +7,21 @@ use serde::{Deserialize, Serialize};
 pub struct PlanStory {
     pub index: usize,
     pub ceiling_z: f64,
-    /// `None` when no floor was seen.
-    pub floor_z: Option<f64>,
+    /// The fitted floor when `floor_source` is `seen`, else the middle of
+    /// `floor_range`.
+    pub floor_z: f64,
+    pub floor_source: FloorSource,
+    /// `[lo, hi]`: where the evidence puts the floor (protocol/plan.md).
+    pub floor_range: [f64; 2],
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum FloorSource {
+    /// Floor points were fitted.
+    Seen,
+    /// No floor was seen: `floor_range` is what the evidence allows.
+    Inferred,
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -45,6 +58,9 @@ pub struct PlanWall {
     /// RMS distance of the inliers to the wall plane, metres.
     pub rms: f64,
     pub openings: Vec<Opening>,
+    /// `[u_start, u_end]` stretches (metres from `start`) that no beam
+    /// reached: the wall is assumed to run through them.
+    pub unseen: Vec<[f64; 2]>,
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]

@@ -7,6 +7,7 @@
 //! away; peaks closer than a story height are one story (the strongest
 //! wins, so window heads and furniture tops do not become stories).
 
+use super::floors::{Evidence, Level, ROOM_HEIGHT};
 use super::plan::{PlanCeiling, PlanStory};
 use super::{FitInput, Params};
 
@@ -19,7 +20,7 @@ const LOOK_MARGIN: f64 = 0.3;
 pub struct Horizontal {
     pub stories: Vec<PlanStory>,
     pub ceilings: Vec<PlanCeiling>,
-    /// Heights of every horizontal plane found (ceilings and floors).
+    /// Heights of every horizontal plane found (ceilings and seen floors).
     pub planes: Vec<f64>,
 }
 
@@ -86,9 +87,13 @@ fn refine(points: &[[f64; 3]], z: f64, band: f64) -> (f64, Vec<[f64; 3]>) {
     (zs[zs.len() / 2], near)
 }
 
-/// `is_wall[i]`: point i is a wall inlier or reveal; `interior[i]`: its beam passed
-/// through a wall (or its scanner stood inside walls).
-pub fn find(input: &FitInput, params: &Params, is_wall: &[bool], interior: &[bool]) -> Horizontal {
+/// Points inside the building that no wall explains, split by whether
+/// their scanner looked up (`.0`) or down (`.1`) at them.
+fn looked_at(
+    input: &FitInput,
+    is_wall: &[bool],
+    interior: &[bool],
+) -> (Vec<[f64; 3]>, Vec<[f64; 3]>) {
     let (mut up, mut down) = (Vec::new(), Vec::new());
     for (i, p) in input.points.iter().enumerate() {
         // Only what the beam reached through a wall is inside the building:
@@ -103,6 +108,15 @@ pub fn find(input: &FitInput, params: &Params, is_wall: &[bool], interior: &[boo
             down.push(*p);
         }
     }
+    (up, down)
+}
+
+/// Ceilings: `is_wall[i]`: point i is a wall inlier or reveal;
+/// `interior[i]`: its beam passed through a wall (or its scanner stood
+/// inside walls). Stories come with provisional floors; [`floor_evidence`]
+/// and [`super::floors::assign`] give the real ones.
+pub fn find(input: &FitInput, params: &Params, is_wall: &[bool], interior: &[bool]) -> Horizontal {
+    let (up, _) = looked_at(input, is_wall, interior);
     let min_cells = (params.min_ceiling_area / (AREA_CELL * AREA_CELL)).ceil() as usize;
     let band = 3.0 * params.noise;
     let mut ceilings: Vec<(f64, Vec<[f64; 3]>)> = peaks(&up, min_cells, params.min_story_height)
@@ -110,27 +124,17 @@ pub fn find(input: &FitInput, params: &Params, is_wall: &[bool], interior: &[boo
         .map(|z| refine(&up, z, band.max(Z_BIN)))
         .collect();
     ceilings.sort_by(|a, b| a.0.total_cmp(&b.0));
-    let floor_peaks = peaks(&down, min_cells, 0.5);
     tracing::debug!(
-        "{} points above their scanner, {} below; ceiling peaks {:?}, floor peaks {:?}",
+        "{} points above their scanner; ceiling peaks {:?}",
         up.len(),
-        down.len(),
         ceilings.iter().map(|c| c.0).collect::<Vec<_>>(),
-        floor_peaks
     );
-    let mut h = Horizontal::default();
+    let zs: Vec<f64> = ceilings.iter().map(|c| c.0).collect();
+    let mut h = Horizontal {
+        stories: super::floors::inferred_from_ceilings(&zs),
+        ..Horizontal::default()
+    };
     for (k, (z, near)) in ceilings.iter().enumerate() {
-        let below = if k == 0 {
-            f64::NEG_INFINITY
-        } else {
-            ceilings[k - 1].0
-        };
-        // The strongest upward-facing plane inside this story, low enough
-        // to leave a story's height above it.
-        let floor_z = floor_peaks
-            .iter()
-            .find(|f| **f > below + 0.1 && **f <= z - params.min_story_height)
-            .map(|f| refine(&down, *f, band.max(Z_BIN)).0);
         let (mut lo, mut hi) = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]);
         for p in near {
             for i in 0..2 {
@@ -138,11 +142,6 @@ pub fn find(input: &FitInput, params: &Params, is_wall: &[bool], interior: &[boo
                 hi[i] = hi[i].max(p[i]);
             }
         }
-        h.stories.push(PlanStory {
-            index: k,
-            ceiling_z: *z,
-            floor_z,
-        });
         h.ceilings.push(PlanCeiling {
             story: k,
             z: *z,
@@ -150,7 +149,103 @@ pub fn find(input: &FitInput, params: &Params, is_wall: &[bool], interior: &[boo
             bbox: [lo[0], lo[1], hi[0], hi[1]],
         });
         h.planes.push(*z);
-        h.planes.extend(floor_z);
     }
     h
+}
+
+/// The k-th lowest height, robust to a few stray returns below the rest.
+fn robust_lowest(mut zs: Vec<f64>) -> Option<f64> {
+    if zs.is_empty() {
+        return None;
+    }
+    let k = (zs.len() / 2000).max(5).min(zs.len() - 1);
+    let (_, z, _) = zs.select_nth_unstable_by(k, f64::total_cmp);
+    Some(*z)
+}
+
+/// What the scan says about each story's floor (see [`super::floors`]):
+/// upward planes inside, the lowest interior return, and the ground.
+/// `interior` must come from structural walls only, or the ground behind
+/// a car would count as inside.
+pub fn floor_evidence(
+    input: &FitInput,
+    params: &Params,
+    is_wall: &[bool],
+    interior: &[bool],
+    ceilings: &[f64],
+) -> Evidence {
+    let band = (3.0 * params.noise).max(Z_BIN);
+    let (_, down) = looked_at(input, is_wall, interior);
+    let min_cells = (super::floors::MIN_FLOOR_AREA / (AREA_CELL * AREA_CELL)).ceil() as usize;
+    let story_of = |z: f64| -> Option<usize> {
+        // Story k holds (c_(k-1) + band, c_k - band).
+        let k = ceilings.iter().position(|c| z < c - band)?;
+        (k == 0 || z > ceilings[k - 1] + band).then_some(k)
+    };
+    let mut per_story: Vec<Vec<[f64; 3]>> = vec![Vec::new(); ceilings.len()];
+    for p in &down {
+        if let Some(k) = story_of(p[2]) {
+            per_story[k].push(*p);
+        }
+    }
+    let levels = per_story
+        .iter()
+        .map(|pts| {
+            let mut ls: Vec<Level> = peaks(pts, min_cells, 0.3)
+                .into_iter()
+                .map(|z| {
+                    let (z, near) = refine(pts, z, band);
+                    let mut cells: Vec<(i64, i64)> = near
+                        .iter()
+                        .map(|p| {
+                            (
+                                (p[0] / AREA_CELL).floor() as i64,
+                                (p[1] / AREA_CELL).floor() as i64,
+                            )
+                        })
+                        .collect();
+                    cells.sort_unstable();
+                    cells.dedup();
+                    Level {
+                        z,
+                        area: cells.len() as f64 * AREA_CELL * AREA_CELL,
+                    }
+                })
+                .collect();
+            ls.sort_by(|a, b| a.z.total_cmp(&b.z));
+            ls
+        })
+        .collect();
+    let mut lows: Vec<Vec<f64>> = vec![Vec::new(); ceilings.len()];
+    let (mut outside, mut facade) = (Vec::new(), Vec::new());
+    for (i, p) in input.points.iter().enumerate() {
+        if interior[i] {
+            if let Some(k) = story_of(p[2]) {
+                lows[k].push(p[2]);
+            }
+        } else if is_wall[i] {
+            facade.push(p[2]);
+        } else {
+            let s = input.setups[input.setup_of[i] as usize];
+            if p[2] < s[2] - LOOK_MARGIN {
+                outside.push(*p);
+            }
+        }
+    }
+    let min_ground = (4.0 * params.min_ceiling_area / (AREA_CELL * AREA_CELL)).ceil() as usize;
+    // The ground: the strongest upward plane outside, below the lowest ceiling.
+    let ground = peaks(&outside, min_ground, 0.5)
+        .into_iter()
+        .find(|z| ceilings.first().is_some_and(|c| *z < c - ROOM_HEIGHT[0]))
+        .map(|z| refine(&outside, z, band).0)
+        // Without ground in view, the facade's foot stands on it.
+        .or_else(|| robust_lowest(facade));
+    tracing::debug!("floor evidence: ground {ground:?}");
+    Evidence {
+        ceilings: ceilings.to_vec(),
+        levels,
+        lowest: lows.into_iter().map(robust_lowest).collect(),
+        ground,
+        band,
+    }
 }

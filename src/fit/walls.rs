@@ -30,6 +30,8 @@ pub struct Wall {
     pub rms: f64,
     pub stories: Vec<usize>,
     pub openings: Vec<Opening>,
+    /// Stretches along `u` (from `u[0]`) that no beam reached.
+    pub unseen: Vec<[f64; 2]>,
 }
 
 impl Wall {
@@ -74,6 +76,7 @@ impl Wall {
             inliers: w.inliers.len() as u64,
             rms: w.rms,
             openings: w.openings.clone(),
+            unseen: w.unseen.clone(),
         }
     }
 }
@@ -189,6 +192,7 @@ fn pieces(input: &FitInput, params: &Params, line: Line, inliers: Vec<u32>, rms:
                 rms,
                 stories: Vec::new(),
                 openings: Vec::new(),
+                unseen: Vec::new(),
             });
         }
     }

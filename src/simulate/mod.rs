@@ -14,7 +14,7 @@ mod truth;
 
 pub use preview::write_preview;
 pub use scanner::{Label, Return, SimSetup};
-pub use truth::{Truth, TruthSetup, TruthStory, TruthWall};
+pub use truth::{Truth, TruthOpeningSeen, TruthSetup, TruthStory, TruthWall};
 
 use crate::building::{Building, Geometry, SurfaceInfo};
 use crate::cloud::{Point, Scan, Setup, SetupPoints};

@@ -5,7 +5,7 @@
 use std::collections::BTreeMap;
 
 use super::{Label, SetupSweep, Simulation};
-use crate::building::{SurfaceClass, TruthFace};
+use crate::building::{SurfaceClass, TruthFace, TruthOpening};
 
 #[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
 pub struct TruthStory {
@@ -23,6 +23,15 @@ pub struct TruthWall {
     /// Returns that hit this face (its visibility).
     pub returns: u64,
     pub seen: bool,
+}
+
+/// A window or door with how many beams passed through it.
+#[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
+pub struct TruthOpeningSeen {
+    #[serde(flatten)]
+    pub opening: TruthOpening,
+    /// Returns whose beam crossed the opening's middle plane.
+    pub beams: u64,
 }
 
 #[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
@@ -47,6 +56,9 @@ pub struct Truth {
     pub step_scale: f64,
     pub stories: Vec<TruthStory>,
     pub walls: Vec<TruthWall>,
+    /// Windows and doors (absent in truth files written before them).
+    #[serde(default)]
+    pub openings: Vec<TruthOpeningSeen>,
     /// Returns per surface class, and `outlier`.
     pub returns: BTreeMap<String, u64>,
     pub points: u64,
@@ -70,10 +82,17 @@ impl Truth {
             .collect();
         let mut setups = Vec::new();
         let mut points = 0;
+        let openings = &sim.geometry.openings;
+        let mut beams = vec![0u64; openings.len()];
         for sweep in sweeps {
             let mut count = 0;
+            let origin = sweep.setup.config.position;
             for r in sweep.returns() {
                 count += 1;
+                let hit = sweep.setup.true_pose.apply(r.local);
+                for (o, b) in openings.iter().zip(beams.iter_mut()) {
+                    *b += u64::from(crosses(o, origin, hit));
+                }
                 let class = match r.label {
                     Label::Outlier => "outlier",
                     Label::Surface(s) => {
@@ -116,6 +135,14 @@ impl Truth {
                     ceiling_z: s.ceiling,
                 })
                 .collect(),
+            openings: openings
+                .iter()
+                .zip(&beams)
+                .map(|(o, &beams)| TruthOpeningSeen {
+                    opening: o.clone(),
+                    beams,
+                })
+                .collect(),
             walls: faces
                 .iter()
                 .zip(&per_face)
@@ -130,4 +157,28 @@ impl Truth {
             setups,
         }
     }
+}
+
+/// The segment from `a` to `b` crosses the opening's middle plane inside it.
+fn crosses(o: &TruthOpening, a: [f64; 3], b: [f64; 3]) -> bool {
+    let n = o.inward;
+    let mid = [
+        o.start[0] + n[0] * o.thickness / 2.0,
+        o.start[1] + n[1] * o.thickness / 2.0,
+    ];
+    let side = |p: [f64; 3]| (p[0] - mid[0]) * n[0] + (p[1] - mid[1]) * n[1];
+    let (da, db) = (side(a), side(b));
+    if da.signum() == db.signum() {
+        return false;
+    }
+    let t = da / (da - db);
+    let c = [
+        a[0] + t * (b[0] - a[0]),
+        a[1] + t * (b[1] - a[1]),
+        a[2] + t * (b[2] - a[2]),
+    ];
+    let dir = [o.end[0] - o.start[0], o.end[1] - o.start[1]];
+    let len2 = dir[0] * dir[0] + dir[1] * dir[1];
+    let u = ((c[0] - o.start[0]) * dir[0] + (c[1] - o.start[1]) * dir[1]) / len2;
+    (0.0..=1.0).contains(&u) && c[2] >= o.z_min && c[2] <= o.z_max
 }

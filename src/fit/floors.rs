@@ -1,0 +1,212 @@
+//! Floors, told honestly. From a tripod in the street the floor is almost
+//! never in view, and the lowest horizontal thing inside is a desk top or
+//! a sill, so a floor is *seen* only when an upward-facing plane passes
+//! every test below; otherwise it is *inferred* as the interval the
+//! evidence allows. The priors and their sources are in protocol/plan.md.
+//!
+//! Evidence for story k with ceiling `c_k`:
+//! - room height: `c_k - floor` in [`ROOM_HEIGHT`];
+//! - the story below: `floor - c_(k-1)` in [`SLAB`];
+//! - the ground in front of the facade, or the facade's foot when no
+//!   ground was seen (lowest story): `floor - ground` in [`PLINTH`];
+//! - the story above (lowest story): rooms as tall as the story above's,
+//!   whose floor lies a [`SLAB`] over this ceiling;
+//! - what was seen inside: nothing stands below the floor, so the floor is
+//!   at most the lowest interior return of the story (wall feet, sills,
+//!   furniture and floor patches alike).
+
+use super::plan::{FloorSource, PlanStory};
+
+/// Floor to ceiling of a room, metres: codes ask for 2.3 to 2.5 m in
+/// habitable rooms; offices, shops and older buildings reach 4 m.
+pub const ROOM_HEIGHT: [f64; 2] = [2.3, 4.0];
+/// A ceiling to the next floor: slab, screed and any suspended-ceiling void.
+pub const SLAB: [f64; 2] = [0.2, 0.8];
+/// The lowest floor above the ground in front of the facade.
+pub const PLINTH: [f64; 2] = [-0.1, 1.0];
+/// A seen floor is an upward plane of at least this area, m².
+pub const MIN_FLOOR_AREA: f64 = 1.0;
+
+/// An upward-facing horizontal plane inside the building.
+#[derive(Debug, Clone, Copy)]
+pub struct Level {
+    pub z: f64,
+    /// Plan area its points cover, m².
+    pub area: f64,
+}
+
+/// What the scan says about the floors, per story (lowest first).
+#[derive(Debug, Clone, Default)]
+pub struct Evidence {
+    /// Ceilings, lowest first.
+    pub ceilings: Vec<f64>,
+    /// Upward planes inside each story, lowest first.
+    pub levels: Vec<Vec<Level>>,
+    /// The lowest interior return of each story (robust), if any.
+    pub lowest: Vec<Option<f64>>,
+    /// The ground in front of the building, when seen.
+    pub ground: Option<f64>,
+    /// Height tolerance of a plane: 3 sigma of the scan's noise.
+    pub band: f64,
+}
+
+fn intersect(a: [f64; 2], b: [f64; 2]) -> [f64; 2] {
+    [a[0].max(b[0]), a[1].min(b[1])]
+}
+
+fn is_empty(r: [f64; 2]) -> bool {
+    r[0] > r[1]
+}
+
+/// Priors on story `k`'s floor, most reliable first.
+fn priors(ev: &Evidence, k: usize) -> Vec<[f64; 2]> {
+    let c = ev.ceilings[k];
+    let mut out = vec![[c - ROOM_HEIGHT[1], c - ROOM_HEIGHT[0]]];
+    if k > 0 {
+        let below = ev.ceilings[k - 1];
+        out.push([below + SLAB[0], below + SLAB[1]]);
+    } else {
+        if let Some(g) = ev.ground {
+            out.push([g + PLINTH[0], g + PLINTH[1]]);
+        }
+        if let Some(above) = ev.ceilings.get(1) {
+            // The room above is (above - c) less a slab tall.
+            out.push([c - (above - c - SLAB[0]), c - (above - c - SLAB[1])]);
+        }
+    }
+    out
+}
+
+/// The hard interval narrowed by each prior that agrees with it and with
+/// the priors before it; a prior that contradicts them is left out.
+fn narrowed(ev: &Evidence, k: usize, hard: [f64; 2]) -> [f64; 2] {
+    priors(ev, k).into_iter().fold(hard, |r, p| {
+        let next = intersect(r, p);
+        if is_empty(next) { r } else { next }
+    })
+}
+
+/// What cannot be otherwise: above the ceiling below, below what was seen
+/// inside and a minimum room height under the ceiling.
+fn hard(ev: &Evidence, k: usize) -> [f64; 2] {
+    let lo = if k > 0 {
+        ev.ceilings[k - 1] + ev.band
+    } else {
+        f64::NEG_INFINITY
+    };
+    let mut hi = ev.ceilings[k] - ROOM_HEIGHT[0].min(2.0);
+    if let Some(z) = ev.lowest[k] {
+        hi = hi.min(z + ev.band);
+    }
+    [lo, hi]
+}
+
+/// The floor of every story.
+pub fn assign(ev: &Evidence) -> Vec<PlanStory> {
+    (0..ev.ceilings.len())
+        .map(|k| {
+            let c = ev.ceilings[k];
+            let hard = hard(ev, k);
+            let allowed = narrowed(ev, k, hard);
+            // Seen: the lowest upward plane that the priors allow and below
+            // which nothing was seen (a desk top has the floor, or wall feet,
+            // under it; a sill has the wall under it).
+            let widened = [allowed[0] - ev.band, allowed[1] + ev.band];
+            let seen = ev.levels[k]
+                .iter()
+                .find(|l| l.area >= MIN_FLOOR_AREA && l.z >= widened[0] && l.z <= widened[1]);
+            if let Some(l) = seen {
+                return PlanStory {
+                    index: k,
+                    ceiling_z: c,
+                    floor_z: l.z,
+                    floor_source: FloorSource::Seen,
+                    floor_range: [l.z - ev.band, l.z + ev.band],
+                };
+            }
+            let mut range = allowed;
+            // Without a lower bound, the tallest room the priors allow.
+            if !range[0].is_finite() {
+                range[0] = range[1].min(c - ROOM_HEIGHT[0]) - (ROOM_HEIGHT[1] - ROOM_HEIGHT[0]);
+            }
+            if is_empty(range) {
+                range = [range[1], range[1]];
+            }
+            PlanStory {
+                index: k,
+                ceiling_z: c,
+                floor_z: (range[0] + range[1]) / 2.0,
+                floor_source: FloorSource::Inferred,
+                floor_range: range,
+            }
+        })
+        .collect()
+}
+
+/// Floors for a plan that has only ceilings (the paper's method): the
+/// priors alone.
+pub fn inferred_from_ceilings(ceilings: &[f64]) -> Vec<PlanStory> {
+    assign(&Evidence {
+        ceilings: ceilings.to_vec(),
+        levels: vec![Vec::new(); ceilings.len()],
+        lowest: vec![None; ceilings.len()],
+        ground: None,
+        band: 0.0,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn evidence(ceilings: &[f64]) -> Evidence {
+        Evidence {
+            ceilings: ceilings.to_vec(),
+            levels: vec![Vec::new(); ceilings.len()],
+            lowest: vec![None; ceilings.len()],
+            ground: None,
+            band: 0.03,
+        }
+    }
+
+    #[test]
+    fn an_upper_floor_is_inferred_from_the_ceiling_below_within_the_slab_range() {
+        let mut ev = evidence(&[3.0, 6.6]);
+        ev.lowest[1] = Some(4.5);
+        let s = &assign(&ev)[1];
+        assert_eq!(s.floor_source, FloorSource::Inferred);
+        assert_eq!(s.floor_range, [3.2, 3.8]);
+        assert!((s.floor_z - 3.5).abs() < 1e-9);
+    }
+
+    #[test]
+    fn a_desk_top_with_a_wall_foot_below_it_is_not_the_floor() {
+        let mut ev = evidence(&[3.3]);
+        ev.ground = Some(0.0);
+        ev.levels[0] = vec![Level { z: 1.05, area: 3.0 }];
+        ev.lowest[0] = Some(0.45);
+        let s = &assign(&ev)[0];
+        assert_eq!(s.floor_source, FloorSource::Inferred);
+        assert!(s.floor_range[1] <= 0.48 + 1e-9, "{:?}", s.floor_range);
+        assert!(s.floor_range[0] >= -0.1 - 1e-9);
+    }
+
+    #[test]
+    fn the_lowest_plane_the_priors_allow_is_a_seen_floor() {
+        let mut ev = evidence(&[3.3]);
+        ev.ground = Some(0.0);
+        ev.levels[0] = vec![Level { z: 0.3, area: 4.0 }, Level { z: 1.05, area: 3.0 }];
+        ev.lowest[0] = Some(0.29);
+        let s = &assign(&ev)[0];
+        assert_eq!(s.floor_source, FloorSource::Seen);
+        assert!((s.floor_z - 0.3).abs() < 1e-9);
+    }
+
+    #[test]
+    fn without_any_evidence_the_room_height_prior_bounds_the_floor() {
+        let s = &inferred_from_ceilings(&[3.0])[0];
+        assert_eq!(s.floor_source, FloorSource::Inferred);
+        assert!((s.floor_range[0] - (3.0 - ROOM_HEIGHT[1])).abs() < 1e-9);
+        assert!((s.floor_range[1] - (3.0 - ROOM_HEIGHT[0])).abs() < 1e-9);
+    }
+}
