@@ -4,7 +4,7 @@ use std::path::PathBuf;
 
 use anyhow::Context;
 use clap::Args;
-use fenestra::fit::Plan;
+use fenestra::fit::{FloorSource, Plan};
 use fenestra::score::{Score, StoryScore, score};
 use fenestra::simulate::Truth;
 
@@ -36,7 +36,7 @@ fn opt(v: Option<f64>, digits: usize) -> String {
 
 fn row(name: &str, s: &StoryScore) -> String {
     format!(
-        "{name:<8} {:>7} {:>6} {:>6} {:>6.3} {:>6.3} {:>8} {:>8} {:>8} {:>8} {:>6.3} {:>6.3}",
+        "{name:<8} {:>7} {:>6} {:>6} {:>6.3} {:>6.3} {:>8} {:>8} {:>8} {:>8} {:>6.3} {:>6.3} {:>6}",
         opt(s.ceiling_error.map(|e| e * 100.0), 1),
         s.truth_walls,
         s.detected_walls,
@@ -47,7 +47,8 @@ fn row(name: &str, s: &StoryScore) -> String {
         opt(s.median_angle_deg, 3),
         opt(s.p90_angle_deg, 3),
         s.coverage,
-        s.iou
+        s.iou,
+        opt(s.fragmentation, 2)
     )
 }
 
@@ -58,13 +59,51 @@ pub fn render(s: &Score) -> String {
         s.plan_stories,
         s.explained * 100.0
     );
-    out += "story    ceil cm  truth detect recall  prec.  off cm  p90 cm   ang deg  p90 deg  cover    IoU\n";
+    out += "story    ceil cm  truth detect recall  prec.  off cm  p90 cm   ang deg  p90 deg  cover    IoU  frag.\n";
     for st in &s.stories {
         out += &row(&st.story.to_string(), st);
         out += "\n";
     }
     out += &row("all", &s.overall);
     out += "\n";
+    for f in &s.floors {
+        out += &format!(
+            "floor {}: truth {:.2} m, plan {} {}, error {} cm, range {} ({})\n",
+            f.story,
+            f.truth_z,
+            opt(f.plan_z, 2),
+            f.source.map_or("-", |s| match s {
+                FloorSource::Seen => "seen",
+                FloorSource::Inferred => "inferred",
+            }),
+            opt(f.error.map(|e| e * 100.0), 1),
+            f.range
+                .map_or("-".into(), |r| format!("{:.2} to {:.2} m", r[0], r[1])),
+            if f.in_range {
+                "holds the truth"
+            } else {
+                "misses the truth"
+            }
+        );
+    }
+    let o = &s.openings;
+    out += &format!(
+        "openings: recall {:.3} ({}/{}), facade precision {:.3} ({}/{}), windows as window {}/{}, doors as door {}/{}, sill cm median {} max {}, head cm median {} max {}\n",
+        o.recall,
+        o.recalled,
+        o.truth,
+        o.facade_precision,
+        o.facade_precise,
+        o.facade_detected,
+        o.windows_as_window,
+        o.windows_matched,
+        o.doors_as_door,
+        o.doors_matched,
+        opt(o.median_sill_cm, 1),
+        opt(o.max_sill_cm, 1),
+        opt(o.median_head_cm, 1),
+        opt(o.max_head_cm, 1)
+    );
     out
 }
 

@@ -9,6 +9,7 @@
 
 mod cells;
 mod floors;
+mod gaps;
 mod hull;
 pub mod line;
 mod openings;
@@ -150,14 +151,16 @@ pub fn fit_default(input: &FitInput, params: &Params) -> Plan {
     let is_wall = wall_mask(input, &candidates, &beams);
     let mut horizontal = stories::find(input, params, &is_wall, &beams.interior);
     lap("ceilings");
-    let mut kept = structure(candidates, &horizontal, params);
+    let kept = structure(candidates, &horizontal, params);
     // The beams again, through structure only: a car's side is not a wall
     // the ground behind it is inside of.
     let beams = openings::beams(input, params, &kept, OPENING_SAMPLES);
+    let (mut kept, beams) = gaps::split_open(input, params, kept, beams, &horizontal);
     lap("beams");
     floors(input, params, &kept, &beams, &mut horizontal);
     lap("floors");
     openings::attach(&mut kept, &beams, &horizontal);
+    gaps::mark_unseen(input, &mut kept, &beams);
     let explained = openings::explained(input, params, &kept, &horizontal);
     lap("openings and explained points");
     Plan {

@@ -164,9 +164,20 @@ fn measured_noise(
     params.noise
 }
 
+/// Shorter pieces are not kept before joining: a stripe seen through a
+/// narrow window is a piece; a few returns on a line are not.
+const MIN_PIECE: f64 = 0.2;
+
 /// Splits inliers along the wall at gaps longer than `max_gap`, and each
-/// piece's heights into runs.
-fn pieces(input: &FitInput, params: &Params, line: Line, inliers: Vec<u32>, rms: f64) -> Vec<Wall> {
+/// piece's heights into runs; pieces shorter than `min_length` are dropped.
+pub(super) fn pieces(
+    input: &FitInput,
+    line: Line,
+    inliers: Vec<u32>,
+    rms: f64,
+    max_gap: f64,
+    min_length: f64,
+) -> Vec<Wall> {
     let pts = &input.points;
     let mut by_u: Vec<(f64, u32)> = inliers
         .iter()
@@ -176,11 +187,11 @@ fn pieces(input: &FitInput, params: &Params, line: Line, inliers: Vec<u32>, rms:
     let mut out = Vec::new();
     let mut start = 0;
     for k in 0..by_u.len() {
-        if k + 1 == by_u.len() || by_u[k + 1].0 - by_u[k].0 > params.max_gap {
+        if k + 1 == by_u.len() || by_u[k + 1].0 - by_u[k].0 > max_gap {
             let members: Vec<u32> = by_u[start..=k].iter().map(|x| x.1).collect();
             let u = [by_u[start].0, by_u[k].0];
             start = k + 1;
-            if u[1] - u[0] < params.min_wall_length {
+            if u[1] - u[0] < min_length {
                 continue;
             }
             let runs = height_runs(members.iter().map(|&i| pts[i as usize][2]));
@@ -201,7 +212,7 @@ fn pieces(input: &FitInput, params: &Params, line: Line, inliers: Vec<u32>, rms:
 
 /// Height runs of a wall's points: 10 cm bins, split at empty spans over
 /// `SLAB_GAP`; runs thinner than two bins are stray points, not wall.
-fn height_runs(zs: impl Iterator<Item = f64>) -> Vec<[f64; 2]> {
+pub(super) fn height_runs(zs: impl Iterator<Item = f64>) -> Vec<[f64; 2]> {
     let mut zs: Vec<f64> = zs.collect();
     if zs.is_empty() {
         return Vec::new();
@@ -227,10 +238,12 @@ fn height_runs(zs: impl Iterator<Item = f64>) -> Vec<[f64; 2]> {
     runs
 }
 
-/// Collinear pieces (split by the seeding or by unseen stretches) become
-/// one wall: groups of pairwise-collinear pieces are refitted once on the
-/// union of their points.
-fn merge_collinear(input: &FitInput, params: &Params, walls: Vec<Wall>) -> Vec<Wall> {
+/// Pieces of one face on one line become one wall, whatever lies
+/// between them (windows, doors, stretches no beam reached): groups of
+/// pairwise-collinear pieces seen from the same side are refitted once on
+/// the union of their points. Gaps that beams show to be open are cut
+/// again later ([`super::gaps::split_open`]).
+fn join_collinear(input: &FitInput, params: &Params, walls: Vec<Wall>) -> Vec<Wall> {
     let mut group: Vec<usize> = (0..walls.len()).collect();
     fn root(group: &mut [usize], mut i: usize) -> usize {
         while group[i] != i {
@@ -269,24 +282,22 @@ fn merge_collinear(input: &FitInput, params: &Params, walls: Vec<Wall>) -> Vec<W
                 .map(|&k| [pts[k as usize][0], pts[k as usize][1]]),
             &like,
         ) {
-            out.extend(pieces(input, params, line, inliers, rms));
+            out.extend(pieces(input, line, inliers, rms, f64::INFINITY, 0.0));
         }
     }
     out
 }
 
+/// On one line within the noise, at most 1° apart, seen from the same side.
 fn collinear(a: &Wall, b: &Wall, params: &Params) -> bool {
     let dot = a.line.n[0] * b.line.n[0] + a.line.n[1] * b.line.n[1];
-    if dot.abs() < 1f64.to_radians().cos() {
+    if dot < 1f64.to_radians().cos() {
         return false;
     }
-    let bl = if dot < 0.0 { b.line.flipped() } else { b.line };
-    let bu = if dot < 0.0 { [-b.u[1], -b.u[0]] } else { b.u };
-    // Offsets compared where the walls are, gaps along the line.
-    let mid = a.line.at((bu[0] + bu[1]) / 2.0);
-    let offset = bl.dist(mid).abs().max((a.line.d - bl.d).abs());
-    let gap = (bu[0] - a.u[1]).max(a.u[0] - bu[1]);
-    offset <= 3.0 * params.noise.max(params.cell / 2.0) && gap <= params.max_gap
+    // Offsets compared where the walls are.
+    let mid = a.line.at((b.u[0] + b.u[1]) / 2.0);
+    let offset = b.line.dist(mid).abs().max((a.line.d - b.line.d).abs());
+    offset <= 3.0 * params.noise.max(params.cell / 2.0)
 }
 
 /// Wall candidates, and the parameters with `noise` raised to what the
@@ -323,10 +334,13 @@ pub fn candidates(input: &FitInput, params: &Params) -> (Vec<Wall>, Params) {
         ) else {
             continue;
         };
-        walls.extend(pieces(input, params, line, inliers, rms));
+        walls.extend(pieces(input, line, inliers, rms, params.max_gap, MIN_PIECE));
     }
     lap("refined pieces");
-    walls = merge_collinear(input, params, walls);
+    for w in &mut walls {
+        w.face_observers(input);
+    }
+    walls = join_collinear(input, params, walls);
     for w in &walls {
         tracing::trace!(
             "piece n {:?} d {:.3} u {:?} runs {:?} inliers {} rms {:.4}",
@@ -347,9 +361,6 @@ pub fn candidates(input: &FitInput, params: &Params) -> (Vec<Wall>, Params) {
             // Enough evidence to fit a plane to.
             && w.inliers.len() >= MIN_INLIERS
     });
-    for w in &mut walls {
-        w.face_observers(input);
-    }
     lap("merged and filtered");
     walls.retain(|w| is_planar(input, &grid, params, w));
     lap("free space");

@@ -4,8 +4,8 @@
 
 use serde::Serialize;
 
-use crate::building::TruthFace;
-use crate::fit::{Plan, PlanWall};
+use crate::building::{FaceKind, OpeningClass, TruthFace, TruthOpening};
+use crate::fit::{FloorSource, Opening, OpeningKind, Plan, PlanWall};
 use crate::simulate::{Truth, TruthWall};
 
 /// Truth walls with fewer returns are not counted against recall.
@@ -14,6 +14,8 @@ pub const MAX_ANGLE_DEG: f64 = 3.0;
 pub const MAX_OFFSET: f64 = 0.15;
 pub const MIN_OVERLAP: f64 = 0.5;
 pub const PIXEL: f64 = 0.05;
+/// Truth openings with fewer beams through them are not counted.
+pub const MIN_BEAMS: u64 = 20;
 
 #[derive(Debug, Clone, Serialize)]
 pub struct StoryScore {
@@ -32,6 +34,46 @@ pub struct StoryScore {
     pub p90_angle_deg: Option<f64>,
     pub coverage: f64,
     pub iou: f64,
+    /// Detected walls per recalled face: 1 when every physical wall face
+    /// comes out as one wall.
+    pub fragmentation: Option<f64>,
+}
+
+/// A story's floor against the truth.
+#[derive(Debug, Clone, Serialize)]
+pub struct FloorScore {
+    pub story: usize,
+    pub truth_z: f64,
+    pub plan_z: Option<f64>,
+    pub source: Option<FloorSource>,
+    pub range: Option<[f64; 2]>,
+    /// Plan minus truth, metres.
+    pub error: Option<f64>,
+    /// The truth lies in the plan's range.
+    pub in_range: bool,
+}
+
+/// Windows and doors against the truth.
+#[derive(Debug, Clone, Default, Serialize)]
+pub struct OpeningScore {
+    /// Truth openings a beam could pass, with at least `MIN_BEAMS` beams.
+    pub truth: usize,
+    pub recalled: usize,
+    /// Plan openings in walls that match a facade or its inner face.
+    pub facade_detected: usize,
+    pub facade_precise: usize,
+    pub recall: f64,
+    pub facade_precision: f64,
+    /// Matched truth windows, and those the plan calls `window`.
+    pub windows_matched: usize,
+    pub windows_as_window: usize,
+    pub doors_matched: usize,
+    pub doors_as_door: usize,
+    /// Of matched windows: |sill| and |head| errors, cm.
+    pub median_sill_cm: Option<f64>,
+    pub max_sill_cm: Option<f64>,
+    pub median_head_cm: Option<f64>,
+    pub max_head_cm: Option<f64>,
 }
 
 #[derive(Debug, Clone, Serialize)]
@@ -41,6 +83,8 @@ pub struct Score {
     pub stories: Vec<StoryScore>,
     pub overall: StoryScore,
     pub explained: f64,
+    pub floors: Vec<FloorScore>,
+    pub openings: OpeningScore,
 }
 
 fn len(a: [f64; 2], b: [f64; 2]) -> f64 {
@@ -109,14 +153,24 @@ fn score_walls(
 ) -> StoryScore {
     let counted: Vec<&&TruthWall> = truth.iter().filter(|t| t.returns >= MIN_RETURNS).collect();
     let (mut offsets, mut angles) = (Vec::new(), Vec::new());
-    let mut recalled = 0;
+    let (mut recalled, mut pieces) = (0, 0);
     for t in &counted {
-        let best = walls
+        let matched: Vec<(&&PlanWall, (f64, f64, [f64; 2]))> = walls
             .iter()
-            .filter_map(|w| matches(&t.face, w))
+            .filter_map(|w| matches(&t.face, w).map(|m| (w, m)))
+            .collect();
+        let best = matched
+            .iter()
+            .map(|m| m.1)
             .min_by(|a, b| a.0.total_cmp(&b.0));
         if let Some((o, a, _)) = best {
             recalled += 1;
+            // Pieces of this face: walls seen from its side (the other face
+            // of a thin wall is within the offset too, and is another face).
+            let facing = |w: &PlanWall| {
+                w.normal[0] * t.face.normal[0] + w.normal[1] * t.face.normal[1] > 0.0
+            };
+            pieces += matched.iter().filter(|m| facing(m.0)).count().max(1);
             offsets.push(o * 100.0);
             angles.push(a);
         }
@@ -181,6 +235,7 @@ fn score_walls(
         } else {
             a.intersection(&b).count() as f64 / union as f64
         },
+        fragmentation: (recalled > 0).then(|| pieces as f64 / recalled as f64),
     }
 }
 
@@ -217,15 +272,144 @@ pub fn score(plan: &Plan, truth: &Truth) -> Score {
     }
     // Overall: pooled over stories (a wall spanning two stories counts in both).
     let mut overall = score_walls(usize::MAX, None, None, &all_truth, &all_walls);
+    // Pieces are counted within a story: a wall spanning three stories is
+    // one wall, not three pieces of each face.
+    let (pieces, recalled) = stories.iter().fold((0.0, 0.0), |(p, r), s| {
+        let rec = s.recall * s.truth_walls as f64;
+        (p + s.fragmentation.unwrap_or(0.0) * rec, r + rec)
+    });
+    overall.fragmentation = (recalled > 0.0).then(|| pieces / recalled);
     overall.ceiling_error = stories
         .iter()
         .filter_map(|s| s.ceiling_error.map(f64::abs))
         .reduce(f64::max);
+    let floors = truth
+        .stories
+        .iter()
+        .zip(&stories)
+        .map(|(ts, ss)| {
+            let ps = ss
+                .plan_story
+                .and_then(|k| plan.stories.iter().find(|s| s.index == k));
+            FloorScore {
+                story: ts.index,
+                truth_z: ts.floor_z,
+                plan_z: ps.map(|s| s.floor_z),
+                source: ps.map(|s| s.floor_source),
+                range: ps.map(|s| s.floor_range),
+                error: ps.map(|s| s.floor_z - ts.floor_z),
+                in_range: ps.is_some_and(|s| {
+                    ts.floor_z >= s.floor_range[0] - 1e-9 && ts.floor_z <= s.floor_range[1] + 1e-9
+                }),
+            }
+        })
+        .collect();
     Score {
         truth_stories: truth.stories.len(),
         plan_stories: plan.stories.len(),
         stories,
         overall,
         explained: plan.points.explained as f64 / plan.points.total.max(1) as f64,
+        floors,
+        openings: score_openings(plan, truth),
     }
+}
+
+/// A plan opening is a truth opening when it lies in the truth's wall
+/// (within its thickness and 20 cm, at most 5° off) and the two overlap by
+/// half the shorter along the wall and in height.
+fn opening_matches(t: &TruthOpening, o: &Opening) -> bool {
+    let dir = [t.end[0] - t.start[0], t.end[1] - t.start[1]];
+    let lt = dir[0].hypot(dir[1]);
+    let d = [dir[0] / lt, dir[1] / lt];
+    let along = |p: [f64; 2]| (p[0] - t.start[0]) * d[0] + (p[1] - t.start[1]) * d[1];
+    let depth = |p: [f64; 2]| (p[0] - t.start[0]) * t.inward[0] + (p[1] - t.start[1]) * t.inward[1];
+    let od = [o.end[0] - o.start[0], o.end[1] - o.start[1]];
+    let lo = od[0].hypot(od[1]);
+    if lo <= 0.0 || (od[0] * d[0] + od[1] * d[1]).abs() / lo < 5f64.to_radians().cos() {
+        return false;
+    }
+    let mid = [(o.start[0] + o.end[0]) / 2.0, (o.start[1] + o.end[1]) / 2.0];
+    if !(-0.2..=t.thickness + 0.2).contains(&depth(mid)) {
+        return false;
+    }
+    let (a, b) = (
+        along(o.start).min(along(o.end)),
+        along(o.start).max(along(o.end)),
+    );
+    let u_overlap = b.min(lt) - a.max(0.0);
+    let z_overlap = o.z_max.min(t.z_max) - o.z_min.max(t.z_min);
+    u_overlap >= 0.5 * lt.min(b - a)
+        && z_overlap >= 0.5 * (t.z_max - t.z_min).min(o.z_max - o.z_min)
+}
+
+fn score_openings(plan: &Plan, truth: &Truth) -> OpeningScore {
+    let counted: Vec<&TruthOpening> = truth
+        .openings
+        .iter()
+        .filter(|o| o.opening.transmits && o.beams >= MIN_BEAMS)
+        .map(|o| &o.opening)
+        .collect();
+    let all: Vec<&Opening> = plan.walls.iter().flat_map(|w| &w.openings).collect();
+    let mut s = OpeningScore {
+        truth: counted.len(),
+        ..OpeningScore::default()
+    };
+    let (mut sills, mut heads) = (Vec::new(), Vec::new());
+    for t in &counted {
+        let Some(o) = all.iter().find(|o| opening_matches(t, o)) else {
+            continue;
+        };
+        s.recalled += 1;
+        match t.kind {
+            OpeningClass::Window => {
+                s.windows_matched += 1;
+                s.windows_as_window += usize::from(o.kind == OpeningKind::Window);
+                sills.push((o.z_min - t.z_min).abs() * 100.0);
+            }
+            OpeningClass::Door => {
+                s.doors_matched += 1;
+                s.doors_as_door += usize::from(o.kind == OpeningKind::Door);
+            }
+        }
+        heads.push((o.z_max - t.z_max).abs() * 100.0);
+    }
+    let facade_faces: Vec<&TruthFace> = truth
+        .walls
+        .iter()
+        .filter(|w| matches!(w.face.kind, FaceKind::Facade | FaceKind::ExteriorInner))
+        .map(|w| &w.face)
+        .collect();
+    for w in plan
+        .walls
+        .iter()
+        .filter(|w| facade_faces.iter().any(|f| matches(f, w).is_some()))
+    {
+        s.facade_detected += w.openings.len();
+        s.facade_precise += w
+            .openings
+            .iter()
+            .filter(|o| {
+                truth
+                    .openings
+                    .iter()
+                    .any(|t| opening_matches(&t.opening, o))
+            })
+            .count();
+    }
+    s.recall = if s.truth == 0 {
+        1.0
+    } else {
+        s.recalled as f64 / s.truth as f64
+    };
+    s.facade_precision = if s.facade_detected == 0 {
+        1.0
+    } else {
+        s.facade_precise as f64 / s.facade_detected as f64
+    };
+    s.median_sill_cm = percentile(&mut sills.clone(), 0.5);
+    s.max_sill_cm = percentile(&mut sills, 1.0);
+    s.median_head_cm = percentile(&mut heads.clone(), 0.5);
+    s.max_head_cm = percentile(&mut heads, 1.0);
+    s
 }
