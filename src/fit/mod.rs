@@ -159,7 +159,8 @@ pub fn fit_default(input: &FitInput, params: &Params) -> Plan {
     lap("beams");
     floors(input, params, &kept, &beams, &mut horizontal);
     lap("floors");
-    openings::attach(&mut kept, &beams, &horizontal);
+    openings::attach(input, &mut kept, &beams, &horizontal);
+    openings::one_per_hole(&mut kept);
     gaps::mark_unseen(input, &mut kept, &beams);
     let explained = openings::explained(input, params, &kept, &horizontal);
     lap("openings and explained points");

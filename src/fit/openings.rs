@@ -106,82 +106,179 @@ pub fn beams(input: &FitInput, params: &Params, walls: &[Wall], max_samples: usi
     }
 }
 
-/// Openings of each wall from the beams that crossed it.
-pub fn attach(walls: &mut [Wall], beams: &Beams, h: &Horizontal) {
-    let mut grids: Vec<Vec<bool>> = Vec::with_capacity(walls.len());
-    let dims: Vec<(usize, usize)> = walls
-        .iter()
-        .map(|w| {
-            (
-                ((w.length() / GRID).ceil() as usize).max(1),
-                (((w.z_max() - w.z_min()) / GRID).ceil() as usize).max(1),
-            )
-        })
-        .collect();
-    for &(nu, nz) in &dims {
-        grids.push(vec![false; nu * nz]);
-    }
+/// Openings of each wall from the beams that crossed it: connected
+/// cells of its (u, z) grid, bounded by the extreme crossings they hold
+/// (sills and heads to the beam spacing, not the cell). An opening is a
+/// window when the wall was seen under it and its bottom is clearly above
+/// the highest floor its story may have, else a door: an opening whose
+/// bottom is where the view ended (a door seen through a window) may reach
+/// the floor.
+pub fn attach(input: &FitInput, walls: &mut [Wall], beams: &Beams, h: &Horizontal) {
+    let mut by_wall: Vec<Vec<&Crossing>> = vec![Vec::new(); walls.len()];
     for c in &beams.crossings {
-        let w = &walls[c.wall as usize];
-        let (nu, nz) = dims[c.wall as usize];
-        let iu = (((c.u - w.u[0]) / GRID) as usize).min(nu - 1);
-        let iz = (((c.z - w.z_min()) / GRID) as usize).min(nz - 1);
-        grids[c.wall as usize][iz * nu + iu] = true;
+        by_wall[c.wall as usize].push(c);
     }
-    let floors: Vec<f64> = h.stories.iter().map(|s| s.floor_range[1]).collect();
-    for (k, w) in walls.iter_mut().enumerate() {
-        let (nu, nz) = dims[k];
-        w.openings = components(&grids[k], nu, nz)
+    for (w, crossings) in walls.iter_mut().zip(by_wall) {
+        let nu = ((w.length() / GRID).ceil() as usize).max(1);
+        let nz = (((w.z_max() - w.z_min()) / GRID).ceil() as usize).max(1);
+        let cell = |c: &Crossing| {
+            let iu = (((c.u - w.u[0]) / GRID).max(0.0) as usize).min(nu - 1);
+            let iz = (((c.z - w.z_min()) / GRID).max(0.0) as usize).min(nz - 1);
+            iz * nu + iu
+        };
+        let mut grid = vec![false; nu * nz];
+        for c in &crossings {
+            grid[cell(c)] = true;
+        }
+        let label = components(&grid, nu, nz);
+        let count = label.iter().flatten().max().map_or(0, |m| m + 1);
+        // Extremes per component: u_min, u_max, z_min, z_max.
+        let mut ext = vec![
+            [
+                f64::INFINITY,
+                f64::NEG_INFINITY,
+                f64::INFINITY,
+                f64::NEG_INFINITY
+            ];
+            count
+        ];
+        for c in &crossings {
+            if let Some(l) = label[cell(c)] {
+                let e = &mut ext[l];
+                *e = [e[0].min(c.u), e[1].max(c.u), e[2].min(c.z), e[3].max(c.z)];
+            }
+        }
+        let wall: &Wall = w;
+        let openings = ext
             .into_iter()
-            .filter_map(|(u0, u1, z0, z1)| {
-                let (ua, ub) = (w.u[0] + u0 as f64 * GRID, w.u[0] + (u1 + 1) as f64 * GRID);
-                let (za, zb) = (
-                    w.z_min() + z0 as f64 * GRID,
-                    w.z_min() + (z1 + 1) as f64 * GRID,
-                );
-                if ub - ua < MIN_OPENING || zb - za < MIN_OPENING {
-                    return None;
-                }
-                let at_floor =
-                    floors.iter().any(|f| (za - f).abs() <= 0.2) || za - w.z_min() <= 0.15;
-                Some(Opening {
-                    kind: if at_floor {
-                        OpeningKind::Door
+            .filter(|e| e[1] - e[0] >= MIN_OPENING && e[3] - e[2] >= MIN_OPENING)
+            .map(|e| {
+                let (ua, ub) = (e[0].max(w.u[0]), e[1].min(w.u[1]));
+                let bottom_seen = wall_under(input, wall, [ua, ub], e[2]);
+                Opening {
+                    kind: if bottom_seen {
+                        kind_of(e[2], e[3], h)
                     } else {
-                        OpeningKind::Window
+                        OpeningKind::Door
                     },
+                    bottom_seen,
                     u_start: ua - w.u[0],
-                    u_end: ub.min(w.u[1]) - w.u[0],
+                    u_end: ub - w.u[0],
                     start: w.line.at(ua),
-                    end: w.line.at(ub.min(w.u[1])),
-                    z_min: za,
-                    z_max: zb,
-                })
+                    end: w.line.at(ub),
+                    z_min: e[2],
+                    z_max: e[3],
+                }
             })
             .collect();
+        w.openings = openings;
     }
 }
 
-/// Bounding boxes of 4-connected components of set cells.
-fn components(grid: &[bool], nu: usize, nz: usize) -> Vec<(usize, usize, usize, usize)> {
-    let mut seen = vec![false; grid.len()];
-    let mut out = Vec::new();
+/// One opening per hole: a window seen on a wall's outer face and again on
+/// its inner face is kept once, where its bottom was seen (else on the
+/// wall with more points).
+pub fn one_per_hole(walls: &mut [Wall]) {
+    /// Deeper than any wall: faces farther apart are different walls.
+    const MAX_THICKNESS: f64 = 0.8;
+    let mut drop: Vec<Vec<bool>> = walls
+        .iter()
+        .map(|w| vec![false; w.openings.len()])
+        .collect();
+    for i in 0..walls.len() {
+        for j in i + 1..walls.len() {
+            let (a, b) = (&walls[i], &walls[j]);
+            let dot = a.line.n[0] * b.line.n[0] + a.line.n[1] * b.line.n[1];
+            let mid = b.line.at((b.u[0] + b.u[1]) / 2.0);
+            if dot.abs() < 5f64.to_radians().cos() || a.line.dist(mid).abs() > MAX_THICKNESS {
+                continue;
+            }
+            for (p, oa) in a.openings.iter().enumerate() {
+                for (q, ob) in b.openings.iter().enumerate() {
+                    if !same_hole(a, oa, ob) {
+                        continue;
+                    }
+                    let keep_a =
+                        (oa.bottom_seen, a.inliers.len()) >= (ob.bottom_seen, b.inliers.len());
+                    if keep_a {
+                        drop[j][q] = true;
+                    } else {
+                        drop[i][p] = true;
+                    }
+                }
+            }
+        }
+    }
+    for (w, d) in walls.iter_mut().zip(drop) {
+        let mut k = 0;
+        w.openings.retain(|_| {
+            k += 1;
+            !d[k - 1]
+        });
+    }
+}
+
+/// Two openings overlap by half the smaller along `a`'s line and in height.
+fn same_hole(a: &Wall, oa: &Opening, ob: &Opening) -> bool {
+    let span = |o: &Opening| {
+        let (s, e) = (a.line.u(o.start), a.line.u(o.end));
+        [s.min(e), s.max(e)]
+    };
+    let (x, y) = (span(oa), span(ob));
+    let along = x[1].min(y[1]) - x[0].max(y[0]);
+    let up = oa.z_max.min(ob.z_max) - oa.z_min.max(ob.z_min);
+    along >= 0.5 * (x[1] - x[0]).min(y[1] - y[0])
+        && up >= 0.5 * (oa.z_max - oa.z_min).min(ob.z_max - ob.z_min)
+}
+
+/// The wall was seen just under `z` over most of `u`: the opening's
+/// bottom is a sill or threshold, not the edge of the view.
+fn wall_under(input: &FitInput, w: &Wall, u: [f64; 2], z: f64) -> bool {
+    const BAND: f64 = 0.25;
+    let columns = (((u[1] - u[0]) / GRID).ceil() as usize).max(1);
+    let mut seen = vec![false; columns];
+    for &i in &w.inliers {
+        let p = input.points[i as usize];
+        let pu = w.line.u([p[0], p[1]]);
+        if pu >= u[0] && pu < u[1] && p[2] < z && p[2] >= z - BAND {
+            seen[(((pu - u[0]) / GRID) as usize).min(columns - 1)] = true;
+        }
+    }
+    2 * seen.iter().filter(|s| **s).count() >= columns
+}
+
+/// A window's bottom stands clear of its story's floor: above the highest
+/// floor the evidence allows, by more than a threshold's height.
+fn kind_of(z_min: f64, z_max: f64, h: &Horizontal) -> OpeningKind {
+    const THRESHOLD: f64 = 0.15;
+    let mid = (z_min + z_max) / 2.0;
+    let story = h
+        .stories
+        .iter()
+        .find(|s| mid <= s.ceiling_z + 0.1)
+        .or(h.stories.last());
+    match story {
+        Some(s) if z_min > s.floor_range[1] + THRESHOLD => OpeningKind::Window,
+        Some(_) => OpeningKind::Door,
+        None => OpeningKind::Window,
+    }
+}
+
+/// Labels of the 4-connected components of set cells.
+fn components(grid: &[bool], nu: usize, nz: usize) -> Vec<Option<usize>> {
+    let mut label = vec![None; grid.len()];
+    let mut next = 0;
     for start in 0..grid.len() {
-        if !grid[start] || seen[start] {
+        if !grid[start] || label[start].is_some() {
             continue;
         }
         let mut stack = vec![start];
-        seen[start] = true;
-        let (mut u0, mut u1, mut z0, mut z1) = (usize::MAX, 0, usize::MAX, 0);
+        label[start] = Some(next);
         while let Some(c) = stack.pop() {
             let (u, z) = (c % nu, c / nu);
-            u0 = u0.min(u);
-            u1 = u1.max(u);
-            z0 = z0.min(z);
-            z1 = z1.max(z);
             let mut push = |n: usize| {
-                if grid[n] && !seen[n] {
-                    seen[n] = true;
+                if grid[n] && label[n].is_none() {
+                    label[n] = Some(next);
                     stack.push(n);
                 }
             };
@@ -198,9 +295,9 @@ fn components(grid: &[bool], nu: usize, nz: usize) -> Vec<(usize, usize, usize, 
                 push(c + nu);
             }
         }
-        out.push((u0, u1, z0, z1));
+        next += 1;
     }
-    out
+    label
 }
 
 /// Points assigned to a wall, to an opening's reveals, or to a ceiling or

@@ -34,6 +34,11 @@ pub struct Opening {
     pub end: [f64; 2],
     pub z_min: f64,
     pub z_max: f64,
+    /// The wall was seen just under the opening, so `z_min` is its sill or
+    /// threshold; otherwise `z_min` is where the view through it ended and
+    /// the opening may reach lower.
+    #[serde(default)]
+    pub bottom_seen: bool,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]

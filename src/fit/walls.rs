@@ -254,7 +254,7 @@ fn join_collinear(input: &FitInput, params: &Params, walls: Vec<Wall>) -> Vec<Wa
     }
     for i in 0..walls.len() {
         for j in i + 1..walls.len() {
-            if collinear(&walls[i], &walls[j], params) {
+            if collinear(input, &walls[i], &walls[j], params) {
                 let (a, b) = (root(&mut group, i), root(&mut group, j));
                 group[a.max(b)] = a.min(b);
             }
@@ -288,16 +288,35 @@ fn join_collinear(input: &FitInput, params: &Params, walls: Vec<Wall>) -> Vec<Wa
     out
 }
 
-/// On one line within the noise, at most 1° apart, seen from the same side.
-fn collinear(a: &Wall, b: &Wall, params: &Params) -> bool {
+/// Seen from the same side and on one line within the noise: one line
+/// fitted to both leaves each piece's median distance to it within two
+/// sigma (a piece's own direction is too uncertain to extrapolate).
+fn collinear(input: &FitInput, a: &Wall, b: &Wall, params: &Params) -> bool {
     let dot = a.line.n[0] * b.line.n[0] + a.line.n[1] * b.line.n[1];
-    if dot < 1f64.to_radians().cos() {
+    if dot < 2f64.to_radians().cos() {
         return false;
     }
-    // Offsets compared where the walls are.
-    let mid = a.line.at((b.u[0] + b.u[1]) / 2.0);
-    let offset = b.line.dist(mid).abs().max((a.line.d - b.line.d).abs());
-    offset <= 3.0 * params.noise.max(params.cell / 2.0)
+    let (ma, mb) = (
+        a.line.at((a.u[0] + a.u[1]) / 2.0),
+        b.line.at((b.u[0] + b.u[1]) / 2.0),
+    );
+    const COARSE: f64 = 0.3;
+    if a.line.dist(mb).abs() > COARSE || b.line.dist(ma).abs() > COARSE {
+        return false;
+    }
+    let xy = |i: &u32| {
+        let p = input.points[*i as usize];
+        [p[0], p[1]]
+    };
+    let Some((joint, _)) = Line::fit(a.inliers.iter().chain(&b.inliers).map(xy), &a.line) else {
+        return false;
+    };
+    let tolerance = (2.0 * params.noise).max(params.cell / 2.0);
+    [a, b].iter().all(|w| {
+        let mut d: Vec<f64> = w.inliers.iter().map(|i| joint.dist(xy(i)).abs()).collect();
+        let mid = d.len() / 2;
+        !d.is_empty() && *d.select_nth_unstable_by(mid, f64::total_cmp).1 <= tolerance
+    })
 }
 
 /// Wall candidates, and the parameters with `noise` raised to what the
