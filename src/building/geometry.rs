@@ -24,10 +24,12 @@ pub enum SurfaceClass {
     Clutter,
     Ground,
     Vegetation,
+    /// Window panes, only with realism (glass returns and mirror ghosts).
+    Glass,
 }
 
 impl SurfaceClass {
-    pub const ALL: [SurfaceClass; 10] = [
+    pub const ALL: [SurfaceClass; 11] = [
         SurfaceClass::Facade,
         SurfaceClass::ExteriorInner,
         SurfaceClass::InteriorWall,
@@ -38,6 +40,7 @@ impl SurfaceClass {
         SurfaceClass::Clutter,
         SurfaceClass::Ground,
         SurfaceClass::Vegetation,
+        SurfaceClass::Glass,
     ];
 
     pub fn name(self) -> &'static str {
@@ -52,6 +55,7 @@ impl SurfaceClass {
             SurfaceClass::Clutter => "clutter",
             SurfaceClass::Ground => "ground",
             SurfaceClass::Vegetation => "vegetation",
+            SurfaceClass::Glass => "glass",
         }
     }
 
@@ -67,6 +71,7 @@ impl SurfaceClass {
             SurfaceClass::Clutter => 0.4,
             SurfaceClass::Ground => 0.25,
             SurfaceClass::Vegetation => 0.3,
+            SurfaceClass::Glass => 0.08,
         }
     }
 }
@@ -446,7 +451,19 @@ impl Geometry {
                         let transmits = w.kind != WindowKind::Opaque;
                         g.opening(&frame, hole, k, OpeningClass::Window, true, t, transmits);
                         match w.kind {
-                            WindowKind::Glass => {}
+                            WindowKind::Glass => {
+                                // A pane that sometimes answers (realism).
+                                if let Some(r) =
+                                    b.realism.filter(|r| r.glass_returns + r.ghosts > 0.0)
+                                {
+                                    let s = g.surface(SurfaceClass::Glass, None);
+                                    g.push(
+                                        frame.face(hole, t / 2.0),
+                                        s,
+                                        r.glass_returns + r.ghosts,
+                                    );
+                                }
+                            }
                             WindowKind::Blinds => {
                                 let s = g.surface(SurfaceClass::Clutter, None);
                                 g.push(frame.face(hole, t + BLINDS_OFFSET), s, 1.0);

@@ -5,8 +5,11 @@
 pub mod geometry;
 pub mod model;
 mod openings;
+pub mod realism;
+mod rotate;
 
 pub use geometry::{
     FaceKind, Geometry, OpeningClass, SurfaceClass, SurfaceInfo, TruthFace, TruthOpening,
 };
 pub use model::{Building, BuildingError};
+pub use realism::Realism;

@@ -60,6 +60,8 @@ pub struct Building {
     #[serde(default)]
     pub cars: Vec<Car>,
     pub setups: Vec<ScannerSetup>,
+    /// Scanner realism (protocol/building.md); none: a clean scan.
+    pub realism: Option<super::Realism>,
     /// Target point counts of the named variants (`--variant small`).
     #[serde(default)]
     pub variants: std::collections::BTreeMap<String, usize>,
@@ -311,6 +313,9 @@ impl Building {
 
     fn validate(&self) -> Result<(), (String, String)> {
         let fail = |field: String, msg: String| Err((field, msg));
+        if let Some(r) = &self.realism {
+            r.validate()?;
+        }
         let n = self.footprint.len();
         if n < 3 {
             return fail(

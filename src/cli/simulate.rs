@@ -6,7 +6,7 @@ use std::path::PathBuf;
 
 use anyhow::Context;
 use clap::Args;
-use fenestra::building::Building;
+use fenestra::building::{Building, Realism};
 use fenestra::io::{self, Format};
 use fenestra::simulate::{self, Simulation, Truth};
 
@@ -33,6 +33,14 @@ pub struct SimulateArgs {
     /// A point count named in the building's [variants] (small, full).
     #[arg(long)]
     variant: Option<String>,
+    /// Scan as in the field: noise by range and incidence, mixed pixels,
+    /// glass returns and ghosts, bowed and leaning walls, registration
+    /// error (the building's [realism] if it has one, else the field preset).
+    #[arg(long)]
+    realism: bool,
+    /// Turn the building and its setups by this many degrees about z.
+    #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
+    rotate: f64,
     /// Write this format whatever the extension says.
     #[arg(long, value_enum)]
     format: Option<Format>,
@@ -55,6 +63,13 @@ pub fn run(global: &Global, args: SimulateArgs) -> Result<(), Failure> {
         (None, p) => p,
     };
     let format = io::resolve_format(&args.out, args.format)?;
+    let mut building = building.rotated(args.rotate);
+    if args.realism {
+        let r = building.realism.unwrap_or_else(Realism::field);
+        building = building.with_realism(r);
+    } else if let Some(r) = building.realism {
+        building = building.with_realism(r);
+    }
     let mut sim = Simulation::new(building, args.seed);
     if let Some(n) = target {
         sim.aim_for_points(n);

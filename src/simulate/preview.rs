@@ -26,6 +26,7 @@ fn colour(label: Label, sim: &Simulation) -> Rgb<u8> {
         SurfaceClass::Clutter => [220, 60, 60],
         SurfaceClass::Ground => [205, 200, 185],
         SurfaceClass::Vegetation => [60, 160, 60],
+        SurfaceClass::Glass => [140, 220, 240],
     })
 }
 

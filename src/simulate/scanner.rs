@@ -2,13 +2,14 @@
 //! and the cells of a column: ray cast, range noise, outliers, intensity.
 
 use rand::{RngExt, SeedableRng};
-use rand_distr::{Distribution, Normal};
+use rand_distr::{Distribution, Normal, StandardNormal};
 use rand_pcg::Pcg64Mcg;
 
 use super::Simulation;
+use crate::building::SurfaceClass;
 use crate::building::model::ScannerSetup;
 use crate::cloud::Pose;
-use crate::raycast::Ray;
+use crate::raycast::{Ray, Shape};
 
 /// What a return is attributed to.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -105,22 +106,36 @@ impl SimSetup {
     }
 }
 
+/// What a cell's random draws decide beyond the clean scan.
+struct RealDraws {
+    mix: f64,
+    mix_at: f64,
+    phi: f64,
+    ghost: f64,
+}
+
 pub fn column(sim: &Simulation, setup: &SimSetup, column: usize) -> Vec<Option<Return>> {
     let cfg = &setup.config;
     let stream = mix(mix(sim.seed, setup.index as u64), column as u64);
     let mut rng = Pcg64Mcg::seed_from_u64(stream);
-    let noise = Normal::new(0.0, cfg.noise.max(0.0)).ok();
+    let realism = sim.building.realism;
     let origin = cfg.position;
     (0..setup.rows)
         .map(|row| {
             // Every cell draws the same amount, so one cell's fate never
             // shifts another's.
-            let (u_outlier, u_range, n, u_int): (f64, f64, f64, f64) = (
+            let (u_outlier, u_range, z, u_int): (f64, f64, f64, f64) = (
                 rng.random(),
                 rng.random(),
-                noise.map_or(0.0, |d| d.sample(&mut rng)),
+                StandardNormal.sample(&mut rng),
                 rng.random(),
             );
+            let draws = realism.map(|_| RealDraws {
+                mix: rng.random(),
+                mix_at: rng.random(),
+                phi: rng.random(),
+                ghost: rng.random(),
+            });
             let local_dir = setup.direction(column, row);
             let d = setup.true_pose.rotation * nalgebra::Vector3::from(local_dir);
             let dir = [d.x, d.y, d.z];
@@ -131,13 +146,17 @@ pub fn column(sim: &Simulation, setup: &SimSetup, column: usize) -> Vec<Option<R
             };
             let hit = sim.bvh().closest(&ray, cfg.min_range, cfg.max_range)?;
             let surface = sim.bvh().primitive(&hit).surface;
+            let (true_range, label, sigma) = match (realism, &draws) {
+                (Some(r), Some(dr)) => realistic(sim, cfg, &ray, &hit, &r, dr)?,
+                _ => (hit.t, Label::Surface(surface), cfg.noise.max(0.0)),
+            };
             let (range, label) = if u_outlier < cfg.outliers {
                 (
-                    cfg.min_range + u_range * (hit.t - cfg.min_range),
+                    cfg.min_range + u_range * (true_range - cfg.min_range),
                     Label::Outlier,
                 )
             } else {
-                (hit.t + n, Label::Surface(surface))
+                (true_range + sigma * z, label)
             };
             let class = sim.geometry.surfaces[surface as usize].class;
             let intensity =
@@ -151,4 +170,105 @@ pub fn column(sim: &Simulation, setup: &SimSetup, column: usize) -> Vec<Option<R
             })
         })
         .collect()
+}
+
+fn along(ray: &Ray, t: f64) -> [f64; 3] {
+    [
+        ray.origin[0] + t * ray.dir[0],
+        ray.origin[1] + t * ray.dir[1],
+        ray.origin[2] + t * ray.dir[2],
+    ]
+}
+
+fn unit(v: [f64; 3]) -> [f64; 3] {
+    let n = (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt();
+    v.map(|c| c / n)
+}
+
+/// The range a real scanner reports for `hit`, what it belongs to, and
+/// its noise sigma (see [`crate::building::Realism`]). `None`: no return.
+fn realistic(
+    sim: &Simulation,
+    cfg: &crate::building::model::ScannerSetup,
+    ray: &Ray,
+    hit: &crate::raycast::Hit,
+    r: &crate::building::Realism,
+    draws: &RealDraws,
+) -> Option<(f64, Label, f64)> {
+    let prim = sim.bvh().primitive(hit);
+    let info = sim.geometry.surfaces[prim.surface as usize];
+    let sigma = r.sigma(cfg.noise.max(0.0), hit.t, hit.cos_incidence);
+    if info.class == SurfaceClass::Glass {
+        // Of the beams the pane answers, this share is mirrored.
+        if draws.ghost >= r.ghosts / (r.glass_returns + r.ghosts) {
+            return Some((hit.t, Label::Surface(prim.surface), sigma));
+        }
+        let Shape::Rect { u, v, .. } = prim.shape else {
+            return None;
+        };
+        let n = unit([
+            u[1] * v[2] - u[2] * v[1],
+            u[2] * v[0] - u[0] * v[2],
+            u[0] * v[1] - u[1] * v[0],
+        ]);
+        let dn = ray.dir[0] * n[0] + ray.dir[1] * n[1] + ray.dir[2] * n[2];
+        let mirrored = Ray {
+            origin: along(ray, hit.t),
+            dir: std::array::from_fn(|i| ray.dir[i] - 2.0 * dn * n[i]),
+            id: ray.id ^ 0x6a09_e667_f3bc_c909,
+        };
+        let back = sim.bvh().closest(&mirrored, 0.01, cfg.max_range - hit.t)?;
+        return Some((hit.t + back.t, Label::Outlier, sigma));
+    }
+    let mut t = hit.t;
+    if let Some(f) = info.face {
+        // The face stands off its plane: the beam meets it earlier or later.
+        let face = &sim.geometry.faces[f as usize];
+        let p = along(ray, t);
+        let (dx, dy) = (face.end[0] - face.start[0], face.end[1] - face.start[1]);
+        let s = ((p[0] - face.start[0]) * dx + (p[1] - face.start[1]) * dy) / (dx * dx + dy * dy);
+        let h = crate::raycast::hash_unit(u64::from(f), 0xb0);
+        let sign = [
+            if h < 0.5 { 1.0 } else { -1.0 },
+            if (h * 4.0) % 1.0 < 0.5 { 1.0 } else { -1.0 },
+        ];
+        let offset = r.deflection(s.clamp(0.0, 1.0), p[2] - face.z_min, sign);
+        t -= offset / hit.cos_incidence.max(0.1);
+    }
+    if r.mixed_pixels > 0.0 && r.beam_divergence > 0.0 {
+        // The beam's edge, a divergence away in a random direction.
+        let d = ray.dir;
+        let a = if d[2].abs() < 0.9 {
+            [0.0, 0.0, 1.0]
+        } else {
+            [1.0, 0.0, 0.0]
+        };
+        let e1 = unit([
+            d[1] * a[2] - d[2] * a[1],
+            d[2] * a[0] - d[0] * a[2],
+            d[0] * a[1] - d[1] * a[0],
+        ]);
+        let e2 = [
+            d[1] * e1[2] - d[2] * e1[1],
+            d[2] * e1[0] - d[0] * e1[2],
+            d[0] * e1[1] - d[1] * e1[0],
+        ];
+        let (c, s) = (
+            (std::f64::consts::TAU * draws.phi).cos(),
+            (std::f64::consts::TAU * draws.phi).sin(),
+        );
+        let edge = Ray {
+            dir: unit(std::array::from_fn(|i| {
+                d[i] + r.beam_divergence * (c * e1[i] + s * e2[i])
+            })),
+            ..*ray
+        };
+        if let Some(other) = sim.bvh().closest(&edge, cfg.min_range, cfg.max_range)
+            && (other.t - hit.t).abs() > 0.05
+            && draws.mix < r.mixed_pixels
+        {
+            return Some((t + draws.mix_at * (other.t - hit.t), Label::Outlier, sigma));
+        }
+    }
+    Some((t, Label::Surface(prim.surface), sigma))
 }
