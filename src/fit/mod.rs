@@ -12,6 +12,7 @@ mod floors;
 mod gaps;
 mod hull;
 pub mod line;
+mod obstacles;
 mod openings;
 mod paper;
 pub mod plan;
@@ -151,6 +152,22 @@ pub fn fit_default(input: &FitInput, params: &Params) -> Plan {
     let is_wall = wall_mask(input, &candidates, &beams);
     let mut horizontal = stories::find(input, params, &is_wall, &beams.interior);
     lap("ceilings");
+    let outside = obstacles::in_front(input, &candidates, &beams.interior);
+    let candidates: Vec<walls::Wall> = candidates
+        .into_iter()
+        .zip(outside)
+        .filter_map(|(w, out)| {
+            if out {
+                tracing::debug!(
+                    "in front of the building: n {:?} d {:.3} u {:?}",
+                    w.line.n,
+                    w.line.d,
+                    w.u
+                );
+            }
+            (!out).then_some(w)
+        })
+        .collect();
     let kept = structure(candidates, &horizontal, params);
     // The beams again, through structure only: a car's side is not a wall
     // the ground behind it is inside of.

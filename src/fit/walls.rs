@@ -107,6 +107,62 @@ fn refine(
     Some((line, inliers, rms))
 }
 
+/// A wall's own sigma may exceed the scan's by this factor: a wall that
+/// bows or leans strays from one plane by a centimetre or two (noise
+/// across a wall does not grow at grazing incidence: it runs along the
+/// beam). Foliage strays by far more.
+const MAX_WIDENING: f64 = 2.0;
+
+/// The inlier band of a wall: three of its own sigma, between the scan's
+/// noise and [`MAX_WIDENING`] times it.
+fn band_of(input: &FitInput, params: &Params, w: &Wall) -> f64 {
+    let sigma = robust_sigma(input, &w.line, &w.inliers);
+    3.0 * sigma.clamp(params.noise, MAX_WIDENING * params.noise)
+}
+
+/// The wall refitted in its own band when that is wider than the scan's.
+fn widen_band(input: &FitInput, grid: &Grid, params: &Params, w: Wall) -> Wall {
+    let mut w = w;
+    // Twice: the first sigma is of points clipped to the narrower band.
+    for _ in 0..2 {
+        let band = band_of(input, params, &w);
+        if band <= 3.0 * params.noise * 1.05 {
+            break;
+        }
+        let Some((line, inliers, rms)) = refine(input, grid, params, w.line, w.u, &[band]) else {
+            break;
+        };
+        let Some(piece) = pieces(input, line, inliers, rms, f64::INFINITY, 0.0)
+            .into_iter()
+            .next()
+        else {
+            break;
+        };
+        w = piece;
+    }
+    w
+}
+
+/// A plane's points gather at its middle: over half lie in the inner
+/// third of the band (68 % for Gaussian noise), and their RMS is at most
+/// 1.25 of its sigma; points spread evenly over it, as foliage tangent to
+/// a line is, put a third there with an RMS of √3 sigma.
+fn concentrated(input: &FitInput, params: &Params, w: &Wall) -> bool {
+    let inner = band_of(input, params, w) / 3.0;
+    if w.rms > 1.25 * inner {
+        return false;
+    }
+    let near = w
+        .inliers
+        .iter()
+        .filter(|&&i| {
+            let p = input.points[i as usize];
+            w.line.dist([p[0], p[1]]).abs() <= inner
+        })
+        .count();
+    2 * near >= w.inliers.len()
+}
+
 /// A robust sigma of the distances of points to a line (scaled MAD).
 fn robust_sigma(input: &FitInput, line: &Line, inliers: &[u32]) -> f64 {
     let mut d: Vec<f64> = inliers
@@ -371,17 +427,44 @@ pub fn candidates(input: &FitInput, params: &Params) -> (Vec<Wall>, Params) {
             w.rms
         );
     }
+    let walls: Vec<Wall> = walls
+        .into_iter()
+        .map(|w| widen_band(input, &grid, params, w))
+        .collect();
+    let mut walls = walls;
     walls.retain(|w| {
-        w.length() >= params.min_wall_length
+        let keep = w.length() >= params.min_wall_length
             && w.runs.iter().any(|r| r[1] - r[0] >= params.min_wall_height)
-            // Points spread evenly over the inlier band have an RMS of
-            // √3 σ; a plane's points gather at its middle.
-            && w.rms <= 1.25 * params.noise
+            && concentrated(input, params, w)
             // Enough evidence to fit a plane to.
-            && w.inliers.len() >= MIN_INLIERS
+            && w.inliers.len() >= MIN_INLIERS;
+        if !keep && w.inliers.len() >= MIN_INLIERS {
+            tracing::debug!(
+                "not a wall: n {:?} d {:.3} u {:?} runs {:?} inliers {} rms {:.4}",
+                w.line.n,
+                w.line.d,
+                w.u,
+                w.runs,
+                w.inliers.len(),
+                w.rms
+            );
+        }
+        keep
     });
     lap("merged and filtered");
-    walls.retain(|w| is_planar(input, &grid, params, w));
+    walls.retain(|w| {
+        let planar = is_planar(input, &grid, params, w);
+        if !planar {
+            tracing::debug!(
+                "not planar: n {:?} d {:.3} u {:?} inliers {}",
+                w.line.n,
+                w.line.d,
+                w.u,
+                w.inliers.len()
+            );
+        }
+        planar
+    });
     lap("free space");
     (walls, params.clone())
 }
@@ -390,7 +473,7 @@ pub fn candidates(input: &FitInput, params: &Params) -> (Vec<Wall>, Params) {
 /// `FLANK` on the observed side, most lie in the inlier band. Foliage
 /// tangent to a plane has as much in front as on it.
 fn is_planar(input: &FitInput, grid: &Grid, params: &Params, w: &Wall) -> bool {
-    let band = 3.0 * params.noise;
+    let band = band_of(input, params, w);
     let pts = &input.points;
     let in_front = grid
         .near_line(pts, &w.line, w.u, FLANK, params.cell)
@@ -400,6 +483,12 @@ fn is_planar(input: &FitInput, grid: &Grid, params: &Params, w: &Wall) -> bool {
             d > band && d <= FLANK
         })
         .count();
+    tracing::trace!(
+        "in front of n {:?} d {:.3}: {in_front} of {}",
+        w.line.n,
+        w.line.d,
+        w.inliers.len()
+    );
     in_front <= w.inliers.len()
 }
 
