@@ -71,8 +71,8 @@ fn runs(count: usize, pred: impl Fn(usize) -> bool) -> Vec<(usize, usize)> {
     out
 }
 
-/// Cuts walls where beams crossed their line up to a ceiling over a
-/// stretch with no points; pieces too small to be walls are dropped.
+/// Cuts walls where beams crossed their line up to a ceiling along most
+/// of a stretch with no points; pieces too small to be walls are dropped.
 /// The crossings are renumbered to the pieces.
 pub fn split_open(
     input: &FitInput,
@@ -100,7 +100,10 @@ pub fn split_open(
         let cuts: Vec<(usize, usize)> = runs(cols.points.len(), |i| !cols.points[i])
             .into_iter()
             .filter(|&(a, b)| {
-                (b + 1 - a) as f64 * COLUMN >= MIN_OPEN_GAP && (a..=b).any(|i| cols.crossed_high[i])
+                // Crossed high along most of it: a few stray beams (mirror
+                // ghosts through glass) do not open a wall.
+                let high = (a..=b).filter(|&i| cols.crossed_high[i]).count();
+                (b + 1 - a) as f64 * COLUMN >= MIN_OPEN_GAP && 2 * high >= b + 1 - a
             })
             .collect();
         let first = out.len();
