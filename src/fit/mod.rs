@@ -146,28 +146,16 @@ pub fn fit_default(input: &FitInput, params: &Params) -> Plan {
     let (candidates, measured) = walls::candidates(input, params);
     lap("wall candidates");
     let params = &measured;
+    // Obstacles in front of the building go first: the ground behind a
+    // hedge is not inside.
+    let beams = openings::beams(input, params, &candidates, 0);
+    let candidates = without_obstacles(input, candidates, &beams);
     // Ceilings from what the candidates leave unexplained; the candidates
     // that reach a ceiling are structure.
     let beams = openings::beams(input, params, &candidates, 0);
     let is_wall = wall_mask(input, &candidates, &beams);
     let mut horizontal = stories::find(input, params, &is_wall, &beams.interior);
     lap("ceilings");
-    let outside = obstacles::in_front(input, &candidates, &beams.interior);
-    let candidates: Vec<walls::Wall> = candidates
-        .into_iter()
-        .zip(outside)
-        .filter_map(|(w, out)| {
-            if out {
-                tracing::debug!(
-                    "in front of the building: n {:?} d {:.3} u {:?}",
-                    w.line.n,
-                    w.line.d,
-                    w.u
-                );
-            }
-            (!out).then_some(w)
-        })
-        .collect();
     let kept = structure(candidates, &horizontal, params);
     // The beams again, through structure only: a car's side is not a wall
     // the ground behind it is inside of.
@@ -194,6 +182,30 @@ pub fn fit_default(input: &FitInput, params: &Params) -> Plan {
         setups: plan_setups(&input.setups),
         extent: extent_of(input),
     }
+}
+
+/// The candidates that are not obstacles in front of the building.
+fn without_obstacles(
+    input: &FitInput,
+    candidates: Vec<walls::Wall>,
+    beams: &openings::Beams,
+) -> Vec<walls::Wall> {
+    let outside = obstacles::in_front(input, &candidates, &beams.interior);
+    candidates
+        .into_iter()
+        .zip(outside)
+        .filter_map(|(w, out)| {
+            if out {
+                tracing::debug!(
+                    "in front of the building: n {:?} d {:.3} u {:?}",
+                    w.line.n,
+                    w.line.d,
+                    w.u
+                );
+            }
+            (!out).then_some(w)
+        })
+        .collect()
 }
 
 /// Wall inliers and reveal points.
