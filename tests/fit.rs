@@ -6,10 +6,11 @@ mod common;
 use common::{fenestra, fixture, path_str, stderr};
 use fenestra::building::Building;
 use fenestra::cloud::Scan;
-use fenestra::fit::{FitInput, Method, Plan, fit};
+use fenestra::fit::{FitInput, FloorSource, Method, Plan, fit};
 use fenestra::io;
+use fenestra::score::fixture::{realistic, small_scan};
 use fenestra::score::{Score, score};
-use fenestra::simulate::{self, Simulation, Truth};
+use fenestra::simulate::Truth;
 
 const FIXTURES: [&str; 6] = [
     "a_office",
@@ -20,16 +21,12 @@ const FIXTURES: [&str; 6] = [
     "f_raw_street",
 ];
 
+fn building(name: &str) -> Building {
+    Building::load(&fixture(&format!("buildings/{name}.toml"))).unwrap()
+}
+
 fn simulate_small(name: &str) -> (FitInput, Truth) {
-    let building = Building::load(&fixture(&format!("buildings/{name}.toml"))).unwrap();
-    let small = building.variants["small"];
-    let mut sim = Simulation::new(building, 1);
-    sim.aim_for_points(small);
-    let sweeps = sim.run();
-    let truth = Truth::of(&sim, &sweeps);
-    let mut input = FitInput::default();
-    input.push_scan(&simulate::to_scan(&sweeps));
-    (input, truth)
+    small_scan(building(name), 1)
 }
 
 fn scored(name: &str, method: Method) -> (Plan, Score) {
@@ -151,9 +148,14 @@ fn room_scan1_has_its_four_walls_floor_and_ceiling() {
     let plan = fit(&input, Method::Default);
     assert_eq!(plan.stories.len(), 1);
     let st = &plan.stories[0];
-    let height = st.ceiling_z - st.floor_z.expect("the floor is seen from inside");
-    // About 2.94 m floor to ceiling (fixtures/real/README.md).
-    assert!((height - 2.94).abs() < 0.1, "height {height}");
+    assert_eq!(
+        st.floor_source,
+        FloorSource::Seen,
+        "the floor is seen from inside"
+    );
+    let height = st.ceiling_z - st.floor_z;
+    // 2.94 m floor to ceiling (fixtures/real/README.md), within 1 cm.
+    assert!((height - 2.94).abs() <= 0.01, "height {height}");
     // Walls near x = -2.7 and 8.1, y = -1.5 and 3.04.
     let near = |axis: usize, at: f64| {
         plan.walls.iter().any(|w| {
@@ -276,6 +278,7 @@ fn conforms(value: &serde_json::Value, schema: &serde_json::Value, at: &str) -> 
             "integer" => value.is_u64() || value.is_i64(),
             "null" => value.is_null(),
             "string" => value.is_string(),
+            "boolean" => value.is_boolean(),
             _ => false,
         });
     if !type_ok {

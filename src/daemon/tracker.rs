@@ -299,6 +299,7 @@ mod tests {
             inliers: 1000,
             rms: 0.005,
             openings: Vec::new(),
+            unseen: Vec::new(),
         }
     }
 

@@ -73,18 +73,44 @@ fn peaks(points: &[[f64; 3]], min_cells: usize, separation: f64) -> Vec<f64> {
 }
 
 /// The median height of the points within `band` of `z`, and how many.
+/// Clutter on a floor or lights under a ceiling sit on one side of the
+/// plane, so the band's median is biased by them: the median is taken
+/// over the densest third of the band instead (found in 5 mm bins).
 fn refine(points: &[[f64; 3]], z: f64, band: f64) -> (f64, Vec<[f64; 3]>) {
+    const BIN: f64 = 0.005;
     let near: Vec<[f64; 3]> = points
         .iter()
         .filter(|p| (p[2] - z).abs() <= band)
         .copied()
         .collect();
-    let mut zs: Vec<f64> = near.iter().map(|p| p[2]).collect();
-    if zs.is_empty() {
+    if near.is_empty() {
         return (z, near);
     }
+    let bins = (2.0 * band / BIN).ceil() as usize + 1;
+    let mut hist = vec![0usize; bins];
+    for p in &near {
+        hist[(((p[2] - z + band) / BIN) as usize).min(bins - 1)] += 1;
+    }
+    // The densest window a third of the band wide.
+    let w = ((2.0 * band / 3.0) / BIN).ceil().max(1.0) as usize;
+    let w = w.min(bins);
+    let mut sum: usize = hist[..w].iter().sum();
+    let (mut best, mut at) = (sum, 0);
+    for k in w..bins {
+        sum = sum + hist[k] - hist[k - w];
+        if sum > best {
+            (best, at) = (sum, k + 1 - w);
+        }
+    }
+    let lo = z - band + at as f64 * BIN;
+    let hi = lo + w as f64 * BIN;
+    let mut zs: Vec<f64> = near
+        .iter()
+        .map(|p| p[2])
+        .filter(|v| *v >= lo && *v < hi)
+        .collect();
     zs.sort_by(f64::total_cmp);
-    (zs[zs.len() / 2], near)
+    (zs.get(zs.len() / 2).copied().unwrap_or(z), near)
 }
 
 /// Points inside the building that no wall explains, split by whether

@@ -2,6 +2,8 @@
 //! protocol/score.md): stories, wall recall and precision, offsets and
 //! angles of matched walls, coverage of visible wall length, raster IoU.
 
+pub mod fixture;
+
 use serde::Serialize;
 
 use crate::building::{FaceKind, OpeningClass, TruthFace, TruthOpening};

@@ -1,6 +1,7 @@
 //! `fenestra bench io`: reading throughput per format on a generated scan,
 //! in MB/s and points/s. Run it from a release build.
 
+mod accuracy;
 mod ingest;
 
 use std::path::PathBuf;
@@ -34,6 +35,9 @@ pub enum BenchCommand {
     },
     /// The daemon end to end: ingest rate, plan latency, memory per point.
     Ingest(ingest::IngestArgs),
+    /// Every building model clean and with realism: recall, precision,
+    /// walls per face, floors, openings (the README's accuracy table).
+    Accuracy(accuracy::AccuracyArgs),
     /// Fitting time and peak memory at the paper's scales, both methods.
     Fit(FitBenchArgs),
     /// One fit in this process (run by `bench fit` for its memory figure).
@@ -396,6 +400,7 @@ pub fn run(global: &Global, cmd: BenchCommand) -> Result<(), Failure> {
         BenchCommand::Raycast(args) => return raycast(args),
         BenchCommand::Fit(args) => return fit_bench(args),
         BenchCommand::Ingest(args) => return ingest::run(args),
+        BenchCommand::Accuracy(args) => return accuracy::run(args),
         BenchCommand::Link { points } => return link_bench(points),
         BenchCommand::Decode { points } => {
             decode_bench(points);

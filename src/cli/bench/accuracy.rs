@@ -1,0 +1,121 @@
+//! `fenestra bench accuracy`: every building model simulated clean and
+//! with scanner realism (turned by a non-integer angle), fitted and scored
+//! against its truth: the README's accuracy table.
+
+use std::path::PathBuf;
+
+use clap::Args;
+use fenestra::building::Building;
+use fenestra::fit::{self, FloorSource, Method};
+use fenestra::score::fixture::{realistic, small_scan};
+use fenestra::score::{Score, score};
+
+use crate::cli::Failure;
+
+#[derive(Args)]
+pub struct AccuracyArgs {
+    /// Building models (every .toml in fixtures/buildings by default).
+    buildings: Vec<PathBuf>,
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+    /// Degrees the realistic scans are turned by.
+    #[arg(long, default_value_t = 13.7, allow_negative_numbers = true)]
+    rotate: f64,
+    #[arg(long, value_enum, default_value_t = Method::Default)]
+    method: Method,
+}
+
+/// Simulates `building` at its small variant and scores `method` on it.
+fn run_one(building: Building, seed: u64, method: Method) -> Score {
+    let (input, truth) = small_scan(building, seed);
+    score(&fit::fit(&input, method), &truth)
+}
+
+fn floors(s: &Score) -> String {
+    s.floors
+        .iter()
+        .map(|f| match (f.source, f.range, f.error) {
+            (Some(FloorSource::Seen), _, Some(e)) => format!("seen {:+.1} cm", e * 100.0),
+            (Some(FloorSource::Inferred), Some(r), _) => format!(
+                "inferred {:.2} m {}",
+                r[1] - r[0],
+                if f.in_range { "holds" } else { "MISSES" }
+            ),
+            _ => "-".into(),
+        })
+        .collect::<Vec<_>>()
+        .join(", ")
+}
+
+fn row(name: &str, scan: &str, s: &Score) -> String {
+    let o = &s.overall;
+    let op = &s.openings;
+    let kinds = |a: usize, b: usize| {
+        if b == 0 {
+            "-".into()
+        } else {
+            format!("{a}/{b}")
+        }
+    };
+    format!(
+        "| {name} | {scan} | {}/{} | {:.2} | {:.2} | {} | {} | {} | {:.2} | {:.2} | {} | {} |",
+        s.plan_stories,
+        s.truth_stories,
+        o.recall,
+        o.precision,
+        o.fragmentation.map_or("-".into(), |f| format!("{f:.2}")),
+        floors(s),
+        kinds(op.windows_as_window, op.windows_matched),
+        op.recall,
+        op.facade_precision,
+        op.max_sill_cm.map_or("-".into(), |v| format!("{v:.1}")),
+        op.max_head_cm.map_or("-".into(), |v| format!("{v:.1}")),
+    )
+}
+
+pub fn run(args: AccuracyArgs) -> Result<(), Failure> {
+    let mut paths = args.buildings.clone();
+    if paths.is_empty() {
+        let dir = std::fs::read_dir("fixtures/buildings").map_err(|e| Failure {
+            error: anyhow::anyhow!(
+                "fixtures/buildings: {e} (run from the repository, or name the models)"
+            ),
+            code: 2,
+        })?;
+        paths = dir
+            .filter_map(|e| e.ok().map(|e| e.path()))
+            .filter(|p| p.extension().is_some_and(|x| x == "toml"))
+            .collect();
+        paths.sort();
+    }
+    println!(
+        "| fixture | scan | stories | recall | precision | walls per face | floors | windows as window | opening recall | facade opening precision | max sill cm | max head cm |"
+    );
+    println!("|---|---|---|---|---|---|---|---|---|---|---|---|");
+    let (mut recalled, mut counted, mut precise, mut detected) = (0.0, 0.0, 0.0, 0.0);
+    for path in &paths {
+        let building = Building::load(path).map_err(|e| Failure {
+            error: e.into(),
+            code: 2,
+        })?;
+        let name = path
+            .file_stem()
+            .map_or("?".into(), |s| s.to_string_lossy().into_owned());
+        let turned = realistic(building.clone(), args.rotate);
+        for (scan, b) in [("clean", building), ("realism", turned)] {
+            let s = run_one(b, args.seed, args.method);
+            let o = &s.overall;
+            recalled += o.recall * o.truth_walls as f64;
+            counted += o.truth_walls as f64;
+            precise += o.precision * o.detected_walls as f64;
+            detected += o.detected_walls as f64;
+            println!("{}", row(&name, scan, &s));
+        }
+    }
+    println!(
+        "\npooled: recall {:.3} over {counted} faces, precision {:.3} over {detected} walls",
+        recalled / counted.max(1.0),
+        precise / detected.max(1.0)
+    );
+    Ok(())
+}
