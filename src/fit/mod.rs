@@ -17,6 +17,7 @@ mod openings;
 mod paper;
 pub mod plan;
 mod stories;
+mod structure;
 mod walls;
 
 pub use plan::{
@@ -156,7 +157,7 @@ pub fn fit_default(input: &FitInput, params: &Params) -> Plan {
     let is_wall = wall_mask(input, &candidates, &beams);
     let mut horizontal = stories::find(input, params, &is_wall, &beams.interior);
     lap("ceilings");
-    let kept = structure(candidates, &horizontal, params);
+    let kept = structure(input, candidates, &horizontal, params);
     // The beams again, through structure only: a car's side is not a wall
     // the ground behind it is inside of.
     let beams = openings::beams(input, params, &kept, OPENING_SAMPLES);
@@ -222,11 +223,12 @@ fn wall_mask(input: &FitInput, walls: &[walls::Wall], beams: &openings::Beams) -
 
 /// The candidates that behave like structure, with the stories they span.
 fn structure(
+    input: &FitInput,
     candidates: Vec<walls::Wall>,
     h: &stories::Horizontal,
     params: &Params,
 ) -> Vec<walls::Wall> {
-    let flags = walls::structural_mask(&candidates, h, params);
+    let flags = structure::structural_mask(input, &candidates, h, params);
     candidates
         .into_iter()
         .zip(flags)

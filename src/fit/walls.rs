@@ -6,7 +6,6 @@
 use super::cells::Grid;
 use super::line::Line;
 use super::plan::{Opening, PlanWall};
-use super::stories::Horizontal;
 use super::{FitInput, Params};
 
 /// Beyond the inlier band, up to this far in front of a wall, a plane has
@@ -490,58 +489,4 @@ fn is_planar(input: &FitInput, grid: &Grid, params: &Params, w: &Wall) -> bool {
         w.inliers.len()
     );
     in_front <= w.inliers.len()
-}
-
-/// A run this tall touching a story's ceiling puts a wall that is
-/// structure elsewhere into that story too (a stacked wall seen only just
-/// under the ceiling through the windows above).
-const STACKED_RUN: f64 = 0.2;
-
-/// Which walls behave like building structure, and the stories each
-/// spans (`None`: not structure). Structure has a run that reaches up to
-/// within `ceiling_contact` of a story's ceiling and is `min_wall_height`
-/// tall within that story (blinds, cars and cabinets stop short of it).
-/// Without any ceiling, every candidate stays.
-pub fn structural_mask(walls: &[Wall], h: &Horizontal, params: &Params) -> Vec<Option<Vec<usize>>> {
-    let ceilings: Vec<f64> = h.stories.iter().map(|s| s.ceiling_z).collect();
-    walls
-        .iter()
-        .map(|w| {
-            if ceilings.is_empty() {
-                return Some(Vec::new());
-            }
-            // The tallest run under each ceiling that reaches it.
-            let reach: Vec<f64> = (0..ceilings.len())
-                .map(|k| {
-                    let c = ceilings[k];
-                    let below = if k == 0 {
-                        f64::NEG_INFINITY
-                    } else {
-                        ceilings[k - 1]
-                    };
-                    w.runs
-                        .iter()
-                        .filter_map(|r| {
-                            let (lo, hi) = (r[0].max(below), r[1].min(c + params.ceiling_contact));
-                            (hi >= c - params.ceiling_contact).then_some(hi - lo)
-                        })
-                        .fold(0.0, f64::max)
-                })
-                .collect();
-            let strong = (0..ceilings.len()).any(|k| {
-                let story = ceilings[k]
-                    - if k == 0 {
-                        f64::NEG_INFINITY
-                    } else {
-                        ceilings[k - 1]
-                    };
-                reach[k] >= params.min_wall_height.min(story)
-            });
-            strong.then(|| {
-                (0..ceilings.len())
-                    .filter(|&k| reach[k] >= STACKED_RUN)
-                    .collect()
-            })
-        })
-        .collect()
 }
