@@ -15,8 +15,9 @@ use super::{FitInput, Params};
 /// structure elsewhere into that story too (a stacked wall seen only just
 /// under the ceiling through the windows above).
 const STACKED_RUN: f64 = 0.2;
-/// Occupancy cells of the walls' faces, metres.
-const CELL: f64 = 0.2;
+/// Occupancy cells of the walls' faces, metres: fine enough that a beam
+/// past a window's jamb is not taken for one stopped by it.
+const CELL: f64 = 0.1;
 /// How far above a wall's top the hidden-top test looks.
 const ABOVE: f64 = 0.3;
 /// Parallel walls closer behind a face than this are in its thickness:
@@ -101,15 +102,14 @@ impl Solid {
         Solid(cells)
     }
 
-    /// Wall `k` has points at (u, z) or in a neighbouring cell.
+    /// Wall `k` has points at (u, z).
     fn at(&self, k: usize, u: f64, z: f64) -> bool {
-        let (cu, cz) = ((u / CELL).floor() as i64, (z / CELL).floor() as i64);
-        (-1..=1).any(|du| (-1..=1).any(|dz| self.0.contains(&(k, cu + du, cz + dz))))
+        self.0.contains(&(k, (u / CELL).floor() as i64, (z / CELL).floor() as i64))
     }
 }
 
-/// Most beams aimed just above wall `i`'s top points meet a solid part of
-/// another wall first. Walls in the thickness of another (blinds, panes)
+/// Two thirds of the beams aimed just above wall `i`'s top points meet a
+/// solid part of another wall first. Walls in the thickness of another (blinds, panes)
 /// are never hidden: their top is the window's head.
 fn top_hidden(input: &FitInput, walls: &[Wall], i: usize, solid: &Solid) -> bool {
     let w = &walls[i];
@@ -161,5 +161,5 @@ fn top_hidden(input: &FitInput, walls: &[Wall], i: usize, solid: &Solid) -> bool
         });
         hidden += usize::from(blocked);
     }
-    tried > 0 && 2 * hidden > tried
+    tried > 0 && 3 * hidden >= 2 * tried
 }
