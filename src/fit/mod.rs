@@ -149,8 +149,7 @@ pub fn fit_default(input: &FitInput, params: &Params) -> Plan {
     let params = &measured;
     // Obstacles in front of the building go first: the ground behind a
     // hedge is not inside.
-    let beams = openings::beams(input, params, &candidates, 0);
-    let candidates = without_obstacles(input, candidates, &beams);
+    let candidates = without_obstacles(input, candidates);
     // Ceilings from what the candidates leave unexplained; the candidates
     // that reach a ceiling are structure.
     let beams = openings::beams(input, params, &candidates, 0);
@@ -186,12 +185,8 @@ pub fn fit_default(input: &FitInput, params: &Params) -> Plan {
 }
 
 /// The candidates that are not obstacles in front of the building.
-fn without_obstacles(
-    input: &FitInput,
-    candidates: Vec<walls::Wall>,
-    beams: &openings::Beams,
-) -> Vec<walls::Wall> {
-    let outside = obstacles::in_front(input, &candidates, &beams.interior);
+fn without_obstacles(input: &FitInput, candidates: Vec<walls::Wall>) -> Vec<walls::Wall> {
+    let outside = obstacles::in_front(input, &candidates);
     candidates
         .into_iter()
         .zip(outside)

@@ -1,8 +1,12 @@
 //! Things that stand in front of the building: tree crowns, hedges, cars,
-//! fences. A plane that stands in front of a plane the scanner saw directly
-//! (whose beams crossed no wall), shadowing it, is an obstacle outside, not
-//! a wall of the building: from outside, no facade stands in front of
-//! another, and what is seen through windows stands behind the facade.
+//! fences. A plane that stands in front of a plane the scanner saw
+//! directly, shadowing it, is an obstacle outside, not a wall of the
+//! building: from outside, no facade stands in front of another, and what
+//! is seen through windows stands behind the facade.
+//!
+//! "Seen directly" asks only about larger planes: a beam to the facade
+//! may pass through the gaps of a crown, which does not make the facade
+//! something seen through a window.
 
 use super::FitInput;
 use super::walls::Wall;
@@ -13,37 +17,75 @@ const SAMPLES: usize = 200;
 const REACH: f64 = 40.0;
 
 /// Whether each wall stands in front of a directly seen wall for most of
-/// its points (whether it was seen directly itself depends on the other
-/// obstacles, so it is not asked). `interior[i]`: point i's beam crossed a wall.
-pub fn in_front(input: &FitInput, walls: &[Wall], interior: &[bool]) -> Vec<bool> {
-    let direct: Vec<bool> = walls
+/// its points.
+pub fn in_front(input: &FitInput, walls: &[Wall]) -> Vec<bool> {
+    let samples: Vec<Vec<([f64; 3], [f64; 3])>> = walls
         .iter()
-        .map(|w| 2 * w.inliers.iter().filter(|&&i| !interior[i as usize]).count() > w.inliers.len())
-        .collect();
-    walls
-        .iter()
-        .enumerate()
-        .map(|(k, w)| {
+        .map(|w| {
             let step = w.inliers.len().div_ceil(SAMPLES).max(1);
-            let (mut tried, mut shadowing) = (0, 0);
-            for &i in w.inliers.iter().step_by(step) {
-                let p = input.points[i as usize];
-                let s = input.setups[input.setup_of[i as usize] as usize];
-                tried += 1;
-                let behind = walls
-                    .iter()
-                    .enumerate()
-                    .any(|(j, other)| j != k && direct[j] && shadows(s, p, other));
-                shadowing += usize::from(behind);
-            }
+            w.inliers
+                .iter()
+                .step_by(step)
+                .map(|&i| {
+                    let s = input.setups[input.setup_of[i as usize] as usize];
+                    (s, input.points[i as usize])
+                })
+                .collect()
+        })
+        .collect();
+    let larger = |j: usize, k: usize| walls[j].inliers.len() > walls[k].inliers.len();
+    // Most of its beams crossed no larger wall on the way.
+    let direct: Vec<bool> = (0..walls.len())
+        .map(|k| {
+            let crossed = samples[k]
+                .iter()
+                .filter(|(s, p)| {
+                    (0..walls.len()).any(|j| larger(j, k) && crosses(*s, *p, &walls[j]))
+                })
+                .count();
+            2 * crossed < samples[k].len()
+        })
+        .collect();
+    (0..walls.len())
+        .map(|k| {
+            let shadowing = samples[k]
+                .iter()
+                .filter(|(s, p)| {
+                    (0..walls.len()).any(|j| j != k && direct[j] && shadows(*s, *p, &walls[j]))
+                })
+                .count();
             tracing::trace!(
-                "obstacle test n {:?} d {:.3}: {shadowing} of {tried} shadow",
-                w.line.n,
-                w.line.d
+                "obstacle test n {:?} d {:.3}: {shadowing} of {} shadow",
+                walls[k].line.n,
+                walls[k].line.d,
+                samples[k].len()
             );
-            2 * shadowing > tried
+            2 * shadowing > samples[k].len()
         })
         .collect()
+}
+
+/// Where the line from `s` through `p`, at parameter `t` (1 at `p`),
+/// meets `w`'s plane: `(t, u, z)`.
+fn meet(s: [f64; 3], p: [f64; 3], w: &Wall) -> Option<(f64, f64, f64)> {
+    let (ds, dp) = (w.line.dist([s[0], s[1]]), w.line.dist([p[0], p[1]]));
+    if (ds - dp).abs() < 1e-12 {
+        return None;
+    }
+    let t = ds / (ds - dp);
+    let at = |k: usize| s[k] + t * (p[k] - s[k]);
+    Some((t, w.line.u([at(0), at(1)]), at(2)))
+}
+
+/// The beam from `s` to `p` passed through one of `w`'s height runs.
+fn crosses(s: [f64; 3], p: [f64; 3], w: &Wall) -> bool {
+    meet(s, p, w).is_some_and(|(t, u, z)| {
+        t > 0.0
+            && t < 0.99
+            && u >= w.u[0]
+            && u <= w.u[1]
+            && w.runs.iter().any(|r| z >= r[0] && z <= r[1])
+    })
 }
 
 /// The beam from `s` through `p`, carried on, meets `w` behind `p`, or
@@ -54,10 +96,8 @@ fn shadows(s: [f64; 3], p: [f64; 3], w: &Wall) -> bool {
     if ds <= 0.0 || dp <= 0.05 || dp >= ds {
         return false;
     }
-    let t = ds / (ds - dp);
-    let at = |k: usize| s[k] + t * (p[k] - s[k]);
-    let (x, y, z) = (at(0), at(1), at(2));
-    let u = w.line.u([x, y]);
-    let travelled = ((x - p[0]).powi(2) + (y - p[1]).powi(2)).sqrt();
-    u >= w.u[0] && u <= w.u[1] && z >= w.z_min() && travelled <= REACH
+    meet(s, p, w).is_some_and(|(t, u, z)| {
+        let travelled = (t - 1.0) * ((p[0] - s[0]).powi(2) + (p[1] - s[1]).powi(2)).sqrt();
+        u >= w.u[0] && u <= w.u[1] && z >= w.z_min() && travelled <= REACH
+    })
 }

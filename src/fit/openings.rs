@@ -85,7 +85,10 @@ pub fn beams(input: &FitInput, params: &Params, walls: &[Wall], max_samples: usi
             let c = [s[0] + t * (p[0] - s[0]), s[1] + t * (p[1] - s[1])];
             let u = w.line.u(c);
             let z = s[2] + t * (p[2] - s[2]);
-            if u < w.u[0] || u > w.u[1] || z < w.z_min() || z > w.z_max() {
+            // Within one of the wall's height runs: a beam through the gap
+            // between two runs (a slab, or between a car and a crown
+            // joined on one line) did not pass through the wall.
+            if u < w.u[0] || u > w.u[1] || !w.runs.iter().any(|r| z >= r[0] && z <= r[1]) {
                 continue;
             }
             interior[i] = true;

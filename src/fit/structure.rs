@@ -104,7 +104,8 @@ impl Solid {
 
     /// Wall `k` has points at (u, z).
     fn at(&self, k: usize, u: f64, z: f64) -> bool {
-        self.0.contains(&(k, (u / CELL).floor() as i64, (z / CELL).floor() as i64))
+        self.0
+            .contains(&(k, (u / CELL).floor() as i64, (z / CELL).floor() as i64))
     }
 }
 

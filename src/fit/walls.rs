@@ -97,7 +97,13 @@ fn refine(
     let xy = |i: u32| [pts[i as usize][0], pts[i as usize][1]];
     let band = bands.last().copied().unwrap_or(3.0 * params.noise);
     for &b in bands {
-        inliers = grid.near_line(pts, &line, u, b.max(band), params.cell);
+        let b = b.max(band);
+        inliers = grid.near_line(pts, &line, u, b, params.cell);
+        // Onto the densest offset first: least squares alone settles
+        // between two planes that share the band (a wall and blinds or a
+        // pane a few centimetres in front of it).
+        line.d += densest_offset(inliers.iter().map(|&i| line.dist(xy(i))), b, params.noise);
+        inliers.retain(|&i| line.dist(xy(i)).abs() <= b);
         let (l, r) = Line::fit(inliers.iter().map(|&i| xy(i)), &line)?;
         line = l;
         rms = r;
@@ -160,6 +166,29 @@ fn concentrated(input: &FitInput, params: &Params, w: &Wall) -> bool {
         })
         .count();
     2 * near >= w.inliers.len()
+}
+
+/// The offset within `±band` where the most distances gather: bins of one
+/// sigma, smoothed over three, the middle winning ties.
+fn densest_offset(dists: impl Iterator<Item = f64>, band: f64, sigma: f64) -> f64 {
+    let bin = sigma.max(0.002);
+    let n = (2.0 * band / bin).ceil() as usize + 1;
+    let mut hist = vec![0u32; n + 2];
+    for d in dists {
+        if d.abs() <= band {
+            hist[((d + band) / bin) as usize + 1] += 1;
+        }
+    }
+    let middle = n / 2 + 1;
+    let best = (1..=n)
+        .max_by_key(|&k| {
+            (
+                hist[k - 1] + 2 * hist[k] + hist[k + 1],
+                std::cmp::Reverse(k.abs_diff(middle)),
+            )
+        })
+        .unwrap_or(middle);
+    (best as f64 - 0.5) * bin - band
 }
 
 /// A robust sigma of the distances of points to a line (scaled MAD).
