@@ -12,14 +12,57 @@ use fenestra::score::fixture::{realistic, small_scan};
 use fenestra::score::{Score, score};
 use fenestra::simulate::Truth;
 
-const FIXTURES: [&str; 6] = [
+const FIXTURES: [&str; 8] = [
     "a_office",
     "b_hallway",
     "c_four_sides",
     "d_rotated",
     "e_obstructed",
     "f_raw_street",
+    "g_sparse_views",
+    "h_room_inside",
 ];
+
+/// What every plan must hold to of floors, walls per face and openings,
+/// clean or with realism (protocol/plan.md, protocol/score.md).
+fn assert_complete_and_honest(name: &str, s: &Score) {
+    let o = &s.overall;
+    assert!(
+        o.fragmentation.is_none_or(|f| f <= 1.2),
+        "{name}: {:?} walls per face",
+        o.fragmentation
+    );
+    for f in &s.floors {
+        let range = f.range.expect("every story has a floor range");
+        assert!(
+            f.in_range,
+            "{name}: story {} floor {:?} misses {}",
+            f.story, range, f.truth_z
+        );
+        assert!(
+            range[1] - range[0] <= 0.6 + 1e-9,
+            "{name}: floor range {range:?}"
+        );
+        if f.source == Some(FloorSource::Seen) {
+            assert!(
+                f.error.unwrap().abs() <= 0.05,
+                "{name}: seen floor off by {:?}",
+                f.error
+            );
+        }
+    }
+    let op = &s.openings;
+    assert!(op.recall >= 0.75, "{name}: opening recall {:.2}", op.recall);
+    assert!(
+        op.facade_precision >= 0.9,
+        "{name}: facade opening precision {:.2}",
+        op.facade_precision
+    );
+    assert_eq!(
+        op.windows_as_window, op.windows_matched,
+        "{name}: windows taken for doors"
+    );
+}
 
 fn building(name: &str) -> Building {
     Building::load(&fixture(&format!("buildings/{name}.toml"))).unwrap()
@@ -66,9 +109,16 @@ fn default_method_on_every_small_fixture() {
         assert!(o.median_angle_deg.unwrap() <= 0.2, "{name}: angle");
         assert!(o.precision >= 0.95, "{name}: precision {:.3}", o.precision);
         assert!(o.recall >= 0.95, "{name}: recall {:.3}", o.recall);
-        if name != "f_raw_street" {
-            assert!(s.explained >= 0.95, "{name}: explained {:.3}", s.explained);
-        }
+        // The street scans hold ground and trees, the inside scan furniture
+        // near the scanner, which no plane explains.
+        let cluttered = ["f_raw_street", "g_sparse_views", "h_room_inside"].contains(&name);
+        let explained = if cluttered { 0.8 } else { 0.95 };
+        assert!(
+            s.explained >= explained,
+            "{name}: explained {:.3}",
+            s.explained
+        );
+        assert_complete_and_honest(name, &s);
         recalled += o.recall * o.truth_walls as f64;
         counted += o.truth_walls as f64;
         precise += o.precision * o.detected_walls as f64;
@@ -84,6 +134,103 @@ fn default_method_on_every_small_fixture() {
         "pooled precision {:.3}",
         precise / detected
     );
+}
+
+/// Scanner realism (noise by range and incidence, mixed pixels, glass
+/// returns and ghosts, bowed and leaning walls, registration error) on
+/// every fixture, turned by a non-integer angle.
+#[test]
+fn with_realism_and_turned_every_fixture_keeps_its_walls_floors_and_openings() {
+    let (mut recalled, mut counted, mut precise, mut detected) = (0.0, 0.0, 0.0, 0.0);
+    let mut unseen = 0;
+    for name in FIXTURES {
+        let (input, truth) = small_scan(realistic(building(name), 13.7), 1);
+        let plan = fit(&input, Method::Default);
+        let s = score(&plan, &truth);
+        let o = &s.overall;
+        eprintln!(
+            "{name} with realism: recall {:.3}, precision {:.3}, {:?} walls per face, angle {:?} deg",
+            o.recall, o.precision, o.fragmentation, o.median_angle_deg
+        );
+        assert_eq!(s.plan_stories, s.truth_stories, "{name}: stories");
+        assert!(o.recall >= 0.85, "{name}: recall {:.3}", o.recall);
+        assert!(o.precision >= 0.95, "{name}: precision {:.3}", o.precision);
+        assert!(o.median_angle_deg.unwrap() <= 0.3, "{name}: angle");
+        assert_complete_and_honest(name, &s);
+        unseen += plan.walls.iter().filter(|w| !w.unseen.is_empty()).count();
+        recalled += o.recall * o.truth_walls as f64;
+        counted += o.truth_walls as f64;
+        precise += o.precision * o.detected_walls as f64;
+        detected += o.detected_walls as f64;
+    }
+    assert!(
+        recalled / counted >= 0.97,
+        "pooled recall {:.3}",
+        recalled / counted
+    );
+    assert!(
+        precise / detected >= 0.98,
+        "pooled precision {:.3}",
+        precise / detected
+    );
+    // Walls seen as stripes through windows are one wall each, with the
+    // stretches between the stripes said to be unseen.
+    assert!(unseen > 0);
+}
+
+/// The failure class of the second real room scan: from inside a room
+/// with an opening, the wall with the opening is the room's side, not the
+/// parallel wall behind it in the next room.
+#[test]
+fn inside_a_room_the_near_wall_is_found_not_the_one_seen_through_its_opening() {
+    for realism in [false, true] {
+        let b = building("h_room_inside");
+        let b = if realism { realistic(b, 0.0) } else { b };
+        let (input, _) = small_scan(b, 1);
+        let plan = fit(&input, Method::Default);
+        let st = &plan.stories[0];
+        assert_eq!(st.floor_source, FloorSource::Seen);
+        let height = st.ceiling_z - st.floor_z;
+        assert!((height - 2.94).abs() <= 0.01, "height {height}");
+        // The nearest wall in each direction from the scanner at (3.5, 2.4).
+        let s = [3.5, 2.4];
+        let nearest = |axis: usize, sign: f64| {
+            plan.walls
+                .iter()
+                .filter(|w| {
+                    let along = (w.start[1 - axis] - w.end[1 - axis]).abs();
+                    let across = (w.start[axis] - w.end[axis]).abs();
+                    let (lo, hi) = (
+                        w.start[1 - axis].min(w.end[1 - axis]),
+                        w.start[1 - axis].max(w.end[1 - axis]),
+                    );
+                    along > 1.0
+                        && across < 0.1
+                        && lo <= s[1 - axis] + 2.0
+                        && hi >= s[1 - axis] - 2.0
+                })
+                .map(|w| (w.start[axis] + w.end[axis]) / 2.0)
+                .filter(|x| (x - s[axis]) * sign > 0.0)
+                .min_by(|a, b| (a - s[axis]).abs().total_cmp(&(b - s[axis]).abs()))
+        };
+        let spans = [
+            nearest(0, -1.0),
+            nearest(0, 1.0),
+            nearest(1, -1.0),
+            nearest(1, 1.0),
+        ];
+        let truth = [0.3, 8.025, 0.3, 4.9];
+        // Within 2 cm; 3 cm when the walls bow by 1.5 cm and lean (the
+        // truth is the plane they bow from).
+        let tolerance = if realism { 0.03 } else { 0.02 };
+        for (got, want) in spans.iter().zip(truth) {
+            let got = got.unwrap_or(f64::NAN);
+            assert!(
+                (got - want).abs() <= tolerance,
+                "realism {realism}: spans {spans:?}, want {truth:?}"
+            );
+        }
+    }
 }
 
 #[test]

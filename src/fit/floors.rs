@@ -44,8 +44,10 @@ pub struct Evidence {
     pub levels: Vec<Vec<Level>>,
     /// The lowest interior return of each story (robust), if any.
     pub lowest: Vec<Option<f64>>,
-    /// The ground in front of the building, when seen.
+    /// The ground in front of the building: its plane, or the facade's foot.
     pub ground: Option<f64>,
+    /// The ground's plane, when seen.
+    pub ground_plane: Option<f64>,
     /// Height tolerance of a plane: 3 sigma of the scan's noise.
     pub band: f64,
 }
@@ -151,6 +153,7 @@ pub fn inferred_from_ceilings(ceilings: &[f64]) -> Vec<PlanStory> {
         levels: vec![Vec::new(); ceilings.len()],
         lowest: vec![None; ceilings.len()],
         ground: None,
+        ground_plane: None,
         band: 0.0,
     })
 }
@@ -165,6 +168,7 @@ mod tests {
             levels: vec![Vec::new(); ceilings.len()],
             lowest: vec![None; ceilings.len()],
             ground: None,
+            ground_plane: None,
             band: 0.03,
         }
     }

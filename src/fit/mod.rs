@@ -267,6 +267,8 @@ fn floors(
     let ceilings: Vec<f64> = h.stories.iter().map(|s| s.ceiling_z).collect();
     let evidence = stories::floor_evidence(input, params, &is_wall, &interior, &ceilings);
     h.stories = floors::assign(&evidence);
+    // Points on the ground in front are explained too: as ground.
+    h.planes.extend(evidence.ground_plane);
     for s in &h.stories {
         tracing::debug!(
             "story {}: floor {:.3} {:?} {:?}",

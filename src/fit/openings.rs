@@ -112,10 +112,10 @@ pub fn beams(input: &FitInput, params: &Params, walls: &[Wall], max_samples: usi
 /// Openings of each wall from the beams that crossed it: connected
 /// cells of its (u, z) grid, bounded by the extreme crossings they hold
 /// (sills and heads to the beam spacing, not the cell). An opening is a
-/// window when the wall was seen under it and its bottom is clearly above
-/// the highest floor its story may have, else a door: an opening whose
-/// bottom is where the view ended (a door seen through a window) may reach
-/// the floor.
+/// window when its bottom is clearly above the highest floor its story may
+/// have, else a door. Behind the facade, an opening whose bottom is where
+/// the view ended (a door seen through a window) may reach the floor, so
+/// it is a door unless the wall was seen under it.
 pub fn attach(input: &FitInput, walls: &mut [Wall], beams: &Beams, h: &Horizontal) {
     let mut by_wall: Vec<Vec<&Crossing>> = vec![Vec::new(); walls.len()];
     for c in &beams.crossings {
@@ -152,6 +152,14 @@ pub fn attach(input: &FitInput, walls: &mut [Wall], beams: &Beams, h: &Horizonta
             }
         }
         let wall: &Wall = w;
+        // A facade, seen from outside: an opening's hidden bottom there is
+        // a car or a hedge in front, not the view through a window.
+        let outside = w
+            .inliers
+            .iter()
+            .filter(|&&i| !beams.interior[i as usize])
+            .count();
+        let facade = 2 * outside > w.inliers.len();
         let openings = ext
             .into_iter()
             .filter(|e| e[1] - e[0] >= MIN_OPENING && e[3] - e[2] >= MIN_OPENING)
@@ -159,7 +167,7 @@ pub fn attach(input: &FitInput, walls: &mut [Wall], beams: &Beams, h: &Horizonta
                 let (ua, ub) = (e[0].max(w.u[0]), e[1].min(w.u[1]));
                 let bottom_seen = wall_under(input, wall, [ua, ub], e[2]);
                 Opening {
-                    kind: if bottom_seen {
+                    kind: if bottom_seen || facade {
                         kind_of(e[2], e[3], h)
                     } else {
                         OpeningKind::Door

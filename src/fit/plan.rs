@@ -80,7 +80,8 @@ pub struct PlanCeiling {
 #[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
 pub struct PointCounts {
     pub total: u64,
-    /// Assigned to a wall (with its reveals), a ceiling or a floor.
+    /// Assigned to a wall (with its reveals), a ceiling, a seen floor or
+    /// the ground in front.
     pub explained: u64,
 }
 

@@ -260,18 +260,19 @@ pub fn floor_evidence(
     }
     let min_ground = (4.0 * params.min_ceiling_area / (AREA_CELL * AREA_CELL)).ceil() as usize;
     // The ground: the strongest upward plane outside, below the lowest ceiling.
-    let ground = peaks(&outside, min_ground, 0.5)
+    let ground_plane = peaks(&outside, min_ground, 0.5)
         .into_iter()
         .find(|z| ceilings.first().is_some_and(|c| *z < c - ROOM_HEIGHT[0]))
-        .map(|z| refine(&outside, z, band).0)
-        // Without ground in view, the facade's foot stands on it.
-        .or_else(|| robust_lowest(facade));
+        .map(|z| refine(&outside, z, band).0);
+    // Without ground in view, the facade's foot stands on it.
+    let ground = ground_plane.or_else(|| robust_lowest(facade));
     tracing::debug!("floor evidence: ground {ground:?}");
     Evidence {
         ceilings: ceilings.to_vec(),
         levels,
         lowest: lows.into_iter().map(robust_lowest).collect(),
         ground,
+        ground_plane,
         band,
     }
 }
