@@ -248,3 +248,98 @@ fn a_bad_building_file_names_the_field_or_line() {
         assert!(stderr(&out).contains(expected), "{}", stderr(&out));
     }
 }
+
+fn box_with(realism: &str, seed: u64) -> Simulation {
+    let text = format!("{BOX}\n[realism]\n{realism}\n");
+    Simulation::new(Building::parse(&text, "box").unwrap(), seed)
+}
+
+#[test]
+fn glass_answers_and_mirrors_only_with_realism_and_stays_deterministic() {
+    let clean = box_sim(5);
+    let clean_truth = Truth::of(&clean, &clean.run());
+    assert_eq!(clean_truth.returns["glass"], 0);
+    let sim = box_with("glass_returns = 0.2\nghosts = 0.1", 5);
+    let sweeps = sim.run();
+    let truth = Truth::of(&sim, &sweeps);
+    assert!(truth.returns["glass"] > 0, "{:?}", truth.returns);
+    assert!(
+        truth.returns["outlier"] > clean_truth.returns["outlier"],
+        "mirror ghosts"
+    );
+    assert_eq!(truth.returns.values().sum::<u64>(), truth.points);
+    // Glass returns lie on the pane, in the middle of the 0.3 m wall.
+    for r in sweeps.iter().flat_map(|s| s.returns().map(move |r| (s, r))) {
+        let (s, r) = r;
+        if let Label::Surface(k) = r.label
+            && sim.geometry.surfaces[k as usize].class == SurfaceClass::Glass
+        {
+            let p = s.setup.true_pose.apply(r.local);
+            assert!((p[1] - 0.15).abs() < 0.05, "a glass return at {p:?}");
+        }
+    }
+    assert_eq!(
+        simulate::to_scan(&sweeps),
+        simulate::to_scan(&box_with("glass_returns = 0.2\nghosts = 0.1", 5).run())
+    );
+}
+
+#[test]
+fn a_bowed_wall_strays_from_its_plane_by_the_bow() {
+    let sim = box_with("bow = 0.05", 2);
+    let sweeps = sim.run();
+    let mut worst: f64 = 0.0;
+    for s in &sweeps {
+        for r in s.returns() {
+            if let Label::Surface(k) = r.label
+                && sim.geometry.surfaces[k as usize].class == SurfaceClass::Facade
+            {
+                let p = s.setup.true_pose.apply(r.local);
+                // The south facade is y = 0, seen from y < 0.
+                if p[2] > 0.1 && p[0] > 0.5 && p[0] < 9.5 {
+                    worst = worst.max(p[1].abs());
+                }
+            }
+        }
+    }
+    // 5 cm at mid-span plus 3 mm noise; flat, it would stay within 1.5 cm.
+    assert!(worst > 0.04 && worst < 0.07, "strays {worst}");
+}
+
+#[test]
+fn a_turned_building_turns_its_truth_and_its_scanners() {
+    let b = Building::parse(BOX, "box").unwrap().rotated(30.0);
+    let sim = Simulation::new(b, 1);
+    let truth = Truth::of(&sim, &sim.run());
+    let south = &truth.walls[0].face;
+    let angle = (south.end[1] - south.start[1]).atan2(south.end[0] - south.start[0]);
+    assert!((angle.to_degrees() - 30.0).abs() < 1e-9);
+    let s = truth.setups[0].position;
+    let (c, si) = (30f64.to_radians().cos(), 30f64.to_radians().sin());
+    assert!(
+        (s[0] - (3.0 * c + 5.0 * si)).abs() < 1e-9 && (s[1] - (3.0 * si - 5.0 * c)).abs() < 1e-9
+    );
+    // The same returns as unturned: the scan turned with the building.
+    let unturned = box_sim(1);
+    assert_eq!(truth.points, Truth::of(&unturned, &unturned.run()).points);
+}
+
+#[test]
+fn the_truth_counts_the_beams_through_each_opening() {
+    let sim = box_sim(1);
+    let truth = Truth::of(&sim, &sim.run());
+    assert_eq!(truth.openings.len(), 2);
+    let glass = &truth.openings[0];
+    assert!(glass.opening.transmits && glass.beams > 100, "{glass:?}");
+    assert_eq!((glass.opening.z_min, glass.opening.z_max), (1.0, 2.0));
+}
+
+#[test]
+fn realism_out_of_range_names_the_field() {
+    let text = format!("{BOX}\n[realism]\nmixed_pixels = 2.0\n");
+    let err = Building::parse(&text, "box.toml").unwrap_err().to_string();
+    assert!(
+        err.contains("box.toml") && err.contains("realism.mixed_pixels"),
+        "{err}"
+    );
+}
