@@ -344,6 +344,9 @@ fn fit_cli_writes_every_plan_format() {
     assert_eq!(plan.method, "default");
     let svg = std::fs::read_to_string(dir.path().join("plan.svg")).unwrap();
     assert_eq!(svg.matches("class=\"wall\"").count(), plan.walls.len());
+    // Stretches no beam reached are drawn as such.
+    let unseen: usize = plan.walls.iter().map(|w| w.unseen.len()).sum();
+    assert_eq!(svg.matches("class=\"unseen\"").count(), unseen);
     assert!(svg.contains("class=\"setup\"") && svg.contains("class=\"scale\""));
     let geo: serde_json::Value =
         serde_json::from_slice(&std::fs::read(dir.path().join("plan.geojson")).unwrap()).unwrap();

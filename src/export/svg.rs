@@ -68,6 +68,28 @@ pub fn render(plan: &Plan, story: usize) -> String {
             wall.inliers,
             wall.rms * 1000.0
         );
+        // Stretches no beam reached: the wall is assumed there, drawn dashed.
+        let len = (wall.end[0] - wall.start[0])
+            .hypot(wall.end[1] - wall.start[1])
+            .max(1e-9);
+        let at = |u: f64| {
+            let t = u / len;
+            [
+                wall.start[0] + t * (wall.end[0] - wall.start[0]),
+                wall.start[1] + t * (wall.end[1] - wall.start[1]),
+            ]
+        };
+        for gap in &wall.unseen {
+            let (a, b) = (at(gap[0]), at(gap[1]));
+            let _ = writeln!(
+                s,
+                r#"<line class="unseen" x1="{:.1}" y1="{:.1}" x2="{:.1}" y2="{:.1}" stroke="white" stroke-width="4" stroke-dasharray="6 6"><title>not seen</title></line>"#,
+                px(a[0]),
+                py(a[1]),
+                px(b[0]),
+                py(b[1])
+            );
+        }
         for o in &wall.openings {
             let colour = match o.kind {
                 OpeningKind::Window => "#3b8fd9",

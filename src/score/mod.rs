@@ -102,9 +102,11 @@ fn project(t: &TruthFace, p: [f64; 2]) -> (f64, f64) {
     ((r[0] * d[1] - r[1] * d[0]).abs(), r[0] * d[0] + r[1] * d[1])
 }
 
-/// Offset (m), angle error (deg) and overlap along the face (m) when the
-/// detected wall matches the truth face.
-fn matches(t: &TruthFace, w: &PlanWall) -> Option<(f64, f64, [f64; 2])> {
+/// Offset (m), angle error (deg) and overlap along the face (m).
+type Match = (f64, f64, [f64; 2]);
+
+/// How the detected wall matches the truth face, if it does.
+fn matches(t: &TruthFace, w: &PlanWall) -> Option<Match> {
     let at = (t.end[1] - t.start[1]).atan2(t.end[0] - t.start[0]);
     let aw = (w.end[1] - w.start[1]).atan2(w.end[0] - w.start[0]);
     let mut diff = (at - aw).rem_euclid(std::f64::consts::PI);
@@ -157,7 +159,7 @@ fn score_walls(
     let (mut offsets, mut angles) = (Vec::new(), Vec::new());
     let (mut recalled, mut pieces) = (0, 0);
     for t in &counted {
-        let matched: Vec<(&&PlanWall, (f64, f64, [f64; 2]))> = walls
+        let matched: Vec<(&&PlanWall, Match)> = walls
             .iter()
             .filter_map(|w| matches(&t.face, w).map(|m| (w, m)))
             .collect();

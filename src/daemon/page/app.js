@@ -164,7 +164,7 @@ function draw() {
     }
     state.view = { cx: (a + c) / 2, cy: (b + d) / 2, span: Math.max(c - a, d - b, 10) * 1.1 };
   }
-  const layers = ["fov", "ceilings", "walls", "openings", "setups"];
+  const layers = ["fov", "ceilings", "walls", "unseen", "openings", "setups"];
   for (const id of layers) $(id).textContent = "";
   const story = plan.stories.find((s) => s.index === state.story);
   const walls = plan.walls.filter((w) => w.stories.includes(state.story));
@@ -189,6 +189,14 @@ function draw() {
     el("line", { x1: w.start[0], y1: w.start[1], x2: w.end[0], y2: w.end[1], stroke: "#000",
       "stroke-opacity": 0.35 + 0.65 * support, "stroke-width": 0.18, "stroke-linecap": "square",
       "data-wall-id": w.id }, $("walls"));
+    // Stretches no beam reached: assumed, so drawn dashed.
+    for (const [u0, u1] of w.unseen || []) {
+      const at = (u) => [w.start[0] + (w.end[0] - w.start[0]) * u / len,
+        w.start[1] + (w.end[1] - w.start[1]) * u / len];
+      const [a, b] = [at(u0), at(u1)];
+      el("line", { x1: a[0], y1: a[1], x2: b[0], y2: b[1], stroke: "#fff",
+        "stroke-width": 0.1, "stroke-dasharray": "0.25 0.25" }, $("unseen"));
+    }
     for (const o of w.openings) {
       el("line", { x1: o.start[0], y1: o.start[1], x2: o.end[0], y2: o.end[1],
         stroke: o.kind === "door" ? "#b00000" : "#0050d0", "stroke-width": 0.3 }, $("openings"));
