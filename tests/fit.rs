@@ -23,6 +23,31 @@ const FIXTURES: [&str; 8] = [
     "h_room_inside",
 ];
 
+/// Recall and precision pooled over fixtures: weighted by faces and walls.
+#[derive(Default)]
+struct Pooled {
+    recalled: f64,
+    counted: f64,
+    precise: f64,
+    detected: f64,
+}
+
+impl Pooled {
+    fn add(&mut self, s: &Score) {
+        let o = &s.overall;
+        self.recalled += o.recall * o.truth_walls as f64;
+        self.counted += o.truth_walls as f64;
+        self.precise += o.precision * o.detected_walls as f64;
+        self.detected += o.detected_walls as f64;
+    }
+
+    fn at_least(&self, recall: f64, precision: f64) {
+        let (r, p) = (self.recalled / self.counted, self.precise / self.detected);
+        assert!(r >= recall, "pooled recall {r:.3}");
+        assert!(p >= precision, "pooled precision {p:.3}");
+    }
+}
+
 /// What every plan must hold to of floors, walls per face and openings,
 /// clean or with realism (protocol/plan.md, protocol/score.md).
 fn assert_complete_and_honest(name: &str, s: &Score) {
@@ -81,7 +106,7 @@ fn scored(name: &str, method: Method) -> (Plan, Score) {
 
 #[test]
 fn default_method_on_every_small_fixture() {
-    let (mut recalled, mut counted, mut precise, mut detected) = (0.0, 0.0, 0.0, 0.0);
+    let mut pooled = Pooled::default();
     for name in FIXTURES {
         let (_, s) = scored(name, Method::Default);
         let o = &s.overall;
@@ -119,21 +144,9 @@ fn default_method_on_every_small_fixture() {
             s.explained
         );
         assert_complete_and_honest(name, &s);
-        recalled += o.recall * o.truth_walls as f64;
-        counted += o.truth_walls as f64;
-        precise += o.precision * o.detected_walls as f64;
-        detected += o.detected_walls as f64;
+        pooled.add(&s);
     }
-    assert!(
-        recalled / counted >= 0.95,
-        "pooled recall {:.3}",
-        recalled / counted
-    );
-    assert!(
-        precise / detected >= 0.98,
-        "pooled precision {:.3}",
-        precise / detected
-    );
+    pooled.at_least(0.95, 0.98);
 }
 
 /// Scanner realism (noise by range and incidence, mixed pixels, glass
@@ -141,7 +154,7 @@ fn default_method_on_every_small_fixture() {
 /// every fixture, turned by a non-integer angle.
 #[test]
 fn with_realism_and_turned_every_fixture_keeps_its_walls_floors_and_openings() {
-    let (mut recalled, mut counted, mut precise, mut detected) = (0.0, 0.0, 0.0, 0.0);
+    let mut pooled = Pooled::default();
     let mut unseen = 0;
     for name in FIXTURES {
         let (input, truth) = small_scan(realistic(building(name), 13.7), 1);
@@ -158,21 +171,9 @@ fn with_realism_and_turned_every_fixture_keeps_its_walls_floors_and_openings() {
         assert!(o.median_angle_deg.unwrap() <= 0.3, "{name}: angle");
         assert_complete_and_honest(name, &s);
         unseen += plan.walls.iter().filter(|w| !w.unseen.is_empty()).count();
-        recalled += o.recall * o.truth_walls as f64;
-        counted += o.truth_walls as f64;
-        precise += o.precision * o.detected_walls as f64;
-        detected += o.detected_walls as f64;
+        pooled.add(&s);
     }
-    assert!(
-        recalled / counted >= 0.97,
-        "pooled recall {:.3}",
-        recalled / counted
-    );
-    assert!(
-        precise / detected >= 0.98,
-        "pooled precision {:.3}",
-        precise / detected
-    );
+    pooled.at_least(0.97, 0.98);
     // Walls seen as stripes through windows are one wall each, with the
     // stretches between the stripes said to be unseen.
     assert!(unseen > 0);

@@ -192,12 +192,7 @@ fn without_obstacles(input: &FitInput, candidates: Vec<walls::Wall>) -> Vec<wall
         .zip(outside)
         .filter_map(|(w, out)| {
             if out {
-                tracing::debug!(
-                    "in front of the building: n {:?} d {:.3} u {:?}",
-                    w.line.n,
-                    w.line.d,
-                    w.u
-                );
+                tracing::debug!("in front of the building: {w}");
             }
             (!out).then_some(w)
         })
@@ -228,16 +223,7 @@ fn structure(
         .into_iter()
         .zip(flags)
         .filter_map(|(w, stories)| {
-            tracing::debug!(
-                "candidate n {:?} d {:.3} u {:?} runs {:?} inliers {} rms {:.4}: stories {:?}",
-                w.line.n,
-                w.line.d,
-                w.u,
-                w.runs,
-                w.inliers.len(),
-                w.rms,
-                stories
-            );
+            tracing::debug!("candidate {w}: stories {stories:?}");
             stories.map(|stories| walls::Wall { stories, ..w })
         })
         .collect()

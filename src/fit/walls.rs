@@ -33,6 +33,24 @@ pub struct Wall {
     pub unseen: Vec<[f64; 2]>,
 }
 
+/// One line for the logs: where the wall is and what supports it.
+impl std::fmt::Display for Wall {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(
+            f,
+            "n [{:.4}, {:.4}] d {:.3} u [{:.2}, {:.2}] runs {:?} inliers {} rms {:.4}",
+            self.line.n[0],
+            self.line.n[1],
+            self.line.d,
+            self.u[0],
+            self.u[1],
+            self.runs,
+            self.inliers.len(),
+            self.rms
+        )
+    }
+}
+
 impl Wall {
     pub fn z_min(&self) -> f64 {
         self.runs.first().map_or(0.0, |r| r[0])
@@ -445,21 +463,12 @@ pub fn candidates(input: &FitInput, params: &Params) -> (Vec<Wall>, Params) {
     }
     walls = join_collinear(input, params, walls);
     for w in &walls {
-        tracing::trace!(
-            "piece n {:?} d {:.3} u {:?} runs {:?} inliers {} rms {:.4}",
-            w.line.n,
-            w.line.d,
-            w.u,
-            w.runs,
-            w.inliers.len(),
-            w.rms
-        );
+        tracing::trace!("piece {w}");
     }
-    let walls: Vec<Wall> = walls
+    let mut walls: Vec<Wall> = walls
         .into_iter()
         .map(|w| widen_band(input, &grid, params, w))
         .collect();
-    let mut walls = walls;
     walls.retain(|w| {
         let keep = w.length() >= params.min_wall_length
             && w.runs.iter().any(|r| r[1] - r[0] >= params.min_wall_height)
@@ -467,15 +476,7 @@ pub fn candidates(input: &FitInput, params: &Params) -> (Vec<Wall>, Params) {
             // Enough evidence to fit a plane to.
             && w.inliers.len() >= MIN_INLIERS;
         if !keep && w.inliers.len() >= MIN_INLIERS {
-            tracing::debug!(
-                "not a wall: n {:?} d {:.3} u {:?} runs {:?} inliers {} rms {:.4}",
-                w.line.n,
-                w.line.d,
-                w.u,
-                w.runs,
-                w.inliers.len(),
-                w.rms
-            );
+            tracing::debug!("not a wall: {w}");
         }
         keep
     });
@@ -483,13 +484,7 @@ pub fn candidates(input: &FitInput, params: &Params) -> (Vec<Wall>, Params) {
     walls.retain(|w| {
         let planar = is_planar(input, &grid, params, w);
         if !planar {
-            tracing::debug!(
-                "not planar: n {:?} d {:.3} u {:?} inliers {}",
-                w.line.n,
-                w.line.d,
-                w.u,
-                w.inliers.len()
-            );
+            tracing::debug!("not planar: {w}");
         }
         planar
     });
