@@ -221,7 +221,7 @@ impl Grid {
             }
             // Pieces along the line, split where the gap is too long.
             let mut us: Vec<f64> = members.iter().map(|&i| line.u(rel[i])).collect();
-            us.sort_by(f64::total_cmp);
+            us.sort_unstable_by(f64::total_cmp);
             let mut piece_start = us[0];
             for w in 0..us.len() {
                 let last = w + 1 == us.len();

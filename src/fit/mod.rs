@@ -8,6 +8,7 @@
 //! says how.
 
 mod cells;
+mod face;
 mod floors;
 mod gaps;
 mod hull;
@@ -152,14 +153,21 @@ pub fn fit_default(input: &FitInput, params: &Params) -> Plan {
     let candidates = without_obstacles(input, candidates);
     // Ceilings from what the candidates leave unexplained; the candidates
     // that reach a ceiling are structure.
-    let beams = openings::beams(input, params, &candidates, 0);
+    let beams = openings::beams(input, params, &candidates, 0, None);
     let is_wall = wall_mask(input, &candidates, &beams);
     let mut horizontal = stories::find(input, params, &is_wall, &beams.interior);
     lap("ceilings");
     let kept = structure(input, candidates, &horizontal, params);
     // The beams again, through structure only: a car's side is not a wall
     // the ground behind it is inside of.
-    let beams = openings::beams(input, params, &kept, OPENING_SAMPLES);
+    // Only what crossed a candidate can cross one of the walls kept.
+    let crossed: Vec<bool> = beams
+        .interior
+        .iter()
+        .zip(&beams.in_reveal)
+        .map(|(a, b)| *a || *b)
+        .collect();
+    let beams = openings::beams(input, params, &kept, OPENING_SAMPLES, Some(&crossed));
     let (mut kept, beams) = gaps::split_open(input, params, kept, beams, &horizontal);
     lap("beams");
     floors(input, params, &kept, &beams, &mut horizontal);

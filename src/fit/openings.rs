@@ -4,6 +4,7 @@
 //! points explained are wall inliers, reveals of openings, and points on
 //! ceilings and floors.
 
+use super::face::FaceGrid;
 #[cfg(test)]
 use super::line::Line;
 use super::plan::{Opening, OpeningKind};
@@ -63,7 +64,15 @@ fn enclosed(walls: &[Wall], s: [f64; 3]) -> bool {
     3 * surrounded >= 2 * ENCLOSURE_RAYS
 }
 
-pub fn beams(input: &FitInput, params: &Params, walls: &[Wall], max_samples: usize) -> Beams {
+/// The beams through `walls`. With `among`, only the points it marks are
+/// looked at (the rest crossed none of a superset of these walls).
+pub fn beams(
+    input: &FitInput,
+    params: &Params,
+    walls: &[Wall],
+    max_samples: usize,
+    among: Option<&[bool]>,
+) -> Beams {
     let band = 3.0 * params.noise;
     let inside: Vec<bool> = input.setups.iter().map(|s| enclosed(walls, *s)).collect();
     tracing::debug!("setups inside walls: {inside:?}");
@@ -75,6 +84,9 @@ pub fn beams(input: &FitInput, params: &Params, walls: &[Wall], max_samples: usi
         let si = input.setup_of[i] as usize;
         let s = input.setups[si];
         interior[i] = inside[si];
+        if among.is_some_and(|a| !a[i]) {
+            continue;
+        }
         for (k, w) in walls.iter().enumerate() {
             let (ds, dp) = (w.line.dist([s[0], s[1]]), w.line.dist([p[0], p[1]]));
             // Only beams that end beyond the wall, on the far side.
@@ -151,7 +163,7 @@ pub fn attach(input: &FitInput, walls: &mut [Wall], beams: &Beams, h: &Horizonta
                 *e = [e[0].min(c.u), e[1].max(c.u), e[2].min(c.z), e[3].max(c.z)];
             }
         }
-        let wall: &Wall = w;
+        let seen = (!ext.is_empty()).then(|| FaceGrid::of(input, w, GRID));
         // A facade, seen from outside: an opening's hidden bottom there is
         // a car or a hedge in front, not the view through a window.
         let outside = w
@@ -165,7 +177,11 @@ pub fn attach(input: &FitInput, walls: &mut [Wall], beams: &Beams, h: &Horizonta
             .filter(|e| e[1] - e[0] >= MIN_OPENING && e[3] - e[2] >= MIN_OPENING)
             .map(|e| {
                 let (ua, ub) = (e[0].max(w.u[0]), e[1].min(w.u[1]));
-                let bottom_seen = wall_under(input, wall, [ua, ub], e[2]);
+                // The wall was seen just under it (within 25 cm) over most of
+                // its width: a sill or threshold, not the edge of the view.
+                let bottom_seen = seen
+                    .as_ref()
+                    .is_some_and(|s| s.share_seen([ua, ub], [e[2] - 0.25, e[2] - 0.01]) >= 0.5);
                 Opening {
                     kind: if bottom_seen || facade {
                         kind_of(e[2], e[3], h)
@@ -240,22 +256,6 @@ fn same_hole(a: &Wall, oa: &Opening, ob: &Opening) -> bool {
     let up = oa.z_max.min(ob.z_max) - oa.z_min.max(ob.z_min);
     along >= 0.5 * (x[1] - x[0]).min(y[1] - y[0])
         && up >= 0.5 * (oa.z_max - oa.z_min).min(ob.z_max - ob.z_min)
-}
-
-/// The wall was seen just under `z` over most of `u`: the opening's
-/// bottom is a sill or threshold, not the edge of the view.
-fn wall_under(input: &FitInput, w: &Wall, u: [f64; 2], z: f64) -> bool {
-    const BAND: f64 = 0.25;
-    let columns = (((u[1] - u[0]) / GRID).ceil() as usize).max(1);
-    let mut seen = vec![false; columns];
-    for &i in &w.inliers {
-        let p = input.points[i as usize];
-        let pu = w.line.u([p[0], p[1]]);
-        if pu >= u[0] && pu < u[1] && p[2] < z && p[2] >= z - BAND {
-            seen[(((pu - u[0]) / GRID) as usize).min(columns - 1)] = true;
-        }
-    }
-    2 * seen.iter().filter(|s| **s).count() >= columns
 }
 
 /// A window's bottom stands clear of its story's floor: above the highest

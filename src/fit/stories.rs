@@ -109,7 +109,7 @@ fn refine(points: &[[f64; 3]], z: f64, band: f64) -> (f64, Vec<[f64; 3]>) {
         .map(|p| p[2])
         .filter(|v| *v >= lo && *v < hi)
         .collect();
-    zs.sort_by(f64::total_cmp);
+    zs.sort_unstable_by(f64::total_cmp);
     (zs.get(zs.len() / 2).copied().unwrap_or(z), near)
 }
 

@@ -5,8 +5,7 @@
 //! higher was stopped by the solid facade above the window head. Such a
 //! top is hidden, not the wall's end, and counts as reaching the ceiling.
 
-use std::collections::HashSet;
-
+use super::face::FaceGrid;
 use super::stories::Horizontal;
 use super::walls::Wall;
 use super::{FitInput, Params};
@@ -38,74 +37,74 @@ pub fn structural_mask(
     params: &Params,
 ) -> Vec<Option<Vec<usize>>> {
     let ceilings: Vec<f64> = h.stories.iter().map(|s| s.ceiling_z).collect();
-    let solid = Solid::of(input, walls);
+    if ceilings.is_empty() {
+        return vec![Some(Vec::new()); walls.len()];
+    }
+    let below = |k: usize| {
+        if k == 0 {
+            f64::NEG_INFINITY
+        } else {
+            ceilings[k - 1]
+        }
+    };
+    // The tallest run under each ceiling that reaches it (with the top run
+    // carried up to the ceiling when its top is hidden).
+    let reach = |w: &Wall, hidden: bool| -> Vec<f64> {
+        (0..ceilings.len())
+            .map(|k| {
+                let c = ceilings[k];
+                w.runs
+                    .iter()
+                    .enumerate()
+                    .filter_map(|(j, r)| {
+                        let lifted = hidden && j + 1 == w.runs.len() && r[1] > below(k) && r[1] < c;
+                        let top = if lifted { c } else { r[1] };
+                        let (lo, hi) = (r[0].max(below(k)), top.min(c + params.ceiling_contact));
+                        (hi >= c - params.ceiling_contact).then_some(hi - lo)
+                    })
+                    .fold(0.0, f64::max)
+            })
+            .collect()
+    };
+    let strong = |reach: &[f64]| {
+        (0..ceilings.len()).any(|k| reach[k] >= params.min_wall_height.min(ceilings[k] - below(k)))
+    };
+    let solid = std::cell::OnceCell::new();
     walls
         .iter()
         .enumerate()
         .map(|(i, w)| {
-            if ceilings.is_empty() {
-                return Some(Vec::new());
+            let mut r = reach(w, false);
+            if !strong(&r)
+                && top_hidden(
+                    input,
+                    walls,
+                    i,
+                    solid.get_or_init(|| Solid::of(input, walls)),
+                )
+            {
+                r = reach(w, true);
             }
-            let hidden = top_hidden(input, walls, i, &solid);
-            let below = |k: usize| {
-                if k == 0 {
-                    f64::NEG_INFINITY
-                } else {
-                    ceilings[k - 1]
-                }
-            };
-            // The tallest run under each ceiling that reaches it.
-            let reach: Vec<f64> = (0..ceilings.len())
-                .map(|k| {
-                    let c = ceilings[k];
-                    w.runs
-                        .iter()
-                        .enumerate()
-                        .filter_map(|(j, r)| {
-                            let top_run = j + 1 == w.runs.len();
-                            let top = if top_run && hidden && r[1] > below(k) && r[1] < c {
-                                c
-                            } else {
-                                r[1]
-                            };
-                            let (lo, hi) =
-                                (r[0].max(below(k)), top.min(c + params.ceiling_contact));
-                            (hi >= c - params.ceiling_contact).then_some(hi - lo)
-                        })
-                        .fold(0.0, f64::max)
-                })
-                .collect();
-            let strong = (0..ceilings.len())
-                .any(|k| reach[k] >= params.min_wall_height.min(ceilings[k] - below(k)));
-            strong.then(|| {
+            strong(&r).then(|| {
                 (0..ceilings.len())
-                    .filter(|&k| reach[k] >= STACKED_RUN)
+                    .filter(|&k| r[k] >= STACKED_RUN)
                     .collect()
             })
         })
         .collect()
 }
 
-/// Where the walls' faces have points: (wall, u cell, z cell).
-struct Solid(HashSet<(usize, i64, i64)>);
+/// Where each wall's face has points.
+struct Solid(Vec<FaceGrid>);
 
 impl Solid {
     fn of(input: &FitInput, walls: &[Wall]) -> Solid {
-        let mut cells = HashSet::new();
-        for (k, w) in walls.iter().enumerate() {
-            for &i in &w.inliers {
-                let p = input.points[i as usize];
-                let u = w.line.u([p[0], p[1]]);
-                cells.insert((k, (u / CELL).floor() as i64, (p[2] / CELL).floor() as i64));
-            }
-        }
-        Solid(cells)
+        Solid(walls.iter().map(|w| FaceGrid::of(input, w, CELL)).collect())
     }
 
     /// Wall `k` has points at (u, z).
     fn at(&self, k: usize, u: f64, z: f64) -> bool {
-        self.0
-            .contains(&(k, (u / CELL).floor() as i64, (z / CELL).floor() as i64))
+        self.0[k].at(u, z)
     }
 }
 

@@ -143,12 +143,13 @@ fn band_of(input: &FitInput, params: &Params, w: &Wall) -> f64 {
     3.0 * sigma.clamp(params.noise, MAX_WIDENING * params.noise)
 }
 
-/// The wall refitted in its own band when that is wider than the scan's.
-fn widen_band(input: &FitInput, grid: &Grid, params: &Params, w: Wall) -> Wall {
+/// The wall refitted in its own band when that is wider than the scan's,
+/// and that band.
+fn widen_band(input: &FitInput, grid: &Grid, params: &Params, w: Wall) -> (Wall, f64) {
     let mut w = w;
+    let mut band = band_of(input, params, &w);
     // Twice: the first sigma is of points clipped to the narrower band.
     for _ in 0..2 {
-        let band = band_of(input, params, &w);
         if band <= 3.0 * params.noise * 1.05 {
             break;
         }
@@ -162,16 +163,17 @@ fn widen_band(input: &FitInput, grid: &Grid, params: &Params, w: Wall) -> Wall {
             break;
         };
         w = piece;
+        band = band_of(input, params, &w);
     }
-    w
+    (w, band)
 }
 
 /// A plane's points gather at its middle: over half lie in the inner
 /// third of the band (68 % for Gaussian noise), and their RMS is at most
 /// 1.25 of its sigma; points spread evenly over it, as foliage tangent to
 /// a line is, put a third there with an RMS of √3 sigma.
-fn concentrated(input: &FitInput, params: &Params, w: &Wall) -> bool {
-    let inner = band_of(input, params, w) / 3.0;
+fn concentrated(input: &FitInput, w: &Wall, band: f64) -> bool {
+    let inner = band / 3.0;
     if w.rms > 1.25 * inner {
         return false;
     }
@@ -221,8 +223,8 @@ fn robust_sigma(input: &FitInput, line: &Line, inliers: &[u32]) -> f64 {
     if d.is_empty() {
         return f64::INFINITY;
     }
-    d.sort_by(f64::total_cmp);
-    1.4826 * d[d.len() / 2]
+    let mid = d.len() / 2;
+    1.4826 * *d.select_nth_unstable_by(mid, f64::total_cmp).1
 }
 
 /// The scan's noise as its strongest planes show it: the median robust
@@ -285,7 +287,7 @@ pub(super) fn pieces(
         .iter()
         .map(|&i| (line.u([pts[i as usize][0], pts[i as usize][1]]), i))
         .collect();
-    by_u.sort_by(|a, b| a.0.total_cmp(&b.0));
+    by_u.sort_unstable_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
     let mut out = Vec::new();
     let mut start = 0;
     for k in 0..by_u.len() {
@@ -319,7 +321,7 @@ pub(super) fn height_runs(zs: impl Iterator<Item = f64>) -> Vec<[f64; 2]> {
     if zs.is_empty() {
         return Vec::new();
     }
-    zs.sort_by(f64::total_cmp);
+    zs.sort_unstable_by(f64::total_cmp);
     let mut runs = Vec::new();
     let mut lo = zs[0];
     let mut count = 1;
@@ -354,9 +356,15 @@ fn join_collinear(input: &FitInput, params: &Params, walls: Vec<Wall>) -> Vec<Wa
         }
         i
     }
+    let moments: Vec<Moments> = walls
+        .iter()
+        .map(|w| Moments::of(input, &w.inliers))
+        .collect();
     for i in 0..walls.len() {
         for j in i + 1..walls.len() {
-            if collinear(input, &walls[i], &walls[j], params) {
+            if root(&mut group, i) != root(&mut group, j)
+                && collinear(&walls[i], &walls[j], [&moments[i], &moments[j]], params)
+            {
                 let (a, b) = (root(&mut group, i), root(&mut group, j));
                 group[a.max(b)] = a.min(b);
             }
@@ -390,10 +398,76 @@ fn join_collinear(input: &FitInput, params: &Params, walls: Vec<Wall>) -> Vec<Wa
     out
 }
 
+/// Count, mean and covariance of a piece's points in the plan: what a
+/// joint line fit needs, without the points.
+struct Moments {
+    n: f64,
+    mean: [f64; 2],
+    /// `[xx, xy, yy]`, per point.
+    cov: [f64; 3],
+}
+
+impl Moments {
+    fn of(input: &FitInput, inliers: &[u32]) -> Moments {
+        let n = inliers.len().max(1) as f64;
+        let xy = |i: &u32| [input.points[*i as usize][0], input.points[*i as usize][1]];
+        let mut mean = [0.0; 2];
+        for p in inliers.iter().map(xy) {
+            mean = [mean[0] + p[0] / n, mean[1] + p[1] / n];
+        }
+        let mut cov = [0.0; 3];
+        for p in inliers.iter().map(xy) {
+            let (dx, dy) = (p[0] - mean[0], p[1] - mean[1]);
+            cov = [
+                cov[0] + dx * dx / n,
+                cov[1] + dx * dy / n,
+                cov[2] + dy * dy / n,
+            ];
+        }
+        Moments { n, mean, cov }
+    }
+
+    /// Mean squared distance of the points to `line`.
+    fn msd(&self, line: &Line) -> f64 {
+        let [a, b] = line.n;
+        a * a * self.cov[0]
+            + 2.0 * a * b * self.cov[1]
+            + b * b * self.cov[2]
+            + line.dist(self.mean).powi(2)
+    }
+
+    /// The total least squares line of both sets of points.
+    fn joint(a: &Moments, b: &Moments, like: &Line) -> Line {
+        let n = a.n + b.n;
+        let mean = [
+            (a.n * a.mean[0] + b.n * b.mean[0]) / n,
+            (a.n * a.mean[1] + b.n * b.mean[1]) / n,
+        ];
+        let part = |m: &Moments, k: usize, i: usize, j: usize| {
+            m.n / n * (m.cov[k] + (m.mean[i] - mean[i]) * (m.mean[j] - mean[j]))
+        };
+        let (cxx, cxy, cyy) = (
+            part(a, 0, 0, 0) + part(b, 0, 0, 0),
+            part(a, 1, 0, 1) + part(b, 1, 0, 1),
+            part(a, 2, 1, 1) + part(b, 2, 1, 1),
+        );
+        let phi = 0.5 * (2.0 * cxy).atan2(cxx - cyy);
+        let mut normal = [-phi.sin(), phi.cos()];
+        if normal[0] * like.n[0] + normal[1] * like.n[1] < 0.0 {
+            normal = [-normal[0], -normal[1]];
+        }
+        Line {
+            n: normal,
+            d: normal[0] * mean[0] + normal[1] * mean[1],
+        }
+    }
+}
+
 /// Seen from the same side and on one line within the noise: one line
-/// fitted to both leaves each piece's median distance to it within two
-/// sigma (a piece's own direction is too uncertain to extrapolate).
-fn collinear(input: &FitInput, a: &Wall, b: &Wall, params: &Params) -> bool {
+/// fitted to both strays from each piece's points by at most two sigma
+/// more than the piece's own line does (a piece's own direction is too
+/// uncertain to extrapolate).
+fn collinear(a: &Wall, b: &Wall, m: [&Moments; 2], params: &Params) -> bool {
     let dot = a.line.n[0] * b.line.n[0] + a.line.n[1] * b.line.n[1];
     if dot < 2f64.to_radians().cos() {
         return false;
@@ -406,19 +480,11 @@ fn collinear(input: &FitInput, a: &Wall, b: &Wall, params: &Params) -> bool {
     if a.line.dist(mb).abs() > COARSE || b.line.dist(ma).abs() > COARSE {
         return false;
     }
-    let xy = |i: &u32| {
-        let p = input.points[*i as usize];
-        [p[0], p[1]]
-    };
-    let Some((joint, _)) = Line::fit(a.inliers.iter().chain(&b.inliers).map(xy), &a.line) else {
-        return false;
-    };
+    let joint = Moments::joint(m[0], m[1], &a.line);
     let tolerance = (2.0 * params.noise).max(params.cell / 2.0);
-    [a, b].iter().all(|w| {
-        let mut d: Vec<f64> = w.inliers.iter().map(|i| joint.dist(xy(i)).abs()).collect();
-        let mid = d.len() / 2;
-        !d.is_empty() && *d.select_nth_unstable_by(mid, f64::total_cmp).1 <= tolerance
-    })
+    [(a, m[0]), (b, m[1])]
+        .iter()
+        .all(|(w, m)| (m.msd(&joint) - m.msd(&w.line)).max(0.0).sqrt() <= tolerance)
 }
 
 /// Wall candidates, and the parameters with `noise` raised to what the
@@ -465,38 +531,37 @@ pub fn candidates(input: &FitInput, params: &Params) -> (Vec<Wall>, Params) {
     for w in &walls {
         tracing::trace!("piece {w}");
     }
-    let mut walls: Vec<Wall> = walls
+    let mut walls: Vec<(Wall, f64)> = walls
         .into_iter()
         .map(|w| widen_band(input, &grid, params, w))
         .collect();
-    walls.retain(|w| {
+    walls.retain(|(w, band)| {
         let keep = w.length() >= params.min_wall_length
             && w.runs.iter().any(|r| r[1] - r[0] >= params.min_wall_height)
-            && concentrated(input, params, w)
             // Enough evidence to fit a plane to.
-            && w.inliers.len() >= MIN_INLIERS;
+            && w.inliers.len() >= MIN_INLIERS
+            && concentrated(input, w, *band);
         if !keep && w.inliers.len() >= MIN_INLIERS {
             tracing::debug!("not a wall: {w}");
         }
         keep
     });
     lap("merged and filtered");
-    walls.retain(|w| {
-        let planar = is_planar(input, &grid, params, w);
+    walls.retain(|(w, band)| {
+        let planar = is_planar(input, &grid, params, w, *band);
         if !planar {
             tracing::debug!("not planar: {w}");
         }
         planar
     });
     lap("free space");
-    (walls, params.clone())
+    (walls.into_iter().map(|(w, _)| w).collect(), params.clone())
 }
 
 /// A wall has (nearly) nothing just in front of it: of the points within
 /// `FLANK` on the observed side, most lie in the inlier band. Foliage
 /// tangent to a plane has as much in front as on it.
-fn is_planar(input: &FitInput, grid: &Grid, params: &Params, w: &Wall) -> bool {
-    let band = band_of(input, params, w);
+fn is_planar(input: &FitInput, grid: &Grid, params: &Params, w: &Wall, band: f64) -> bool {
     let pts = &input.points;
     let in_front = grid
         .near_line(pts, &w.line, w.u, FLANK, params.cell)

@@ -1,0 +1,69 @@
+//! Where a wall's face has points: a dense grid over its (u, z) extent,
+//! for the questions asked of many beams (is the facade solid where this
+//! beam met it? was the wall seen under this opening?).
+
+use super::FitInput;
+use super::walls::Wall;
+
+/// Cells of a wall's face that hold at least one of its points.
+pub struct FaceGrid {
+    u0: f64,
+    z0: f64,
+    cell: f64,
+    nu: usize,
+    nz: usize,
+    cells: Vec<bool>,
+}
+
+impl FaceGrid {
+    pub fn of(input: &FitInput, w: &Wall, cell: f64) -> FaceGrid {
+        let (u0, z0) = (w.u[0], w.z_min());
+        let nu = ((w.length() / cell).ceil() as usize).max(1);
+        let nz = (((w.z_max() - z0) / cell).ceil() as usize).max(1);
+        let mut g = FaceGrid {
+            u0,
+            z0,
+            cell,
+            nu,
+            nz,
+            cells: vec![false; nu * nz],
+        };
+        for &i in &w.inliers {
+            let p = input.points[i as usize];
+            if let Some(k) = g.index(w.line.u([p[0], p[1]]), p[2]) {
+                g.cells[k] = true;
+            }
+        }
+        g
+    }
+
+    fn index(&self, u: f64, z: f64) -> Option<usize> {
+        let (cu, cz) = ((u - self.u0) / self.cell, (z - self.z0) / self.cell);
+        // A point on the far edge belongs to the last cell.
+        let (iu, iz) = (
+            cu.floor().min(self.nu as f64 - 1.0),
+            cz.floor().min(self.nz as f64 - 1.0),
+        );
+        (iu >= 0.0 && iz >= 0.0).then(|| iz as usize * self.nu + iu as usize)
+    }
+
+    /// The face has points at (u, z).
+    pub fn at(&self, u: f64, z: f64) -> bool {
+        let inside =
+            u <= self.u0 + self.nu as f64 * self.cell && z <= self.z0 + self.nz as f64 * self.cell;
+        inside && self.index(u, z).is_some_and(|k| self.cells[k])
+    }
+
+    /// Of the columns over `u`, the share with points somewhere in `z`.
+    pub fn share_seen(&self, u: [f64; 2], z: [f64; 2]) -> f64 {
+        let steps = |a: f64, b: f64| (((b - a) / self.cell).ceil() as usize).max(1);
+        let (cols, rows) = (steps(u[0], u[1]), steps(z[0], z[1]));
+        let seen = (0..cols)
+            .filter(|c| {
+                let cu = u[0] + (*c as f64 + 0.5) * self.cell;
+                (0..rows).any(|r| self.at(cu, z[0] + (r as f64 + 0.5) * self.cell))
+            })
+            .count();
+        seen as f64 / cols as f64
+    }
+}
