@@ -258,7 +258,12 @@ pub fn floor_evidence(
             }
         }
     }
-    let min_ground = (4.0 * params.min_ceiling_area / (AREA_CELL * AREA_CELL)).ceil() as usize;
+    // The ground is the largest plane of a street scan: a sample finds it.
+    const GROUND_SAMPLE: usize = 200_000;
+    let step = outside.len().div_ceil(GROUND_SAMPLE).max(1);
+    let outside: Vec<[f64; 3]> = outside.into_iter().step_by(step).collect();
+    let min_ground =
+        ((4.0 * params.min_ceiling_area / (AREA_CELL * AREA_CELL)) / step as f64).ceil() as usize;
     // The ground: the strongest upward plane outside, below the lowest ceiling.
     let ground_plane = peaks(&outside, min_ground, 0.5)
         .into_iter()
