@@ -183,10 +183,12 @@ pub fn attach(input: &FitInput, walls: &mut [Wall], beams: &Beams, h: &Horizonta
                     .as_ref()
                     .is_some_and(|s| s.share_seen([ua, ub], [e[2] - 0.25, e[2] - 0.01]) >= 0.5);
                 Opening {
-                    kind: if bottom_seen || facade {
-                        kind_of(e[2], e[3], h)
-                    } else {
-                        OpeningKind::Door
+                    kind: match (bottom_seen, facade) {
+                        (true, _) => kind_of(e[2], e[3], h, THRESHOLD),
+                        // Hidden by a car or a hedge: what was seen of it
+                        // reaches below any sill, or it is a window.
+                        (false, true) => kind_of(e[2], e[3], h, MIN_SILL),
+                        (false, false) => OpeningKind::Door,
                     },
                     bottom_seen,
                     u_start: ua - w.u[0],
@@ -258,10 +260,15 @@ fn same_hole(a: &Wall, oa: &Opening, ob: &Opening) -> bool {
         && up >= 0.5 * (oa.z_max - oa.z_min).min(ob.z_max - ob.z_min)
 }
 
+/// A door's threshold stands at most this high over the floor.
+const THRESHOLD: f64 = 0.15;
+/// Window sills stand at least this high over the floor (French windows
+/// aside, which are doors to a plan).
+const MIN_SILL: f64 = 0.6;
+
 /// A window's bottom stands clear of its story's floor: above the highest
-/// floor the evidence allows, by more than a threshold's height.
-fn kind_of(z_min: f64, z_max: f64, h: &Horizontal) -> OpeningKind {
-    const THRESHOLD: f64 = 0.15;
+/// floor the evidence allows, by more than `clear`.
+fn kind_of(z_min: f64, z_max: f64, h: &Horizontal, clear: f64) -> OpeningKind {
     let mid = (z_min + z_max) / 2.0;
     let story = h
         .stories
@@ -269,7 +276,7 @@ fn kind_of(z_min: f64, z_max: f64, h: &Horizontal) -> OpeningKind {
         .find(|s| mid <= s.ceiling_z + 0.1)
         .or(h.stories.last());
     match story {
-        Some(s) if z_min > s.floor_range[1] + THRESHOLD => OpeningKind::Window,
+        Some(s) if z_min > s.floor_range[1] + clear => OpeningKind::Window,
         Some(_) => OpeningKind::Door,
         None => OpeningKind::Window,
     }

@@ -58,7 +58,7 @@ fn row(name: &str, scan: &str, s: &Score) -> String {
         }
     };
     format!(
-        "| {name} | {scan} | {}/{} | {:.2} | {:.2} | {} | {} | {} | {:.2} | {:.2} | {} | {} |",
+        "| {name} | {scan} | {}/{} | {:.2} | {:.2} | {} | {} | {} | {} | {:.2} | {:.2} | {} | {} |",
         s.plan_stories,
         s.truth_stories,
         o.recall,
@@ -66,6 +66,7 @@ fn row(name: &str, scan: &str, s: &Score) -> String {
         o.fragmentation.map_or("-".into(), |f| format!("{f:.2}")),
         floors(s),
         kinds(op.windows_as_window, op.windows_matched),
+        kinds(op.doors_as_door, op.doors_matched),
         op.recall,
         op.facade_precision,
         op.max_sill_cm.map_or("-".into(), |v| format!("{v:.1}")),
@@ -89,9 +90,9 @@ pub fn run(args: AccuracyArgs) -> Result<(), Failure> {
         paths.sort();
     }
     println!(
-        "| fixture | scan | stories | recall | precision | walls per face | floors | windows as window | opening recall | facade opening precision | max sill cm | max head cm |"
+        "| fixture | scan | stories | recall | precision | walls per face | floors | windows as window | doors as door | opening recall | facade opening precision | max sill cm | max head cm |"
     );
-    println!("|---|---|---|---|---|---|---|---|---|---|---|---|");
+    println!("|---|---|---|---|---|---|---|---|---|---|---|---|---|");
     let (mut recalled, mut counted, mut precise, mut detected) = (0.0, 0.0, 0.0, 0.0);
     for path in &paths {
         let building = Building::load(path).map_err(|e| Failure {
