@@ -87,6 +87,10 @@ fn assert_complete_and_honest(name: &str, s: &Score) {
         op.windows_as_window, op.windows_matched,
         "{name}: windows taken for doors"
     );
+    assert_eq!(
+        op.doors_as_door, op.doors_matched,
+        "{name}: doors taken for windows"
+    );
 }
 
 fn building(name: &str) -> Building {
