@@ -69,20 +69,13 @@ pub fn structural_mask(
     let strong = |reach: &[f64]| {
         (0..ceilings.len()).any(|k| reach[k] >= params.min_wall_height.min(ceilings[k] - below(k)))
     };
-    let solid = std::cell::OnceCell::new();
+    let solid = Solid::new(input, walls);
     walls
         .iter()
         .enumerate()
         .map(|(i, w)| {
             let mut r = reach(w, false);
-            if !strong(&r)
-                && top_hidden(
-                    input,
-                    walls,
-                    i,
-                    solid.get_or_init(|| Solid::of(input, walls)),
-                )
-            {
+            if !strong(&r) && top_hidden(input, walls, i, &solid) {
                 r = reach(w, true);
             }
             strong(&r).then(|| {
@@ -94,17 +87,28 @@ pub fn structural_mask(
         .collect()
 }
 
-/// Where each wall's face has points.
-struct Solid(Vec<FaceGrid>);
+/// Where each wall's face has points, built for a wall when a beam first
+/// meets it (few walls ever stand in the way).
+struct Solid<'a> {
+    input: &'a FitInput,
+    walls: &'a [Wall],
+    grids: Vec<std::cell::OnceCell<FaceGrid>>,
+}
 
-impl Solid {
-    fn of(input: &FitInput, walls: &[Wall]) -> Solid {
-        Solid(walls.iter().map(|w| FaceGrid::of(input, w, CELL)).collect())
+impl<'a> Solid<'a> {
+    fn new(input: &'a FitInput, walls: &'a [Wall]) -> Solid<'a> {
+        Solid {
+            input,
+            walls,
+            grids: walls.iter().map(|_| std::cell::OnceCell::new()).collect(),
+        }
     }
 
     /// Wall `k` has points at (u, z).
     fn at(&self, k: usize, u: f64, z: f64) -> bool {
-        self.0[k].at(u, z)
+        self.grids[k]
+            .get_or_init(|| FaceGrid::of(self.input, &self.walls[k], CELL))
+            .at(u, z)
     }
 }
 
