@@ -157,7 +157,7 @@ pub fn fit_default(input: &FitInput, params: &Params) -> Plan {
     let is_wall = wall_mask(input, &candidates, &beams);
     let mut horizontal = stories::find(input, params, &is_wall, &beams.interior);
     lap("ceilings");
-    let kept = structure(input, candidates, &horizontal, params);
+    let kept = keep_structure(input, candidates, &horizontal, params);
     // The beams again, through structure only: a car's side is not a wall
     // the ground behind it is inside of.
     // Only what crossed a candidate can cross one of the walls kept.
@@ -220,7 +220,7 @@ fn wall_mask(input: &FitInput, walls: &[walls::Wall], beams: &openings::Beams) -
 }
 
 /// The candidates that behave like structure, with the stories they span.
-fn structure(
+fn keep_structure(
     input: &FitInput,
     candidates: Vec<walls::Wall>,
     h: &stories::Horizontal,
