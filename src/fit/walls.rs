@@ -519,8 +519,15 @@ pub fn candidates(input: &FitInput, params: &Params) -> (Vec<Wall>, Params) {
             u,
             &[2.0 * params.cell, 2.0 * band, band],
         ) else {
+            tracing::trace!("no points near proposal n {:?} d {:.3}", line.n, line.d);
             continue;
         };
+        tracing::trace!(
+            "refined n {:?} d {:.3}: {} inliers",
+            line.n,
+            line.d,
+            inliers.len()
+        );
         walls.extend(pieces(input, line, inliers, rms, params.max_gap, MIN_PIECE));
     }
     lap("refined pieces");
