@@ -98,6 +98,10 @@ impl Wall {
     }
 }
 
+/// One refinement step turns a proposal by at most this much (the Hough
+/// sweep's step is 0.5°).
+const MAX_TURN: f64 = 0.0873; // 5 degrees
+
 /// Least squares on the points near `line`, the band shrinking from a few
 /// cells to `band`.
 fn refine(
@@ -123,7 +127,12 @@ fn refine(
         line.d += densest_offset(inliers.iter().map(|&i| line.dist(xy(i))), b, params.noise);
         inliers.retain(|&i| line.dist(xy(i)).abs() <= b);
         let (l, r) = Line::fit(inliers.iter().map(|&i| xy(i)), &line)?;
-        line = l;
+        // A short face with a jamb or an end cap in its band: the points
+        // form an L, and their principal direction can swing towards the
+        // perpendicular. Such a turn is not taken; the band narrows first.
+        if l.n[0] * line.n[0] + l.n[1] * line.n[1] >= MAX_TURN.cos() {
+            line = l;
+        }
         rms = r;
     }
     inliers.retain(|&i| line.dist(xy(i)).abs() <= band);
