@@ -145,17 +145,24 @@ pub fn assign(ev: &Evidence) -> Vec<PlanStory> {
         .collect()
 }
 
+impl Evidence {
+    /// Ceilings and nothing else seen.
+    fn of_ceilings(ceilings: &[f64], band: f64) -> Evidence {
+        Evidence {
+            ceilings: ceilings.to_vec(),
+            levels: vec![Vec::new(); ceilings.len()],
+            lowest: vec![None; ceilings.len()],
+            ground: None,
+            ground_plane: None,
+            band,
+        }
+    }
+}
+
 /// Floors for a plan that has only ceilings (the paper's method): the
 /// priors alone.
 pub fn inferred_from_ceilings(ceilings: &[f64]) -> Vec<PlanStory> {
-    assign(&Evidence {
-        ceilings: ceilings.to_vec(),
-        levels: vec![Vec::new(); ceilings.len()],
-        lowest: vec![None; ceilings.len()],
-        ground: None,
-        ground_plane: None,
-        band: 0.0,
-    })
+    assign(&Evidence::of_ceilings(ceilings, 0.0))
 }
 
 #[cfg(test)]
@@ -163,14 +170,7 @@ mod tests {
     use super::*;
 
     fn evidence(ceilings: &[f64]) -> Evidence {
-        Evidence {
-            ceilings: ceilings.to_vec(),
-            levels: vec![Vec::new(); ceilings.len()],
-            lowest: vec![None; ceilings.len()],
-            ground: None,
-            ground_plane: None,
-            band: 0.03,
-        }
+        Evidence::of_ceilings(ceilings, 0.03)
     }
 
     #[test]

@@ -81,10 +81,7 @@ pub fn split_open(
     beams: Beams,
     h: &Horizontal,
 ) -> (Vec<Wall>, Beams) {
-    let mut by_wall: Vec<Vec<&Crossing>> = vec![Vec::new(); walls.len()];
-    for c in &beams.crossings {
-        by_wall[c.wall as usize].push(c);
-    }
+    let by_wall = beams.by_wall(walls.len());
     let mut out: Vec<Wall> = Vec::new();
     // For each input wall: (index of its first piece, the pieces' u ranges).
     let mut pieces_of: Vec<(usize, Vec<[f64; 2]>)> = Vec::new();
@@ -165,10 +162,7 @@ pub fn split_open(
 /// Each wall's stretches with neither points nor beams through them,
 /// from its start.
 pub fn mark_unseen(input: &FitInput, walls: &mut [Wall], beams: &Beams) {
-    let mut by_wall: Vec<Vec<&Crossing>> = vec![Vec::new(); walls.len()];
-    for c in &beams.crossings {
-        by_wall[c.wall as usize].push(c);
-    }
+    let by_wall = beams.by_wall(walls.len());
     for (k, w) in walls.iter_mut().enumerate() {
         let cols = columns(input, w, by_wall[k].iter().copied(), &[], 0.0);
         let count = cols.points.len();

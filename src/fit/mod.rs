@@ -154,7 +154,7 @@ pub fn fit_default(input: &FitInput, params: &Params) -> Plan {
     // Ceilings from what the candidates leave unexplained; the candidates
     // that reach a ceiling are structure.
     let beams = openings::beams(input, params, &candidates, 0, None);
-    let is_wall = wall_mask(input, &candidates, &beams);
+    let is_wall = wall_mask(&candidates, &beams);
     let mut horizontal = stories::find(input, params, &is_wall, &beams.interior);
     lap("ceilings");
     let kept = keep_structure(input, candidates, &horizontal, params);
@@ -208,9 +208,8 @@ fn without_obstacles(input: &FitInput, candidates: Vec<walls::Wall>) -> Vec<wall
 }
 
 /// Wall inliers and reveal points.
-fn wall_mask(input: &FitInput, walls: &[walls::Wall], beams: &openings::Beams) -> Vec<bool> {
+fn wall_mask(walls: &[walls::Wall], beams: &openings::Beams) -> Vec<bool> {
     let mut is_wall = beams.in_reveal.clone();
-    is_wall.resize(input.points.len(), false);
     for w in walls {
         for &i in &w.inliers {
             is_wall[i as usize] = true;
@@ -245,7 +244,7 @@ fn floors(
     beams: &openings::Beams,
     h: &mut stories::Horizontal,
 ) {
-    let is_wall = wall_mask(input, kept, beams);
+    let is_wall = wall_mask(kept, beams);
     // Inside the walls' hull: a beam through a window front and back ends
     // on the ground behind the building, which is not inside.
     let hull = hull::Hull::of(

@@ -65,21 +65,9 @@ pub fn in_front(input: &FitInput, walls: &[Wall]) -> Vec<bool> {
         .collect()
 }
 
-/// Where the line from `s` through `p`, at parameter `t` (1 at `p`),
-/// meets `w`'s plane: `(t, u, z)`.
-fn meet(s: [f64; 3], p: [f64; 3], w: &Wall) -> Option<(f64, f64, f64)> {
-    let (ds, dp) = (w.line.dist([s[0], s[1]]), w.line.dist([p[0], p[1]]));
-    if (ds - dp).abs() < 1e-12 {
-        return None;
-    }
-    let t = ds / (ds - dp);
-    let at = |k: usize| s[k] + t * (p[k] - s[k]);
-    Some((t, w.line.u([at(0), at(1)]), at(2)))
-}
-
 /// The beam from `s` to `p` passed through one of `w`'s height runs.
 fn crosses(s: [f64; 3], p: [f64; 3], w: &Wall) -> bool {
-    meet(s, p, w).is_some_and(|(t, u, z)| {
+    w.meets(s, p).is_some_and(|(t, u, z)| {
         t > 0.0
             && t < 0.99
             && u >= w.u[0]
@@ -96,7 +84,7 @@ fn shadows(s: [f64; 3], p: [f64; 3], w: &Wall) -> bool {
     if ds <= 0.0 || dp <= 0.05 || dp >= ds {
         return false;
     }
-    meet(s, p, w).is_some_and(|(t, u, z)| {
+    w.meets(s, p).is_some_and(|(t, u, z)| {
         let travelled = (t - 1.0) * ((p[0] - s[0]).powi(2) + (p[1] - s[1]).powi(2)).sqrt();
         u >= w.u[0] && u <= w.u[1] && z >= w.z_min() && travelled <= REACH
     })

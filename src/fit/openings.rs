@@ -37,6 +37,17 @@ pub struct Beams {
     pub crossings: Vec<Crossing>,
 }
 
+impl Beams {
+    /// The crossings of each of `walls` walls.
+    pub fn by_wall(&self, walls: usize) -> Vec<Vec<&Crossing>> {
+        let mut out: Vec<Vec<&Crossing>> = vec![Vec::new(); walls];
+        for c in &self.crossings {
+            out[c.wall as usize].push(c);
+        }
+        out
+    }
+}
+
 /// A wall's segment crossed by the 2D ray from `s` along `d` (unit):
 /// distance to the crossing.
 fn ray_hits(w: &Wall, s: [f64; 2], d: [f64; 2]) -> Option<f64> {
@@ -129,10 +140,7 @@ pub fn beams(
 /// the view ended (a door seen through a window) may reach the floor, so
 /// it is a door unless the wall was seen under it.
 pub fn attach(input: &FitInput, walls: &mut [Wall], beams: &Beams, h: &Horizontal) {
-    let mut by_wall: Vec<Vec<&Crossing>> = vec![Vec::new(); walls.len()];
-    for c in &beams.crossings {
-        by_wall[c.wall as usize].push(c);
-    }
+    let by_wall = beams.by_wall(walls.len());
     for (w, crossings) in walls.iter_mut().zip(by_wall) {
         let nu = ((w.length() / GRID).ceil() as usize).max(1);
         let nz = (((w.z_max() - w.z_min()) / GRID).ceil() as usize).max(1);

@@ -147,21 +147,10 @@ fn top_hidden(input: &FitInput, walls: &[Wall], i: usize, solid: &Solid) -> bool
         let aim = [p[0], p[1], p[2] + ABOVE];
         tried += 1;
         let blocked = walls.iter().enumerate().any(|(j, o)| {
-            if j == i {
-                return false;
-            }
-            let (ds, da) = (o.line.dist([s[0], s[1]]), o.line.dist([aim[0], aim[1]]));
-            if ds.signum() == da.signum() {
-                return false;
-            }
-            let t = ds / (ds - da);
-            let c = [
-                s[0] + t * (aim[0] - s[0]),
-                s[1] + t * (aim[1] - s[1]),
-                s[2] + t * (aim[2] - s[2]),
-            ];
-            let u = o.line.u([c[0], c[1]]);
-            u >= o.u[0] && u <= o.u[1] && solid.at(j, u, c[2])
+            j != i
+                && o.meets(s, aim).is_some_and(|(t, u, z)| {
+                    (0.0..=1.0).contains(&t) && u >= o.u[0] && u <= o.u[1] && solid.at(j, u, z)
+                })
         });
         hidden += usize::from(blocked);
     }

@@ -64,6 +64,18 @@ impl Wall {
         self.u[1] - self.u[0]
     }
 
+    /// Where the line from `s` through `p`, at parameter `t` (1 at `p`),
+    /// meets this wall's plane: `(t, u, z)`.
+    pub fn meets(&self, s: [f64; 3], p: [f64; 3]) -> Option<(f64, f64, f64)> {
+        let (ds, dp) = (self.line.dist([s[0], s[1]]), self.line.dist([p[0], p[1]]));
+        if (ds - dp).abs() < 1e-12 {
+            return None;
+        }
+        let t = ds / (ds - dp);
+        let at = |k: usize| s[k] + t * (p[k] - s[k]);
+        Some((t, self.line.u([at(0), at(1)]), at(2)))
+    }
+
     /// Orients the normal towards the scanners that saw the wall.
     pub fn face_observers(&mut self, input: &FitInput) {
         let side: f64 = self
