@@ -49,6 +49,22 @@ fn truncated_ptx_names_the_line_and_the_missing_points() {
 }
 
 #[test]
+fn ptx_point_with_text_where_a_number_belongs_names_its_line() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("bad.ptx");
+    let text = std::fs::read_to_string(fixture("scans/two_blocks.ptx")).unwrap();
+    let mut lines: Vec<String> = text.lines().map(str::to_owned).collect();
+    // The second point of the first block (its header is ten lines).
+    lines[11] = "1.0 2.0 oops 0.5 1 2 3".into();
+    std::fs::write(&path, lines.join("\n") + "\n").unwrap();
+    let err = rejected(&path);
+    assert!(
+        err.contains("line 12") && err.contains("PTX point") && err.contains("\"oops\""),
+        "{err}"
+    );
+}
+
+#[test]
 fn ptx_header_with_text_where_a_count_belongs() {
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("bad.ptx");

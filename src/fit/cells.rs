@@ -5,6 +5,7 @@
 //! proposes wall lines from the vertical cells.
 
 use kiddo::{ImmutableKdTree, SquaredEuclidean};
+use rayon::prelude::*;
 
 use super::Params;
 use super::line::Line;
@@ -48,11 +49,11 @@ impl Grid {
             ((ix as u64) << 32) | (iy as u64 & 0xffff_ffff)
         };
         let mut keyed: Vec<(u64, u32)> = points
-            .iter()
+            .par_iter()
             .enumerate()
             .map(|(i, p)| (key(p), i as u32))
             .collect();
-        keyed.sort_unstable();
+        keyed.par_sort_unstable();
         let mut cells = Vec::new();
         let mut start = 0;
         while start < keyed.len() {

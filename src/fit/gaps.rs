@@ -3,6 +3,8 @@
 //! lower down (an opening of the wall: a door or window), or never reached
 //! it (unseen: the wall is assumed to run through, and the plan says so).
 
+use rayon::prelude::*;
+
 use super::openings::{Beams, Crossing};
 use super::stories::Horizontal;
 use super::walls::Wall;
@@ -82,68 +84,20 @@ pub fn split_open(
     h: &Horizontal,
 ) -> (Vec<Wall>, Beams) {
     let by_wall = beams.by_wall(walls.len());
-    let mut out: Vec<Wall> = Vec::new();
-    // For each input wall: (index of its first piece, the pieces' u ranges).
-    let mut pieces_of: Vec<(usize, Vec<[f64; 2]>)> = Vec::new();
-    for (k, w) in walls.into_iter().enumerate() {
-        let ceilings: Vec<f64> = w.stories.iter().map(|&s| h.stories[s].ceiling_z).collect();
-        let cols = columns(
-            input,
-            &w,
-            by_wall[k].iter().copied(),
-            &ceilings,
-            params.ceiling_contact,
-        );
-        let cuts: Vec<(usize, usize)> = runs(cols.points.len(), |i| !cols.points[i])
-            .into_iter()
-            .filter(|&(a, b)| {
-                // Crossed high along most of it: a few stray beams (mirror
-                // ghosts through glass) do not open a wall.
-                let high = (a..=b).filter(|&i| cols.crossed_high[i]).count();
-                (b + 1 - a) as f64 * COLUMN >= MIN_OPEN_GAP && 2 * high >= b + 1 - a
-            })
-            .collect();
-        let first = out.len();
-        if cuts.is_empty() {
-            pieces_of.push((first, vec![w.u]));
-            out.push(w);
-            continue;
-        }
-        let bounds: Vec<f64> = cuts
-            .iter()
-            .map(|&(a, b)| w.u[0] + (a + b + 1) as f64 * COLUMN / 2.0)
-            .collect();
-        let mut parts: Vec<Vec<u32>> = vec![Vec::new(); bounds.len() + 1];
-        for &i in &w.inliers {
-            let p = input.points[i as usize];
-            let u = w.line.u([p[0], p[1]]);
-            parts[bounds.iter().filter(|b| u > **b).count()].push(i);
-        }
-        let mut ranges = Vec::new();
-        for inliers in parts {
-            let Some(piece) =
-                super::walls::pieces(input, w.line, inliers, w.rms, f64::INFINITY, 0.0)
-                    .into_iter()
-                    .next()
-            else {
-                continue;
-            };
-            if piece.length() < params.min_wall_length
-                || !piece
-                    .runs
-                    .iter()
-                    .any(|r| r[1] - r[0] >= params.min_wall_height)
-            {
-                continue;
-            }
-            ranges.push(piece.u);
-            out.push(Wall {
-                stories: w.stories.clone(),
-                ..piece
-            });
-        }
-        pieces_of.push((first, ranges));
-    }
+    let split: Vec<Vec<Wall>> = walls
+        .into_par_iter()
+        .zip(by_wall)
+        .map(|(w, crossings)| split_wall(input, params, w, crossings, h))
+        .collect();
+    // For each input wall: the index of its first piece, and the pieces' u ranges.
+    let mut first = 0;
+    let pieces_of: Vec<(usize, Vec<[f64; 2]>)> = split
+        .iter()
+        .map(|pieces| {
+            first += pieces.len();
+            (first - pieces.len(), pieces.iter().map(|p| p.u).collect())
+        })
+        .collect();
     let crossings = beams
         .crossings
         .into_iter()
@@ -156,23 +110,89 @@ pub fn split_open(
             })
         })
         .collect();
-    (out, Beams { crossings, ..beams })
+    (
+        split.into_iter().flatten().collect(),
+        Beams { crossings, ..beams },
+    )
+}
+
+/// One wall cut where beams crossed it high along most of a stretch with
+/// no points, without the pieces too small to be walls.
+fn split_wall(
+    input: &FitInput,
+    params: &Params,
+    w: Wall,
+    crossings: Vec<&Crossing>,
+    h: &Horizontal,
+) -> Vec<Wall> {
+    let ceilings: Vec<f64> = w.stories.iter().map(|&s| h.stories[s].ceiling_z).collect();
+    let cols = columns(
+        input,
+        &w,
+        crossings.into_iter(),
+        &ceilings,
+        params.ceiling_contact,
+    );
+    let cuts: Vec<(usize, usize)> = runs(cols.points.len(), |i| !cols.points[i])
+        .into_iter()
+        .filter(|&(a, b)| {
+            // Crossed high along most of it: a few stray beams (mirror
+            // ghosts through glass) do not open a wall.
+            let high = (a..=b).filter(|&i| cols.crossed_high[i]).count();
+            (b + 1 - a) as f64 * COLUMN >= MIN_OPEN_GAP && 2 * high >= b + 1 - a
+        })
+        .collect();
+    if cuts.is_empty() {
+        return vec![w];
+    }
+    let bounds: Vec<f64> = cuts
+        .iter()
+        .map(|&(a, b)| w.u[0] + (a + b + 1) as f64 * COLUMN / 2.0)
+        .collect();
+    let mut parts: Vec<Vec<u32>> = vec![Vec::new(); bounds.len() + 1];
+    for &i in &w.inliers {
+        let p = input.points[i as usize];
+        let u = w.line.u([p[0], p[1]]);
+        parts[bounds.iter().filter(|b| u > **b).count()].push(i);
+    }
+    parts
+        .into_iter()
+        .filter_map(|inliers| {
+            super::walls::pieces(input, w.line, inliers, w.rms, f64::INFINITY, 0.0)
+                .into_iter()
+                .next()
+        })
+        .filter(|piece| {
+            piece.length() >= params.min_wall_length
+                && piece
+                    .runs
+                    .iter()
+                    .any(|r| r[1] - r[0] >= params.min_wall_height)
+        })
+        .map(|piece| Wall {
+            stories: w.stories.clone(),
+            ..piece
+        })
+        .collect()
 }
 
 /// Each wall's stretches with neither points nor beams through them,
 /// from its start.
 pub fn mark_unseen(input: &FitInput, walls: &mut [Wall], beams: &Beams) {
     let by_wall = beams.by_wall(walls.len());
-    for (k, w) in walls.iter_mut().enumerate() {
-        let cols = columns(input, w, by_wall[k].iter().copied(), &[], 0.0);
-        let count = cols.points.len();
-        let length = w.length();
-        w.unseen = runs(count, |i| !cols.points[i] && !cols.crossed[i])
-            .into_iter()
-            .filter(|&(a, b)| (b + 1 - a) as f64 * COLUMN >= MIN_UNSEEN)
-            .map(|(a, b)| [a as f64 * COLUMN, ((b + 1) as f64 * COLUMN).min(length)])
-            .collect();
-    }
+    walls
+        .par_iter_mut()
+        .zip(by_wall)
+        .for_each(|(w, crossings)| {
+            let cols = columns(input, w, crossings.into_iter(), &[], 0.0);
+            let count = cols.points.len();
+            let length = w.length();
+            w.unseen = runs(count, |i| !cols.points[i] && !cols.crossed[i])
+                .into_iter()
+                .filter(|&(a, b)| (b + 1 - a) as f64 * COLUMN >= MIN_UNSEEN)
+                .map(|(a, b)| [a as f64 * COLUMN, ((b + 1) as f64 * COLUMN).min(length)])
+                .collect();
+        });
 }
 
 #[cfg(test)]

@@ -4,6 +4,8 @@
 //! points explained are wall inliers, reveals of openings, and points on
 //! ceilings and floors.
 
+use rayon::prelude::*;
+
 use super::face::FaceGrid;
 #[cfg(test)]
 use super::line::Line;
@@ -75,6 +77,27 @@ fn enclosed(walls: &[Wall], s: [f64; 3]) -> bool {
     3 * surrounded >= 2 * ENCLOSURE_RAYS
 }
 
+/// Points per parallel task of [`beams`].
+const BEAM_CHUNK: usize = 1 << 15;
+
+/// Where the beam from `s` to `p` passes through `w`, if it ends beyond
+/// the wall on its far side: `(u, z, depth of p behind the wall)`.
+fn crossed(w: &Wall, s: [f64; 3], p: [f64; 3], band: f64) -> Option<(f64, f64, f64)> {
+    let (ds, dp) = (w.line.dist([s[0], s[1]]), w.line.dist([p[0], p[1]]));
+    if ds.signum() == dp.signum() || dp.abs() <= band {
+        return None;
+    }
+    let t = ds / (ds - dp);
+    let c = [s[0] + t * (p[0] - s[0]), s[1] + t * (p[1] - s[1])];
+    let u = w.line.u(c);
+    let z = s[2] + t * (p[2] - s[2]);
+    // Within one of the wall's height runs: a beam through the gap between
+    // two runs (a slab, or between a car and a crown joined on one line)
+    // did not pass through the wall.
+    let through = u >= w.u[0] && u <= w.u[1] && w.runs.iter().any(|r| z >= r[0] && z <= r[1]);
+    through.then_some((u, z, dp.abs()))
+}
+
 /// The beams through `walls`. With `among`, only the points it marks are
 /// looked at (the rest crossed none of a superset of these walls).
 pub fn beams(
@@ -90,41 +113,40 @@ pub fn beams(
     let stride = input.points.len().div_ceil(max_samples.max(1)).max(1);
     let mut interior = vec![false; input.points.len()];
     let mut in_reveal = vec![false; input.points.len()];
-    let mut crossings = Vec::new();
-    for (i, p) in input.points.iter().enumerate() {
-        let si = input.setup_of[i] as usize;
-        let s = input.setups[si];
-        interior[i] = inside[si];
-        if among.is_some_and(|a| !a[i]) {
-            continue;
-        }
-        for (k, w) in walls.iter().enumerate() {
-            let (ds, dp) = (w.line.dist([s[0], s[1]]), w.line.dist([p[0], p[1]]));
-            // Only beams that end beyond the wall, on the far side.
-            if ds.signum() == dp.signum() || dp.abs() <= band {
-                continue;
+    // Chunks of points on every core; crossings come back in point order,
+    // so the result does not depend on the number of threads.
+    let crossings: Vec<Crossing> = interior
+        .par_chunks_mut(BEAM_CHUNK)
+        .zip(in_reveal.par_chunks_mut(BEAM_CHUNK))
+        .enumerate()
+        .flat_map_iter(|(c, (interior, in_reveal))| {
+            let mut crossings = Vec::new();
+            for (j, (interior, in_reveal)) in interior.iter_mut().zip(in_reveal).enumerate() {
+                let i = c * BEAM_CHUNK + j;
+                let si = input.setup_of[i] as usize;
+                *interior = inside[si];
+                if among.is_some_and(|a| !a[i]) {
+                    continue;
+                }
+                let (s, p) = (input.setups[si], input.points[i]);
+                for (k, w) in walls.iter().enumerate() {
+                    let Some((u, z, depth)) = crossed(w, s, p, band) else {
+                        continue;
+                    };
+                    *interior = true;
+                    *in_reveal |= depth <= REVEAL_DEPTH;
+                    if max_samples > 0 && i.is_multiple_of(stride) {
+                        crossings.push(Crossing {
+                            wall: k as u32,
+                            u,
+                            z,
+                        });
+                    }
+                }
             }
-            let t = ds / (ds - dp);
-            let c = [s[0] + t * (p[0] - s[0]), s[1] + t * (p[1] - s[1])];
-            let u = w.line.u(c);
-            let z = s[2] + t * (p[2] - s[2]);
-            // Within one of the wall's height runs: a beam through the gap
-            // between two runs (a slab, or between a car and a crown
-            // joined on one line) did not pass through the wall.
-            if u < w.u[0] || u > w.u[1] || !w.runs.iter().any(|r| z >= r[0] && z <= r[1]) {
-                continue;
-            }
-            interior[i] = true;
-            in_reveal[i] |= dp.abs() <= REVEAL_DEPTH;
-            if max_samples > 0 && i % stride == 0 {
-                crossings.push(Crossing {
-                    wall: k as u32,
-                    u,
-                    z,
-                });
-            }
-        }
-    }
+            crossings
+        })
+        .collect();
     Beams {
         interior,
         in_reveal,
@@ -141,75 +163,78 @@ pub fn beams(
 /// it is a door unless the wall was seen under it.
 pub fn attach(input: &FitInput, walls: &mut [Wall], beams: &Beams, h: &Horizontal) {
     let by_wall = beams.by_wall(walls.len());
-    for (w, crossings) in walls.iter_mut().zip(by_wall) {
-        let nu = ((w.length() / GRID).ceil() as usize).max(1);
-        let nz = (((w.z_max() - w.z_min()) / GRID).ceil() as usize).max(1);
-        let cell = |c: &Crossing| {
-            let iu = (((c.u - w.u[0]) / GRID).max(0.0) as usize).min(nu - 1);
-            let iz = (((c.z - w.z_min()) / GRID).max(0.0) as usize).min(nz - 1);
-            iz * nu + iu
-        };
-        let mut grid = vec![false; nu * nz];
-        for c in &crossings {
-            grid[cell(c)] = true;
-        }
-        let label = components(&grid, nu, nz);
-        let count = label.iter().flatten().max().map_or(0, |m| m + 1);
-        // Extremes per component: u_min, u_max, z_min, z_max.
-        let mut ext = vec![
-            [
-                f64::INFINITY,
-                f64::NEG_INFINITY,
-                f64::INFINITY,
-                f64::NEG_INFINITY
-            ];
-            count
-        ];
-        for c in &crossings {
-            if let Some(l) = label[cell(c)] {
-                let e = &mut ext[l];
-                *e = [e[0].min(c.u), e[1].max(c.u), e[2].min(c.z), e[3].max(c.z)];
+    walls
+        .par_iter_mut()
+        .zip(by_wall)
+        .for_each(|(w, crossings)| {
+            let nu = ((w.length() / GRID).ceil() as usize).max(1);
+            let nz = (((w.z_max() - w.z_min()) / GRID).ceil() as usize).max(1);
+            let cell = |c: &Crossing| {
+                let iu = (((c.u - w.u[0]) / GRID).max(0.0) as usize).min(nu - 1);
+                let iz = (((c.z - w.z_min()) / GRID).max(0.0) as usize).min(nz - 1);
+                iz * nu + iu
+            };
+            let mut grid = vec![false; nu * nz];
+            for c in &crossings {
+                grid[cell(c)] = true;
             }
-        }
-        let seen = (!ext.is_empty()).then(|| FaceGrid::of(input, w, GRID));
-        // A facade, seen from outside: an opening's hidden bottom there is
-        // a car or a hedge in front, not the view through a window.
-        let outside = w
-            .inliers
-            .iter()
-            .filter(|&&i| !beams.interior[i as usize])
-            .count();
-        let facade = 2 * outside > w.inliers.len();
-        let openings = ext
-            .into_iter()
-            .filter(|e| e[1] - e[0] >= MIN_OPENING && e[3] - e[2] >= MIN_OPENING)
-            .map(|e| {
-                let (ua, ub) = (e[0].max(w.u[0]), e[1].min(w.u[1]));
-                // The wall was seen just under it (within 25 cm) over most of
-                // its width: a sill or threshold, not the edge of the view.
-                let bottom_seen = seen
-                    .as_ref()
-                    .is_some_and(|s| s.share_seen([ua, ub], [e[2] - 0.25, e[2] - 0.01]) >= 0.5);
-                Opening {
-                    kind: match (bottom_seen, facade) {
-                        (true, _) => kind_of(e[2], e[3], h, THRESHOLD),
-                        // Hidden by a car or a hedge: what was seen of it
-                        // reaches below any sill, or it is a window.
-                        (false, true) => kind_of(e[2], e[3], h, MIN_SILL),
-                        (false, false) => OpeningKind::Door,
-                    },
-                    bottom_seen,
-                    u_start: ua - w.u[0],
-                    u_end: ub - w.u[0],
-                    start: w.line.at(ua),
-                    end: w.line.at(ub),
-                    z_min: e[2],
-                    z_max: e[3],
+            let label = components(&grid, nu, nz);
+            let count = label.iter().flatten().max().map_or(0, |m| m + 1);
+            // Extremes per component: u_min, u_max, z_min, z_max.
+            let mut ext = vec![
+                [
+                    f64::INFINITY,
+                    f64::NEG_INFINITY,
+                    f64::INFINITY,
+                    f64::NEG_INFINITY
+                ];
+                count
+            ];
+            for c in &crossings {
+                if let Some(l) = label[cell(c)] {
+                    let e = &mut ext[l];
+                    *e = [e[0].min(c.u), e[1].max(c.u), e[2].min(c.z), e[3].max(c.z)];
                 }
-            })
-            .collect();
-        w.openings = openings;
-    }
+            }
+            let seen = (!ext.is_empty()).then(|| FaceGrid::of(input, w, GRID));
+            // A facade, seen from outside: an opening's hidden bottom there is
+            // a car or a hedge in front, not the view through a window.
+            let outside = w
+                .inliers
+                .iter()
+                .filter(|&&i| !beams.interior[i as usize])
+                .count();
+            let facade = 2 * outside > w.inliers.len();
+            let openings = ext
+                .into_iter()
+                .filter(|e| e[1] - e[0] >= MIN_OPENING && e[3] - e[2] >= MIN_OPENING)
+                .map(|e| {
+                    let (ua, ub) = (e[0].max(w.u[0]), e[1].min(w.u[1]));
+                    // The wall was seen just under it (within 25 cm) over most of
+                    // its width: a sill or threshold, not the edge of the view.
+                    let bottom_seen = seen
+                        .as_ref()
+                        .is_some_and(|s| s.share_seen([ua, ub], [e[2] - 0.25, e[2] - 0.01]) >= 0.5);
+                    Opening {
+                        kind: match (bottom_seen, facade) {
+                            (true, _) => kind_of(e[2], e[3], h, THRESHOLD),
+                            // Hidden by a car or a hedge: what was seen of it
+                            // reaches below any sill, or it is a window.
+                            (false, true) => kind_of(e[2], e[3], h, MIN_SILL),
+                            (false, false) => OpeningKind::Door,
+                        },
+                        bottom_seen,
+                        u_start: ua - w.u[0],
+                        u_end: ub - w.u[0],
+                        start: w.line.at(ua),
+                        end: w.line.at(ub),
+                        z_min: e[2],
+                        z_max: e[3],
+                    }
+                })
+                .collect();
+            w.openings = openings;
+        });
 }
 
 /// One opening per hole: a window seen on a wall's outer face and again on
@@ -336,17 +361,13 @@ pub fn explained(input: &FitInput, params: &Params, walls: &[Wall], h: &Horizont
             hit[i as usize] = true;
         }
     }
-    for (i, p) in input.points.iter().enumerate() {
-        if hit[i] {
-            continue;
-        }
-        if h.planes.iter().any(|z| (p[2] - z).abs() <= band) {
-            hit[i] = true;
-            continue;
+    let explained = input.points.par_iter().zip(&hit).filter(|&(p, &hit)| {
+        if hit || h.planes.iter().any(|z| (p[2] - z).abs() <= band) {
+            return true;
         }
         // Reveals lie behind the face, away from the observers the normal
         // points to, within the opening's span.
-        hit[i] = walls.iter().any(|w| {
+        walls.iter().any(|w| {
             let depth = -w.line.dist([p[0], p[1]]);
             if !(-band..=REVEAL_DEPTH).contains(&depth) {
                 return false;
@@ -358,9 +379,9 @@ pub fn explained(input: &FitInput, params: &Params, walls: &[Wall], h: &Horizont
                     && p[2] >= o.z_min - 0.05
                     && p[2] <= o.z_max + 0.05
             })
-        });
-    }
-    hit.iter().filter(|h| **h).count() as u64
+        })
+    });
+    explained.count() as u64
 }
 
 #[cfg(test)]

@@ -5,6 +5,10 @@
 //! higher was stopped by the solid facade above the window head. Such a
 //! top is hidden, not the wall's end, and counts as reaching the ceiling.
 
+use std::sync::OnceLock;
+
+use rayon::prelude::*;
+
 use super::face::FaceGrid;
 use super::stories::Horizontal;
 use super::walls::Wall;
@@ -71,7 +75,7 @@ pub fn structural_mask(
     };
     let solid = Solid::new(input, walls);
     walls
-        .iter()
+        .par_iter()
         .enumerate()
         .map(|(i, w)| {
             let mut r = reach(w, false);
@@ -92,7 +96,7 @@ pub fn structural_mask(
 struct Solid<'a> {
     input: &'a FitInput,
     walls: &'a [Wall],
-    grids: Vec<std::cell::OnceCell<FaceGrid>>,
+    grids: Vec<OnceLock<FaceGrid>>,
 }
 
 impl<'a> Solid<'a> {
@@ -100,7 +104,7 @@ impl<'a> Solid<'a> {
         Solid {
             input,
             walls,
-            grids: walls.iter().map(|_| std::cell::OnceCell::new()).collect(),
+            grids: walls.iter().map(|_| OnceLock::new()).collect(),
         }
     }
 

@@ -3,6 +3,8 @@
 //! runs at slabs, merged when collinear, and kept only when they behave
 //! like building structure.
 
+use rayon::prelude::*;
+
 use super::cells::Grid;
 use super::line::Line;
 use super::plan::{Opening, PlanWall};
@@ -258,22 +260,20 @@ fn measured_noise(
     proposals: &[(Line, [f64; 2])],
 ) -> f64 {
     const PROBE_BAND: f64 = 0.08;
-    let mut sigmas: Vec<(f64, usize)> = Vec::new();
-    for (line, u) in proposals.iter() {
-        let Some((refined, inliers, _)) = refine(
-            input,
-            grid,
-            params,
-            *line,
-            *u,
-            &[4.0 * params.cell, 2.0 * PROBE_BAND, PROBE_BAND],
-        ) else {
-            continue;
-        };
-        if inliers.len() >= 50 {
-            sigmas.push((robust_sigma(input, &refined, &inliers), inliers.len()));
-        }
-    }
+    let mut sigmas: Vec<(f64, usize)> = proposals
+        .par_iter()
+        .filter_map(|(line, u)| {
+            let (refined, inliers, _) = refine(
+                input,
+                grid,
+                params,
+                *line,
+                *u,
+                &[4.0 * params.cell, 2.0 * PROBE_BAND, PROBE_BAND],
+            )?;
+            (inliers.len() >= 50).then(|| (robust_sigma(input, &refined, &inliers), inliers.len()))
+        })
+        .collect();
     if sigmas.is_empty() {
         return params.noise;
     }
@@ -378,7 +378,7 @@ fn join_collinear(input: &FitInput, params: &Params, walls: Vec<Wall>) -> Vec<Wa
         i
     }
     let moments: Vec<Moments> = walls
-        .iter()
+        .par_iter()
         .map(|w| Moments::of(input, &w.inliers))
         .collect();
     for i in 0..walls.len() {
@@ -529,28 +529,31 @@ pub fn candidates(input: &FitInput, params: &Params) -> (Vec<Wall>, Params) {
         ..params.clone()
     };
     lap("noise");
-    let mut walls: Vec<Wall> = Vec::new();
-    for (line, u) in proposals {
-        let band = 3.0 * params.noise;
-        let Some((line, inliers, rms)) = refine(
-            input,
-            &grid,
-            params,
-            line,
-            u,
-            &[2.0 * params.cell, 2.0 * band, band],
-        ) else {
-            tracing::trace!("no points near proposal n {:?} d {:.3}", line.n, line.d);
-            continue;
-        };
-        tracing::trace!(
-            "refined n {:?} d {:.3}: {} inliers",
-            line.n,
-            line.d,
-            inliers.len()
-        );
-        walls.extend(pieces(input, line, inliers, rms, params.max_gap, MIN_PIECE));
-    }
+    // Each proposal on its own core; the walls come back in proposal order.
+    let mut walls: Vec<Wall> = proposals
+        .into_par_iter()
+        .flat_map_iter(|(line, u)| {
+            let band = 3.0 * params.noise;
+            let Some((line, inliers, rms)) = refine(
+                input,
+                &grid,
+                params,
+                line,
+                u,
+                &[2.0 * params.cell, 2.0 * band, band],
+            ) else {
+                tracing::trace!("no points near proposal n {:?} d {:.3}", line.n, line.d);
+                return Vec::new();
+            };
+            tracing::trace!(
+                "refined n {:?} d {:.3}: {} inliers",
+                line.n,
+                line.d,
+                inliers.len()
+            );
+            pieces(input, line, inliers, rms, params.max_gap, MIN_PIECE)
+        })
+        .collect();
     lap("refined pieces");
     for w in &mut walls {
         w.face_observers(input);
@@ -560,7 +563,7 @@ pub fn candidates(input: &FitInput, params: &Params) -> (Vec<Wall>, Params) {
         tracing::trace!("piece {w}");
     }
     let mut walls: Vec<(Wall, f64)> = walls
-        .into_iter()
+        .into_par_iter()
         .map(|w| widen_band(input, &grid, params, w))
         .collect();
     walls.retain(|(w, band)| {
@@ -575,13 +578,18 @@ pub fn candidates(input: &FitInput, params: &Params) -> (Vec<Wall>, Params) {
         keep
     });
     lap("merged and filtered");
-    walls.retain(|(w, band)| {
-        let planar = is_planar(input, &grid, params, w, *band);
-        if !planar {
-            tracing::debug!("not planar: {w}");
-        }
-        planar
-    });
+    let planar: Vec<bool> = walls
+        .par_iter()
+        .map(|(w, band)| {
+            let planar = is_planar(input, &grid, params, w, *band);
+            if !planar {
+                tracing::debug!("not planar: {w}");
+            }
+            planar
+        })
+        .collect();
+    let mut planar = planar.into_iter();
+    walls.retain(|_| planar.next().unwrap_or(false));
     lap("free space");
     (walls.into_iter().map(|(w, _)| w).collect(), params.clone())
 }

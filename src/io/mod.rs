@@ -305,6 +305,11 @@ impl Batcher {
         self.points.len() >= BATCH_POINTS
     }
 
+    /// Points the batch still takes.
+    fn room(&self) -> usize {
+        BATCH_POINTS.saturating_sub(self.points.len())
+    }
+
     fn take(&mut self) -> Option<Batch> {
         if self.points.is_empty() {
             return None;

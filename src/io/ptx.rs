@@ -7,11 +7,12 @@ use std::io::{Read, Write};
 use std::sync::Arc;
 
 use nalgebra::Matrix4;
+use rayon::prelude::*;
 
 use super::layout::Layout;
-use super::text::{Lines, MAX_FIELDS, parse_f64, parse_u64, split_fields};
+use super::text::{LineBlock, Lines, MAX_FIELDS, parse_f64, parse_u64, split_fields};
 use super::{Batcher, FileError, PointReader, Progress, local_points};
-use crate::cloud::{Batch, Pose, Scan, Setup, SkipCounts};
+use crate::cloud::{Batch, Point, Pose, Scan, Setup, SkipCounts};
 
 pub struct PtxReader<R> {
     lines: Lines<R>,
@@ -20,6 +21,8 @@ pub struct PtxReader<R> {
     block: Option<Block>,
     setups: Vec<Arc<Setup>>,
     skipped: SkipCounts,
+    /// The lines being parsed.
+    text: LineBlock,
 }
 
 struct Block {
@@ -37,6 +40,7 @@ impl<R: Read + Send> PtxReader<R> {
             block: None,
             setups: Vec::new(),
             skipped: SkipCounts::default(),
+            text: LineBlock::default(),
         }
     }
 
@@ -134,7 +138,9 @@ impl<R: Read + Send> PointReader for PtxReader<R> {
                 continue;
             };
             while block.remaining > 0 && !block.batcher.is_full() {
-                let Some((line_no, line)) = self.lines.next_line()? else {
+                let want = block.remaining.min(block.batcher.room() as u64) as usize;
+                self.lines.next_lines(want, &mut self.text)?;
+                if self.text.is_empty() {
                     return Err(self.origin.at_line(
                         self.lines.line_number() + 1,
                         format!(
@@ -142,30 +148,47 @@ impl<R: Read + Send> PointReader for PtxReader<R> {
                             block.remaining, block.batcher.setup.id
                         ),
                     ));
-                };
-                block.remaining -= 1;
+                }
+                block.remaining -= self.text.len() as u64;
+                let text = &self.text;
                 let layout = match &block.layout {
                     Some(l) => l,
                     None => {
                         let mut f = [&b""[..]; MAX_FIELDS];
-                        let n = split_fields(line, &mut f);
+                        let n = split_fields(text.line(0), &mut f);
                         block.layout.insert(Layout::by_count(n).ok_or_else(|| {
                             self.origin.at_line(
-                                line_no,
+                                text.first_line,
                                 format!("PTX point: expected 3, 4 or 7 fields, found {n}"),
                             )
                         })?)
                     }
                 };
-                let mut p = layout
-                    .parse(line)
-                    .map_err(|m| self.origin.at_line(line_no, format!("PTX point: {m}")))?;
-                if p.x == 0.0 && p.y == 0.0 && p.z == 0.0 {
-                    self.skipped.missing += 1;
-                    continue;
+                let pose = &block.batcher.setup.pose;
+                // Parsing is most of reading: lines go to every core, and
+                // come back in file order.
+                let points: Vec<Result<Option<Point>, String>> = (0..text.len())
+                    .into_par_iter()
+                    .with_min_len(4096)
+                    .map(|k| {
+                        let mut p = layout.parse(text.line(k))?;
+                        if p.x == 0.0 && p.y == 0.0 && p.z == 0.0 {
+                            return Ok(None);
+                        }
+                        [p.x, p.y, p.z] = pose.apply(p.xyz());
+                        Ok(Some(p))
+                    })
+                    .collect();
+                for (k, p) in points.into_iter().enumerate() {
+                    let p = p.map_err(|m| {
+                        self.origin
+                            .at_line(text.first_line + k as u64, format!("PTX point: {m}"))
+                    })?;
+                    match p {
+                        Some(p) => block.batcher.push(p, &mut self.skipped),
+                        None => self.skipped.missing += 1,
+                    }
                 }
-                [p.x, p.y, p.z] = block.batcher.setup.pose.apply(p.xyz());
-                block.batcher.push(p, &mut self.skipped);
             }
             let done = block.remaining == 0;
             let batch = block.batcher.take();

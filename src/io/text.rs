@@ -67,6 +67,23 @@ impl<R: Read> Lines<R> {
         Ok(None)
     }
 
+    /// Up to `max` further lines, copied into `block` (so they can be
+    /// parsed on several cores while this reader moves on).
+    pub fn next_lines(&mut self, max: usize, block: &mut LineBlock) -> Result<(), FileError> {
+        block.text.clear();
+        block.spans.clear();
+        block.first_line = self.line + 1;
+        while block.spans.len() < max {
+            let Some((a, b)) = self.next_span()? else {
+                break;
+            };
+            let start = block.text.len();
+            block.text.extend_from_slice(&self.buf[a..b]);
+            block.spans.push((start, block.text.len()));
+        }
+        Ok(())
+    }
+
     fn next_span(&mut self) -> Result<Option<(usize, usize)>, FileError> {
         let (start, mut stop) = loop {
             if let Some(i) = memchr::memchr(b'\n', &self.buf[self.pos..self.end]) {
@@ -131,6 +148,30 @@ impl<R: Read> Lines<R> {
                 Err(e) => return Err(self.origin.io(e)),
             }
         }
+    }
+}
+
+/// Consecutive lines of a file, held apart from its reader.
+#[derive(Default)]
+pub struct LineBlock {
+    text: Vec<u8>,
+    spans: Vec<(usize, usize)>,
+    /// Number of the first line (1-based).
+    pub first_line: u64,
+}
+
+impl LineBlock {
+    pub fn len(&self) -> usize {
+        self.spans.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.spans.is_empty()
+    }
+
+    pub fn line(&self, k: usize) -> &[u8] {
+        let (a, b) = self.spans[k];
+        &self.text[a..b]
     }
 }
 
@@ -218,6 +259,23 @@ mod tests {
         assert_eq!(lines.next_nonblank().unwrap(), Some((4, &b"c"[..])));
         assert_eq!(lines.next_line().unwrap(), None);
         assert_eq!(lines.bytes_consumed(), 10);
+    }
+
+    #[test]
+    fn a_block_of_lines_knows_where_it_starts() {
+        let mut lines = Lines::new(&b"h\n1 2\r\n3 4\n5 6"[..], Origin::new("t"));
+        lines.next_line().unwrap();
+        let mut block = LineBlock::default();
+        lines.next_lines(2, &mut block).unwrap();
+        assert_eq!((block.first_line, block.len()), (2, 2));
+        assert_eq!((block.line(0), block.line(1)), (&b"1 2"[..], &b"3 4"[..]));
+        lines.next_lines(5, &mut block).unwrap();
+        assert_eq!(
+            (block.first_line, block.len(), block.line(0)),
+            (4, 1, &b"5 6"[..])
+        );
+        lines.next_lines(5, &mut block).unwrap();
+        assert!(block.is_empty());
     }
 
     #[test]
