@@ -496,3 +496,32 @@ fn plans_of_both_methods_conform_to_the_published_schema() {
     let broken = serde_json::json!({ "method": "guess" });
     assert!(conforms(&broken, &schema, "plan").is_err());
 }
+
+#[test]
+fn one_core_and_every_core_give_the_same_plan() {
+    let dir = tempfile::tempdir().unwrap();
+    let scan = dir.path().join("a.ptx");
+    let out = fenestra(&[
+        "simulate",
+        path_str(&fixture("buildings/a_office.toml")),
+        "--out",
+        path_str(&scan),
+        "--points",
+        "150000",
+        "--realism",
+        "-q",
+    ]);
+    assert_eq!(out.status.code(), Some(0), "{}", stderr(&out));
+    let plan_with = |threads: &str| {
+        let out = std::process::Command::new(env!("CARGO_BIN_EXE_fenestra"))
+            .args(["fit", path_str(&scan)])
+            .env("RAYON_NUM_THREADS", threads)
+            .output()
+            .unwrap();
+        assert_eq!(out.status.code(), Some(0), "{}", stderr(&out));
+        out.stdout
+    };
+    let one = plan_with("1");
+    assert!(one.len() > 1000);
+    assert!(one == plan_with("3"), "plans differ between 1 and 3 threads");
+}
