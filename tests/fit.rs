@@ -523,5 +523,8 @@ fn one_core_and_every_core_give_the_same_plan() {
     };
     let one = plan_with("1");
     assert!(one.len() > 1000);
-    assert!(one == plan_with("3"), "plans differ between 1 and 3 threads");
+    assert!(
+        one == plan_with("3"),
+        "plans differ between 1 and 3 threads"
+    );
 }

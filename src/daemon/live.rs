@@ -256,10 +256,12 @@ impl Stage {
             }
             None => plan_without_walls(),
         };
-        let base_explained = self.base.as_ref().map_or(0, |b| b.points.explained);
+        let base = self.base.as_ref().map(|b| b.points).unwrap_or_default();
         plan.points = PointCounts {
             total: self.store.len() as u64,
-            explained: base_explained + self.tracker.explained,
+            explained: base.explained + self.tracker.explained,
+            // As of the last refit: new points are judged when refitted.
+            outliers: base.outliers,
         };
         plan.setups = plan_setups(&self.store.positions);
         plan.extent = extent(&self.store);

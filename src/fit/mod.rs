@@ -15,6 +15,7 @@ mod hull;
 pub mod line;
 mod obstacles;
 mod openings;
+mod outliers;
 mod paper;
 pub mod plan;
 mod stories;
@@ -105,7 +106,7 @@ pub use paper::PaperParams;
 pub fn fit(input: &FitInput, method: Method) -> Plan {
     match method {
         Method::Default => fit_default(input, &Params::default()),
-        Method::Paper => paper::fit(input, &PaperParams::default()),
+        Method::Paper => with_outliers(input, |bulk| paper::fit(bulk, &PaperParams::default())),
     }
 }
 
@@ -143,6 +144,20 @@ pub fn plan_setups(positions: &[[f64; 3]]) -> Vec<PlanSetup> {
 const OPENING_SAMPLES: usize = 400_000;
 
 pub fn fit_default(input: &FitInput, params: &Params) -> Plan {
+    with_outliers(input, |bulk| fit_bulk(bulk, params))
+}
+
+/// `fit` of the points within the scan's robust extent; the plan counts
+/// every point, and the rest as outliers.
+fn with_outliers(input: &FitInput, fit: impl FnOnce(&FitInput) -> Plan) -> Plan {
+    let (bulk, outliers) = outliers::without_outliers(input);
+    let mut plan = fit(&bulk);
+    plan.points.total = input.points.len() as u64;
+    plan.points.outliers = outliers;
+    plan
+}
+
+fn fit_bulk(input: &FitInput, params: &Params) -> Plan {
     let clock = std::time::Instant::now();
     let lap = |stage: &str| tracing::debug!("{stage}: {:.3} s", clock.elapsed().as_secs_f64());
     let (candidates, measured) = walls::candidates(input, params);
@@ -186,6 +201,7 @@ pub fn fit_default(input: &FitInput, params: &Params) -> Plan {
         points: PointCounts {
             total: input.points.len() as u64,
             explained,
+            outliers: 0,
         },
         setups: plan_setups(&input.setups),
         extent: extent_of(input),

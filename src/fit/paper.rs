@@ -78,19 +78,19 @@ fn story_ceilings(points: &[[f64; 3]], p: &PaperParams) -> Vec<f64> {
     };
     let n = zs.len() as f64;
     let mut out = Vec::new();
-    let mut z = highest + p.step;
+    // The plane's heights from above the highest point down to the
+    // lowest, counted in whole steps so that the sweep always ends.
+    let mut heights = sweep(highest + p.step, lowest, p.step);
     // Find the top ceiling.
-    while z >= lowest {
+    for z in heights.by_ref() {
         if matched(&zs, z, p.match_distance) as f64 >= p.ceiling_fraction * n {
             out.push(z);
             break;
         }
-        z -= p.step;
     }
     // Below it: wait for zero, then for the rise.
     let mut seen_zero = false;
-    z -= p.step;
-    while z >= lowest {
+    for z in heights {
         let m = matched(&zs, z, p.match_distance);
         if m == 0 {
             seen_zero = true;
@@ -98,9 +98,14 @@ fn story_ceilings(points: &[[f64; 3]], p: &PaperParams) -> Vec<f64> {
             out.push(z);
             seen_zero = false;
         }
-        z -= p.step;
     }
     out
+}
+
+/// Heights from `top` down to `lowest` in steps of `step`.
+fn sweep(top: f64, lowest: f64, step: f64) -> impl Iterator<Item = f64> {
+    let steps = ((top - lowest) / step).floor().max(-1.0) + 1.0;
+    (0..steps as u64).map(move |k| top - k as f64 * step)
 }
 
 struct PaperWall {
@@ -122,7 +127,7 @@ pub fn fit(input: &FitInput, p: &PaperParams) -> Plan {
     let sorted_z: Vec<f64> = by_z.iter().map(|&i| pts[i as usize][2]).collect();
     let lowest = sorted_z.first().copied().unwrap_or(0.0);
     let mut walls: Vec<PaperWall> = Vec::new();
-    let mut z = ceilings.first().copied().unwrap_or(lowest);
+    let top = ceilings.first().copied().unwrap_or(lowest);
     let trig: Vec<(f64, f64)> = (0..180)
         .map(|d| {
             (
@@ -131,7 +136,7 @@ pub fn fit(input: &FitInput, p: &PaperParams) -> Plan {
             )
         })
         .collect();
-    while z >= lowest {
+    for z in sweep(top, lowest, p.step) {
         loop {
             // Unmatched points on the cross-section.
             let lo = sorted_z.partition_point(|v| *v < z - p.match_distance);
@@ -228,7 +233,6 @@ pub fn fit(input: &FitInput, p: &PaperParams) -> Plan {
                 inliers: members,
             });
         }
-        z -= p.step;
     }
     let mut stories_z = ceilings.clone();
     stories_z.sort_by(f64::total_cmp);
@@ -305,6 +309,7 @@ pub fn fit(input: &FitInput, p: &PaperParams) -> Plan {
         points: PointCounts {
             total: pts.len() as u64,
             explained,
+            outliers: 0,
         },
         setups: super::plan_setups(&input.setups),
         extent: super::extent_of(input),

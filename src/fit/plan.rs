@@ -83,6 +83,9 @@ pub struct PointCounts {
     /// Assigned to a wall (with its reveals), a ceiling, a seen floor or
     /// the ground in front.
     pub explained: u64,
+    /// Far outside the scan's robust extent (stray records): not fitted.
+    #[serde(default)]
+    pub outliers: u64,
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
