@@ -321,6 +321,44 @@ fn kill_9_loses_no_stored_point() {
 }
 
 #[test]
+fn a_second_daemon_on_the_same_state_directory_is_refused() {
+    let (_scanner, at) =
+        Process::fake_scanner("b_hallway", &["--points", "60000", "--rate", "60000"]);
+    let state = tempfile::tempdir().unwrap();
+    let dir = path_str(state.path()).to_string();
+    let (first, address) = Process::serve(&at, &["--state-dir", &dir]);
+    let scanner = format!("tcp://{at}");
+    let second = fenestra(&[
+        "serve",
+        "--scanner",
+        &scanner,
+        "--listen",
+        "127.0.0.1:0",
+        "--http",
+        "",
+        "--state-dir",
+        &dir,
+    ]);
+    let err = common::stderr(&second);
+    assert_eq!(second.status.code(), Some(2), "{err}");
+    let holder = format!(
+        "state directory {dir} is in use by pid {}",
+        first.child.id()
+    );
+    assert!(err.contains(&holder), "{err}");
+    // The first goes on undisturbed, and its journal holds the whole scan.
+    let mut client = Client::connect(&address);
+    let plan = client.complete_plan();
+    let status = client.final_status(&plan);
+    let export = state.path().join("session.ptx");
+    let out = fenestra(&["export", &dir, path_str(&export)]);
+    assert!(out.status.success(), "{}", common::stderr(&out));
+    let info = fenestra(&["info", "--json", path_str(&export)]);
+    let info: Value = serde_json::from_slice(&info.stdout).unwrap();
+    assert_eq!(info["points"], status["points_stored"], "{info}");
+}
+
+#[test]
 fn bad_commands_get_error_and_the_session_goes_on() {
     let (_scanner, at) =
         Process::fake_scanner("b_hallway", &["--points", "50000", "--rate", "100000"]);

@@ -7,7 +7,7 @@ use std::path::PathBuf;
 
 use clap::Args;
 use fenestra::daemon::config::LogFormat;
-use fenestra::daemon::{Config, Daemon, Hooks};
+use fenestra::daemon::{Config, Daemon, DaemonError, Hooks};
 
 use super::{Failure, Global};
 
@@ -83,7 +83,14 @@ pub fn run(global: &Global, args: ServeArgs) -> Result<(), Failure> {
     runtime.block_on(async move {
         let daemon = Daemon::start(config, Hooks::default())
             .await
-            .map_err(Failure::runtime)?;
+            .map_err(|e| match e {
+                // Another daemon's directory: a usage error, not a fault.
+                DaemonError::Locked(_) => Failure {
+                    error: e.into(),
+                    code: 2,
+                },
+                e => Failure::runtime(e),
+            })?;
         announce(&daemon);
         fenestra::daemon::notify::notify("READY=1");
         shutdown_signal().await;

@@ -18,6 +18,7 @@ pub mod coverage;
 pub mod http;
 pub mod journal;
 pub mod live;
+pub mod lock;
 pub mod notify;
 pub mod protocol;
 pub mod status;
@@ -51,6 +52,8 @@ pub enum DaemonError {
     Journal(#[from] journal::JournalError),
     #[error(transparent)]
     Auth(#[from] auth::AuthError),
+    #[error(transparent)]
+    Locked(#[from] lock::LockError),
     #[error("listen on {address}: {source}")]
     Listen {
         address: String,
@@ -74,6 +77,8 @@ pub struct Daemon {
     pub tokens: Option<(auth::Tokens, bool)>,
     /// Keeps the plan channel open after the fitting thread is done.
     _plan_sender: watch::Sender<Arc<Snapshot>>,
+    /// The state directory is this daemon's alone while it runs.
+    _lock: Option<lock::StateLock>,
 }
 
 /// Options for tests and benchmarks, not for the config file.
@@ -87,6 +92,11 @@ impl Daemon {
     /// the fitting thread and the client tasks on the current runtime.
     pub async fn start(config: Config, hooks: Hooks) -> Result<Daemon, DaemonError> {
         config.validate()?;
+        let lock = config
+            .state_dir
+            .as_deref()
+            .map(lock::StateLock::take)
+            .transpose()?;
         let (journal, recovered) = match &config.state_dir {
             Some(dir) => {
                 let (j, r) = journal::Journal::open(dir)?;
@@ -243,6 +253,7 @@ impl Daemon {
             resumed_points,
             tokens,
             _plan_sender: plan_sender,
+            _lock: lock,
         })
     }
 }
