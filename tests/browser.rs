@@ -306,10 +306,11 @@ fn beyond_loopback_the_page_asks_for_the_token_and_the_control_token_controls() 
         "127.0.0.1:0",
         "0.0.0.0:0",
         &["--state-dir", path_str(state.path())],
-        &["page on ", "watch token: ", "control token: "],
+        &["page on ", "watch token in ", "control token in "],
     );
     let page = at[0].replace("0.0.0.0", "127.0.0.1");
-    let (watch, control) = (&at[1], &at[2]);
+    let token = |path: &str| std::fs::read_to_string(path).unwrap().trim().to_string();
+    let (watch, control) = (&token(&at[1]), &token(&at[2]));
     let browser = Driver::start();
     browser.open(&page);
     browser.wait_for(

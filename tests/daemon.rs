@@ -394,6 +394,8 @@ fn the_unix_socket_and_the_terminal_client_speak_the_same_protocol() {
     let (_scanner, at) = Process::fake_scanner("b_hallway", &["--points", "50000"]);
     let dir = tempfile::tempdir().unwrap();
     let socket = dir.path().join("fenestra.sock");
+    // A socket left by a daemon that died is replaced.
+    std::os::unix::net::UnixListener::bind(&socket).unwrap();
     let (_daemon, address) = Process::serve(&at, &["--unix", path_str(&socket)]);
     for target in [address.clone(), format!("unix:{}", socket.display())] {
         let out = fenestra(&["watch", &target, "--until-complete"]);
@@ -403,6 +405,31 @@ fn the_unix_socket_and_the_terminal_client_speak_the_same_protocol() {
         assert!(text.contains("story 0: ceiling"), "{text}");
         assert!(text.contains(" walls"), "{text}");
     }
+}
+
+#[test]
+fn a_file_where_the_unix_socket_goes_is_left_alone() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("notes.txt");
+    std::fs::write(&path, "the surveyor's notes\n").unwrap();
+    let out = fenestra(&[
+        "serve",
+        "--scanner",
+        "tcp://127.0.0.1:9",
+        "--listen",
+        "",
+        "--http",
+        "",
+        "--unix",
+        path_str(&path),
+    ]);
+    let err = common::stderr(&out);
+    assert!(!out.status.success(), "{err}");
+    assert!(err.contains("is not a socket"), "{err}");
+    assert_eq!(
+        std::fs::read_to_string(&path).unwrap(),
+        "the surveyor's notes\n"
+    );
 }
 
 #[test]

@@ -23,6 +23,8 @@ struct Remote {
     page: String,
     watch: String,
     control: String,
+    /// What the daemon said on stdout.
+    announced: Vec<String>,
 }
 
 fn through_loopback(announced: &str) -> String {
@@ -39,17 +41,21 @@ fn remote(state: &std::path::Path) -> Remote {
         &[
             "client protocol on ",
             "page on ",
-            "watch token: ",
-            "control token: ",
+            "watch token in ",
+            "control token in ",
         ],
     );
+    let token = |path: &str| std::fs::read_to_string(path).unwrap().trim().to_string();
+    let mut announced = at.clone();
+    announced.extend(daemon.lines.try_iter());
     Remote {
+        announced,
         _scanner: scanner,
         _daemon: daemon,
         client: through_loopback(&at[0]),
         page: through_loopback(&at[1]),
-        watch: at[2].clone(),
-        control: at[3].clone(),
+        watch: token(&at[2]),
+        control: token(&at[3]),
     }
 }
 
@@ -70,6 +76,12 @@ fn beyond_loopback_every_request_needs_a_token() {
     let state = tempfile::tempdir().unwrap();
     let r = remote(state.path());
     assert_eq!(r.watch.len(), 64, "a generated token: {}", r.watch);
+    // Not on stdout, which a service's log keeps: only where they are.
+    assert!(
+        r.announced
+            .iter()
+            .all(|l| !l.contains(&r.watch) && !l.contains(&r.control))
+    );
     assert_ne!(r.watch, r.control);
 
     let data = [
@@ -116,6 +128,15 @@ fn beyond_loopback_every_request_needs_a_token() {
         assert_eq!(plan.status, 200);
         assert!(plan.json()["walls"].is_array());
     }
+    // The scheme in any case (RFC 9110).
+    let lower = request(
+        &r.page,
+        "GET",
+        "/api/plan",
+        None,
+        &[&format!("Authorization: bEaReR {}", r.watch)],
+    );
+    assert_eq!(lower.status, 200);
     let q = get(&r.page, &format!("/api/status?token={}", r.watch));
     assert_eq!(q.status, 200);
     assert_eq!(

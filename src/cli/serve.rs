@@ -2,7 +2,7 @@
 //! where it listens, one line per listener, then runs until SIGINT or
 //! SIGTERM.
 
-use std::io::Write;
+use std::io::{IsTerminal, Write};
 use std::path::PathBuf;
 
 use clap::Args;
@@ -113,16 +113,23 @@ pub fn announce(daemon: &Daemon) {
     if let Some(a) = daemon.http {
         println!("page on http://{a}/");
     }
-    match &daemon.tokens {
-        // Shown this once: afterwards they are read from the state directory.
-        Some((t, true)) => {
+    match (&daemon.tokens, &daemon.state_dir) {
+        // Generated: shown this once on a terminal. Anywhere else (the
+        // system log under systemd) only where they are: the files are
+        // 0600, the log is read more widely.
+        (Some((_, true)), Some(dir)) if !std::io::stdout().is_terminal() => {
+            use fenestra::daemon::auth::{CONTROL_FILE, WATCH_FILE};
+            println!("watch token in {}", dir.join(WATCH_FILE).display());
+            println!("control token in {}", dir.join(CONTROL_FILE).display());
+        }
+        (Some((t, true)), _) => {
             println!("watch token: {}", t.watch);
             println!("control token: {}", t.control);
         }
-        Some((_, false)) => {
+        (Some((_, false)), _) => {
             println!("beyond loopback a token is needed (config [auth] or the state directory)")
         }
-        None => {}
+        (None, _) => {}
     }
     let _ = std::io::stdout().flush();
 }

@@ -78,6 +78,10 @@ pub fn listener_access(address: &SocketAddr) -> Access {
 /// it sets them, else from `state_dir`, creating the files on first use.
 /// Returns the tokens and whether they were just generated (to be printed
 /// this once).
+/// Token files in the state directory.
+pub const WATCH_FILE: &str = "watch-token";
+pub const CONTROL_FILE: &str = "control-token";
+
 pub fn load(
     configured: &AuthConfig,
     state_dir: Option<&Path>,
@@ -97,8 +101,8 @@ pub fn load(
         Ok(t)
     };
     let tokens = Tokens {
-        watch: token(configured.watch_token.as_deref(), "watch-token")?,
-        control: token(configured.control_token.as_deref(), "control-token")?,
+        watch: token(configured.watch_token.as_deref(), WATCH_FILE)?,
+        control: token(configured.control_token.as_deref(), CONTROL_FILE)?,
     };
     Ok((tokens, generated))
 }

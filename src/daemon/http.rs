@@ -144,7 +144,7 @@ async fn guard(State(s): State<Arc<HttpState>>, mut req: Request, next: Next) ->
     let bearer = req
         .headers()
         .get(header::AUTHORIZATION)
-        .and_then(|v| v.to_str().ok()?.strip_prefix("Bearer "))
+        .and_then(|v| bearer_token(v.to_str().ok()?))
         .map(str::to_string);
     let token = bearer.or_else(|| {
         Query::<TokenQuery>::try_from_uri(req.uri())
@@ -436,4 +436,11 @@ async fn bridge(socket: WebSocket, hub: Arc<Hub>, access: Access) {
         }
     }
     client.abort();
+}
+
+/// The token of an `Authorization: Bearer TOKEN` header; the scheme is
+/// case-insensitive (RFC 9110, 11.1).
+fn bearer_token(value: &str) -> Option<&str> {
+    let (scheme, token) = value.trim().split_once(' ')?;
+    scheme.eq_ignore_ascii_case("bearer").then(|| token.trim())
 }
