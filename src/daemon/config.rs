@@ -24,8 +24,35 @@ pub struct Config {
     pub store: StoreConfig,
     pub fit: FitConfig,
     pub clients: ClientsConfig,
+    pub http: HttpConfig,
     pub auth: AuthConfig,
     pub log: LogConfig,
+}
+
+/// The HTTP listener's limits and the names it answers to (http/).
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields, default)]
+pub struct HttpConfig {
+    /// Names besides `localhost` and the listener's addresses that a
+    /// request's `Host` may carry (a reverse proxy's, a DNS name on site).
+    pub allowed_hosts: Vec<String>,
+    /// A connection must send a whole request head within this, ms.
+    pub header_timeout_ms: u64,
+    /// A request must be answered within this, ms.
+    pub request_timeout_ms: u64,
+    /// Open connections at most; more wait to be accepted.
+    pub max_connections: usize,
+}
+
+impl Default for HttpConfig {
+    fn default() -> Self {
+        HttpConfig {
+            allowed_hosts: Vec::new(),
+            header_timeout_ms: 10_000,
+            request_timeout_ms: 30_000,
+            max_connections: 256,
+        }
+    }
 }
 
 /// Tokens for listeners beyond loopback (auth.rs). Unset ones are kept in
@@ -240,6 +267,16 @@ impl Config {
             return invalid("auth.control_token", "must differ from the watch token");
         }
         Ok(())
+    }
+
+    pub fn http_limits(&self) -> crate::daemon::http::server::Limits {
+        let h = &self.http;
+        crate::daemon::http::server::Limits {
+            header_timeout: Duration::from_millis(h.header_timeout_ms),
+            request_timeout: Duration::from_millis(h.request_timeout_ms),
+            max_connections: h.max_connections,
+            send_buffer: self.clients.send_buffer_bytes,
+        }
     }
 
     pub fn link(&self) -> LinkConfig {

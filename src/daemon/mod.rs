@@ -226,14 +226,11 @@ impl Daemon {
             let app = http::router(Arc::new(http::HttpState::new(
                 hub.clone(),
                 fit.clone(),
-                auth::listener_access(&addr),
+                addr,
+                config.http.allowed_hosts.clone(),
                 config.clients.max_request_bytes,
             )));
-            tokio::spawn(async move {
-                if let Err(e) = axum::serve(listener, app).await {
-                    tracing::error!("http: {e}");
-                }
-            });
+            tokio::spawn(http::server::serve(listener, app, config.http_limits()));
         }
         Ok(Daemon {
             tcp: tcp_addr,
@@ -324,7 +321,7 @@ async fn accept(
     }
 }
 
-fn limit_send_buffer(socket: &impl std::os::fd::AsFd, bytes: usize) {
+pub(crate) fn limit_send_buffer(socket: &impl std::os::fd::AsFd, bytes: usize) {
     use nix::sys::socket::{setsockopt, sockopt};
     if let Err(e) = setsockopt(socket, sockopt::SndBuf, &bytes) {
         tracing::debug!("SO_SNDBUF: {e}");

@@ -119,6 +119,29 @@ impl Drop for Process {
     }
 }
 
+/// A TCP connection to `address` with a receive buffer of about `bytes`,
+/// set before connecting (the window is agreed then): a slow link.
+pub fn stream_with_window(address: &str, bytes: usize) -> TcpStream {
+    use nix::sys::socket::{
+        AddressFamily, SockFlag, SockType, SockaddrIn, connect, setsockopt, socket, sockopt,
+    };
+    let addr: std::net::SocketAddrV4 = address.parse().expect("an IPv4 address");
+    let fd = socket(
+        AddressFamily::Inet,
+        SockType::Stream,
+        SockFlag::empty(),
+        None,
+    )
+    .unwrap();
+    setsockopt(&fd, sockopt::RcvBuf, &bytes).unwrap();
+    connect(
+        std::os::fd::AsRawFd::as_raw_fd(&fd),
+        &SockaddrIn::from(addr),
+    )
+    .unwrap();
+    TcpStream::from(fd)
+}
+
 /// A client of the daemon: NDJSON over TCP.
 pub struct Client {
     reader: BufReader<TcpStream>,
@@ -136,24 +159,7 @@ impl Client {
     /// With a receive buffer of about `bytes`, set before connecting (the
     /// window is agreed then): a client on a slow link.
     pub fn connect_with_window(address: &str, bytes: usize) -> Client {
-        use nix::sys::socket::{
-            AddressFamily, SockFlag, SockType, SockaddrIn, connect, setsockopt, socket, sockopt,
-        };
-        let addr: std::net::SocketAddrV4 = address.parse().expect("an IPv4 address");
-        let fd = socket(
-            AddressFamily::Inet,
-            SockType::Stream,
-            SockFlag::empty(),
-            None,
-        )
-        .unwrap();
-        setsockopt(&fd, sockopt::RcvBuf, &bytes).unwrap();
-        connect(
-            std::os::fd::AsRawFd::as_raw_fd(&fd),
-            &SockaddrIn::from(addr),
-        )
-        .unwrap();
-        Client::from(TcpStream::from(fd))
+        Client::from(stream_with_window(address, bytes))
     }
 
     fn from(stream: TcpStream) -> Client {

@@ -9,12 +9,12 @@
 //! in flight, and on a listener beyond loopback a token (auth.rs); only
 //! the page's own files are served without one, so it can ask for it.
 
+use std::net::SocketAddr;
 use std::sync::Arc;
-use std::sync::atomic::Ordering;
 
 use axum::extract::ws::{Message, WebSocket, WebSocketUpgrade};
 use axum::extract::{Extension, Path, Query, Request, State};
-use axum::http::{StatusCode, header};
+use axum::http::{Method, StatusCode, header};
 use axum::middleware::{self, Next};
 use axum::response::{IntoResponse, Response};
 use axum::routing::{get, post};
@@ -25,10 +25,14 @@ use tokio::io::{AsyncBufReadExt, AsyncWriteExt, BufReader};
 
 use tokio::sync::Semaphore;
 
+mod metrics;
+mod origin;
+mod render;
+pub mod server;
+
 use super::auth::{Access, WATCH_ONLY};
 use super::clients::{self, Hub};
-use super::live::{FitCounters, REFIT_BUCKETS};
-use crate::export;
+use super::live::FitCounters;
 use crate::scanner::link::{Control, LinkState};
 
 pub struct HttpState {
@@ -36,25 +40,34 @@ pub struct HttpState {
     fit: Arc<FitCounters>,
     /// What a request may do without a token (the listener's access).
     open: Access,
+    /// Where this listener is bound, and the other names a `Host` may carry.
+    listener: SocketAddr,
+    allowed_hosts: Vec<String>,
     max_request_bytes: usize,
     /// Requests being answered, at most the hub's `max_clients` (a
     /// WebSocket only while it is upgraded; then it counts among the
     /// hub's clients).
     in_flight: Arc<Semaphore>,
+    /// Plans being drawn ([`render::RENDERS`] at once).
+    renders: Arc<Semaphore>,
 }
 
 impl HttpState {
     pub fn new(
         hub: Arc<Hub>,
         fit: Arc<FitCounters>,
-        open: Access,
+        listener: SocketAddr,
+        allowed_hosts: Vec<String>,
         max_request_bytes: usize,
     ) -> Self {
         HttpState {
             in_flight: Arc::new(Semaphore::new(hub.max_clients)),
+            renders: Arc::new(Semaphore::new(render::RENDERS)),
             hub,
             fit,
-            open,
+            open: super::auth::listener_access(&listener),
+            listener,
+            allowed_hosts,
             max_request_bytes,
         }
     }
@@ -76,16 +89,16 @@ pub fn router(state: Arc<HttpState>) -> Router {
             }),
         )
         .route("/api/plan", get(plan_json))
-        .route("/api/plan.svg", get(plan_svg))
-        .route("/api/plan.png", get(plan_png))
-        .route("/api/plan.geojson", get(plan_geojson))
-        .route("/api/plan.dxf", get(plan_dxf))
+        .route("/api/plan.svg", get(render::plan_svg))
+        .route("/api/plan.png", get(render::plan_png))
+        .route("/api/plan.geojson", get(render::plan_geojson))
+        .route("/api/plan.dxf", get(render::plan_dxf))
         .route("/api/coverage", get(coverage))
         .route("/api/status", get(status))
         .route("/api/access", get(access))
         .route("/api/scanner", get(scanner))
         .route("/api/scanner/{action}", post(control))
-        .route("/metrics", get(metrics))
+        .route("/metrics", get(metrics::metrics))
         .route("/ws", get(websocket))
         .layer(middleware::from_fn_with_state(state.clone(), guard))
         .with_state(state)
@@ -102,6 +115,27 @@ struct TokenQuery {
 /// A plain-text answer with its status.
 fn refuse(code: StatusCode, message: String) -> Response {
     (code, message + "\n").into_response()
+}
+
+/// A request that another site's page or name sent: 421 for a `Host`
+/// that is not this daemon's, 403 for a POST or WebSocket upgrade from a
+/// page of another origin (origin.rs).
+fn foreign(s: &HttpState, req: &Request) -> Option<Response> {
+    let text = |name| req.headers().get(name).and_then(|v| v.to_str().ok());
+    let host = text(header::HOST);
+    if !origin::host_allowed(host, s.listener, &s.allowed_hosts) {
+        let m = format!(
+            "Host {:?} is not this daemon's (its address, localhost or [http] allowed_hosts)",
+            host.unwrap_or_default()
+        );
+        return Some(refuse(StatusCode::MISDIRECTED_REQUEST, m));
+    }
+    let changes_state = req.method() == Method::POST || req.headers().contains_key(header::UPGRADE);
+    if changes_state && origin::cross_site(text(header::ORIGIN), host) {
+        let m = "a page of another site may not control this daemon".to_string();
+        return Some(refuse(StatusCode::FORBIDDEN, m));
+    }
+    None
 }
 
 /// Limits, then access: the request goes on with an [`Access`] among its
@@ -131,6 +165,9 @@ async fn guard(State(s): State<Arc<HttpState>>, mut req: Request, next: Next) ->
     if body > max as u64 {
         let m = format!("request body of {body} bytes; at most {max}");
         return refuse(StatusCode::PAYLOAD_TOO_LARGE, m);
+    }
+    if let Some(refused) = foreign(&s, &req) {
+        return refused;
     }
     let Ok(_permit) = s.in_flight.clone().try_acquire_owned() else {
         let m = format!("too many requests at once (at most {})", s.hub.max_clients);
@@ -247,69 +284,6 @@ async fn plan_json(State(s): State<Arc<HttpState>>) -> Response {
     versioned("application/json", snap.version, snap.json.clone())
 }
 
-async fn plan_geojson(State(s): State<Arc<HttpState>>) -> Response {
-    let snap = s.hub.plans.borrow().clone();
-    versioned(
-        "application/geo+json",
-        snap.version,
-        export::geojson::render(&snap.plan),
-    )
-}
-
-async fn plan_dxf(State(s): State<Arc<HttpState>>) -> Response {
-    let snap = s.hub.plans.borrow().clone();
-    match export::dxf::render(&snap.plan) {
-        Ok(bytes) => versioned("image/vnd.dxf", snap.version, bytes),
-        Err(e) => (StatusCode::INTERNAL_SERVER_ERROR, e).into_response(),
-    }
-}
-
-#[derive(Deserialize)]
-struct StoryQuery {
-    story: Option<usize>,
-}
-
-/// The story asked for (the first one when none is), if the plan has it.
-fn story_of(plan: &crate::fit::Plan, q: &StoryQuery) -> Result<usize, Response> {
-    match q.story {
-        Some(k) if plan.stories.iter().any(|s| s.index == k) => Ok(k),
-        Some(k) => Err(refuse(
-            StatusCode::NOT_FOUND,
-            format!("no story {k}: the plan has {} stories", plan.stories.len()),
-        )),
-        None => plan
-            .stories
-            .first()
-            .map(|s| s.index)
-            .ok_or_else(|| refuse(StatusCode::NOT_FOUND, "no story found yet".into())),
-    }
-}
-
-async fn plan_svg(State(s): State<Arc<HttpState>>, Query(q): Query<StoryQuery>) -> Response {
-    let snap = s.hub.plans.borrow().clone();
-    match story_of(&snap.plan, &q) {
-        Ok(k) => versioned(
-            "image/svg+xml",
-            snap.version,
-            export::svg::render(&snap.plan, k),
-        ),
-        Err(r) => r,
-    }
-}
-
-async fn plan_png(State(s): State<Arc<HttpState>>, Query(q): Query<StoryQuery>) -> Response {
-    let snap = s.hub.plans.borrow().clone();
-    let k = match story_of(&snap.plan, &q) {
-        Ok(k) => k,
-        Err(r) => return r,
-    };
-    let mut bytes = std::io::Cursor::new(Vec::new());
-    match export::story_bitmap(&snap.plan, k).write_to(&mut bytes, image::ImageFormat::Png) {
-        Ok(()) => versioned("image/png", snap.version, bytes.into_inner()),
-        Err(e) => (StatusCode::INTERNAL_SERVER_ERROR, e.to_string()).into_response(),
-    }
-}
-
 async fn status(State(s): State<Arc<HttpState>>) -> Response {
     let st = s.hub.status.borrow().clone();
     (
@@ -317,77 +291,6 @@ async fn status(State(s): State<Arc<HttpState>>) -> Response {
         serde_json::to_string(&*st).unwrap_or_default(),
     )
         .into_response()
-}
-
-/// Prometheus text exposition format, version 0.0.4.
-async fn metrics(State(s): State<Arc<HttpState>>) -> Response {
-    let st = s.hub.status.borrow().clone();
-    let mut out = String::new();
-    let mut metric = |name: &str, kind: &str, help: &str, value: f64| {
-        out += &format!("# HELP fenestra_{name} {help}\n# TYPE fenestra_{name} {kind}\n");
-        out += &format!("fenestra_{name} {value}\n");
-    };
-    metric(
-        "points_received_total",
-        "counter",
-        "Points received from the scanner, each once.",
-        st.points_received as f64,
-    );
-    metric(
-        "points_stored",
-        "gauge",
-        "Points in the voxel store and on disk.",
-        st.points_stored as f64,
-    );
-    metric(
-        "points_per_second",
-        "gauge",
-        "Points received per second, recently.",
-        st.points_per_second,
-    );
-    metric(
-        "frames_total",
-        "counter",
-        "Point frames received.",
-        st.frames as f64,
-    );
-    metric(
-        "frames_resent_total",
-        "counter",
-        "Frames asked for again.",
-        st.frames_resent as f64,
-    );
-    metric(
-        "frames_lost_total",
-        "counter",
-        "Frames damaged or missing before a resend.",
-        st.frames_lost as f64,
-    );
-    metric(
-        "reconnects_total",
-        "counter",
-        "Scanner connections re-established.",
-        st.reconnects as f64,
-    );
-    metric("clients", "gauge", "Clients connected.", st.clients as f64);
-    metric(
-        "plan_version",
-        "gauge",
-        "Version of the latest plan.",
-        st.plan_version as f64,
-    );
-    let name = "fenestra_refit_duration_seconds";
-    out += &format!("# HELP {name} Duration of full refits.\n# TYPE {name} histogram\n");
-    let mut cumulative = 0;
-    for (k, bound) in REFIT_BUCKETS.iter().enumerate() {
-        cumulative += s.fit.refit_histogram[k].load(Ordering::Relaxed);
-        out += &format!("{name}_bucket{{le=\"{bound}\"}} {cumulative}\n");
-    }
-    let count = s.fit.refits.load(Ordering::Relaxed);
-    out += &format!("{name}_bucket{{le=\"+Inf\"}} {count}\n");
-    let sum = s.fit.refit_total_us.load(Ordering::Relaxed) as f64 / 1e6;
-    out += &format!("{name}_sum {sum}\n{name}_count {count}\n");
-    ([(header::CONTENT_TYPE, "text/plain; version=0.0.4")], out).into_response()
 }
 
 async fn websocket(
@@ -406,18 +309,24 @@ async fn websocket(
 }
 
 /// One WebSocket as one protocol client: lines to text frames and back.
-/// The token it came with (in its URL) counts as shown.
+/// The token it came with (in its URL) counts as shown. The bridge ends
+/// with its client task, and a page that takes no frame for the client
+/// write timeout is dropped, as a TCP client would be.
 async fn bridge(socket: WebSocket, hub: Arc<Hub>, access: Access) {
     let (ours, theirs) = tokio::io::duplex(1 << 16);
-    let client = tokio::spawn(clients::serve(theirs, hub, "websocket".into(), access));
+    let write_timeout = hub.write_timeout;
+    let mut client = tokio::spawn(clients::serve(theirs, hub, "websocket".into(), access));
     let (mut to_page, mut from_page) = socket.split();
     let (reader, mut writer) = tokio::io::split(ours);
     let mut lines = BufReader::new(reader).lines();
     loop {
         tokio::select! {
+            _ = &mut client => break,
             line = lines.next_line() => match line {
                 Ok(Some(line)) => {
-                    if to_page.send(Message::Text(line.into())).await.is_err() {
+                    let sent = tokio::time::timeout(write_timeout, to_page.send(Message::Text(line.into())));
+                    if !matches!(sent.await, Ok(Ok(()))) {
+                        tracing::info!("websocket: the page took nothing for {write_timeout:?}, dropped");
                         break;
                     }
                 }

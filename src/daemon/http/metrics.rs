@@ -1,0 +1,82 @@
+//! `GET /metrics`: the daemon's counters in Prometheus's text format.
+
+use std::sync::Arc;
+use std::sync::atomic::Ordering;
+
+use axum::extract::State;
+use axum::http::header;
+use axum::response::{IntoResponse, Response};
+
+use super::HttpState;
+use crate::daemon::live::REFIT_BUCKETS;
+
+/// Prometheus text exposition format, version 0.0.4.
+pub async fn metrics(State(s): State<Arc<HttpState>>) -> Response {
+    let st = s.hub.status.borrow().clone();
+    let mut out = String::new();
+    let mut metric = |name: &str, kind: &str, help: &str, value: f64| {
+        out += &format!("# HELP fenestra_{name} {help}\n# TYPE fenestra_{name} {kind}\n");
+        out += &format!("fenestra_{name} {value}\n");
+    };
+    metric(
+        "points_received_total",
+        "counter",
+        "Points received from the scanner, each once.",
+        st.points_received as f64,
+    );
+    metric(
+        "points_stored",
+        "gauge",
+        "Points in the voxel store and on disk.",
+        st.points_stored as f64,
+    );
+    metric(
+        "points_per_second",
+        "gauge",
+        "Points received per second, recently.",
+        st.points_per_second,
+    );
+    metric(
+        "frames_total",
+        "counter",
+        "Point frames received.",
+        st.frames as f64,
+    );
+    metric(
+        "frames_resent_total",
+        "counter",
+        "Frames asked for again.",
+        st.frames_resent as f64,
+    );
+    metric(
+        "frames_lost_total",
+        "counter",
+        "Frames damaged or missing before a resend.",
+        st.frames_lost as f64,
+    );
+    metric(
+        "reconnects_total",
+        "counter",
+        "Scanner connections re-established.",
+        st.reconnects as f64,
+    );
+    metric("clients", "gauge", "Clients connected.", st.clients as f64);
+    metric(
+        "plan_version",
+        "gauge",
+        "Version of the latest plan.",
+        st.plan_version as f64,
+    );
+    let name = "fenestra_refit_duration_seconds";
+    out += &format!("# HELP {name} Duration of full refits.\n# TYPE {name} histogram\n");
+    let mut cumulative = 0;
+    for (k, bound) in REFIT_BUCKETS.iter().enumerate() {
+        cumulative += s.fit.refit_histogram[k].load(Ordering::Relaxed);
+        out += &format!("{name}_bucket{{le=\"{bound}\"}} {cumulative}\n");
+    }
+    let count = s.fit.refits.load(Ordering::Relaxed);
+    out += &format!("{name}_bucket{{le=\"+Inf\"}} {count}\n");
+    let sum = s.fit.refit_total_us.load(Ordering::Relaxed) as f64 / 1e6;
+    out += &format!("{name}_sum {sum}\n{name}_count {count}\n");
+    ([(header::CONTENT_TYPE, "text/plain; version=0.0.4")], out).into_response()
+}
