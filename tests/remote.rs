@@ -32,12 +32,19 @@ fn through_loopback(announced: &str) -> String {
 }
 
 fn remote(state: &std::path::Path) -> Remote {
+    remote_with(state, &[])
+}
+
+/// `remote` with more `fenestra serve` arguments.
+fn remote_with(state: &std::path::Path, extra: &[&str]) -> Remote {
     let (scanner, at) = Process::fake_scanner("b_hallway", &["--points", "60000"]);
+    let mut args = vec!["--state-dir", common::path_str(state)];
+    args.extend_from_slice(extra);
     let (daemon, at) = Process::serve_on(
         &at,
         "0.0.0.0:0",
         "0.0.0.0:0",
-        &["--state-dir", common::path_str(state)],
+        &args,
         &[
             "client protocol on ",
             "page on ",
@@ -417,4 +424,45 @@ fn oversized_requests_and_one_client_too_many_are_refused_with_reasons() {
         b.until("PLAN", Duration::from_secs(10), |_| true)["class"],
         "PLAN"
     );
+}
+
+#[test]
+fn idle_connections_without_a_token_cannot_lock_the_crew_out() {
+    let state = tempfile::tempdir().unwrap();
+    let config = state.path().join("fenestra.toml");
+    std::fs::write(
+        &config,
+        "[clients]\nmax_clients = 4\nmax_pending = 8\ntoken_timeout_ms = 1500\n",
+    )
+    .unwrap();
+    let r = remote_with(state.path(), &["--config", common::path_str(&config)]);
+    // More idle connections than there are slots of either kind.
+    let mut idle: Vec<Client> = (0..12).map(|_| Client::connect(&r.client)).collect();
+    for c in &mut idle {
+        assert_eq!(c.next().unwrap()["class"], "VERSION");
+    }
+    // The tablet with its token still gets in, at once.
+    let mut tablet = Client::connect(&r.client);
+    assert_eq!(tablet.next().unwrap()["class"], "VERSION");
+    tablet.send(&format!("?WATCH={{\"token\":\"{}\"}};", r.watch));
+    assert_eq!(tablet.next().unwrap()["class"], "WATCH");
+    // The oldest beyond the eight pending made room for newer ones (the
+    // tablet's too); the rest are told their time is up. All are closed.
+    let why: Vec<String> = idle
+        .iter_mut()
+        .map(|c| {
+            let m = c.next().unwrap();
+            assert_eq!(m["code"], 401, "{m}");
+            assert!(c.closed_within(Duration::from_secs(20)));
+            m["message"].as_str().unwrap().to_string()
+        })
+        .collect();
+    let made_room = why.iter().filter(|m| m.contains("make room")).count();
+    let timed_out = why
+        .iter()
+        .filter(|m| m.starts_with("no token within 2 s"))
+        .count();
+    assert_eq!((made_room, timed_out), (5, 7), "{why:?}");
+    let m = tablet.until("PLAN", Duration::from_secs(10), |_| true);
+    assert!(m["plan"]["walls"].is_array());
 }

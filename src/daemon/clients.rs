@@ -4,7 +4,6 @@
 //! and is dropped once a write has waited `write_timeout`.
 
 use std::collections::VecDeque;
-use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::{Arc, Mutex};
 use std::time::Duration;
 
@@ -13,6 +12,7 @@ use tokio::io::{AsyncRead, AsyncReadExt, AsyncWrite, AsyncWriteExt};
 use tokio::sync::{mpsc, watch};
 use tokio_util::codec::{Decoder, LinesCodec, LinesCodecError};
 
+use super::admission::{Slot, Slots};
 use super::auth::{Access, Tokens, WATCH_ONLY};
 use super::live::Snapshot;
 use super::protocol::{self, Command, Watch};
@@ -27,8 +27,7 @@ pub struct Hub {
     pub plans: watch::Receiver<Arc<Snapshot>>,
     pub status: watch::Receiver<Arc<Status>>,
     pub history: Mutex<VecDeque<Arc<Snapshot>>>,
-    pub clients: Arc<AtomicU64>,
-    pub max_clients: usize,
+    pub slots: Slots,
     pub max_command_bytes: usize,
     pub write_timeout: Duration,
     pub status_interval: Duration,
@@ -70,9 +69,9 @@ impl Hub {
             .map_or(Access::None, |t| t.access(token))
     }
 
-    /// Whether one more client fits.
+    /// Whether one more admitted client fits.
     pub fn full(&self) -> bool {
-        self.clients.load(Ordering::Relaxed) as usize >= self.max_clients
+        self.slots.full()
     }
 
     /// Carries out a control command, or says why not.
@@ -98,31 +97,24 @@ where
     S: AsyncRead + AsyncWrite + Send + 'static,
 {
     let (reader, mut writer) = tokio::io::split(stream);
-    let n = hub.clients.fetch_add(1, Ordering::Relaxed) + 1;
-    let _count = CountGuard(hub.clients.clone());
-    if n as usize > hub.max_clients {
-        let msg = protocol::error(&format!("too many clients (at most {})", hub.max_clients));
-        let _ = tokio::time::timeout(hub.write_timeout, writer.write_all(msg.as_bytes())).await;
-        tracing::warn!("client {peer}: refused, {} clients already", n - 1);
-        return;
-    }
+    let mut slot = match Slot::take(&hub.slots, access != Access::None) {
+        Ok(slot) => slot,
+        Err(why) => {
+            let msg = protocol::error(&why);
+            let _ = tokio::time::timeout(hub.write_timeout, writer.write_all(msg.as_bytes())).await;
+            tracing::warn!("client {peer}: refused, {why}");
+            return;
+        }
+    };
     tracing::info!("client {peer}: connected");
     let (cmd_tx, cmd_rx) = mpsc::channel(16);
     let reading = tokio::spawn(read_commands(reader, cmd_tx, hub.max_command_bytes));
-    let why = match write_loop(&mut writer, cmd_rx, &hub, access).await {
+    let why = match write_loop(&mut writer, cmd_rx, &hub, access, &mut slot).await {
         Ok(()) => "left".to_string(),
         Err(e) => e,
     };
     reading.abort();
     tracing::info!("client {peer}: {why}");
-}
-
-struct CountGuard(Arc<AtomicU64>);
-
-impl Drop for CountGuard {
-    fn drop(&mut self) {
-        self.0.fetch_sub(1, Ordering::Relaxed);
-    }
 }
 
 /// A command line, or a complaint about one.
@@ -172,13 +164,15 @@ struct Sent {
     coverage: u64,
 }
 
-async fn write_loop<W: AsyncWrite + Unpin>(
+async fn write_loop<'a, W: AsyncWrite + Unpin>(
     writer: &mut W,
     mut commands: mpsc::Receiver<Incoming>,
-    hub: &Hub,
+    hub: &'a Hub,
     access: Access,
+    slot: &mut Slot<'a>,
 ) -> Result<(), String> {
     let timeout = hub.write_timeout;
+    let token_deadline = tokio::time::Instant::now() + hub.slots.token_timeout;
     send(writer, timeout, protocol::version()).await?;
     let mut plans = hub.plans.clone();
     let mut sent = Sent {
@@ -203,6 +197,25 @@ async fn write_loop<W: AsyncWrite + Unpin>(
                 for msg in answer(cmd, &mut sent, hub, &mut plans) {
                     send(writer, timeout, msg).await?;
                 }
+                if sent.access != Access::None
+                    && let Err(why) = slot.admit(&hub.slots)
+                {
+                    send(writer, timeout, protocol::error(&why)).await?;
+                    return Err(format!("refused, {why}"));
+                }
+            }
+            _ = slot.evicted() => {
+                let why = "closed without a token, to make room for a newer connection";
+                send(writer, timeout, protocol::refused(401, why)).await?;
+                return Err(why.into());
+            }
+            _ = tokio::time::sleep_until(token_deadline), if slot.is_pending() => {
+                let why = format!(
+                    "no token within {:.0} s: closed",
+                    hub.slots.token_timeout.as_secs_f64()
+                );
+                send(writer, timeout, protocol::refused(401, &why)).await?;
+                return Err(why);
             }
             changed = plans.changed(), if watching && sent.watch.plan && !ended => {
                 if changed.is_err() {

@@ -128,6 +128,10 @@ pub struct ClientsConfig {
     pub send_buffer_bytes: usize,
     /// An HTTP request's line and headers, and its body, at most, bytes.
     pub max_request_bytes: usize,
+    /// Connections still to show a token (beyond loopback), at most.
+    pub max_pending: usize,
+    /// Such a connection is closed when it has shown none this long, ms.
+    pub token_timeout_ms: u64,
 }
 
 #[derive(Debug, Clone, Copy, Serialize, Deserialize, PartialEq, Eq, clap::ValueEnum)]
@@ -190,6 +194,8 @@ impl Default for ClientsConfig {
             status_interval_ms: 1000,
             send_buffer_bytes: 256 << 10,
             max_request_bytes: 16 << 10,
+            max_pending: 16,
+            token_timeout_ms: 10_000,
         }
     }
 }

@@ -11,6 +11,7 @@
 //! The fitting thread never waits on a client, and the link never waits
 //! on fitting for longer than the channel's capacity allows.
 
+pub mod admission;
 pub mod auth;
 pub mod clients;
 pub mod config;
@@ -193,8 +194,12 @@ impl Daemon {
             plans: plans.clone(),
             status: status.clone(),
             history: Mutex::new(Default::default()),
-            clients,
-            max_clients: config.clients.max_clients,
+            slots: admission::Slots::new(
+                clients,
+                config.clients.max_clients,
+                config.clients.max_pending,
+                Duration::from_millis(config.clients.token_timeout_ms),
+            ),
             max_command_bytes: config.clients.max_command_bytes,
             write_timeout: Duration::from_millis(config.clients.write_timeout_ms),
             status_interval: Duration::from_millis(config.clients.status_interval_ms),

@@ -61,7 +61,7 @@ impl HttpState {
         max_request_bytes: usize,
     ) -> Self {
         HttpState {
-            in_flight: Arc::new(Semaphore::new(hub.max_clients)),
+            in_flight: Arc::new(Semaphore::new(hub.slots.max_clients)),
             renders: Arc::new(Semaphore::new(render::RENDERS)),
             hub,
             fit,
@@ -170,7 +170,10 @@ async fn guard(State(s): State<Arc<HttpState>>, mut req: Request, next: Next) ->
         return refused;
     }
     let Ok(_permit) = s.in_flight.clone().try_acquire_owned() else {
-        let m = format!("too many requests at once (at most {})", s.hub.max_clients);
+        let m = format!(
+            "too many requests at once (at most {})",
+            s.hub.slots.max_clients
+        );
         return (
             StatusCode::SERVICE_UNAVAILABLE,
             [(header::RETRY_AFTER, "1")],
@@ -301,7 +304,7 @@ async fn websocket(
     let hub = s.hub.clone();
     // Refused before the upgrade, so the page sees why.
     if hub.full() {
-        let m = format!("too many clients (at most {})", hub.max_clients);
+        let m = format!("too many clients (at most {})", hub.slots.max_clients);
         return refuse(StatusCode::SERVICE_UNAVAILABLE, m);
     }
     ws.max_message_size(hub.max_command_bytes)
