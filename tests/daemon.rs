@@ -321,6 +321,54 @@ fn kill_9_loses_no_stored_point() {
 }
 
 #[test]
+fn sigterm_mid_scan_stops_within_seconds_and_keeps_every_point_it_counted() {
+    let (_scanner, at) =
+        Process::fake_scanner("a_office", &["--points", "300000", "--rate", "150000"]);
+    let state = tempfile::tempdir().unwrap();
+    let dir = path_str(state.path()).to_string();
+    let (mut daemon, address) = Process::serve(&at, &["--state-dir", &dir]);
+    let mut client = Client::connect(&address);
+    client.send("?WATCH={\"plan\":false,\"status\":true};");
+    client.until("STATUS", Duration::from_secs(60), |s| {
+        s["points_stored"].as_u64().unwrap() > 60_000
+    });
+    let pid = daemon.child.id().to_string();
+    let term = std::process::Command::new("kill").args(["-TERM", &pid]).status();
+    assert!(term.unwrap().success());
+    let asked = Instant::now();
+    // A last STATUS, then the connection closes.
+    let mut last = None;
+    while let Some(m) = client.next() {
+        if m["class"] == "STATUS" {
+            last = Some(m);
+        }
+    }
+    let stored = last.expect("a last STATUS")["points_stored"]
+        .as_u64()
+        .unwrap();
+    let code = loop {
+        if let Some(status) = daemon.child.try_wait().unwrap() {
+            break status.code();
+        }
+        assert!(asked.elapsed() < Duration::from_secs(10), "still running");
+        std::thread::sleep(Duration::from_millis(20));
+    };
+    assert_eq!(code, Some(0));
+    assert!(
+        asked.elapsed() < Duration::from_secs(6),
+        "{:?}",
+        asked.elapsed()
+    );
+    assert!(stored < returns_of("a_office", 300_000), "stopped mid-scan");
+    let export = state.path().join("session.ptx");
+    let out = fenestra(&["export", &dir, path_str(&export)]);
+    assert!(out.status.success(), "{}", common::stderr(&out));
+    let info = fenestra(&["info", "--json", path_str(&export)]);
+    let info: Value = serde_json::from_slice(&info.stdout).unwrap();
+    assert_eq!(info["points"].as_u64(), Some(stored), "{info}");
+}
+
+#[test]
 fn a_second_daemon_on_the_same_state_directory_is_refused() {
     let (_scanner, at) =
         Process::fake_scanner("b_hallway", &["--points", "60000", "--rate", "60000"]);

@@ -1,6 +1,6 @@
 //! `fenestra serve --scanner URL`: the live daemon (src/daemon). Prints
 //! where it listens, one line per listener, then runs until SIGINT or
-//! SIGTERM.
+//! SIGTERM, and then stops gracefully (`Daemon::shutdown`).
 
 use std::io::{IsTerminal, Write};
 use std::path::PathBuf;
@@ -95,6 +95,13 @@ pub fn run(global: &Global, args: ServeArgs) -> Result<(), Failure> {
         fenestra::daemon::notify::notify("READY=1");
         shutdown_signal().await;
         fenestra::daemon::notify::notify("STOPPING=1");
+        let limit = fenestra::daemon::SHUTDOWN;
+        if tokio::time::timeout(limit, daemon.shutdown())
+            .await
+            .is_err()
+        {
+            tracing::error!("not stopped within {limit:?}: exiting anyway");
+        }
         Ok(())
     })
 }

@@ -35,6 +35,9 @@ pub struct Hub {
     pub control: watch::Sender<Control>,
     /// Set when some listener is beyond loopback.
     pub tokens: Option<Tokens>,
+    /// True once the daemon stops: each client gets a last STATUS and is
+    /// closed.
+    pub stopping: watch::Receiver<bool>,
 }
 
 impl Hub {
@@ -173,6 +176,7 @@ async fn write_loop<'a, W: AsyncWrite + Unpin>(
 ) -> Result<(), String> {
     let timeout = hub.write_timeout;
     let token_deadline = tokio::time::Instant::now() + hub.slots.token_timeout;
+    let mut stopping = hub.stopping.clone();
     send(writer, timeout, protocol::version()).await?;
     let mut plans = hub.plans.clone();
     let mut sent = Sent {
@@ -203,6 +207,13 @@ async fn write_loop<'a, W: AsyncWrite + Unpin>(
                     send(writer, timeout, protocol::error(&why)).await?;
                     return Err(format!("refused, {why}"));
                 }
+            }
+            _ = stopped(&mut stopping) => {
+                if sent.access != Access::None {
+                    let s = hub.status.borrow().clone();
+                    send(writer, timeout, protocol::status(&s)).await?;
+                }
+                return Err("the daemon is stopping".into());
             }
             _ = slot.evicted() => {
                 let why = "closed without a token, to make room for a newer connection";
@@ -237,6 +248,13 @@ async fn write_loop<'a, W: AsyncWrite + Unpin>(
                 }
             }
         }
+    }
+}
+
+/// Resolves once the daemon stops (never, if no one can stop it).
+async fn stopped(stopping: &mut watch::Receiver<bool>) {
+    if stopping.wait_for(|stop| *stop).await.is_err() {
+        std::future::pending::<()>().await;
     }
 }
 

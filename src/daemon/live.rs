@@ -10,7 +10,7 @@
 //! amortised per point. When the scan ends, one last refit over every
 //! stored point makes the live plan the batch plan of the same points.
 
-use std::sync::atomic::{AtomicU64, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant, SystemTime};
 
@@ -305,8 +305,11 @@ impl Stage {
     }
 
     /// Restores `journal` and runs until the batch channel closes and the
-    /// last plan is out.
-    pub fn run(mut self, journal: Vec<Batch>, batches: Receiver<Batch>) {
+    /// last plan is out, then stays to tell the watchdog it is alive. With
+    /// `stop` set, a closed channel ends it at once: every batch taken is
+    /// on disk, the plan is published as it stands, and no last refit is
+    /// waited for.
+    pub fn run(mut self, journal: Vec<Batch>, batches: Receiver<Batch>, stop: Arc<AtomicBool>) {
         self.restore(journal);
         let (done_tx, done_rx) = crossbeam_channel::bounded::<(Plan, usize, Duration)>(1);
         let mut refitting = false;
@@ -338,6 +341,11 @@ impl Stage {
                             Err(_) => {
                                 open = false;
                                 self.flush(true);
+                                if stop.load(Ordering::Relaxed) {
+                                    self.publish(false);
+                                    tracing::info!("stopped: {} points stored", self.store.len());
+                                    return;
+                                }
                             }
                         }
                         None
@@ -389,15 +397,26 @@ impl Stage {
                 );
                 // The daemon keeps serving the plan; this thread has
                 // nothing left to do but say it is alive.
-                loop {
-                    std::thread::sleep(watchdog.unwrap_or(Duration::from_secs(3600)));
-                    notify("WATCHDOG=1");
-                }
+                idle(watchdog, &stop);
+                return;
             }
             if self.dirty && now - last_publish >= self.config.publish_interval {
                 self.publish(false);
                 last_publish = now;
             }
+        }
+    }
+}
+
+/// Tells the watchdog this thread is alive until `stop` is set.
+fn idle(watchdog: Option<Duration>, stop: &AtomicBool) {
+    const POLL: Duration = Duration::from_millis(50);
+    let mut last = Instant::now();
+    while !stop.load(Ordering::Relaxed) {
+        std::thread::sleep(POLL);
+        if watchdog.is_some_and(|every| last.elapsed() >= every) {
+            notify("WATCHDOG=1");
+            last = Instant::now();
         }
     }
 }

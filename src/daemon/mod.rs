@@ -28,12 +28,12 @@ pub mod tracker;
 
 use std::net::SocketAddr;
 use std::path::PathBuf;
-use std::sync::atomic::AtomicU64;
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::sync::{Arc, Mutex};
 use std::time::Duration;
 
 use tokio::net::{TcpListener, UnixListener};
-use tokio::sync::{mpsc, watch};
+use tokio::sync::{Notify, mpsc, watch};
 
 pub use config::Config;
 use live::{FitCounters, LiveConfig, Snapshot, Stage};
@@ -78,8 +78,7 @@ pub struct Daemon {
     pub tokens: Option<(auth::Tokens, bool)>,
     /// Where the journal and generated tokens are kept.
     pub state_dir: Option<PathBuf>,
-    /// Keeps the plan channel open after the fitting thread is done.
-    _plan_sender: watch::Sender<Arc<Snapshot>>,
+    stopping: Stopping,
     /// The state directory is this daemon's alone while it runs.
     _lock: Option<lock::StateLock>,
 }
@@ -111,87 +110,28 @@ impl Daemon {
         if resumed_points > 0 {
             tracing::info!("resumed {resumed_points} points from the journal");
         }
-        let tcp = bind(&config.listen.tcp).await?;
-        let http = bind(&config.listen.http).await?;
-        let unix = match &config.listen.unix {
-            Some(path) => Some(bind_unix(path)?),
-            None => None,
-        };
-        let local = |l: &Option<TcpListener>| l.as_ref().and_then(|l| l.local_addr().ok());
-        let (tcp_addr, http_addr) = (local(&tcp), local(&http));
-        let open = [tcp_addr, http_addr]
-            .into_iter()
-            .flatten()
-            .find(|a| auth::listener_access(a) == auth::Access::None);
-        let tokens = match open {
-            Some(address) => Some(auth::load(
-                &config.auth,
-                config.state_dir.as_deref(),
-                &address,
-            )?),
-            None => None,
-        };
-
-        let (plan_tx, plans) = watch::channel(Arc::new(Snapshot::empty()));
-        let fit = Arc::new(FitCounters::default());
-        let plan_sender = plan_tx.clone();
-        let stage = Stage::new(
-            LiveConfig {
-                voxel: config.store.voxel,
-                publish_interval: Duration::from_millis(config.fit.publish_interval_ms),
-                refit_growth: config.fit.refit_growth,
-                refit_unexplained: config.fit.refit_unexplained,
-            },
-            journal,
-            plan_tx,
-            fit.clone(),
-            hooks.latencies,
-        );
-        let (batch_tx, batch_rx) = crossbeam_channel::bounded::<Batch>(BATCH_QUEUE);
-        std::thread::Builder::new()
-            .name("fitting".into())
-            .spawn(move || stage.run(recovered.batches, batch_rx))
-            .map_err(|source| DaemonError::Listen {
-                address: "fitting thread".into(),
-                source,
-            })?;
-
-        let link_counters = Arc::new(LinkCounters::default());
-        let error = Arc::new(Mutex::new(None));
-        let (tx, rx) = mpsc::channel::<Batch>(BATCH_QUEUE);
-        tokio::spawn(forward(rx, batch_tx));
-        let (control, control_rx) = watch::channel(link::Control::Start);
-        {
-            let (config, counters, error) = (config.link(), link_counters.clone(), error.clone());
-            tokio::spawn(async move {
-                let address = config.address.clone();
-                match link::run_controlled(config, tx, counters, control_rx).await {
-                    Ok(setups) => tracing::info!("scanner {address}: {setups} setups scanned"),
-                    Err(e) => {
-                        tracing::error!("scanner link: {e}");
-                        if let Ok(mut slot) = error.lock() {
-                            *slot = Some(e.to_string());
-                        }
-                    }
-                }
-            });
-        }
-
+        let listeners = Listeners::bind(&config).await?;
+        let tokens = listeners.tokens(&config)?;
+        let (batch_tx, fitting) = Fitting::start(&config, journal, recovered.batches, hooks)?;
+        let link = Link::start(&config, batch_tx);
         let clients = Arc::new(AtomicU64::new(0));
+        let refresh_status = Arc::new(Notify::new());
         let (status_tx, status) = watch::channel(Arc::new(Status::default()));
         tokio::spawn(status::run(
             status::Sources {
                 address: config.scanner.address.clone(),
-                link: link_counters.clone(),
-                fit: fit.clone(),
-                error,
+                link: link.counters.clone(),
+                fit: fitting.counters.clone(),
+                error: link.error.clone(),
                 clients: clients.clone(),
             },
             status_tx,
             Duration::from_millis(250),
+            refresh_status.clone(),
         ));
+        let (stop_clients, stopping) = watch::channel(false);
         let hub = Arc::new(clients::Hub {
-            plans: plans.clone(),
+            plans: fitting.plans.clone(),
             status: status.clone(),
             history: Mutex::new(Default::default()),
             slots: admission::Slots::new(
@@ -203,31 +143,237 @@ impl Daemon {
             max_command_bytes: config.clients.max_command_bytes,
             write_timeout: Duration::from_millis(config.clients.write_timeout_ms),
             status_interval: Duration::from_millis(config.clients.status_interval_ms),
-            control,
+            control: link.control,
             tokens: tokens.as_ref().map(|(t, _)| t.clone()),
+            stopping,
         });
         tokio::spawn(hub.clone().record());
+        let (tcp, http) = (listeners.tcp_addr, listeners.http_addr);
+        listeners.serve(&config, &hub, &fitting.counters);
+        Ok(Daemon {
+            tcp,
+            http,
+            unix: config.listen.unix.clone(),
+            plans: fitting.plans.clone(),
+            status,
+            link: link.counters,
+            fit: fitting.counters.clone(),
+            resumed_points,
+            tokens,
+            state_dir: config.state_dir.clone(),
+            stopping: Stopping {
+                link: link.task,
+                fitting,
+                refresh_status,
+                clients: stop_clients,
+                hub,
+            },
+            _lock: lock,
+        })
+    }
 
+    /// Stops gracefully (SIGTERM, SIGINT): no new batches are taken, every
+    /// batch received is put in the journal and synced, clients get a last
+    /// STATUS and are closed. Within [`SHUTDOWN`].
+    pub async fn shutdown(self) {
+        let s = self.stopping;
+        s.fitting.stop.store(true, Ordering::Relaxed);
+        // The link's sender goes, the forwarder drains into the fitting
+        // thread and drops its own, and the fitting thread sees the end.
+        s.link.abort();
+        if let Some(thread) = s.fitting.thread {
+            let joined = tokio::task::spawn_blocking(move || thread.join());
+            if tokio::time::timeout(SHUTDOWN * 3 / 4, joined)
+                .await
+                .is_err()
+            {
+                tracing::error!("the fitting thread did not stop in time");
+            }
+        }
+        let mut status = s.hub.status.clone();
+        status.mark_unchanged();
+        s.refresh_status.notify_one();
+        let _ = tokio::time::timeout(Duration::from_millis(500), status.changed()).await;
+        let _ = s.clients.send(true);
+        let start = tokio::time::Instant::now();
+        while s.hub.slots.admitted.load(Ordering::Relaxed) > 0 && start.elapsed() < SHUTDOWN / 5 {
+            tokio::time::sleep(Duration::from_millis(10)).await;
+        }
+        if let Some(path) = &self.unix {
+            let _ = std::fs::remove_file(path);
+        }
+        tracing::info!("stopped");
+    }
+}
+
+/// A graceful shutdown takes at most this long.
+pub const SHUTDOWN: Duration = Duration::from_secs(5);
+
+/// What [`Daemon::shutdown`] stops, in order.
+struct Stopping {
+    link: tokio::task::AbortHandle,
+    fitting: Fitting,
+    refresh_status: Arc<Notify>,
+    clients: watch::Sender<bool>,
+    hub: Arc<clients::Hub>,
+}
+
+/// The fitting thread (live.rs) and what it publishes.
+struct Fitting {
+    plans: watch::Receiver<Arc<Snapshot>>,
+    counters: Arc<FitCounters>,
+    /// Keeps the plan channel open after the fitting thread is done.
+    _plan_sender: watch::Sender<Arc<Snapshot>>,
+    thread: Option<std::thread::JoinHandle<()>>,
+    stop: Arc<AtomicBool>,
+}
+
+impl Fitting {
+    /// The thread, resumed from the journal's batches, and the channel it
+    /// takes new batches from.
+    fn start(
+        config: &Config,
+        journal: Option<journal::Journal>,
+        resumed: Vec<Batch>,
+        hooks: Hooks,
+    ) -> Result<(crossbeam_channel::Sender<Batch>, Fitting), DaemonError> {
+        let (plan_tx, plans) = watch::channel(Arc::new(Snapshot::empty()));
+        let counters = Arc::new(FitCounters::default());
+        let plan_sender = plan_tx.clone();
+        let stage = Stage::new(
+            LiveConfig {
+                voxel: config.store.voxel,
+                publish_interval: Duration::from_millis(config.fit.publish_interval_ms),
+                refit_growth: config.fit.refit_growth,
+                refit_unexplained: config.fit.refit_unexplained,
+            },
+            journal,
+            plan_tx,
+            counters.clone(),
+            hooks.latencies,
+        );
+        let stop = Arc::new(AtomicBool::new(false));
+        let (batch_tx, batch_rx) = crossbeam_channel::bounded::<Batch>(BATCH_QUEUE);
+        let stage_stop = stop.clone();
+        let thread = std::thread::Builder::new()
+            .name("fitting".into())
+            .spawn(move || stage.run(resumed, batch_rx, stage_stop))
+            .map_err(|source| DaemonError::Listen {
+                address: "fitting thread".into(),
+                source,
+            })?;
+        let fitting = Fitting {
+            plans,
+            counters,
+            _plan_sender: plan_sender,
+            thread: Some(thread),
+            stop,
+        };
+        Ok((batch_tx, fitting))
+    }
+}
+
+/// The scanner link's task and what it shares.
+struct Link {
+    counters: Arc<LinkCounters>,
+    /// Why the link gave up, for STATUS.
+    error: Arc<Mutex<Option<String>>>,
+    control: watch::Sender<link::Control>,
+    task: tokio::task::AbortHandle,
+}
+
+impl Link {
+    /// The link, handing its batches to `batches` through [`forward`].
+    fn start(config: &Config, batches: crossbeam_channel::Sender<Batch>) -> Link {
+        let counters = Arc::new(LinkCounters::default());
+        let error = Arc::new(Mutex::new(None));
+        let (tx, rx) = mpsc::channel::<Batch>(BATCH_QUEUE);
+        tokio::spawn(forward(rx, batches));
+        let (control, control_rx) = watch::channel(link::Control::Start);
+        let (link_config, task_counters, task_error) =
+            (config.link(), counters.clone(), error.clone());
+        let task = tokio::spawn(async move {
+            let address = link_config.address.clone();
+            match link::run_controlled(link_config, tx, task_counters, control_rx).await {
+                Ok(setups) => tracing::info!("scanner {address}: {setups} setups scanned"),
+                Err(e) => {
+                    tracing::error!("scanner link: {e}");
+                    if let Ok(mut slot) = task_error.lock() {
+                        *slot = Some(e.to_string());
+                    }
+                }
+            }
+        });
+        Link {
+            counters,
+            error,
+            control,
+            task: task.abort_handle(),
+        }
+    }
+}
+
+/// The client listeners, bound.
+struct Listeners {
+    tcp: Option<TcpListener>,
+    http: Option<TcpListener>,
+    unix: Option<UnixListener>,
+    tcp_addr: Option<SocketAddr>,
+    http_addr: Option<SocketAddr>,
+}
+
+impl Listeners {
+    async fn bind(config: &Config) -> Result<Listeners, DaemonError> {
+        let tcp = bind(&config.listen.tcp).await?;
+        let http = bind(&config.listen.http).await?;
+        let unix = match &config.listen.unix {
+            Some(path) => Some(bind_unix(path)?),
+            None => None,
+        };
+        let local = |l: &Option<TcpListener>| l.as_ref().and_then(|l| l.local_addr().ok());
+        Ok(Listeners {
+            tcp_addr: local(&tcp),
+            http_addr: local(&http),
+            tcp,
+            http,
+            unix,
+        })
+    }
+
+    /// The tokens, when a listener is beyond loopback.
+    fn tokens(&self, config: &Config) -> Result<Option<(auth::Tokens, bool)>, DaemonError> {
+        let open = [self.tcp_addr, self.http_addr]
+            .into_iter()
+            .flatten()
+            .find(|a| auth::listener_access(a) == auth::Access::None);
+        Ok(match open {
+            Some(address) => Some(auth::load(
+                &config.auth,
+                config.state_dir.as_deref(),
+                &address,
+            )?),
+            None => None,
+        })
+    }
+
+    /// An accepting task per listener, for the daemon's life.
+    fn serve(self, config: &Config, hub: &Arc<clients::Hub>, fit: &Arc<FitCounters>) {
         let send_buffer = config.clients.send_buffer_bytes;
-        if let (Some(listener), Some(addr)) = (tcp, tcp_addr) {
+        if let (Some(listener), Some(addr)) = (self.tcp, self.tcp_addr) {
             let access = auth::listener_access(&addr);
+            let listener = Listener::Tcp(listener);
+            tokio::spawn(accept(listener, hub.clone(), send_buffer, access));
+        }
+        if let Some(listener) = self.unix {
+            let listener = Listener::Unix(listener);
             tokio::spawn(accept(
-                Listener::Tcp(listener),
+                listener,
                 hub.clone(),
                 send_buffer,
-                access,
+                auth::Access::Control,
             ));
         }
-        if let Some(listener) = unix {
-            let access = auth::Access::Control;
-            tokio::spawn(accept(
-                Listener::Unix(listener),
-                hub.clone(),
-                send_buffer,
-                access,
-            ));
-        }
-        if let (Some(listener), Some(addr)) = (http, http_addr) {
+        if let (Some(listener), Some(addr)) = (self.http, self.http_addr) {
             let app = http::router(Arc::new(http::HttpState::new(
                 hub.clone(),
                 fit.clone(),
@@ -237,20 +383,6 @@ impl Daemon {
             )));
             tokio::spawn(http::server::serve(listener, app, config.http_limits()));
         }
-        Ok(Daemon {
-            tcp: tcp_addr,
-            http: http_addr,
-            unix: config.listen.unix.clone(),
-            plans,
-            status,
-            link: link_counters,
-            fit,
-            resumed_points,
-            tokens,
-            state_dir: config.state_dir.clone(),
-            _plan_sender: plan_sender,
-            _lock: lock,
-        })
     }
 }
 

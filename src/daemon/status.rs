@@ -83,14 +83,23 @@ impl Sources {
     }
 }
 
-/// Refreshes the status every `every`, with the rate over that interval.
-pub async fn run(sources: Sources, tx: watch::Sender<Arc<Status>>, every: Duration) {
+/// Refreshes the status every `every` (and at once when `refresh` rings),
+/// with the rate over that interval.
+pub async fn run(
+    sources: Sources,
+    tx: watch::Sender<Arc<Status>>,
+    every: Duration,
+    refresh: Arc<tokio::sync::Notify>,
+) {
     let started = Instant::now();
     let mut ticker = tokio::time::interval(every);
     let mut last: Option<(Instant, u64)> = None;
     let mut told = started;
     loop {
-        ticker.tick().await;
+        tokio::select! {
+            _ = ticker.tick() => {}
+            _ = refresh.notified() => {}
+        }
         let mut s = sources.read(started);
         let now = Instant::now();
         if let Some((t, n)) = last {
