@@ -333,7 +333,9 @@ fn sigterm_mid_scan_stops_within_seconds_and_keeps_every_point_it_counted() {
         s["points_stored"].as_u64().unwrap() > 60_000
     });
     let pid = daemon.child.id().to_string();
-    let term = std::process::Command::new("kill").args(["-TERM", &pid]).status();
+    let term = std::process::Command::new("kill")
+        .args(["-TERM", &pid])
+        .status();
     assert!(term.unwrap().success());
     let asked = Instant::now();
     // A last STATUS, then the connection closes.
@@ -366,6 +368,59 @@ fn sigterm_mid_scan_stops_within_seconds_and_keeps_every_point_it_counted() {
     let info = fenestra(&["info", "--json", path_str(&export)]);
     let info: Value = serde_json::from_slice(&info.stdout).unwrap();
     assert_eq!(info["points"].as_u64(), Some(stored), "{info}");
+}
+
+#[test]
+fn a_journal_that_cannot_write_counts_nothing_more_and_recovers_every_point() {
+    let (_scanner, at) =
+        Process::fake_scanner("a_office", &["--points", "300000", "--rate", "60000"]);
+    let state = tempfile::tempdir().unwrap();
+    let dir = path_str(state.path()).to_string();
+    let (daemon, address) = Process::serve(&at, &["--state-dir", &dir]);
+    let mut client = Client::connect(&address);
+    client.send("?WATCH={\"plan\":false,\"status\":true};");
+    client.until("STATUS", Duration::from_secs(60), |s| {
+        s["points_stored"].as_u64().unwrap() > 20_000
+    });
+    // The disk is full: no byte more fits in the journal (a file-size
+    // limit on the running daemon, so writes fail with EFBIG).
+    let pid = daemon.child.id().to_string();
+    let journal = state.path().join("journal.fnj");
+    let size = std::fs::metadata(&journal).unwrap().len().to_string();
+    let limit = |l: &str| {
+        let out = std::process::Command::new("prlimit")
+            .args(["--pid", &pid, &format!("--fsize={l}:unlimited")])
+            .output()
+            .unwrap();
+        assert!(out.status.success(), "{}", common::stderr(&out));
+    };
+    limit(&size);
+    let failed = client.until("STATUS", Duration::from_secs(30), |s| {
+        s["journal"] == "failed"
+    });
+    assert!(
+        failed["journal_error"].as_str().unwrap().contains("large"),
+        "{failed}"
+    );
+    // While it fails, nothing more counts as stored.
+    let later = client.until("STATUS", Duration::from_secs(30), |s| {
+        s["points_received"].as_u64() > failed["points_received"].as_u64().map(|n| n + 20_000)
+    });
+    assert_eq!(later["journal"], "failed");
+    assert_eq!(later["points_stored"], failed["points_stored"]);
+    // Room again: the journal is written again and every point counts.
+    limit("unlimited");
+    client.until("STATUS", Duration::from_secs(30), |s| s["journal"] == "ok");
+    let plan = client.complete_plan();
+    let status = client.final_status(&plan);
+    assert_eq!(status["points_stored"], plan["plan"]["points"]["total"]);
+    assert!(status["journal_errors"].as_u64() >= Some(1));
+    let export = state.path().join("session.ptx");
+    let out = fenestra(&["export", &dir, path_str(&export)]);
+    assert!(out.status.success(), "{}", common::stderr(&out));
+    let info = fenestra(&["info", "--json", path_str(&export)]);
+    let info: Value = serde_json::from_slice(&info.stdout).unwrap();
+    assert_eq!(info["points"], plan["plan"]["points"]["total"], "{info}");
 }
 
 #[test]

@@ -8,6 +8,7 @@ use std::path::PathBuf;
 use clap::Args;
 use fenestra::daemon::config::LogFormat;
 use fenestra::daemon::{Config, Daemon, DaemonError, Hooks};
+use tokio::signal::unix::{SignalKind, signal};
 
 use super::{Failure, Global};
 
@@ -81,6 +82,9 @@ pub fn run(global: &Global, args: ServeArgs) -> Result<(), Failure> {
     })?;
     let runtime = tokio::runtime::Runtime::new().map_err(Failure::runtime)?;
     runtime.block_on(async move {
+        // A file-size limit (ulimit -f) makes a journal write fail, which
+        // the journal survives; SIGXFSZ's default would kill the daemon.
+        let _file_size_limit = signal(SignalKind::from_raw(libc::SIGXFSZ));
         let daemon = Daemon::start(config, Hooks::default())
             .await
             .map_err(|e| match e {
@@ -142,7 +146,6 @@ pub fn announce(daemon: &Daemon) {
 }
 
 pub async fn shutdown_signal() {
-    use tokio::signal::unix::{SignalKind, signal};
     match signal(SignalKind::terminate()) {
         Ok(mut term) => {
             tokio::select! {

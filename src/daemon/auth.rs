@@ -135,6 +135,10 @@ fn read_or_create(path: &Path) -> Result<(String, bool), AuthError> {
                 .map_err(file_error)?;
             writeln!(f, "{t}").map_err(file_error)?;
             f.sync_all().map_err(file_error)?;
+            // The new name too, or a power cut can leave no file.
+            if let Some(dir) = path.parent() {
+                super::journal::sync_dir(dir).map_err(file_error)?;
+            }
             Ok((t, true))
         }
         Err(e) => Err(file_error(e)),

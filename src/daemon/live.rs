@@ -17,7 +17,7 @@ use std::time::{Duration, Instant, SystemTime};
 use crossbeam_channel::{Receiver, select};
 use tokio::sync::watch;
 
-use super::journal::Journal;
+use super::journal::{Event as JournalEvent, Journal};
 use super::notify::{notify, watchdog_interval};
 use super::store::Store;
 use super::tracker::Tracker;
@@ -29,6 +29,8 @@ const FIRST_REFIT: usize = 5_000;
 /// Journal records reach the operating system, and then the disk, at
 /// least this often.
 const FLUSH_EVERY: Duration = Duration::from_millis(100);
+/// The last sync of a scan (or of a shutdown) is waited for this long.
+const LAST_SYNC: Duration = Duration::from_secs(3);
 
 #[derive(Debug, Clone)]
 pub struct LiveConfig {
@@ -92,7 +94,31 @@ pub struct FitCounters {
     pub version: AtomicU64,
     pub unexplained: AtomicU64,
     pub journal_errors: AtomicU64,
+    /// Why the journal failed, while it has (STATUS `journal_error`).
+    pub journal_failure: Mutex<Option<String>>,
     pub memory_bytes: AtomicU64,
+}
+
+impl FitCounters {
+    /// What the journal's writer reports.
+    fn journal(&self, event: JournalEvent) {
+        let failure = |why: Option<String>| {
+            if let Ok(mut slot) = self.journal_failure.lock() {
+                *slot = why;
+            }
+        };
+        match event {
+            // Never backwards: a restored store may have counted more.
+            JournalEvent::Durable(n) => {
+                self.stored.fetch_max(n, Ordering::Relaxed);
+            }
+            JournalEvent::Failed(why) => {
+                self.journal_errors.fetch_add(1, Ordering::Relaxed);
+                failure(Some(why));
+            }
+            JournalEvent::Recovered => failure(None),
+        }
+    }
 }
 
 /// For benchmarks: per batch, seconds from its arrival to the first plan
@@ -170,10 +196,7 @@ impl Stage {
             && !kept.is_empty()
         {
             let points: Vec<_> = kept.iter().map(|&k| batch.points[k]).collect();
-            if let Err(e) = j.append(&batch.setup, &points) {
-                self.counters.journal_errors.fetch_add(1, Ordering::Relaxed);
-                tracing::error!("journal {}: {e}", j.path().display());
-            }
+            j.append(&batch.setup, &points);
         }
         self.tracker
             .offer(kept.iter().map(|&k| batch.points[k].xyz()));
@@ -191,21 +214,15 @@ impl Stage {
         self.dirty = true;
     }
 
-    /// The journal's buffer to the operating system; its syncer makes it
-    /// durable and only then counts it stored. `last` waits for the disk.
+    /// The journal's new records to its writer, which makes them durable
+    /// and only then counts them stored. `last` waits for the disk.
     fn flush(&mut self, last: bool) {
         let n = self.store.len() as u64;
         if let Some(j) = self.journal.as_mut() {
-            let r = if last { j.sync() } else { j.flush(n) };
-            match r {
-                Ok(()) if last => {
-                    self.counters.stored.fetch_max(n, Ordering::Relaxed);
-                }
-                Ok(()) => {}
-                Err(e) => {
-                    self.counters.journal_errors.fetch_add(1, Ordering::Relaxed);
-                    tracing::error!("journal {}: {e}", j.path().display());
-                }
+            if !last {
+                j.flush(n);
+            } else if let Err(e) = j.sync(n, LAST_SYNC) {
+                tracing::error!("journal {}: the last sync: {e}", j.path().display());
             }
         }
     }
@@ -316,14 +333,11 @@ impl Stage {
         let mut open = true;
         let (mut last_publish, mut last_flush) =
             (Instant::now() - Duration::from_secs(1), Instant::now());
-        if let Some(j) = &self.journal {
+        if let Some(j) = self.journal.as_mut() {
             let counters = self.counters.clone();
-            // Never backwards: the last flush may have counted more.
-            let syncer = j.spawn_syncer(FLUSH_EVERY, move |n| {
-                counters.stored.fetch_max(n, Ordering::Relaxed);
-            });
-            if let Err(e) = syncer {
-                tracing::error!("journal syncer: {e}");
+            let writer = j.start_writer(FLUSH_EVERY, move |event| counters.journal(event));
+            if let Err(e) = writer {
+                tracing::error!("journal writer: {e}");
             }
         }
         let tick = self.config.publish_interval.min(FLUSH_EVERY) / 2;

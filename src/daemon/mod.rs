@@ -124,6 +124,7 @@ impl Daemon {
                 fit: fitting.counters.clone(),
                 error: link.error.clone(),
                 clients: clients.clone(),
+                journal: config.state_dir.is_some(),
             },
             status_tx,
             Duration::from_millis(250),

@@ -41,6 +41,24 @@ pub struct Status {
     pub unexplained: u64,
     pub clients: u64,
     pub uptime_seconds: f64,
+    pub journal: JournalState,
+    /// Why the journal failed, while it has.
+    pub journal_error: Option<String>,
+    /// Journal writes and syncs that failed since the start.
+    pub journal_errors: u64,
+}
+
+/// Whether stored points reach the disk.
+#[derive(Debug, Clone, Copy, Default, Serialize, PartialEq, Eq)]
+#[serde(rename_all = "lowercase")]
+pub enum JournalState {
+    /// No state directory: nothing is journaled.
+    #[default]
+    None,
+    Ok,
+    /// Writing or syncing failed: points since are not counted as stored;
+    /// the journal is reopened and written again at the sync pace.
+    Failed,
 }
 
 /// Everything a status is made from.
@@ -50,6 +68,8 @@ pub struct Sources {
     pub fit: Arc<FitCounters>,
     pub error: Arc<std::sync::Mutex<Option<String>>>,
     pub clients: Arc<std::sync::atomic::AtomicU64>,
+    /// The daemon keeps a journal.
+    pub journal: bool,
 }
 
 impl Sources {
@@ -57,6 +77,11 @@ impl Sources {
         let l = &self.link;
         let f = &self.fit;
         let get = |a: &std::sync::atomic::AtomicU64| a.load(Ordering::Relaxed);
+        let journal_error = f
+            .journal_failure
+            .lock()
+            .map(|e| e.clone())
+            .unwrap_or_default();
         Status {
             scanner: l.state(),
             address: self.address.clone(),
@@ -79,6 +104,13 @@ impl Sources {
             unexplained: get(&f.unexplained),
             clients: get(&self.clients),
             uptime_seconds: started.elapsed().as_secs_f64(),
+            journal: match (self.journal, &journal_error) {
+                (false, _) => JournalState::None,
+                (true, None) => JournalState::Ok,
+                (true, Some(_)) => JournalState::Failed,
+            },
+            journal_error,
+            journal_errors: get(&f.journal_errors),
         }
     }
 }

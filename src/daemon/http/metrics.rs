@@ -61,6 +61,19 @@ pub async fn metrics(State(s): State<Arc<HttpState>>) -> Response {
         st.reconnects as f64,
     );
     metric("clients", "gauge", "Clients connected.", st.clients as f64);
+    let failed = st.journal == crate::daemon::status::JournalState::Failed;
+    metric(
+        "journal_failed",
+        "gauge",
+        "1 while the journal cannot write or sync (points since are not stored).",
+        f64::from(u8::from(failed)),
+    );
+    metric(
+        "journal_errors_total",
+        "counter",
+        "Journal writes and syncs that failed.",
+        st.journal_errors as f64,
+    );
     metric(
         "plan_version",
         "gauge",
