@@ -92,3 +92,29 @@ fn convert_to_a_format_named_by_flag_overrides_the_extension() {
     let text = std::fs::read_to_string(&out_path).unwrap();
     assert!(text.contains("DATA ascii"));
 }
+
+#[test]
+fn serve_refuses_a_zero_interval_naming_the_key_and_its_line() {
+    let dir = tempfile::tempdir().unwrap();
+    let config = dir.path().join("fenestra.toml");
+    for (text, key, line) in [
+        ("[clients]\nstatus_interval_ms = 0\n", "clients.status_interval_ms", 2),
+        ("[store]\nvoxel = -1.0\n", "store.voxel", 2),
+        ("\n[http]\nmax_connections = 0\n", "http.max_connections", 3),
+    ] {
+        std::fs::write(&config, text).unwrap();
+        let out = fenestra(&[
+            "serve",
+            "--scanner",
+            "tcp://127.0.0.1:9",
+            "--config",
+            path_str(&config),
+        ]);
+        let err = stderr(&out);
+        assert_eq!(out.status.code(), Some(2), "{err}");
+        assert!(
+            err.contains(&format!("line {line}: {key}: must be from")),
+            "{err}"
+        );
+    }
+}

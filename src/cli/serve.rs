@@ -6,7 +6,7 @@ use std::io::{IsTerminal, Write};
 use std::path::PathBuf;
 
 use clap::Args;
-use fenestra::daemon::config::LogFormat;
+use fenestra::daemon::config::{ConfigError, LogFormat, line_of};
 use fenestra::daemon::{Config, Daemon, DaemonError, Hooks};
 use tokio::signal::unix::{SignalKind, signal};
 
@@ -40,6 +40,22 @@ pub struct ServeArgs {
 }
 
 impl ServeArgs {
+    /// A config error with the file and line that set the key, when the
+    /// config file did (a flag may have).
+    fn located(&self, e: ConfigError) -> anyhow::Error {
+        let ConfigError::Invalid { field, .. } = &e else {
+            return e.into();
+        };
+        let at = self.config.as_ref().and_then(|path| {
+            let text = std::fs::read_to_string(path).ok()?;
+            Some((path, line_of(&text, field)?))
+        });
+        match at {
+            Some((path, line)) => anyhow::anyhow!("{}: line {line}: {e}", path.display()),
+            None => e.into(),
+        }
+    }
+
     /// The config file with the flags laid over it.
     pub fn config(&self) -> Result<Config, Failure> {
         let bad = |e: anyhow::Error| Failure { error: e, code: 2 };
@@ -77,7 +93,7 @@ pub fn run(global: &Global, args: ServeArgs) -> Result<(), Failure> {
     }
     super::init_logging(global, config.log.format, "info");
     config.validate().map_err(|e| Failure {
-        error: e.into(),
+        error: args.located(e),
         code: 2,
     })?;
     let runtime = tokio::runtime::Runtime::new().map_err(Failure::runtime)?;

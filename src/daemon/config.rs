@@ -251,18 +251,7 @@ impl Config {
         if self.scanner.address.is_empty() {
             return invalid("scanner.address", "no scanner address (--scanner URL)");
         }
-        if !(self.store.voxel.is_finite() && self.store.voxel > 0.0) {
-            return invalid("store.voxel", "must be a positive length in metres");
-        }
-        if self.clients.max_command_bytes < 16 {
-            return invalid("clients.max_command_bytes", "must be at least 16");
-        }
-        if !(self.fit.refit_growth > 0.0 && self.fit.refit_unexplained > 0.0) {
-            return invalid("fit.refit_growth", "refit fractions must be positive");
-        }
-        if self.clients.max_request_bytes < 1024 {
-            return invalid("clients.max_request_bytes", "must be at least 1024");
-        }
+        self.check_ranges()?;
         let (w, c) = (&self.auth.watch_token, &self.auth.control_token);
         for (field, token) in [("auth.watch_token", w), ("auth.control_token", c)] {
             if token.as_ref().is_some_and(|t| t.trim().len() < 16) {
@@ -285,6 +274,54 @@ impl Config {
         }
     }
 
+    /// Every interval, limit and size within its sane range (zero
+    /// intervals would spin or panic, huge limits would exhaust memory).
+    fn check_ranges(&self) -> Result<(), ConfigError> {
+        const HOUR_MS: u64 = 3_600_000;
+        let (s, c, f, h) = (&self.scanner, &self.clients, &self.fit, &self.http);
+        let whole: [(&'static str, u64, u64, u64); 17] = [
+            ("scanner.reply_timeout_ms", s.reply_timeout_ms, 10, HOUR_MS),
+            ("scanner.idle_ms", s.idle_ms, 1, HOUR_MS),
+            ("scanner.max_backoff_ms", s.max_backoff_ms, 1, HOUR_MS),
+            ("scanner.max_attempts", u64::from(s.max_attempts), 1, 1_000_000),
+            ("fit.publish_interval_ms", f.publish_interval_ms, 10, 60_000),
+            ("clients.max_clients", c.max_clients as u64, 1, 10_000),
+            ("clients.max_command_bytes", c.max_command_bytes as u64, 16, 1 << 20),
+            ("clients.write_timeout_ms", c.write_timeout_ms, 100, HOUR_MS),
+            ("clients.status_interval_ms", c.status_interval_ms, 10, HOUR_MS),
+            ("clients.send_buffer_bytes", c.send_buffer_bytes as u64, 4096, 64 << 20),
+            ("clients.max_request_bytes", c.max_request_bytes as u64, 1024, 16 << 20),
+            ("clients.max_pending", c.max_pending as u64, 1, 10_000),
+            ("clients.token_timeout_ms", c.token_timeout_ms, 100, HOUR_MS),
+            ("http.header_timeout_ms", h.header_timeout_ms, 100, HOUR_MS),
+            ("http.request_timeout_ms", h.request_timeout_ms, 100, HOUR_MS),
+            ("http.max_connections", h.max_connections as u64, 1, 100_000),
+            ("http.allowed_hosts", h.allowed_hosts.len() as u64, 0, 1000),
+        ];
+        for (field, value, lo, hi) in whole {
+            if !(lo..=hi).contains(&value) {
+                return Err(ConfigError::Invalid {
+                    field,
+                    message: format!("must be from {lo} to {hi}, found {value}"),
+                });
+            }
+        }
+        let real: [(&'static str, f64, f64, f64); 3] = [
+            ("store.voxel", self.store.voxel, 0.001, 1.0),
+            ("fit.refit_growth", f.refit_growth, 0.001, 100.0),
+            ("fit.refit_unexplained", f.refit_unexplained, 0.0001, 1.0),
+        ];
+        for (field, value, lo, hi) in real {
+            if !(lo..=hi).contains(&value) {
+                return Err(ConfigError::Invalid {
+                    field,
+                    message: format!("must be from {lo} to {hi}, found {value}"),
+                });
+            }
+        }
+        Ok(())
+    }
+
     pub fn link(&self) -> LinkConfig {
         let s = &self.scanner;
         LinkConfig {
@@ -297,9 +334,45 @@ impl Config {
     }
 }
 
+/// The line (1-based) of a TOML file's text where `field` (`section.key`,
+/// or a top-level `key`) is set, for an error that names it.
+pub fn line_of(text: &str, field: &str) -> Option<usize> {
+    let (section, key) = field.rsplit_once('.').unwrap_or(("", field));
+    let mut current = "";
+    for (n, line) in text.lines().enumerate() {
+        let line = line.trim();
+        if let Some(name) = line.strip_prefix('[').and_then(|l| l.strip_suffix(']')) {
+            current = name.trim();
+        } else if current == section
+            && line
+                .strip_prefix(key)
+                .is_some_and(|rest| rest.trim_start().starts_with('='))
+        {
+            return Some(n + 1);
+        }
+    }
+    None
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_zero_interval_is_refused_naming_its_key_and_line() {
+        let text = "state_dir = \"/tmp/x\"\n\n[clients]\nmax_clients = 8\nstatus_interval_ms = 0\n";
+        let mut c: Config = toml::from_str(text).unwrap();
+        c.scanner.address = "tcp://127.0.0.1:1".into();
+        let e = c.validate().unwrap_err();
+        let ConfigError::Invalid { field, message } = &e else {
+            panic!("{e}");
+        };
+        assert_eq!(*field, "clients.status_interval_ms");
+        assert!(message.contains("found 0"), "{message}");
+        assert_eq!(line_of(text, field), Some(5));
+        assert_eq!(line_of(text, "state_dir"), Some(1));
+        assert_eq!(line_of(text, "clients.max_pending"), None);
+    }
 
     #[test]
     fn the_printed_config_reads_back_as_the_same() {
