@@ -98,7 +98,11 @@ fn serve_refuses_a_zero_interval_naming_the_key_and_its_line() {
     let dir = tempfile::tempdir().unwrap();
     let config = dir.path().join("fenestra.toml");
     for (text, key, line) in [
-        ("[clients]\nstatus_interval_ms = 0\n", "clients.status_interval_ms", 2),
+        (
+            "[clients]\nstatus_interval_ms = 0\n",
+            "clients.status_interval_ms",
+            2,
+        ),
         ("[store]\nvoxel = -1.0\n", "store.voxel", 2),
         ("\n[http]\nmax_connections = 0\n", "http.max_connections", 3),
     ] {

@@ -424,6 +424,37 @@ fn a_journal_that_cannot_write_counts_nothing_more_and_recovers_every_point() {
 }
 
 #[test]
+fn a_since_is_honoured_only_within_the_session_that_numbered_it() {
+    let (_scanner, at) = Process::fake_scanner("b_hallway", &["--points", "40000"]);
+    let (_daemon, address) = Process::serve(&at, &[]);
+    let mut first = Client::connect(&address);
+    let hello = first.next().unwrap();
+    let session = hello["session"].as_str().unwrap().to_string();
+    assert_eq!(session.len(), 16, "{hello}");
+    let plan = first.complete_plan();
+    assert_eq!(plan["session"], session.as_str());
+    let version = plan["version"].as_u64().unwrap();
+    let since = |session: &str| {
+        let mut c = Client::connect(&address);
+        c.send(&format!(
+            "?WATCH={{\"delta\":true,\"since\":{version},\"session\":\"{session}\"}};"
+        ));
+        c.until("PLAN", Duration::from_secs(30), |_| true)
+    };
+    // The same session: a delta against what the client has (nothing new).
+    let delta = since(&session);
+    assert_eq!(
+        (delta["delta"].as_bool(), delta["since"].as_u64()),
+        (Some(true), Some(version))
+    );
+    assert_eq!(delta["added"].as_array().map(Vec::len), Some(0));
+    // Another daemon's version numbers mean other plans: a whole one.
+    let whole = since("0123456789abcdef");
+    assert!(whole.get("delta").is_none(), "{whole}");
+    assert_eq!(whole["plan"], plan["plan"]);
+}
+
+#[test]
 fn a_second_daemon_on_the_same_state_directory_is_refused() {
     let (_scanner, at) =
         Process::fake_scanner("b_hallway", &["--points", "60000", "--rate", "60000"]);

@@ -35,6 +35,8 @@ pub struct Hub {
     pub control: watch::Sender<Control>,
     /// Set when some listener is beyond loopback.
     pub tokens: Option<Tokens>,
+    /// Random per start (VERSION, PLAN): a `since` is honoured only with it.
+    pub session: String,
     /// True once the daemon stops: each client gets a last STATUS and is
     /// closed.
     pub stopping: watch::Receiver<bool>,
@@ -177,7 +179,7 @@ async fn write_loop<'a, W: AsyncWrite + Unpin>(
     let timeout = hub.write_timeout;
     let token_deadline = tokio::time::Instant::now() + hub.slots.token_timeout;
     let mut stopping = hub.stopping.clone();
-    send(writer, timeout, protocol::version()).await?;
+    send(writer, timeout, protocol::version(&hub.session)).await?;
     let mut plans = hub.plans.clone();
     let mut sent = Sent {
         watch: Watch::default(),
@@ -235,7 +237,7 @@ async fn write_loop<'a, W: AsyncWrite + Unpin>(
                     continue;
                 }
                 let latest = plans.borrow_and_update().clone();
-                send(writer, timeout, plan_message(&latest, &mut sent)).await?;
+                send(writer, timeout, plan_message(&latest, &mut sent, &hub.session)).await?;
             }
             _ = ticker.tick(), if watching && (sent.watch.status || sent.watch.coverage) => {
                 if sent.watch.status {
@@ -276,22 +278,23 @@ async fn send<W: AsyncWrite + Unpin>(
 
 /// PLAN for the latest snapshot: full, or a delta against what this
 /// client has. Counts the versions it never saw.
-fn plan_message(latest: &Arc<Snapshot>, sent: &mut Sent) -> String {
+fn plan_message(latest: &Arc<Snapshot>, sent: &mut Sent, session: &str) -> String {
     if let Some(prev) = &sent.plan {
         sent.skipped += latest.version.saturating_sub(prev.version + 1);
     }
     let msg = match (&sent.plan, sent.watch.delta) {
-        (Some(prev), true) => protocol::delta(latest, prev, sent.skipped),
-        _ => protocol::plan(latest, sent.skipped),
+        (Some(prev), true) => protocol::delta(latest, prev, session, sent.skipped),
+        _ => protocol::plan(latest, session, sent.skipped),
     };
-    sent.plan = Some(latest.clone());
     if msg.len() > protocol::MAX_MESSAGE_BYTES {
+        // Not sent: the next delta is against what the client does have.
         return protocol::error(&format!(
             "plan version {} is larger than {} bytes; use delta",
             latest.version,
             protocol::MAX_MESSAGE_BYTES
         ));
     }
+    sent.plan = Some(latest.clone());
     msg
 }
 
@@ -338,7 +341,7 @@ fn answer(
         return vec![protocol::refused(401, NEEDS_TOKEN)];
     }
     match command {
-        Command::Version => vec![protocol::version()],
+        Command::Version => vec![protocol::version(&hub.session)],
         Command::Devices => vec![devices(&hub.status.borrow())],
         Command::Scanner(None) => {
             vec![protocol::scanner(
@@ -355,20 +358,27 @@ fn answer(
         },
         Command::Poll => {
             let latest = plans.borrow().clone();
-            vec![protocol::plan(&latest, sent.skipped)]
+            vec![protocol::plan(&latest, &hub.session, sent.skipped)]
         }
-        Command::Watch { watch, since, .. } => {
+        Command::Watch {
+            watch,
+            since,
+            session,
+            ..
+        } => {
             let was = sent.watch.enable;
             sent.watch = watch;
             if let Some(v) = since {
-                sent.plan = hub.version(v);
+                // Another session's version 5 is not this one's: a whole plan.
+                let ours = session.as_deref() == Some(hub.session.as_str());
+                sent.plan = if ours { hub.version(v) } else { None };
             }
             let mut out = vec![protocol::watch(&sent.watch)];
             if sent.watch.enable && !was {
                 // The current state at once, then changes.
                 let latest = plans.borrow_and_update().clone();
                 if sent.watch.plan {
-                    out.push(plan_message(&latest, sent));
+                    out.push(plan_message(&latest, sent, &hub.session));
                 }
                 if sent.watch.status {
                     out.push(protocol::status(&hub.status.borrow()));

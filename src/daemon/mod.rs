@@ -147,6 +147,7 @@ impl Daemon {
             control: link.control,
             tokens: tokens.as_ref().map(|(t, _)| t.clone()),
             stopping,
+            session: protocol::new_session(),
         });
         tokio::spawn(hub.clone().record());
         let (tcp, http) = (listeners.tcp_addr, listeners.http_addr);

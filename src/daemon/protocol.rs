@@ -47,8 +47,10 @@ struct WatchRequest {
     status: Option<bool>,
     delta: Option<bool>,
     coverage: Option<bool>,
-    /// The first delta is against this version, if the server still has it.
+    /// The first delta is against this version, if the server still has it
+    /// and `session` is this daemon's: versions restart with the daemon.
     since: Option<u64>,
+    session: Option<String>,
     /// Required on listeners beyond loopback (auth.rs).
     token: Option<String>,
 }
@@ -65,6 +67,7 @@ pub enum Command {
     Watch {
         watch: Watch,
         since: Option<u64>,
+        session: Option<String>,
         token: Option<String>,
     },
     /// `?SCANNER;` reports; `?SCANNER={"action":"stop"|"start"}` controls.
@@ -85,7 +88,7 @@ pub fn parse(line: &str, current: &Watch) -> Result<Command, String> {
     match name {
         "?WATCH" => {
             let mut watch = current.clone();
-            let (mut since, mut token) = (None, None);
+            let (mut since, mut session, mut token) = (None, None, None);
             if let Some(json) = json {
                 let r: WatchRequest =
                     serde_json::from_str(json).map_err(|e| format!("?WATCH: {e}"))?;
@@ -96,11 +99,13 @@ pub fn parse(line: &str, current: &Watch) -> Result<Command, String> {
                 watch.delta = r.delta.unwrap_or(watch.delta);
                 watch.coverage = r.coverage.unwrap_or(watch.coverage);
                 since = r.since;
+                session = r.session;
                 token = r.token;
             }
             Ok(Command::Watch {
                 watch,
                 since,
+                session,
                 token,
             })
         }
@@ -136,13 +141,22 @@ fn line(value: serde_json::Value) -> String {
     s
 }
 
-pub fn version() -> String {
+/// VERSION, with the daemon's `session`: random per start, so a client
+/// can tell a restarted daemon (whose plan versions start again) apart.
+pub fn version(session: &str) -> String {
     line(serde_json::json!({
         "class": "VERSION",
         "release": env!("CARGO_PKG_VERSION"),
         "proto_major": PROTO_MAJOR,
         "proto_minor": PROTO_MINOR,
+        "session": session,
     }))
+}
+
+/// A new session id: 64 random bits in hex.
+pub fn new_session() -> String {
+    use rand::RngExt;
+    format!("{:016x}", rand::rng().random::<u64>())
 }
 
 pub fn watch(w: &Watch) -> String {
@@ -187,9 +201,9 @@ fn unix_seconds(t: std::time::SystemTime) -> f64 {
 }
 
 /// The whole plan. Built by hand around the JSON serialised once.
-pub fn plan(s: &Snapshot, skipped: u64) -> String {
+pub fn plan(s: &Snapshot, session: &str, skipped: u64) -> String {
     format!(
-        "{{\"class\":\"PLAN\",\"version\":{},\"time\":{:.3},\"complete\":{},\"skipped\":{},\"plan\":{}}}\n",
+        "{{\"class\":\"PLAN\",\"session\":\"{session}\",\"version\":{},\"time\":{:.3},\"complete\":{},\"skipped\":{},\"plan\":{}}}\n",
         s.version,
         unix_seconds(s.time),
         s.complete,
@@ -200,7 +214,7 @@ pub fn plan(s: &Snapshot, skipped: u64) -> String {
 
 /// The walls added, changed and removed since `before`, with everything
 /// else of the plan (small) in full.
-pub fn delta(s: &Snapshot, before: &Snapshot, skipped: u64) -> String {
+pub fn delta(s: &Snapshot, before: &Snapshot, session: &str, skipped: u64) -> String {
     let old: rustc_hash::FxHashMap<u32, &PlanWall> =
         before.plan.walls.iter().map(|w| (w.id, w)).collect();
     let ids: rustc_hash::FxHashSet<u32> = s.plan.walls.iter().map(|w| w.id).collect();
@@ -222,6 +236,7 @@ pub fn delta(s: &Snapshot, before: &Snapshot, skipped: u64) -> String {
     line(serde_json::json!({
         "class": "PLAN",
         "delta": true,
+        "session": session,
         "version": s.version,
         "since": before.version,
         "time": (unix_seconds(s.time) * 1e3).round() / 1e3,
@@ -251,6 +266,7 @@ mod tests {
             watch,
             since,
             token,
+            ..
         }) = parse("?WATCH={\"status\":false};", &w)
         else {
             panic!()
@@ -327,11 +343,14 @@ mod tests {
     #[test]
     fn every_message_is_one_json_line_with_its_class() {
         for (m, class) in [
-            (version(), "VERSION"),
+            (version("s"), "VERSION"),
             (error("x\ny"), "ERROR"),
             (watch(&Watch::default()), "WATCH"),
-            (plan(&Snapshot::empty(), 0), "PLAN"),
-            (delta(&Snapshot::empty(), &Snapshot::empty(), 2), "PLAN"),
+            (plan(&Snapshot::empty(), "s", 0), "PLAN"),
+            (
+                delta(&Snapshot::empty(), &Snapshot::empty(), "s", 2),
+                "PLAN",
+            ),
             (status(&Status::default()), "STATUS"),
             (refused(401, "no"), "ERROR"),
             (scanner(Control::Stop, LinkState::Stopped), "SCANNER"),
