@@ -294,23 +294,37 @@ impl Link {
         let (control, control_rx) = watch::channel(link::Control::Start);
         let (link_config, task_counters, task_error) =
             (config.link(), counters.clone(), error.clone());
-        let task = tokio::spawn(async move {
-            let address = link_config.address.clone();
-            match link::run_controlled(link_config, tx, task_counters, control_rx).await {
-                Ok(setups) => tracing::info!("scanner {address}: {setups} setups scanned"),
-                Err(e) => {
-                    tracing::error!("scanner link: {e}");
-                    if let Ok(mut slot) = task_error.lock() {
-                        *slot = Some(e.to_string());
-                    }
+        let address = link_config.address.clone();
+        let task = tokio::spawn(link::run_controlled(
+            link_config,
+            tx,
+            task_counters.clone(),
+            control_rx,
+        ));
+        let abort = task.abort_handle();
+        // However the link ends, STATUS says so: nothing ends in a silent
+        // "scanning" (a panic included).
+        tokio::spawn(async move {
+            let why = match task.await {
+                Ok(Ok(setups)) => {
+                    tracing::info!("scanner {address}: {setups} setups scanned");
+                    return;
                 }
+                Ok(Err(e)) => e.to_string(),
+                Err(e) if e.is_cancelled() => return,
+                Err(e) => format!("the scanner link failed: {e}"),
+            };
+            tracing::error!("scanner link: {why}");
+            task_counters.set_state(link::LinkState::Failed);
+            if let Ok(mut slot) = task_error.lock() {
+                *slot = Some(why);
             }
         });
         Link {
             counters,
             error,
             control,
-            task: task.abort_handle(),
+            task: abort,
         }
     }
 }

@@ -186,6 +186,21 @@ pub enum LinkError {
     InvalidGrid,
 }
 
+/// No setup has more frames than this (of up to 4096 points each: 68 G
+/// points); a larger count from the scanner is a fault, not an allocation.
+pub const MAX_SETUP_FRAMES: usize = 1 << 24;
+
+/// A frame count the scanner sent, within [`MAX_SETUP_FRAMES`].
+fn frame_count(n: f64, what: &str) -> Result<usize, Drop> {
+    if n.is_finite() && n >= 0.0 && n <= MAX_SETUP_FRAMES as f64 {
+        Ok(n as usize)
+    } else {
+        Err(Drop::Io(format!(
+            "{what}: {n} frames (at most {MAX_SETUP_FRAMES})"
+        )))
+    }
+}
+
 /// Why a connection ended.
 #[derive(Debug)]
 enum Drop {
@@ -610,6 +625,11 @@ impl Session {
                 let [id, e0, n0, h0, hi, orientation] = f[..] else {
                     return Err(Drop::Io("malformed scan setup".into()));
                 };
+                // Frames carry the setup id as 16 bits.
+                let whole_id = id.fract() == 0.0 && (0.0..=f64::from(u16::MAX)).contains(&id);
+                if !whole_id || !f.iter().all(|v| v.is_finite()) {
+                    return Err(Drop::Io(format!("malformed scan setup {v:?}")));
+                }
                 let station = Station {
                     e0,
                     n0,
@@ -625,7 +645,12 @@ impl Session {
                 // already running (started on a connection that died before
                 // its reply) is adopted: its frames come again from 0.
                 let total = match self.request(&mut conn, rpc::FEN_START_SCAN, vec![]).await? {
-                    Ok(v) => v.get(1).and_then(|t| t.parse::<usize>().ok()),
+                    Ok(v) => {
+                        let t = v.get(1).and_then(|t| t.parse::<f64>().ok());
+                        let t =
+                            t.ok_or_else(|| Drop::Io(format!("malformed start reply {v:?}")))?;
+                        Some(frame_count(t, "start scan")?)
+                    }
                     Err(rpc::GRC_SYSBUSY) => None,
                     Err(rc) => return Err(Drop::Io(format!("start scan refused ({rc})"))),
                 };
@@ -642,7 +667,7 @@ impl Session {
                             .await?,
                             "resend",
                         )?;
-                        st.get(6).copied().unwrap_or(0.0) as usize
+                        frame_count(st.get(6).copied().unwrap_or(0.0), "scan status")?
                     }
                 };
                 self.counters.setup.store(id as u64, Ordering::Relaxed);
