@@ -63,6 +63,11 @@ impl Hub {
     }
 
     fn version(&self, v: u64) -> Option<Arc<Snapshot>> {
+        // The latest first: `record` may not have kept it yet.
+        let latest = self.plans.borrow().clone();
+        if latest.version == v {
+            return Some(latest);
+        }
         let h = self.history.lock().ok()?;
         h.iter().find(|s| s.version == v).cloned()
     }
