@@ -437,7 +437,7 @@ fn idle(watchdog: Option<Duration>, stop: &AtomicBool) {
 
 /// Refits yield the processor to ingest: points are never slowed for a
 /// plan, which can lag a little instead (Linux: nice 10 for this thread).
-fn lower_priority() {
+pub(crate) fn lower_priority() {
     // SAFETY: plain system calls on the calling thread, no pointers.
     let r = unsafe { libc::setpriority(libc::PRIO_PROCESS, libc::gettid() as libc::id_t, 10) };
     if r != 0 {

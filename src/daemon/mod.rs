@@ -94,6 +94,11 @@ impl Daemon {
     /// the fitting thread and the client tasks on the current runtime.
     pub async fn start(config: Config, hooks: Hooks) -> Result<Daemon, DaemonError> {
         config.validate()?;
+        // Refits fan out on rayon's threads: they yield to ingest as the
+        // refit thread itself does (the pool is built once per process).
+        let _ = rayon::ThreadPoolBuilder::new()
+            .start_handler(|_| live::lower_priority())
+            .build_global();
         let lock = config
             .state_dir
             .as_deref()
