@@ -27,17 +27,7 @@ fn authority(page: &str) -> String {
 /// Whether the server closes `s` within `limit` (reading whatever it sends).
 fn closed_within(s: &mut TcpStream, limit: Duration) -> bool {
     s.set_read_timeout(Some(limit)).unwrap();
-    let start = Instant::now();
-    let mut buf = [0u8; 4096];
-    while start.elapsed() < limit {
-        match s.read(&mut buf) {
-            Ok(0) => return true,
-            Ok(_) => {}
-            Err(e) if e.kind() == std::io::ErrorKind::ConnectionReset => return true,
-            Err(_) => return false,
-        }
-    }
-    false
+    common::process::closed_within(s, limit)
 }
 
 #[test]

@@ -329,12 +329,7 @@ impl Config {
             ("http.allowed_hosts", h.allowed_hosts.len() as u64, 0, 1000),
         ];
         for (field, value, lo, hi) in whole {
-            if !(lo..=hi).contains(&value) {
-                return Err(ConfigError::Invalid {
-                    field,
-                    message: format!("must be from {lo} to {hi}, found {value}"),
-                });
-            }
+            within(field, value, lo, hi)?;
         }
         let real: [(&'static str, f64, f64, f64); 3] = [
             ("store.voxel", self.store.voxel, 0.001, 1.0),
@@ -342,12 +337,7 @@ impl Config {
             ("fit.refit_unexplained", f.refit_unexplained, 0.0001, 1.0),
         ];
         for (field, value, lo, hi) in real {
-            if !(lo..=hi).contains(&value) {
-                return Err(ConfigError::Invalid {
-                    field,
-                    message: format!("must be from {lo} to {hi}, found {value}"),
-                });
-            }
+            within(field, value, lo, hi)?;
         }
         Ok(())
     }
@@ -362,6 +352,22 @@ impl Config {
             ..LinkConfig::new(s.address.clone())
         }
     }
+}
+
+/// `value` of `field` within `[lo, hi]`, or the error saying so.
+fn within<T: PartialOrd + std::fmt::Display>(
+    field: &'static str,
+    value: T,
+    lo: T,
+    hi: T,
+) -> Result<(), ConfigError> {
+    if lo <= value && value <= hi {
+        return Ok(());
+    }
+    Err(ConfigError::Invalid {
+        field,
+        message: format!("must be from {lo} to {hi}, found {value}"),
+    })
 }
 
 /// The line (1-based) of a TOML file's text where `field` (`section.key`,

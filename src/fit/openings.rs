@@ -87,10 +87,7 @@ fn crossed(w: &Wall, s: [f64; 3], p: [f64; 3], band: f64) -> Option<(f64, f64, f
     if ds.signum() == dp.signum() || dp.abs() <= band {
         return None;
     }
-    let t = ds / (ds - dp);
-    let c = [s[0] + t * (p[0] - s[0]), s[1] + t * (p[1] - s[1])];
-    let u = w.line.u(c);
-    let z = s[2] + t * (p[2] - s[2]);
+    let (_, u, z) = w.meets(s, p)?;
     // Within one of the wall's height runs: a beam through the gap between
     // two runs (a slab, or between a car and a crown joined on one line)
     // did not pass through the wall.

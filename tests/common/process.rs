@@ -185,18 +185,7 @@ impl Client {
     /// Whether the daemon closes the connection within `limit` (reading,
     /// and throwing away, what it sent: its last line may be cut short).
     pub fn closed_within(&mut self, limit: Duration) -> bool {
-        use std::io::Read;
-        let start = Instant::now();
-        let mut buf = [0u8; 65536];
-        while start.elapsed() < limit {
-            match self.reader.read(&mut buf) {
-                Ok(0) => return true,
-                Ok(_) => {}
-                Err(e) if e.kind() == std::io::ErrorKind::ConnectionReset => return true,
-                Err(_) => return false,
-            }
-        }
-        false
+        closed_within(&mut self.reader, limit)
     }
 
     /// The next message of `class` matching `accept`, skipping others;
@@ -231,4 +220,20 @@ impl Client {
         self.send("?WATCH={\"plan\":true,\"status\":true};");
         self.until("PLAN", Duration::from_secs(240), |m| m["complete"] == true)
     }
+}
+
+/// Whether the other end closes `reader` within `limit`, reading (and
+/// throwing away) what it sends; its reads must time out by themselves.
+pub fn closed_within(reader: &mut impl std::io::Read, limit: Duration) -> bool {
+    let start = Instant::now();
+    let mut buf = [0u8; 65536];
+    while start.elapsed() < limit {
+        match reader.read(&mut buf) {
+            Ok(0) => return true,
+            Ok(_) => {}
+            Err(e) if e.kind() == std::io::ErrorKind::ConnectionReset => return true,
+            Err(_) => return false,
+        }
+    }
+    false
 }

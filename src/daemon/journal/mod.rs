@@ -154,12 +154,12 @@ impl Journal {
 
     /// Flushes and waits (at most `limit`) until the writer has synced it.
     pub fn sync(&mut self, points: u64, limit: Duration) -> Result<(), String> {
-        self.flush(points);
-        let (reply, answer) = crossbeam_channel::bounded(1);
         if self.writer.is_some() {
             // Never started (a test): nothing would answer.
             return Err("the journal writer is not running".into());
         }
+        self.flush(points);
+        let (reply, answer) = crossbeam_channel::bounded(1);
         let _ = self.to_writer.send(Message::Sync(reply));
         answer
             .recv_timeout(limit)
