@@ -130,6 +130,12 @@ fn render(path: &Path, format: Format, s: &Summary) -> String {
         );
         let [w, qx, qy, qz] = setup.quaternion;
         let _ = writeln!(o, "      quaternion w {w:.6} x {qx:.6} y {qy:.6} z {qz:.6}");
+        if let Some([sx, sy, sz]) = setup.scale {
+            let _ = writeln!(
+                o,
+                "      scale {sx:.6} {sy:.6} {sz:.6} (the file's matrix is not rigid: points placed by it as it stands)"
+            );
+        }
     }
     o
 }

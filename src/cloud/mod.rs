@@ -56,6 +56,10 @@ pub struct Setup {
     pub name: Option<String>,
     /// Scanner frame to project frame.
     pub pose: Pose,
+    /// When the file's own transform was not rigid (a PTX matrix after a
+    /// unit conversion, say): the scale it applied besides `pose`, along
+    /// the scanner's axes. The points are placed by the file's transform.
+    pub scale: Option<[f64; 3]>,
 }
 
 impl Setup {
@@ -64,6 +68,7 @@ impl Setup {
             id,
             name: None,
             pose,
+            scale: None,
         }
     }
 }

@@ -92,6 +92,42 @@ impl Pose {
         Pose::new(rotation, translation)
     }
 
+    /// The rotation nearest `linear` (its polar decomposition, through
+    /// the SVD) with `translation`, and the scale `linear` applies besides
+    /// it along the scanner's axes (negative along an axis it mirrors).
+    /// `None` when `linear` is singular or not finite.
+    pub fn nearest_rigid(
+        linear: &Matrix3<f64>,
+        translation: Vector3<f64>,
+    ) -> Option<(Pose, [f64; 3])> {
+        if !linear
+            .iter()
+            .chain(translation.iter())
+            .all(|v| v.is_finite())
+        {
+            return None;
+        }
+        let svd = linear.svd(true, true);
+        let (mut u, v_t) = (svd.u?, svd.v_t?);
+        let sigma = svd.singular_values;
+        if sigma.min() <= 1e-12 * sigma.max() {
+            return None;
+        }
+        if (u * v_t).determinant() < 0.0 {
+            // A mirror: the rotation keeps two axes, the scale flips one.
+            u.column_mut(2).neg_mut();
+        }
+        let rotation = u * v_t;
+        // Rᵀ·linear is the symmetric stretch left once the rotation is out.
+        let stretch = rotation.transpose() * linear;
+        let scale = [stretch[(0, 0)], stretch[(1, 1)], stretch[(2, 2)]];
+        let pose = Pose {
+            rotation,
+            translation,
+        };
+        Some((pose, scale))
+    }
+
     pub fn to_row_major_ptx(&self) -> Matrix4<f64> {
         let mut m = Matrix4::identity();
         m.fixed_view_mut::<3, 3>(0, 0)
@@ -148,6 +184,22 @@ mod tests {
     fn scaling_matrix_is_not_rigid() {
         assert!(Pose::new(Matrix3::identity() * 2.0, Vector3::zeros()).is_err());
         assert!(Pose::new(Matrix3::from_element(f64::NAN), Vector3::zeros()).is_err());
+    }
+
+    #[test]
+    fn a_scaled_matrix_keeps_its_rotation_and_says_its_scale() {
+        let turn = Pose::from_heading(0.7, [0.0; 3]).rotation;
+        let linear = turn * Matrix3::from_diagonal(&Vector3::new(0.001, 0.001, 0.002));
+        let (pose, scale) = Pose::nearest_rigid(&linear, Vector3::new(5.0, 6.0, 7.0)).unwrap();
+        assert!((pose.rotation - turn).norm() < 1e-12);
+        for (s, want) in scale.iter().zip([0.001, 0.001, 0.002]) {
+            assert!((s - want).abs() < 1e-12, "{scale:?}");
+        }
+        let mirror = Matrix3::from_diagonal(&Vector3::new(1.0, 1.0, -1.0));
+        let (pose, scale) = Pose::nearest_rigid(&mirror, Vector3::zeros()).unwrap();
+        assert!((pose.rotation.determinant() - 1.0).abs() < 1e-12);
+        assert!(scale.iter().filter(|s| **s < 0.0).count() == 1, "{scale:?}");
+        assert!(Pose::nearest_rigid(&Matrix3::zeros(), Vector3::zeros()).is_none());
     }
 
     #[test]

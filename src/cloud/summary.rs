@@ -15,6 +15,10 @@ pub struct SetupSummary {
     pub quaternion: [f64; 4],
     /// Rotation about z of the scanner's x axis, degrees.
     pub heading_deg: f64,
+    /// The scale the file's transform applied besides the pose, when it
+    /// was not rigid ([`Setup::scale`]).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub scale: Option<[f64; 3]>,
     pub points: u64,
 }
 
@@ -33,6 +37,7 @@ impl SetupSummary {
             ],
             quaternion: setup.pose.quaternion(),
             heading_deg: r[(1, 0)].atan2(r[(0, 0)]).to_degrees(),
+            scale: setup.scale,
             points: 0,
         }
     }

@@ -138,6 +138,7 @@ fn read_all<R: Read + Seek>(
             id: index as u32,
             name: pc.name.clone().or_else(|| pc.guid.clone()),
             pose: pose_of(pc),
+            scale: None,
         });
         if tx.send(Message::Setup(setup.clone())).is_err() {
             return Ok(skipped);

@@ -29,6 +29,48 @@ struct Block {
     batcher: Batcher,
     remaining: u64,
     layout: Option<Layout>,
+    placement: Placement,
+}
+
+/// How a block's scanner-local points reach the project frame: the
+/// file's 4×4 matrix as it stands (as PDAL applies it), which is the
+/// setup's pose unless the matrix scales, shears or projects.
+enum Placement {
+    Rigid(Pose),
+    /// For row vectors: `[x y z 1] · M`, divided by its last element.
+    Matrix(Matrix4<f64>),
+}
+
+impl Placement {
+    /// The block's placement and its setup's pose (the matrix's rigid
+    /// part), with the scale when the matrix is not rigid.
+    fn of(m: &Matrix4<f64>) -> Result<(Placement, Pose, Option<[f64; 3]>), String> {
+        if let Ok(pose) = Pose::from_row_major_ptx(m) {
+            let projective = (0..3).any(|r| m[(r, 3)] != 0.0) || m[(3, 3)] != 1.0;
+            if !projective {
+                return Ok((Placement::Rigid(pose), pose, None));
+            }
+        }
+        let linear = m.fixed_view::<3, 3>(0, 0).transpose();
+        let translation = nalgebra::Vector3::new(m[(3, 0)], m[(3, 1)], m[(3, 2)]);
+        let (pose, scale) = Pose::nearest_rigid(&linear, translation)
+            .ok_or("singular or not finite: no point can be placed by it")?;
+        Ok((Placement::Matrix(*m), pose, Some(scale)))
+    }
+
+    /// A point in the project frame, or `None` where a projective matrix
+    /// sends it to infinity.
+    fn apply(&self, local: [f64; 3]) -> Option<[f64; 3]> {
+        match self {
+            Placement::Rigid(pose) => Some(pose.apply(local)),
+            Placement::Matrix(m) => {
+                let row = nalgebra::RowVector4::new(local[0], local[1], local[2], 1.0) * m;
+                let w = row[3];
+                let p = [row[0] / w, row[1] / w, row[2] / w];
+                (w != 0.0 && p.iter().all(|v| v.is_finite())).then_some(p)
+            }
+        }
+    }
 }
 
 impl<R: Read + Send> PtxReader<R> {
@@ -82,14 +124,25 @@ impl<R: Read + Send> PtxReader<R> {
                 m[(r, c)] = *v;
             }
         }
-        let pose =
-            Pose::from_row_major_ptx(&m).map_err(|e| at(&self.lines, format!("matrix: {e}")))?;
-        let setup = Arc::new(Setup::new(index as u32, pose));
+        let (placement, pose, scale) =
+            Placement::of(&m).map_err(|e| at(&self.lines, format!("matrix: {e}")))?;
+        if let Some([sx, sy, sz]) = scale {
+            tracing::warn!(
+                "{}: PTX block {index}: the matrix is not rigid (scale {sx:.6} {sy:.6} {sz:.6}): \
+                 points placed by it as it stands, the setup's pose is its rotation and translation",
+                self.origin.0
+            );
+        }
+        let setup = Arc::new(Setup {
+            scale,
+            ..Setup::new(index as u32, pose)
+        });
         self.setups.push(setup.clone());
         Ok(Some(Block {
             batcher: Batcher::new(setup),
             remaining: count,
             layout: None,
+            placement,
         }))
     }
 
@@ -164,7 +217,7 @@ impl<R: Read + Send> PointReader for PtxReader<R> {
                         })?)
                     }
                 };
-                let pose = &block.batcher.setup.pose;
+                let placement = &block.placement;
                 // Parsing is most of reading: lines go to every core, and
                 // come back in file order.
                 let points: Vec<Result<Option<Point>, String>> = (0..text.len())
@@ -175,7 +228,11 @@ impl<R: Read + Send> PointReader for PtxReader<R> {
                         if p.x == 0.0 && p.y == 0.0 && p.z == 0.0 {
                             return Ok(None);
                         }
-                        [p.x, p.y, p.z] = pose.apply(p.xyz());
+                        match placement.apply(p.xyz()) {
+                            Some(xyz) => [p.x, p.y, p.z] = xyz,
+                            // Counted as non-finite by the batcher.
+                            None => [p.x, p.y, p.z] = [f64::NAN; 3],
+                        }
                         Ok(Some(p))
                     })
                     .collect();

@@ -168,6 +168,7 @@ fn decode_setup(b: &[u8]) -> Option<Setup> {
         id,
         name: (!name.is_empty()).then(|| name.to_string()),
         pose,
+        scale: None,
     })
 }
 

@@ -231,6 +231,7 @@ mod tests {
             id,
             name: Some(format!("station {id}")),
             pose: Pose::from_heading(0.3, [10.0, 20.0, 1.5]),
+            scale: None,
         }
     }
 
