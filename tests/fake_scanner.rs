@@ -132,10 +132,11 @@ fn geocom_requests_get_consistent_answers_with_and_without_crc() {
         ask(&mut s, "%R1Q,4242,5:\r\n"),
         Line::Reply { rc_com: 3081, .. }
     ));
-    // Point, measure, and the coordinate is station + polar measurement.
+    // Point (east, where the setup looks), measure, and the coordinate is
+    // station + polar measurement.
     let station = values(ask(&mut s, "%R1Q,2009,6:\r\n"));
     assert!(matches!(
-        ask(&mut s, "%R1Q,9027,7:0.2,1.5,0,0,0\r\n"),
+        ask(&mut s, "%R1Q,9027,7:1.6,1.5,0,0,0\r\n"),
         Line::Reply { rc: 0, .. }
     ));
     assert!(matches!(
@@ -143,6 +144,7 @@ fn geocom_requests_get_consistent_answers_with_and_without_crc() {
         Line::Reply { rc: 0, .. }
     ));
     let mea = values(ask(&mut s, "%R1Q,2108,9:100,1\r\n"));
+    assert!((mea[0] - 1.6).abs() < 1e-9, "measured where it points");
     let coord = values(ask(&mut s, "%R1Q,2082,10:100,1\r\n"));
     let (hz, v, d) = (mea[0], mea[1], mea[2]);
     assert!(d > 1.0);
@@ -152,7 +154,19 @@ fn geocom_requests_get_consistent_answers_with_and_without_crc() {
     assert!(
         (coord[0] - e).abs() < 1e-6 && (coord[1] - n).abs() < 1e-6 && (coord[2] - h).abs() < 1e-6
     );
+    // West, behind the setup's field of view, no beam went: angles only.
+    assert!(matches!(
+        ask(&mut s, "%R1Q,9027,12:4.7,1.5,0,0,0\r\n"),
+        Line::Reply { rc: 0, .. }
+    ));
+    ask(&mut s, "%R1Q,2008,13:1,1\r\n");
+    assert!(matches!(
+        ask(&mut s, "%R1Q,2108,16:100,1\r\n"),
+        Line::Reply { rc: 1285, .. }
+    ));
     // Setting the station while a distance is valid is refused, as on an instrument.
+    ask(&mut s, "%R1Q,9027,14:1.6,1.5,0,0,0\r\n");
+    ask(&mut s, "%R1Q,2008,15:1,1\r\n");
     assert!(matches!(
         ask(&mut s, "%R1Q,2010,11:1,2,3,1.5\r\n"),
         Line::Reply { rc: 1293, .. }
@@ -294,7 +308,7 @@ fn geocompy_talks_to_the_fake_scanner_over_tcp_and_serial() {
             .map(|x| x.as_f64().unwrap())
             .collect();
         let (hz, vv, d) = (f("hz"), f("v"), f("distance"));
-        assert!((hz - 0.3).abs() < 1e-9 && (vv - 1.4).abs() < 1e-9 && d > 0.5);
+        assert!((hz - 1.6).abs() < 1e-9 && (vv - 1.4).abs() < 1e-9 && d > 0.5);
         let expected = [
             st[0] + d * vv.sin() * hz.sin(),
             st[1] + d * vv.sin() * hz.cos(),

@@ -8,6 +8,7 @@ use std::path::PathBuf;
 use clap::Args;
 use fenestra::daemon::config::{ConfigError, LogFormat, line_of};
 use fenestra::daemon::{Config, Daemon, DaemonError, Hooks};
+use fenestra::scanner::grid::GridWindow;
 use tokio::signal::unix::{SignalKind, signal};
 
 use super::{Failure, Global};
@@ -17,6 +18,11 @@ pub struct ServeArgs {
     /// `tcp://HOST:PORT` or `serial:///dev/ttyUSB0?baud=115200`.
     #[arg(long)]
     scanner: Option<String>,
+    /// A plain GeoCOM instrument (a total station): measure this window
+    /// point by point, `AZ0:AZ1:EL0:EL1:STEP` in degrees (azimuth is the
+    /// horizontal angle, elevation above the horizon).
+    #[arg(long, value_parser = parse_grid, value_name = "AZ0:AZ1:EL0:EL1:STEP")]
+    grid: Option<GridWindow>,
     /// The client protocol on TCP (default 127.0.0.1:2948; "" for none).
     #[arg(long)]
     listen: Option<String>,
@@ -66,6 +72,9 @@ impl ServeArgs {
         if let Some(s) = &self.scanner {
             c.scanner.address = s.clone();
         }
+        if let Some(g) = self.grid {
+            c.scanner.grid = Some(g);
+        }
         if let Some(l) = &self.listen {
             c.listen.tcp = l.clone();
         }
@@ -83,6 +92,10 @@ impl ServeArgs {
         }
         Ok(c)
     }
+}
+
+fn parse_grid(text: &str) -> Result<GridWindow, String> {
+    GridWindow::parse(text).map_err(|e| e.0)
 }
 
 pub fn run(global: &Global, args: ServeArgs) -> Result<(), Failure> {

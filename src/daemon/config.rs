@@ -7,6 +7,7 @@ use std::time::Duration;
 
 use serde::{Deserialize, Serialize};
 
+use crate::scanner::grid::GridWindow;
 use crate::scanner::link::LinkConfig;
 
 /// The client protocol's TCP port (gpsd's is 2947; ours is next to it).
@@ -79,6 +80,9 @@ pub struct ScannerConfig {
     pub max_backoff_ms: u64,
     /// Consecutive failed connections before the link gives up.
     pub max_attempts: u32,
+    /// A plain GeoCOM instrument (no streaming extension) measures this
+    /// window point by point; without it such an instrument is an error.
+    pub grid: Option<GridWindow>,
 }
 
 #[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
@@ -107,8 +111,12 @@ pub struct FitConfig {
     /// A full refit starts when the points stored have grown by this
     /// fraction since the last one...
     pub refit_growth: f64,
-    /// ...or when this fraction of the new points is near no known wall.
+    /// ...or when this fraction of the new points is near no known wall...
     pub refit_unexplained: f64,
+    /// ...or when new points have waited this long, ms (a total station's
+    /// few points a second), while refits called by time alone stay
+    /// within a tenth of a core.
+    pub refit_interval_ms: u64,
 }
 
 #[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
@@ -155,6 +163,7 @@ impl Default for ScannerConfig {
             idle_ms: 200,
             max_backoff_ms: 2000,
             max_attempts: 20,
+            grid: None,
         }
     }
 }
@@ -181,6 +190,7 @@ impl Default for FitConfig {
             publish_interval_ms: 200,
             refit_growth: 0.25,
             refit_unexplained: 0.05,
+            refit_interval_ms: 10_000,
         }
     }
 }
@@ -252,6 +262,9 @@ impl Config {
             return invalid("scanner.address", "no scanner address (--scanner URL)");
         }
         self.check_ranges()?;
+        if let Some(Err(e)) = self.scanner.grid.map(|w| w.grid()) {
+            return invalid("scanner.grid", &e.0);
+        }
         let (w, c) = (&self.auth.watch_token, &self.auth.control_token);
         for (field, token) in [("auth.watch_token", w), ("auth.control_token", c)] {
             if token.as_ref().is_some_and(|t| t.trim().len() < 16) {
@@ -279,7 +292,7 @@ impl Config {
     fn check_ranges(&self) -> Result<(), ConfigError> {
         const HOUR_MS: u64 = 3_600_000;
         let (s, c, f, h) = (&self.scanner, &self.clients, &self.fit, &self.http);
-        let whole: [(&'static str, u64, u64, u64); 17] = [
+        let whole: [(&'static str, u64, u64, u64); 18] = [
             ("scanner.reply_timeout_ms", s.reply_timeout_ms, 10, HOUR_MS),
             ("scanner.idle_ms", s.idle_ms, 1, HOUR_MS),
             ("scanner.max_backoff_ms", s.max_backoff_ms, 1, HOUR_MS),
@@ -290,6 +303,7 @@ impl Config {
                 1_000_000,
             ),
             ("fit.publish_interval_ms", f.publish_interval_ms, 10, 60_000),
+            ("fit.refit_interval_ms", f.refit_interval_ms, 100, HOUR_MS),
             ("clients.max_clients", c.max_clients as u64, 1, 10_000),
             (
                 "clients.max_command_bytes",
@@ -349,6 +363,7 @@ impl Config {
             idle: Duration::from_millis(s.idle_ms),
             max_backoff: Duration::from_millis(s.max_backoff_ms),
             max_attempts: s.max_attempts,
+            grid: s.grid.and_then(|w| w.grid().ok()),
             ..LinkConfig::new(s.address.clone())
         }
     }

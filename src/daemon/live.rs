@@ -24,8 +24,12 @@ use super::tracker::Tracker;
 use crate::cloud::Batch;
 use crate::fit::{Params, Plan, PointCounts, fit_default, plan_setups};
 
-/// The first refit waits for this many stored points.
+/// The first refit waits for this many stored points, or...
 const FIRST_REFIT: usize = 5_000;
+/// ...at a slow instrument's pace, for this many and `refit_interval`.
+const FEWEST_TO_FIT: usize = 50;
+/// Refits called for by time alone take at most this share of a core.
+const TIME_FLOOR_DUTY: u32 = 10;
 /// Journal records reach the operating system, and then the disk, at
 /// least this often.
 const FLUSH_EVERY: Duration = Duration::from_millis(100);
@@ -38,6 +42,8 @@ pub struct LiveConfig {
     pub publish_interval: Duration,
     pub refit_growth: f64,
     pub refit_unexplained: f64,
+    /// New points wait at most this long for a refit, however few.
+    pub refit_interval: Duration,
 }
 
 /// One published plan. Immutable: shared by every client.
@@ -142,6 +148,9 @@ pub struct Stage {
     dirty: bool,
     /// When coverage was last built (the latest snapshot holds it).
     coverage_built: Option<Instant>,
+    /// When the last refit was adopted (or the stage started), and what
+    /// it took: the time floor's clock.
+    last_refit: (Instant, Duration),
 }
 
 impl Stage {
@@ -165,6 +174,7 @@ impl Stage {
             waiting: Vec::new(),
             dirty: false,
             coverage_built: None,
+            last_refit: (Instant::now(), Duration::ZERO),
         }
     }
 
@@ -227,16 +237,25 @@ impl Stage {
         }
     }
 
+    /// Enough has changed: the store grew by a fraction, or many points
+    /// are near no wall, or (a slow instrument's few points) new points
+    /// have waited `refit_interval` and refits by time stay a small share
+    /// of a core.
     fn wants_refit(&self) -> bool {
         let n = self.store.len();
-        if n < FIRST_REFIT || n == self.covered {
+        if n < FEWEST_TO_FIT || n == self.covered {
             return false;
+        }
+        let (at, took) = self.last_refit;
+        let waited = at.elapsed() >= self.config.refit_interval.max(took * TIME_FLOOR_DUTY);
+        if n < FIRST_REFIT {
+            return waited;
         }
         let grown = n as f64 >= self.covered as f64 * (1.0 + self.config.refit_growth);
         let unexplained = self.tracker.unexplained as f64
             >= self.config.refit_unexplained * n as f64
             && self.tracker.unexplained >= 1000;
-        self.base.is_none() || grown || unexplained
+        self.base.is_none() || grown || unexplained || waited
     }
 
     /// Takes a refit of the first `covered` points: its walls replace the
@@ -262,6 +281,7 @@ impl Stage {
         self.base = Some(plan);
         self.covered = covered;
         self.dirty = true;
+        self.last_refit = (Instant::now(), took);
     }
 
     fn publish(&mut self, complete: bool) {

@@ -253,6 +253,7 @@ impl Fitting {
                 publish_interval: Duration::from_millis(config.fit.publish_interval_ms),
                 refit_growth: config.fit.refit_growth,
                 refit_unexplained: config.fit.refit_unexplained,
+                refit_interval: Duration::from_millis(config.fit.refit_interval_ms),
             },
             journal,
             plan_tx,

@@ -33,6 +33,9 @@ pub struct Status {
     pub setups_done: u64,
     /// Fraction of the current setup's sweep received.
     pub setup_progress: f64,
+    /// Seconds until the current setup's sweep is in, at the rate of the
+    /// last minute; `None` while it cannot be told.
+    pub eta_seconds: Option<f64>,
     pub plan_version: u64,
     pub refits: u64,
     /// Duration of the last full refit, seconds.
@@ -98,6 +101,7 @@ impl Sources {
             setup: get(&l.setup),
             setups_done: get(&l.setups_done),
             setup_progress: l.setup_progress(),
+            eta_seconds: None,
             plan_version: get(&f.version),
             refits: get(&f.refits),
             refit_seconds: get(&f.last_refit_us) as f64 / 1e6,
@@ -126,6 +130,7 @@ pub async fn run(
     let started = Instant::now();
     let mut ticker = tokio::time::interval(every);
     let mut last: Option<(Instant, u64)> = None;
+    let mut eta = Eta::default();
     let mut told = started;
     loop {
         tokio::select! {
@@ -141,6 +146,7 @@ pub async fn run(
             }
         }
         last = Some((now, s.points_received));
+        s.eta_seconds = eta.update(now, &s);
         if now.duration_since(told) >= Duration::from_secs(1) {
             super::notify::notify(&format!(
                 "STATUS=scanner {:?}, {:.2} M points/s, {} points stored, plan v{}",
@@ -152,5 +158,82 @@ pub async fn run(
             told = now;
         }
         tx.send_replace(Arc::new(s));
+    }
+}
+
+/// The time left in a setup's sweep, from its progress over a sliding
+/// window: a plain instrument's pace (seconds per direction) and a
+/// streaming scanner's alike, without assuming either.
+#[derive(Default)]
+struct Eta {
+    setup: u64,
+    samples: std::collections::VecDeque<(Instant, f64)>,
+}
+
+impl Eta {
+    const WINDOW: Duration = Duration::from_secs(60);
+    /// Less progress than this (time or fraction) tells no rate yet.
+    const SHORTEST: Duration = Duration::from_secs(1);
+
+    fn update(&mut self, now: Instant, s: &Status) -> Option<f64> {
+        match s.scanner {
+            LinkState::Finished => return Some(0.0),
+            LinkState::Stopped | LinkState::Failed => {
+                self.samples.clear();
+                return None;
+            }
+            _ => {}
+        }
+        let p = s.setup_progress;
+        let restarted = self.samples.back().is_some_and(|&(_, last)| p < last);
+        if s.setup != self.setup || restarted {
+            self.samples.clear();
+            self.setup = s.setup;
+        }
+        self.samples.push_back((now, p));
+        while self
+            .samples
+            .front()
+            .is_some_and(|&(t, _)| now - t > Self::WINDOW)
+        {
+            self.samples.pop_front();
+        }
+        let &(t0, p0) = self.samples.front()?;
+        let (dt, dp) = ((now - t0).as_secs_f64(), p - p0);
+        if dt < Self::SHORTEST.as_secs_f64() || dp <= 0.0 {
+            return None;
+        }
+        Some((1.0 - p).max(0.0) * dt / dp)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn at(setup: u64, progress: f64) -> Status {
+        Status {
+            scanner: LinkState::Scanning,
+            setup,
+            setup_progress: progress,
+            ..Status::default()
+        }
+    }
+
+    #[test]
+    fn the_eta_comes_from_the_rate_of_progress() {
+        let mut eta = Eta::default();
+        let t = Instant::now();
+        assert_eq!(eta.update(t, &at(0, 0.0)), None, "no rate yet");
+        // 20 % in 5 s: the other 80 % take 20 s.
+        let e = eta.update(t + Duration::from_secs(5), &at(0, 0.2)).unwrap();
+        assert!((e - 20.0).abs() < 1e-9, "{e}");
+        // A new setup starts over.
+        assert_eq!(eta.update(t + Duration::from_secs(6), &at(1, 0.01)), None);
+        let done = Status {
+            scanner: LinkState::Finished,
+            ..at(1, 1.0)
+        };
+        assert_eq!(eta.update(t + Duration::from_secs(7), &done), Some(0.0));
     }
 }

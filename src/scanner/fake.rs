@@ -96,6 +96,9 @@ struct Shared {
 
 pub struct FakeScanner {
     setups: Vec<FakeSetup>,
+    /// Per setup, its beams by direction: what a plain instrument turned
+    /// to a direction measures.
+    beams: Vec<Beams>,
     config: FakeConfig,
     shared: Mutex<Shared>,
     /// Connections so far: each draws its faults from its own stream.
@@ -106,6 +109,7 @@ impl FakeScanner {
     pub fn new(setups: Vec<FakeSetup>, config: FakeConfig) -> Arc<FakeScanner> {
         let station = setups.first().map(|s| s.station).unwrap_or_default();
         Arc::new(FakeScanner {
+            beams: setups.iter().map(|s| Beams::new(&s.points)).collect(),
             setups,
             config,
             connections: std::sync::atomic::AtomicU64::new(0),
@@ -165,6 +169,14 @@ impl FakeScanner {
             // Requests first, then one frame, so replies are never starved.
             while let Some(msg) = decoder.next(&mut inbuf) {
                 if let Message::Line(line) = msg {
+                    // A plain instrument measures at its own pace too.
+                    if let (Some(rate), Line::Request { rpc, .. }) = (self.config.rate, &line)
+                        && *rpc == rpc::BAP_MEAS_DISTANCE_ANGLE
+                    {
+                        paced += 1.0;
+                        tokio::time::sleep_until(started + Duration::from_secs_f64(paced / rate))
+                            .await;
+                    }
                     out.clear();
                     self.answer(line, &mut queue, &mut out);
                     stream.write_all(&out).await?;
@@ -276,18 +288,12 @@ impl FakeScanner {
     }
 
     /// The nearest recorded measurement to where the telescope points.
+    /// What the instrument, turned to its current direction, measures:
+    /// the recorded beam nearest that direction, if one is near enough.
     fn measure(&self, s: &Shared) -> Option<f64> {
         let setup = self.setups.get(s.setup)?;
-        setup
-            .points
-            .iter()
-            .filter(|p| p.distance.is_some())
-            .min_by(|a, b| {
-                let da = (a.hz - s.hz).powi(2) + (a.v - s.v).powi(2);
-                let db = (b.hz - s.hz).powi(2) + (b.v - s.v).powi(2);
-                da.total_cmp(&db)
-            })
-            .and_then(|p| p.distance)
+        let k = self.beams.get(s.setup)?.nearest(s.hz, s.v)?;
+        setup.points.get(k)?.distance
     }
 
     fn answer(&self, line: Line, queue: &mut VecDeque<(usize, usize)>, out: &mut Vec<u8>) {
@@ -523,4 +529,61 @@ impl FakeScanner {
             _ => (rpc::COM_PROC_UNAVAIL, vec![]),
         }
     }
+}
+
+/// A setup's beams indexed by their unit direction vectors.
+struct Beams {
+    tree: Option<kiddo::ImmutableKdTree<f64, 3>>,
+    /// Squared chord beyond which no beam went that way (outside the
+    /// recorded sweep): three times the beams' typical spacing.
+    reach: f64,
+}
+
+impl Beams {
+    fn new(points: &[FramePoint]) -> Beams {
+        let dirs: Vec<[f64; 3]> = points.iter().map(|p| direction(p.hz, p.v)).collect();
+        let tree = kiddo::ImmutableKdTree::new_from_slice(&dirs).ok();
+        let mut spacing: Vec<f64> = match &tree {
+            Some(t) => dirs
+                .iter()
+                .step_by((dirs.len() / 256).max(1))
+                .filter_map(|d| {
+                    const TWO: std::num::NonZero<usize> = std::num::NonZero::new(2).unwrap();
+                    let two = t
+                        .query(d)
+                        .nearest_n::<kiddo::SquaredEuclidean<f64>>(TWO)
+                        .execute();
+                    two.get(1).map(|r| r.distance)
+                })
+                .collect(),
+            None => Vec::new(),
+        };
+        spacing.sort_by(f64::total_cmp);
+        let typical = spacing
+            .get(spacing.len() / 2)
+            .copied()
+            .unwrap_or(0.0)
+            .sqrt();
+        // At least a hundredth of a degree, so duplicates do not shrink it to 0.
+        let chord = (3.0 * typical).max(1e-4);
+        Beams {
+            tree,
+            reach: chord * chord,
+        }
+    }
+
+    fn nearest(&self, hz: f64, v: f64) -> Option<usize> {
+        let hit = self
+            .tree
+            .as_ref()?
+            .query(&direction(hz, v))
+            .nearest_one::<kiddo::SquaredEuclidean<f64>>()
+            .execute();
+        (hit.distance <= self.reach).then_some(hit.item as usize)
+    }
+}
+
+/// The unit vector of a direction (Hz, V as zenith angle).
+fn direction(hz: f64, v: f64) -> [f64; 3] {
+    [v.sin() * hz.sin(), v.sin() * hz.cos(), v.cos()]
 }

@@ -17,6 +17,7 @@ use tokio::sync::{mpsc, watch};
 use super::codec::{Decoder, Message};
 use super::frame::Frame;
 use super::geocom::Line;
+pub use super::grid::Grid;
 use super::polar::Station;
 use super::rpc;
 use crate::cloud::{Batch, Point, Pose, Setup};
@@ -121,40 +122,6 @@ pub struct LinkConfig {
     /// For a plain GeoCOM instrument (no streaming extension): the grid to
     /// measure point by point. Without it such an instrument is an error.
     pub grid: Option<Grid>,
-}
-
-/// A point-by-point scan window: radians, Hz over columns, V over rows.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Grid {
-    pub hz: [f64; 2],
-    pub v: [f64; 2],
-    pub hz_step: f64,
-    pub v_step: f64,
-}
-
-impl Grid {
-    /// Steps that fit in `span`, both ends included (a hair of slack so
-    /// that 0.6 / 0.05 counts as 12).
-    fn count(span: f64, step: f64) -> usize {
-        (span / step + 1e-9).floor().max(0.0) as usize + 1
-    }
-
-    fn columns(&self) -> usize {
-        Grid::count(self.hz[1] - self.hz[0], self.hz_step)
-    }
-
-    fn rows(&self) -> usize {
-        Grid::count(self.v[1] - self.v[0], self.v_step)
-    }
-
-    /// Direction of cell `k`, column by column.
-    fn cell(&self, k: usize) -> (f64, f64) {
-        let (c, r) = (k / self.rows(), k % self.rows());
-        (
-            self.hz[0] + c as f64 * self.hz_step,
-            self.v[0] + r as f64 * self.v_step,
-        )
-    }
 }
 
 impl LinkConfig {
@@ -490,10 +457,12 @@ impl Session {
             orientation: 0.0,
         };
         let setup = Arc::new(Setup::new(0, Pose::from_heading(0.0, [e0, n0, h0 + hi])));
-        let cells = grid.columns() * grid.rows();
+        let cells = grid.cells();
+        // Progress counts directions: a column of a slow instrument takes
+        // long enough that the crew wants to see it move.
         self.counters
             .setup_frames
-            .store(grid.columns() as u64, Ordering::Relaxed);
+            .store(cells as u64, Ordering::Relaxed);
         let mut column = Vec::new();
         // `next_cell` moves only when a column is delivered, so a column
         // cut by a disconnect is measured again whole.
@@ -528,6 +497,9 @@ impl Session {
                 });
             }
             k += 1;
+            self.counters
+                .setup_frames_done
+                .store(k as u64, Ordering::Relaxed);
             if k.is_multiple_of(grid.rows()) || k == cells {
                 self.counters.frames.fetch_add(1, Ordering::Relaxed);
                 self.counters
@@ -542,12 +514,10 @@ impl Session {
                     .await
                     .map_err(|_| Drop::Fatal(LinkError::Closed))?;
                 self.next_cell = k;
-                self.counters
-                    .setup_frames_done
-                    .store((k / grid.rows()) as u64, Ordering::Relaxed);
             }
         }
         self.finished_setups = 1;
+        self.counters.setups_done.store(1, Ordering::Relaxed);
         Ok(())
     }
 

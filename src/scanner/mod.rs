@@ -8,6 +8,7 @@ pub mod codec;
 pub mod fake;
 pub mod frame;
 pub mod geocom;
+pub mod grid;
 pub mod hostile;
 pub mod link;
 pub mod polar;

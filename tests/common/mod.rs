@@ -2,6 +2,7 @@
 #![allow(dead_code)]
 
 pub mod http;
+pub mod plans;
 pub mod process;
 
 use std::path::{Path, PathBuf};

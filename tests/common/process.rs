@@ -89,7 +89,8 @@ impl Process {
         (p, at.remove(0))
     }
 
-    /// `fenestra serve` against the scanner at `scanner` (HOST:PORT), the
+    /// `fenestra serve` against the scanner at `scanner` (HOST:PORT, or
+    /// a whole address: `serial://`, `dir://`), the
     /// client protocol on `listen` and the page on `http`, waiting for
     /// each of `announces` (as [`Process::start`]).
     pub fn serve_on(
@@ -99,7 +100,11 @@ impl Process {
         extra: &[&str],
         announces: &[&str],
     ) -> (Process, Vec<String>) {
-        let scanner = format!("tcp://{scanner}");
+        // HOST:PORT is TCP; any other address is given whole.
+        let scanner = match scanner.contains("://") {
+            true => scanner.to_string(),
+            false => format!("tcp://{scanner}"),
+        };
         let mut args = vec!["serve", "--scanner", &scanner, "--listen", listen];
         args.extend_from_slice(&["--http", http]);
         args.extend_from_slice(extra);

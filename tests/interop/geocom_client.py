@@ -34,7 +34,7 @@ def main():
         }
         ok(tps.com.nullprocess())
         hz, v = ok(tps.tmc.get_angle())
-        ok(tps.aut.turn_to(0.3, 1.4))
+        ok(tps.aut.turn_to(1.6, 1.4))  # east, where the setup looks
         ok(tps.tmc.do_measurement())
         hz, v, dist = ok(tps.tmc.get_simple_measurement())
         station, hi = ok(tps.tmc.get_station())
