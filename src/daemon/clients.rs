@@ -9,7 +9,7 @@ use std::time::Duration;
 
 use bytes::BytesMut;
 use tokio::io::{AsyncRead, AsyncReadExt, AsyncWrite, AsyncWriteExt};
-use tokio::sync::{mpsc, watch};
+use tokio::sync::{broadcast, mpsc, watch};
 use tokio_util::codec::{Decoder, LinesCodec, LinesCodecError};
 
 use super::admission::{Slot, Slots};
@@ -40,6 +40,9 @@ pub struct Hub {
     /// True once the daemon stops: each client gets a last STATUS and is
     /// closed.
     pub stopping: watch::Receiver<bool>,
+    /// The source's own errors (a file of a watched folder that could not
+    /// be read), to every client as ERROR.
+    pub source_errors: Option<broadcast::Sender<String>>,
 }
 
 impl Hub {
@@ -184,6 +187,7 @@ async fn write_loop<'a, W: AsyncWrite + Unpin>(
     let timeout = hub.write_timeout;
     let token_deadline = tokio::time::Instant::now() + hub.slots.token_timeout;
     let mut stopping = hub.stopping.clone();
+    let mut source_errors = hub.source_errors.as_ref().map(|e| e.subscribe());
     send(writer, timeout, protocol::version(&hub.session)).await?;
     let mut plans = hub.plans.clone();
     let mut sent = Sent {
@@ -222,6 +226,9 @@ async fn write_loop<'a, W: AsyncWrite + Unpin>(
                 }
                 return Err("the daemon is stopping".into());
             }
+            message = next_error(&mut source_errors), if sent.access != Access::None => {
+                send(writer, timeout, protocol::error(&message)).await?;
+            }
             _ = slot.evicted() => {
                 let why = "closed without a token, to make room for a newer connection";
                 send(writer, timeout, protocol::refused(401, why)).await?;
@@ -254,6 +261,21 @@ async fn write_loop<'a, W: AsyncWrite + Unpin>(
                     send(writer, timeout, msg).await?;
                 }
             }
+        }
+    }
+}
+
+/// The source's next error; never, for a source that has none. A client
+/// that fell behind skips to the latest ones.
+async fn next_error(errors: &mut Option<broadcast::Receiver<String>>) -> String {
+    let Some(rx) = errors else {
+        return std::future::pending().await;
+    };
+    loop {
+        match rx.recv().await {
+            Ok(message) => return message,
+            Err(broadcast::error::RecvError::Lagged(_)) => continue,
+            Err(broadcast::error::RecvError::Closed) => return std::future::pending().await,
         }
     }
 }
@@ -396,18 +418,24 @@ fn answer(
 }
 
 fn devices(s: &Status) -> String {
+    let driver = match s.files_taken {
+        Some(_) => "watched folder of setup files",
+        None => "GeoCOM + Fenestra streaming",
+    };
     let mut v = serde_json::json!({
         "class": "DEVICES",
         "devices": [{
             "class": "DEVICE",
             "path": s.address,
-            "driver": "GeoCOM + Fenestra streaming",
+            "driver": driver,
             "state": s.scanner,
             "error": s.error,
             "setup": s.setup,
             "setups_done": s.setups_done,
             "frames": s.frames,
             "reconnects": s.reconnects,
+            "files_taken": s.files_taken,
+            "files_failed": s.files_failed,
         }]
     })
     .to_string();

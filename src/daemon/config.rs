@@ -83,6 +83,12 @@ pub struct ScannerConfig {
     /// A plain GeoCOM instrument (no streaming extension) measures this
     /// window point by point; without it such an instrument is an error.
     pub grid: Option<GridWindow>,
+    /// `dir://PATH`: a file not renamed into the folder is taken once its
+    /// size and time have not changed for this long, ms.
+    pub settle_ms: u64,
+    /// `dir://PATH`: the folder is listed this often, ms (inotify tells of
+    /// renames at once; on a network mount listing is all there is).
+    pub poll_ms: u64,
 }
 
 #[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
@@ -164,6 +170,8 @@ impl Default for ScannerConfig {
             max_backoff_ms: 2000,
             max_attempts: 20,
             grid: None,
+            settle_ms: 2000,
+            poll_ms: 1000,
         }
     }
 }
@@ -292,10 +300,12 @@ impl Config {
     fn check_ranges(&self) -> Result<(), ConfigError> {
         const HOUR_MS: u64 = 3_600_000;
         let (s, c, f, h) = (&self.scanner, &self.clients, &self.fit, &self.http);
-        let whole: [(&'static str, u64, u64, u64); 18] = [
+        let whole: [(&'static str, u64, u64, u64); 20] = [
             ("scanner.reply_timeout_ms", s.reply_timeout_ms, 10, HOUR_MS),
             ("scanner.idle_ms", s.idle_ms, 1, HOUR_MS),
             ("scanner.max_backoff_ms", s.max_backoff_ms, 1, HOUR_MS),
+            ("scanner.settle_ms", s.settle_ms, 10, HOUR_MS),
+            ("scanner.poll_ms", s.poll_ms, 10, HOUR_MS),
             (
                 "scanner.max_attempts",
                 u64::from(s.max_attempts),
@@ -354,6 +364,17 @@ impl Config {
             within(field, value, lo, hi)?;
         }
         Ok(())
+    }
+
+    /// The watched folder of a `dir://PATH` address.
+    pub fn folder(&self) -> Option<crate::daemon::folder::FolderConfig> {
+        let s = &self.scanner;
+        let path = crate::daemon::folder::folder_address(&s.address)?;
+        Some(crate::daemon::folder::FolderConfig {
+            path,
+            settle: Duration::from_millis(s.settle_ms),
+            poll: Duration::from_millis(s.poll_ms),
+        })
     }
 
     pub fn link(&self) -> LinkConfig {

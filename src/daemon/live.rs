@@ -7,8 +7,9 @@
 //! a plan is published at most every `publish_interval`. A full refit runs
 //! on a worker thread over a copy of the store when the store has grown by
 //! a fixed fraction or enough points are unexplained, so refits cost O(1)
-//! amortised per point. When the scan ends, one last refit over every
-//! stored point makes the live plan the batch plan of the same points.
+//! amortised per point. When the scan ends, or a watched folder has no
+//! file waiting, one last refit over every stored point makes the live
+//! plan the batch plan of the same points, published as complete.
 
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::sync::{Arc, Mutex};
@@ -17,6 +18,7 @@ use std::time::{Duration, Instant, SystemTime};
 use crossbeam_channel::{Receiver, select};
 use tokio::sync::watch;
 
+use super::arrival::Arrival;
 use super::journal::{Event as JournalEvent, Journal};
 use super::notify::{notify, watchdog_interval};
 use super::store::Store;
@@ -346,11 +348,14 @@ impl Stage {
     /// `stop` set, a closed channel ends it at once: every batch taken is
     /// on disk, the plan is published as it stands, and no last refit is
     /// waited for.
-    pub fn run(mut self, journal: Vec<Batch>, batches: Receiver<Batch>, stop: Arc<AtomicBool>) {
+    pub fn run(mut self, journal: Vec<Batch>, batches: Receiver<Arrival>, stop: Arc<AtomicBool>) {
         self.restore(journal);
         let (done_tx, done_rx) = crossbeam_channel::bounded::<(Plan, usize, Duration)>(1);
         let mut refitting = false;
         let mut open = true;
+        // The source has nothing more waiting (a folder between files):
+        // refit over everything and publish it as complete.
+        let mut settle = false;
         let (mut last_publish, mut last_flush) =
             (Instant::now() - Duration::from_secs(1), Instant::now());
         if let Some(j) = self.journal.as_mut() {
@@ -370,7 +375,13 @@ impl Stage {
                 select! {
                     recv(batches) -> b => {
                         match b {
-                            Ok(b) => self.ingest(b),
+                            Ok(Arrival::Points(b)) => self.ingest(b),
+                            Ok(Arrival::Taken(file)) => {
+                                if let Some(j) = self.journal.as_mut() {
+                                    j.append_file(&file);
+                                }
+                            }
+                            Ok(Arrival::Idle) => settle = true,
                             // The scan is over: everything to disk now.
                             Err(_) => {
                                 open = false;
@@ -401,7 +412,8 @@ impl Stage {
             }
             // While the scan runs, refit when enough has changed; once it
             // has ended, refit once more over everything.
-            if !refitting && (self.wants_refit() || (!open && self.covered < self.store.len())) {
+            let everything = (!open || settle) && self.covered < self.store.len();
+            if !refitting && (self.wants_refit() || everything) {
                 refitting = true;
                 let frozen = self.store.freeze();
                 let covered = frozen.len();
@@ -433,6 +445,13 @@ impl Stage {
                 // nothing left to do but say it is alive.
                 idle(watchdog, &stop);
                 return;
+            }
+            if settle && open && !refitting && self.covered == self.store.len() {
+                settle = false;
+                self.flush(false);
+                self.publish(true);
+                last_publish = now;
+                continue;
             }
             if self.dirty && now - last_publish >= self.config.publish_interval {
                 self.publish(false);

@@ -12,10 +12,12 @@
 //! on fitting for longer than the channel's capacity allows.
 
 pub mod admission;
+pub mod arrival;
 pub mod auth;
 pub mod clients;
 pub mod config;
 pub mod coverage;
+pub mod folder;
 pub mod http;
 pub mod journal;
 pub mod live;
@@ -38,6 +40,8 @@ use tokio::sync::{Notify, mpsc, watch};
 pub use config::Config;
 use live::{FitCounters, LiveConfig, Snapshot, Stage};
 use status::Status;
+
+use arrival::Arrival;
 
 use crate::cloud::Batch;
 use crate::scanner::link::{self, LinkCounters};
@@ -117,8 +121,9 @@ impl Daemon {
         }
         let listeners = Listeners::bind(&config).await?;
         let tokens = listeners.tokens(&config)?;
+        let resumed = Resumed::of(&recovered);
         let (batch_tx, fitting) = Fitting::start(&config, journal, recovered.batches, hooks)?;
-        let link = Link::start(&config, batch_tx);
+        let link = Link::start(&config, batch_tx, resumed);
         let clients = Arc::new(AtomicU64::new(0));
         let refresh_status = Arc::new(Notify::new());
         let (status_tx, status) = watch::channel(Arc::new(Status::default()));
@@ -130,6 +135,7 @@ impl Daemon {
                 error: link.error.clone(),
                 clients: clients.clone(),
                 journal: config.state_dir.is_some(),
+                folder: link.folder.clone(),
             },
             status_tx,
             Duration::from_millis(250),
@@ -153,6 +159,7 @@ impl Daemon {
             tokens: tokens.as_ref().map(|(t, _)| t.clone()),
             stopping,
             session: protocol::new_session(),
+            source_errors: link.folder.as_ref().map(|f| f.errors.clone()),
         });
         tokio::spawn(hub.clone().record());
         let (tcp, http) = (listeners.tcp_addr, listeners.http_addr);
@@ -243,7 +250,7 @@ impl Fitting {
         journal: Option<journal::Journal>,
         resumed: Vec<Batch>,
         hooks: Hooks,
-    ) -> Result<(crossbeam_channel::Sender<Batch>, Fitting), DaemonError> {
+    ) -> Result<(crossbeam_channel::Sender<Arrival>, Fitting), DaemonError> {
         let (plan_tx, plans) = watch::channel(Arc::new(Snapshot::empty()));
         let counters = Arc::new(FitCounters::default());
         let plan_sender = plan_tx.clone();
@@ -261,7 +268,7 @@ impl Fitting {
             hooks.latencies,
         );
         let stop = Arc::new(AtomicBool::new(false));
-        let (batch_tx, batch_rx) = crossbeam_channel::bounded::<Batch>(BATCH_QUEUE);
+        let (batch_tx, batch_rx) = crossbeam_channel::bounded::<Arrival>(BATCH_QUEUE);
         let stage_stop = stop.clone();
         let thread = std::thread::Builder::new()
             .name("fitting".into())
@@ -281,57 +288,110 @@ impl Fitting {
     }
 }
 
-/// The scanner link's task and what it shares.
+/// The scanner link's task (or the watched folder's) and what it shares.
 struct Link {
     counters: Arc<LinkCounters>,
     /// Why the link gave up, for STATUS.
     error: Arc<Mutex<Option<String>>>,
     control: watch::Sender<link::Control>,
     task: tokio::task::AbortHandle,
+    /// A `dir://` source's files taken and failed.
+    folder: Option<Arc<folder::FolderReport>>,
+}
+
+/// What the journal says a source has already brought.
+struct Resumed {
+    files: Vec<folder::TakenFile>,
+    /// The first setup id not in the journal.
+    next_setup: u32,
+}
+
+impl Resumed {
+    fn of(recovered: &journal::Recovered) -> Resumed {
+        Resumed {
+            files: recovered.files.clone(),
+            next_setup: recovered
+                .batches
+                .iter()
+                .map(|b| b.setup.id + 1)
+                .max()
+                .unwrap_or(0),
+        }
+    }
 }
 
 impl Link {
-    /// The link, handing its batches to `batches` through [`forward`].
-    fn start(config: &Config, batches: crossbeam_channel::Sender<Batch>) -> Link {
+    /// The link (or, for `dir://PATH`, the folder source), handing its
+    /// batches to `batches` through [`forward`].
+    fn start(
+        config: &Config,
+        batches: crossbeam_channel::Sender<Arrival>,
+        resumed: Resumed,
+    ) -> Link {
         let counters = Arc::new(LinkCounters::default());
         let error = Arc::new(Mutex::new(None));
-        let (tx, rx) = mpsc::channel::<Batch>(BATCH_QUEUE);
-        tokio::spawn(forward(rx, batches));
         let (control, control_rx) = watch::channel(link::Control::Start);
-        let (link_config, task_counters, task_error) =
-            (config.link(), counters.clone(), error.clone());
-        let address = link_config.address.clone();
-        let task = tokio::spawn(link::run_controlled(
-            link_config,
-            tx,
-            task_counters.clone(),
-            control_rx,
-        ));
-        let abort = task.abort_handle();
-        // However the link ends, STATUS says so: nothing ends in a silent
-        // "scanning" (a panic included).
-        tokio::spawn(async move {
-            let why = match task.await {
-                Ok(Ok(setups)) => {
-                    tracing::info!("scanner {address}: {setups} setups scanned");
-                    return;
-                }
-                Ok(Err(e)) => e.to_string(),
-                Err(e) if e.is_cancelled() => return,
-                Err(e) => format!("the scanner link failed: {e}"),
-            };
-            tracing::error!("scanner link: {why}");
-            task_counters.set_state(link::LinkState::Failed);
-            if let Ok(mut slot) = task_error.lock() {
-                *slot = Some(why);
+        let address = config.scanner.address.clone();
+        let (task, folder) = match config.folder() {
+            Some(folder_config) => {
+                let report = Arc::new(folder::FolderReport::default());
+                let source = folder::Folder {
+                    config: folder_config,
+                    journaled: resumed.files,
+                    next_setup: resumed.next_setup,
+                    counters: counters.clone(),
+                    report: report.clone(),
+                };
+                let (tx, rx) = mpsc::channel::<Arrival>(BATCH_QUEUE);
+                tokio::spawn(forward(rx, batches));
+                let task = tokio::spawn(async move {
+                    source.run(tx, control_rx).await.map_err(|e| e.to_string())
+                });
+                (task, Some(report))
             }
-        });
+            None => {
+                let (tx, rx) = mpsc::channel::<Batch>(BATCH_QUEUE);
+                tokio::spawn(forward(rx, batches));
+                let link = link::run_controlled(config.link(), tx, counters.clone(), control_rx);
+                (
+                    tokio::spawn(async move { link.await.map_err(|e| e.to_string()) }),
+                    None,
+                )
+            }
+        };
+        let abort = task.abort_handle();
+        tokio::spawn(supervise(task, address, counters.clone(), error.clone()));
         Link {
             counters,
             error,
             control,
             task: abort,
+            folder,
         }
+    }
+}
+
+/// However the source ends, STATUS says so: nothing ends in a silent
+/// "scanning" (a panic included).
+async fn supervise(
+    task: tokio::task::JoinHandle<Result<usize, String>>,
+    address: String,
+    counters: Arc<LinkCounters>,
+    error: Arc<Mutex<Option<String>>>,
+) {
+    let why = match task.await {
+        Ok(Ok(setups)) => {
+            tracing::info!("scanner {address}: {setups} setups scanned");
+            return;
+        }
+        Ok(Err(e)) => e,
+        Err(e) if e.is_cancelled() => return,
+        Err(e) => format!("the scanner link failed: {e}"),
+    };
+    tracing::error!("scanner link: {why}");
+    counters.set_state(link::LinkState::Failed);
+    if let Ok(mut slot) = error.lock() {
+        *slot = Some(why);
     }
 }
 
@@ -491,8 +551,12 @@ pub(crate) fn limit_send_buffer(socket: &impl std::os::fd::AsFd, bytes: usize) {
 /// A full channel is waited out here, on the runtime, never by blocking a
 /// worker thread; the link then slows, and the scanner's own buffer (or
 /// a resend) covers the gap.
-async fn forward(mut rx: mpsc::Receiver<Batch>, tx: crossbeam_channel::Sender<Batch>) {
-    while let Some(mut batch) = rx.recv().await {
+async fn forward<T: Into<Arrival>>(
+    mut rx: mpsc::Receiver<T>,
+    tx: crossbeam_channel::Sender<Arrival>,
+) {
+    while let Some(item) = rx.recv().await {
+        let mut batch = item.into();
         loop {
             match tx.try_send(batch) {
                 Ok(()) => break,

@@ -9,6 +9,7 @@ use std::time::{Duration, Instant};
 use serde::Serialize;
 use tokio::sync::watch;
 
+use super::folder::{FailedFile, FolderReport};
 use super::live::FitCounters;
 use crate::scanner::link::{LinkCounters, LinkState};
 
@@ -49,6 +50,12 @@ pub struct Status {
     pub journal_error: Option<String>,
     /// Journal writes and syncs that failed since the start.
     pub journal_errors: u64,
+    /// A watched folder (`dir://`): files taken since the start...
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub files_taken: Option<u64>,
+    /// ...and the latest that could not be read, with why.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub files_failed: Option<Vec<FailedFile>>,
 }
 
 /// Whether stored points reach the disk.
@@ -73,6 +80,7 @@ pub struct Sources {
     pub clients: Arc<std::sync::atomic::AtomicU64>,
     /// The daemon keeps a journal.
     pub journal: bool,
+    pub folder: Option<Arc<FolderReport>>,
 }
 
 impl Sources {
@@ -115,6 +123,11 @@ impl Sources {
             },
             journal_error,
             journal_errors: get(&f.journal_errors),
+            files_taken: self.folder.as_ref().map(|r| get(&r.files_taken)),
+            files_failed: self
+                .folder
+                .as_ref()
+                .map(|r| r.failed.lock().map(|f| f.clone()).unwrap_or_default()),
         }
     }
 }

@@ -58,6 +58,8 @@ pub enum LinkState {
     Failed = 4,
     /// Held by a stop command until told to scan again.
     Stopped = 5,
+    /// A watched folder (`dir://`) with no file to read just now.
+    Watching = 6,
 }
 
 /// What the crew wants of the scanner.
@@ -93,6 +95,7 @@ impl LinkCounters {
             3 => LinkState::Finished,
             4 => LinkState::Failed,
             5 => LinkState::Stopped,
+            6 => LinkState::Watching,
             _ => LinkState::Connecting,
         }
     }

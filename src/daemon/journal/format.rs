@@ -13,6 +13,7 @@ use crate::cloud::{Batch, Point, Pose, Setup};
 pub const MAGIC: &[u8; 8] = b"FENJRNL1";
 const SETUP: u8 = 1;
 const POINTS: u8 = 2;
+const FILE: u8 = 3;
 /// No record is larger: a corrupt length can never cause a huge read.
 const MAX_RECORD: usize = 64 << 20;
 /// x, y, z as f64 and intensity as f32 (NaN: none).
@@ -32,6 +33,11 @@ fn record(out: &mut Vec<u8>, kind: u8, payload: &[u8]) {
 /// A setup record.
 pub fn setup_record(out: &mut Vec<u8>, setup: &Setup) {
     record(out, SETUP, &encode_setup(setup));
+}
+
+/// A file-taken record (the folder source).
+pub fn file_record(out: &mut Vec<u8>, file: &crate::daemon::folder::TakenFile) {
+    record(out, FILE, &file.encode());
 }
 
 /// Points records of `setup`, each small enough for a reader to hold.
@@ -107,6 +113,10 @@ pub fn read(path: &Path, bytes: &[u8]) -> Result<Recovered, JournalError> {
                     None => return Err(corrupt(at, format!("points of setup {setup} before it"))),
                 }
             }
+            FILE => out.files.push(
+                crate::daemon::folder::TakenFile::decode(payload)
+                    .ok_or_else(|| corrupt(at, "malformed file record".into()))?,
+            ),
             k => return Err(corrupt(at, format!("unknown record kind {k}"))),
         }
         at += 4 + record.len() + 4;
@@ -123,7 +133,7 @@ fn frame(bytes: &[u8]) -> Option<&[u8]> {
     }
     let record = bytes.get(4..4 + len)?;
     let crc = u32::from_le_bytes(bytes.get(4 + len..8 + len)?.try_into().ok()?);
-    let known = matches!(record.first(), Some(&SETUP) | Some(&POINTS));
+    let known = matches!(record.first(), Some(&SETUP | &POINTS | &FILE));
     (known && crc32c::crc32c(record) == crc).then_some(record)
 }
 

@@ -53,6 +53,8 @@ pub struct Recovered {
     pub damaged: Vec<(u64, u64)>,
     /// Points whose setup record was in a damaged span.
     pub lost_points: u64,
+    /// Files the folder source took whole (their points are before them).
+    pub files: Vec<crate::daemon::folder::TakenFile>,
 }
 
 pub struct Journal {
@@ -143,6 +145,13 @@ impl Journal {
             format::setup_record(&mut self.encoded, setup);
         }
         format::points_records(&mut self.encoded, setup.id, points);
+    }
+
+    /// Records that a file was taken whole: after its points, so a file
+    /// cut short by a crash is taken again on restart (its points then
+    /// fall into voxels already held).
+    pub fn append_file(&mut self, file: &crate::daemon::folder::TakenFile) {
+        format::file_record(&mut self.encoded, file);
     }
 
     /// Hands what is encoded to the writer; `points` is how many points
