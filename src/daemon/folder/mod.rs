@@ -146,6 +146,7 @@ impl Folder {
             .files_taken
             .store(self.journaled.len() as u64, Ordering::Relaxed);
         self.counters.set_state(LinkState::Watching);
+        let mut controlled = true;
         loop {
             tokio::select! {
                 renamed = events.recv() => {
@@ -156,18 +157,17 @@ impl Folder {
                         readiness.renamed_in(&p, taken::stamp(&m), Instant::now());
                     }
                 }
+                changed = control.changed(), if controlled => controlled = changed.is_ok(),
                 _ = ticker.tick() => {}
             }
+            // Stopped by the crew: files wait in the folder.
+            if *control.borrow() == Control::Stop {
+                self.counters.set_state(LinkState::Stopped);
+                continue;
+            }
+            self.counters.set_state(LinkState::Watching);
             let files = list(&path)?;
-            let ready = readiness.update(&files, Instant::now());
-            for file in ready {
-                // Stopped by the crew: files wait in the folder.
-                while *control.borrow_and_update() == Control::Stop {
-                    self.counters.set_state(LinkState::Stopped);
-                    if control.changed().await.is_err() {
-                        return Ok(self.files_taken());
-                    }
-                }
+            for file in readiness.update(&files, Instant::now()) {
                 let Some(stamp) = files.iter().find(|(p, _)| *p == file).map(|f| f.1) else {
                     continue;
                 };
