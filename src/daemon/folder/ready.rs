@@ -7,10 +7,11 @@
 //! ready once it was renamed in, or once its size and modification time
 //! have not changed for the settle time.
 
-use super::Stamp;
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
+
+use super::Stamp;
 
 /// Whether a name in the folder may ever be taken.
 pub fn eligible(path: &Path) -> bool {
