@@ -15,3 +15,4 @@ pub mod raycast;
 pub mod scanner;
 pub mod score;
 pub mod simulate;
+pub mod suggest;

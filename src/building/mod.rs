@@ -4,9 +4,10 @@
 
 pub mod geometry;
 pub mod model;
-mod openings;
+pub mod openings;
 pub mod realism;
 mod rotate;
+mod setups;
 
 pub use geometry::{
     FaceKind, Geometry, OpeningClass, SurfaceClass, SurfaceInfo, TruthFace, TruthOpening,

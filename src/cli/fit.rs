@@ -35,7 +35,7 @@ pub struct FitArgs {
     scanner: Option<[f64; 3]>,
 }
 
-fn parse_xyz(s: &str) -> Result<[f64; 3], String> {
+pub fn parse_xyz(s: &str) -> Result<[f64; 3], String> {
     let v: Vec<f64> = s
         .split(',')
         .map(|p| p.trim().parse::<f64>())
@@ -47,10 +47,17 @@ fn parse_xyz(s: &str) -> Result<[f64; 3], String> {
     }
 }
 
-pub fn run(global: &Global, args: FitArgs) -> Result<(), Failure> {
+/// The points of `scans` with their setups, for fitting. Files without
+/// setups stand at `scanner` (or at the origin, with a warning).
+pub fn read_input(
+    global: &Global,
+    scans: &[PathBuf],
+    format: Option<Format>,
+    scanner: Option<[f64; 3]>,
+) -> Result<FitInput, Failure> {
     let mut input = FitInput::default();
-    for path in &args.scans {
-        let format = io::resolve_format(path, args.format)?;
+    for path in scans {
+        let format = io::resolve_format(path, format)?;
         let mut reader = io::open(path, Some(format))?;
         let mut scan = Scan::default();
         read_with_progress(global, path, reader.as_mut(), |b| scan.push(b))?;
@@ -58,7 +65,7 @@ pub fn run(global: &Global, args: FitArgs) -> Result<(), Failure> {
         let unplaced =
             !format.carries_setups() && scan.setups.iter().all(|s| s.setup.pose.is_identity());
         if unplaced {
-            match args.scanner {
+            match scanner {
                 Some(p) => {
                     for s in &mut scan.setups {
                         s.setup.pose.translation = p.into();
@@ -73,6 +80,11 @@ pub fn run(global: &Global, args: FitArgs) -> Result<(), Failure> {
         }
         input.push_scan(&scan);
     }
+    Ok(input)
+}
+
+pub fn run(global: &Global, args: FitArgs) -> Result<(), Failure> {
+    let input = read_input(global, &args.scans, args.format, args.scanner)?;
     let started = std::time::Instant::now();
     let plan = fit::fit(&input, args.method);
     tracing::info!(

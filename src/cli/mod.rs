@@ -12,6 +12,7 @@ mod progress;
 mod score;
 mod serve;
 mod simulate;
+mod suggest;
 mod watch;
 
 use clap::{Args, Parser, Subcommand};
@@ -56,6 +57,8 @@ enum Command {
     Score(score::ScoreArgs),
     /// Simulate an exterior scan of a building model, with ground truth.
     Simulate(simulate::SimulateArgs),
+    /// Where to put the tripod next: suggested setups, best first (JSON).
+    Suggest(suggest::SuggestArgs),
     /// The live daemon: scanner link, incremental fitting, clients.
     Serve(serve::ServeArgs),
     /// The terminal client of a running daemon.
@@ -111,6 +114,7 @@ pub fn run(cli: Cli) -> Result<(), Failure> {
         Command::FakeScanner(args) => fake_scanner::run(&cli.global, args),
         Command::Score(args) => score::run(&cli.global, args),
         Command::Simulate(args) => simulate::run(&cli.global, args),
+        Command::Suggest(args) => suggest::run(&cli.global, args),
         Command::Bench(cmd) => bench::run(&cli.global, cmd),
     }
 }

@@ -41,6 +41,16 @@ pub struct SimulateArgs {
     /// Turn the building and its setups by this many degrees about z.
     #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
     rotate: f64,
+    /// Scan from here instead of the building's setups: "x,y,z[,heading]"
+    /// (heading in degrees counter-clockwise from +x; without it, facing
+    /// the footprint's centre). Repeatable; each takes the building's
+    /// first setup's scanner otherwise.
+    #[arg(long = "setup", value_parser = parse_setup, allow_negative_numbers = true)]
+    setups: Vec<[f64; 4]>,
+    /// Horizontal field of view of every setup, degrees, centred on its
+    /// heading (360: all round).
+    #[arg(long)]
+    fov: Option<f64>,
     /// Write this format whatever the extension says.
     #[arg(long, value_enum)]
     format: Option<Format>,
@@ -63,7 +73,13 @@ pub fn run(global: &Global, args: SimulateArgs) -> Result<(), Failure> {
         (None, p) => p,
     };
     let format = io::resolve_format(&args.out, args.format)?;
-    let mut building = building.rotated(args.rotate);
+    let mut building = building
+        .rotated(args.rotate)
+        .scanned_from(&args.setups, args.fov)
+        .map_err(|e| Failure {
+            error: anyhow::anyhow!("{}: {e}", args.building.display()),
+            code: 2,
+        })?;
     if args.realism {
         let r = building.realism.unwrap_or_else(Realism::field);
         building = building.with_realism(r);
@@ -124,4 +140,18 @@ pub fn run(global: &Global, args: SimulateArgs) -> Result<(), Failure> {
         );
     }
     Ok(())
+}
+
+/// "x,y,z" or "x,y,z,heading".
+fn parse_setup(s: &str) -> Result<[f64; 4], String> {
+    let v: Vec<f64> = s
+        .split(',')
+        .map(|p| p.trim().parse::<f64>())
+        .collect::<Result<_, _>>()
+        .map_err(|e| format!("{s:?}: {e}"))?;
+    match v[..] {
+        [x, y, z] if v.iter().all(|c| c.is_finite()) => Ok([x, y, z, f64::NAN]),
+        [x, y, z, h] if v.iter().all(|c| c.is_finite()) => Ok([x, y, z, h]),
+        _ => Err(format!("expected x,y,z or x,y,z,heading, found {s:?}")),
+    }
 }

@@ -39,6 +39,11 @@ impl Hull {
         Hull(out)
     }
 
+    /// The vertices, counter-clockwise.
+    pub fn vertices(&self) -> &[[f64; 2]] {
+        &self.0
+    }
+
     /// Inside or on the boundary (within 5 cm). A hull without area holds
     /// everything: with fewer than three wall ends there is nothing to
     /// decide with.

@@ -11,7 +11,7 @@ mod cells;
 mod face;
 mod floors;
 mod gaps;
-mod hull;
+pub mod hull;
 pub mod line;
 mod obstacles;
 mod openings;

@@ -75,20 +75,7 @@ fn row(name: &str, scan: &str, s: &Score) -> String {
 }
 
 pub fn run(args: AccuracyArgs) -> Result<(), Failure> {
-    let mut paths = args.buildings.clone();
-    if paths.is_empty() {
-        let dir = std::fs::read_dir("fixtures/buildings").map_err(|e| Failure {
-            error: anyhow::anyhow!(
-                "fixtures/buildings: {e} (run from the repository, or name the models)"
-            ),
-            code: 2,
-        })?;
-        paths = dir
-            .filter_map(|e| e.ok().map(|e| e.path()))
-            .filter(|p| p.extension().is_some_and(|x| x == "toml"))
-            .collect();
-        paths.sort();
-    }
+    let paths = super::buildings(&args.buildings)?;
     println!(
         "| fixture | scan | stories | recall | precision | walls per face | floors | windows as window | doors as door | opening recall | facade opening precision | max sill cm | max head cm |"
     );

@@ -3,6 +3,7 @@
 
 mod accuracy;
 mod ingest;
+mod suggest;
 
 use std::path::PathBuf;
 use std::time::Instant;
@@ -38,6 +39,9 @@ pub enum BenchCommand {
     /// Every building model clean and with realism: recall, precision,
     /// walls per face, floors, openings (the README's accuracy table).
     Accuracy(accuracy::AccuracyArgs),
+    /// What the suggested next setup adds, against random positions and
+    /// the rule of thumb, on every building model (the README's table).
+    Suggest(suggest::SuggestBenchArgs),
     /// Fitting time and peak memory at the paper's scales, both methods.
     Fit(FitBenchArgs),
     /// One fit in this process (run by `bench fit` for its memory figure).
@@ -401,6 +405,7 @@ pub fn run(global: &Global, cmd: BenchCommand) -> Result<(), Failure> {
         BenchCommand::Fit(args) => return fit_bench(args),
         BenchCommand::Ingest(args) => return ingest::run(args),
         BenchCommand::Accuracy(args) => return accuracy::run(args),
+        BenchCommand::Suggest(args) => return suggest::run(args),
         BenchCommand::Link { points } => return link_bench(points),
         BenchCommand::Decode { points } => {
             decode_bench(points);
@@ -461,4 +466,23 @@ pub fn run(global: &Global, cmd: BenchCommand) -> Result<(), Failure> {
     }
     let _ = global;
     Ok(())
+}
+
+/// The building models named, or every .toml in fixtures/buildings.
+pub fn buildings(given: &[PathBuf]) -> Result<Vec<PathBuf>, Failure> {
+    if !given.is_empty() {
+        return Ok(given.to_vec());
+    }
+    let dir = std::fs::read_dir("fixtures/buildings").map_err(|e| Failure {
+        error: anyhow::anyhow!(
+            "fixtures/buildings: {e} (run from the repository, or name the models)"
+        ),
+        code: 2,
+    })?;
+    let mut paths: Vec<PathBuf> = dir
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| p.extension().is_some_and(|x| x == "toml"))
+        .collect();
+    paths.sort();
+    Ok(paths)
 }

@@ -1,0 +1,341 @@
+//! `fenestra suggest`: where the tripod goes next. Candidate positions
+//! stand outside the footprint on rings around it, clear of obstacles, on
+//! the ground; each is scored by casting a sweep of rays through the
+//! building as the plan knows it ([`model`]) and counting what it would
+//! newly see: wall faces not yet seen (weighted most, counted once each
+//! however large), their area, and ceiling area. The best are returned
+//! with the gain they predict and one line a crew can read.
+//!
+//! What is predicted is inferred, not measured: the model knows only the
+//! walls and openings seen so far, and takes a quarter of an unseen
+//! facade to be open.
+
+pub mod model;
+pub mod site;
+
+use std::collections::HashMap;
+
+use rayon::prelude::*;
+use serde::Serialize;
+
+use crate::fit::{FitInput, Plan};
+use model::{Face, Model, Seen};
+use site::Site;
+
+#[derive(Debug, Clone)]
+pub struct Params {
+    /// Suggestions wanted.
+    pub count: usize,
+    /// The scanner's horizontal field of view, degrees (360: all round).
+    pub fov_deg: f64,
+    /// Angular step of the predicted sweep, degrees.
+    pub step_deg: f64,
+    /// Elevations swept, degrees above the horizon.
+    pub elevation_deg: [f64; 2],
+    /// Rings of candidates this far from the footprint, metres.
+    pub distances: Vec<f64>,
+    /// Candidates along a ring this far apart, metres.
+    pub spacing: f64,
+    /// Suggestions at least this far apart, metres.
+    pub separation: f64,
+}
+
+impl Default for Params {
+    fn default() -> Self {
+        Params {
+            count: 3,
+            fov_deg: 360.0,
+            step_deg: 1.5,
+            elevation_deg: [-30.0, 70.0],
+            distances: vec![3.0, 6.0, 10.0, 15.0, 20.0, 25.0],
+            spacing: 3.0,
+            separation: 5.0,
+        }
+    }
+}
+
+#[derive(Debug, Clone, Serialize, PartialEq)]
+pub struct Expected {
+    /// Wall faces not yet seen that this setup would see (1 m² or more).
+    pub walls: usize,
+    pub wall_m2: f64,
+    pub ceiling_m2: f64,
+}
+
+#[derive(Debug, Clone, Serialize, PartialEq)]
+pub struct Suggestion {
+    /// The scanner's centre: on the ground there, at the current setup's
+    /// height above its ground.
+    pub position: [f64; 3],
+    pub expected: Expected,
+    pub reason: String,
+}
+
+/// What the scan has seen so far.
+#[derive(Debug, Clone, Serialize, PartialEq)]
+pub struct SeenSoFar {
+    pub wall_m2: f64,
+    pub ceiling_m2: f64,
+    /// The footprint's area times its stories.
+    pub interior_m2: f64,
+    /// The share of it whose ceiling was seen.
+    pub interior_seen_fraction: f64,
+}
+
+#[derive(Debug, Clone, Serialize, PartialEq)]
+pub struct Suggestions {
+    pub suggestions: Vec<Suggestion>,
+    pub seen: SeenSoFar,
+}
+
+/// A candidate's predicted gain.
+#[derive(Debug, Clone, Default)]
+struct Gain {
+    faces: HashMap<Face, f64>,
+    ceiling_m2: f64,
+    /// Wall area newly seen by the hull edge the rays came in through.
+    through: HashMap<usize, f64>,
+}
+
+impl Gain {
+    fn score(&self) -> f64 {
+        let faces: f64 = self
+            .faces
+            .values()
+            .map(|a| 10.0 * (1.0 - (-a / 2.0).exp()))
+            .sum();
+        faces + self.faces.values().sum::<f64>() / 5.0 + self.ceiling_m2 / 10.0
+    }
+
+    fn expected(&self) -> Expected {
+        Expected {
+            walls: self.faces.values().filter(|a| **a >= 1.0).count(),
+            wall_m2: round(self.faces.values().sum()),
+            ceiling_m2: round(self.ceiling_m2),
+        }
+    }
+}
+
+fn round(v: f64) -> f64 {
+    (v * 10.0).round() / 10.0
+}
+
+/// The best next setups for a scan of `input` fitted as `plan`, the
+/// current setup standing at `scanner`.
+pub fn suggest(plan: &Plan, input: &FitInput, scanner: [f64; 3], params: &Params) -> Suggestions {
+    let Some(probe) = Model::new(plan, input, &[]) else {
+        return Suggestions {
+            suggestions: Vec::new(),
+            seen: seen_so_far(plan, None),
+        };
+    };
+    let site = Site::new(input, scanner, |p| probe.inside(p));
+    let Some(model) = Model::new(plan, input, &site.obstacles) else {
+        return Suggestions {
+            suggestions: Vec::new(),
+            seen: seen_so_far(plan, None),
+        };
+    };
+    let candidates: Vec<[f64; 3]> = rings(&model.hull, params)
+        .into_iter()
+        .filter(|p| site.clear(*p, 1.0) && (p[0] - scanner[0]).hypot(p[1] - scanner[1]) > 2.0)
+        .map(|p| [p[0], p[1], site.ground_at(p) + site.height])
+        .collect();
+    let mut scored: Vec<([f64; 3], Gain)> = candidates
+        .par_iter()
+        .map(|&c| (c, sweep(&model, c, params)))
+        .collect();
+    scored.sort_by(|a, b| b.1.score().total_cmp(&a.1.score()));
+    let mut chosen: Vec<([f64; 3], Gain)> = Vec::new();
+    for (p, g) in scored {
+        if chosen.len() == params.count {
+            break;
+        }
+        let apart = chosen
+            .iter()
+            .all(|(q, _)| (p[0] - q[0]).hypot(p[1] - q[1]) >= params.separation);
+        if apart && g.score() > 0.0 {
+            chosen.push((p, g));
+        }
+    }
+    Suggestions {
+        suggestions: chosen
+            .into_iter()
+            .map(|(p, g)| Suggestion {
+                position: p.map(|v| (v * 1000.0).round() / 1000.0),
+                expected: g.expected(),
+                reason: reason(&model, &g),
+            })
+            .collect(),
+        seen: seen_so_far(plan, Some(&model)),
+    }
+}
+
+/// Candidate spots: the footprint's sides pushed out by each distance,
+/// every `spacing`, corners included.
+fn rings(hull: &[[f64; 2]], params: &Params) -> Vec<[f64; 2]> {
+    let mut out = Vec::new();
+    let n = hull.len();
+    for &d in &params.distances {
+        for i in 0..n {
+            let (a, b) = (hull[i], hull[(i + 1) % n]);
+            let len = (b[0] - a[0]).hypot(b[1] - a[1]);
+            if len < 1e-6 {
+                continue;
+            }
+            let out_n = [(b[1] - a[1]) / len, -(b[0] - a[0]) / len];
+            let steps = (len / params.spacing).ceil().max(1.0) as usize;
+            for k in 0..=steps {
+                let f = k as f64 / steps as f64;
+                out.push([
+                    a[0] + f * (b[0] - a[0]) + d * out_n[0],
+                    a[1] + f * (b[1] - a[1]) + d * out_n[1],
+                ]);
+            }
+        }
+    }
+    out
+}
+
+/// The predicted gain of a setup at `c`: a sweep of rays, each adding
+/// what it newly shows.
+fn sweep(model: &Model, c: [f64; 3], params: &Params) -> Gain {
+    let step = params.step_deg.to_radians();
+    let [e0, e1] = params.elevation_deg.map(f64::to_radians);
+    let columns = ((params.fov_deg.to_radians() / step).round() as usize).max(1);
+    let rows = (((e1 - e0) / step).round() as usize).max(1);
+    // The field of view is centred on the building.
+    let centre = {
+        let n = model.hull.len() as f64;
+        let (x, y) = model
+            .hull
+            .iter()
+            .fold((0.0, 0.0), |s, v| (s.0 + v[0], s.1 + v[1]));
+        (y / n - c[1]).atan2(x / n - c[0])
+    };
+    let first = centre - params.fov_deg.to_radians() / 2.0;
+    let mut gain = Gain::default();
+    let mut out = Vec::new();
+    for col in 0..columns {
+        let az = first + (col as f64 + 0.5) * step;
+        for row in 0..rows {
+            let el = e0 + (row as f64 + 0.5) * step;
+            let d = [el.cos() * az.cos(), el.cos() * az.sin(), el.sin()];
+            let omega = el.cos() * step * step;
+            out.clear();
+            model.cast(c, d, omega, (col * rows + row) as u64, &mut out);
+            for &(seen, weight, entry) in &out {
+                match seen {
+                    Seen::Wall { face, m2 } => {
+                        *gain.faces.entry(face).or_default() += m2 * weight;
+                        *gain.through.entry(entry).or_default() += m2 * weight;
+                    }
+                    Seen::Ceiling { m2 } => gain.ceiling_m2 += m2 * weight,
+                }
+            }
+        }
+    }
+    gain
+}
+
+/// Which way side `e` of the footprint faces, as a crew says it.
+fn compass(hull: &[[f64; 2]], e: usize) -> &'static str {
+    let (a, b) = (hull[e], hull[(e + 1) % hull.len()]);
+    let angle = (-(b[0] - a[0])).atan2(b[1] - a[1]).to_degrees();
+    const NAMES: [&str; 8] = [
+        "east",
+        "north-east",
+        "north",
+        "north-west",
+        "west",
+        "south-west",
+        "south",
+        "south-east",
+    ];
+    NAMES[((angle.rem_euclid(360.0) + 22.5) / 45.0) as usize % 8]
+}
+
+fn reason(model: &Model, g: &Gain) -> String {
+    let mut parts = Vec::new();
+    let unseen: Vec<&str> = g
+        .faces
+        .iter()
+        .filter_map(|(f, a)| match f {
+            Face::EdgeOuter(e) if *a >= 1.0 => Some(compass(&model.hull, *e)),
+            _ => None,
+        })
+        .collect();
+    if !unseen.is_empty() {
+        parts.push(format!("the unseen {} facade", list(&unseen)));
+    }
+    let mut sides: Vec<(usize, f64)> = g
+        .through
+        .iter()
+        .filter(|(_, a)| **a >= 1.0)
+        .map(|(e, a)| (*e, *a))
+        .collect();
+    sides.sort_by(|a, b| b.1.total_cmp(&a.1));
+    let inner = g
+        .faces
+        .iter()
+        .filter(|(f, a)| !matches!(f, Face::EdgeOuter(_)) && **a >= 1.0)
+        .count();
+    if inner > 0 {
+        let names: Vec<&str> = sides
+            .iter()
+            .take(2)
+            .map(|(e, _)| compass(&model.hull, *e))
+            .collect();
+        parts.push(format!(
+            "{inner} wall faces inside, through the {} side",
+            list(&names)
+        ));
+    }
+    if g.ceiling_m2 >= 1.0 {
+        parts.push(format!("{:.0} m² of ceiling", g.ceiling_m2));
+    }
+    if parts.is_empty() {
+        "little that is new from here".into()
+    } else {
+        parts.join("; ")
+    }
+}
+
+fn list(names: &[&str]) -> String {
+    let mut v: Vec<&str> = names.to_vec();
+    v.dedup();
+    match v.len() {
+        0 => String::new(),
+        1 => v[0].into(),
+        _ => format!("{} and {}", v[..v.len() - 1].join(", "), v[v.len() - 1]),
+    }
+}
+
+fn seen_so_far(plan: &Plan, model: Option<&Model>) -> SeenSoFar {
+    let wall_m2: f64 = plan
+        .walls
+        .iter()
+        .map(|w| {
+            let len = (w.end[0] - w.start[0]).hypot(w.end[1] - w.start[1]);
+            let holes: f64 = w
+                .openings
+                .iter()
+                .map(|o| (o.u_end - o.u_start) * (o.z_max - o.z_min))
+                .sum();
+            let unseen: f64 = w.unseen.iter().map(|u| u[1] - u[0]).sum();
+            ((len - unseen) * (w.z_max - w.z_min) - holes).max(0.0)
+        })
+        .sum();
+    let ceiling_m2 = model.map_or(0.0, |m| m.ceiling_seen_m2());
+    let interior_m2 = model.map_or(0.0, |m| m.interior_m2());
+    SeenSoFar {
+        wall_m2: round(wall_m2),
+        ceiling_m2: round(ceiling_m2),
+        interior_m2: round(interior_m2),
+        interior_seen_fraction: if interior_m2 > 0.0 {
+            ((ceiling_m2 / interior_m2).min(1.0) * 1000.0).round() / 1000.0
+        } else {
+            0.0
+        },
+    }
+}

@@ -1,0 +1,363 @@
+//! The building as the plan knows it, for predicting what a setup would
+//! see: the plan's walls as rectangles with their openings as holes, a
+//! slab per story's floor and ceiling over the footprint, trees and cars
+//! from the scan as partly opaque cylinders, and the footprint (the
+//! walls' convex hull) as a prism whose sides no plan wall covers are
+//! facades not yet seen.
+//!
+//! A ray's fate, in order along it: blocked outside (an obstacle, a
+//! facade's solid part), or into the building through a known opening
+//! (all of it goes on) or an unseen facade (its outer face is new; a
+//! fraction [`UNSEEN_OPEN`] goes on, the share of a facade that is
+//! typically window); inside, it ends on a wall, a slab, or the
+//! footprint's far side. What it ends on is new unless the scan already
+//! saw that face: the side of a plan wall it was seen from, or a ceiling
+//! cell with ceiling points.
+
+use std::collections::HashSet;
+
+use crate::building::openings::{Rect2, subtract};
+use crate::fit::hull::Hull;
+use crate::fit::{FitInput, Plan};
+use crate::raycast::{Bvh, Primitive, Ray, Shape};
+
+/// The share of an unseen facade's rays taken to go on inside it.
+pub const UNSEEN_OPEN: f64 = 0.25;
+/// Ceiling coverage cells, metres.
+const CELL: f64 = 0.5;
+/// Surface ids of the BVH: walls are their plan index; then these.
+const SLAB: u32 = 1 << 30;
+const OBSTACLE: u32 = 1 << 31;
+
+/// What a ray newly shows, its area and where.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Seen {
+    /// A face not seen before: a plan wall's other side (`wall`, its
+    /// index), a footprint side's inner face or outer face (`edge`).
+    Wall {
+        face: Face,
+        m2: f64,
+    },
+    Ceiling {
+        m2: f64,
+    },
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum Face {
+    WallBack(usize),
+    EdgeInner(usize),
+    EdgeOuter(usize),
+}
+
+pub struct Model {
+    bvh: Bvh,
+    pub hull: Vec<[f64; 2]>,
+    /// Which plan wall runs along each hull edge, if any.
+    edge_wall: Vec<Option<usize>>,
+    walls: Vec<crate::fit::plan::PlanWall>,
+    /// `[floor, ceiling]` per story.
+    stories: Vec<[f64; 2]>,
+    ceiling_cells: Vec<HashSet<(i64, i64)>>,
+}
+
+fn cell(x: f64, y: f64) -> (i64, i64) {
+    ((x / CELL).floor() as i64, (y / CELL).floor() as i64)
+}
+
+impl Model {
+    pub fn new(plan: &Plan, input: &FitInput, obstacles: &[[f64; 4]]) -> Option<Model> {
+        let ends = plan.walls.iter().flat_map(|w| [w.start, w.end]);
+        let hull = Hull::of(ends).vertices().to_vec();
+        if hull.len() < 3 || plan.stories.is_empty() {
+            return None;
+        }
+        let stories: Vec<[f64; 2]> = plan
+            .stories
+            .iter()
+            .map(|s| [s.floor_z, s.ceiling_z])
+            .collect();
+        let mut prims = Vec::new();
+        for (i, w) in plan.walls.iter().enumerate() {
+            wall_rects(w, i as u32, &mut prims);
+        }
+        for s in &stories {
+            for z in s {
+                prims.push(Primitive {
+                    shape: Shape::Polygon {
+                        z: *z,
+                        vertices: hull.clone(),
+                    },
+                    opacity: 1.0,
+                    surface: SLAB,
+                });
+            }
+        }
+        for &[x, y, r, top] in obstacles {
+            prims.push(Primitive {
+                shape: Shape::Cylinder {
+                    center: [x, y],
+                    radius: r,
+                    z: [stories[0][0] - 5.0, top],
+                },
+                opacity: 0.6,
+                surface: OBSTACLE,
+            });
+        }
+        let edge_wall = (0..hull.len())
+            .map(|e| {
+                let (a, b) = (hull[e], hull[(e + 1) % hull.len()]);
+                plan.walls.iter().position(|w| along(w, a, b))
+            })
+            .collect();
+        let mut ceiling_cells = vec![HashSet::new(); stories.len()];
+        for p in &input.points {
+            for (k, s) in stories.iter().enumerate() {
+                if (p[2] - s[1]).abs() < 0.1 {
+                    ceiling_cells[k].insert(cell(p[0], p[1]));
+                }
+            }
+        }
+        Some(Model {
+            bvh: Bvh::build(prims),
+            hull,
+            edge_wall,
+            walls: plan.walls.clone(),
+            stories,
+            ceiling_cells,
+        })
+    }
+
+    /// Ceiling area with ceiling points, over every story.
+    pub fn ceiling_seen_m2(&self) -> f64 {
+        let cells: usize = self.ceiling_cells.iter().map(|c| c.len()).sum();
+        cells as f64 * CELL * CELL
+    }
+
+    /// The footprint's area times the stories.
+    pub fn interior_m2(&self) -> f64 {
+        let v = &self.hull;
+        let twice: f64 = (0..v.len())
+            .map(|i| {
+                let (a, b) = (v[i], v[(i + 1) % v.len()]);
+                a[0] * b[1] - b[0] * a[1]
+            })
+            .sum();
+        twice.abs() / 2.0 * self.stories.len() as f64
+    }
+
+    pub fn inside(&self, p: [f64; 2]) -> bool {
+        let v = &self.hull;
+        (0..v.len()).all(|i| cross(v[i], v[(i + 1) % v.len()], p) >= 0.0)
+    }
+
+    /// Where a ray from `o` along `d` (horizontal part) enters and leaves
+    /// the footprint, and the edges it crosses there.
+    fn through(&self, o: [f64; 3], d: [f64; 3]) -> Option<(f64, usize, f64, usize)> {
+        let (mut t0, mut t1, mut e0, mut e1) = (0.0f64, f64::INFINITY, usize::MAX, usize::MAX);
+        let v = &self.hull;
+        for i in 0..v.len() {
+            let (a, b) = (v[i], v[(i + 1) % v.len()]);
+            // Inward normal of a counter-clockwise edge.
+            let n = [-(b[1] - a[1]), b[0] - a[0]];
+            let dist = n[0] * (o[0] - a[0]) + n[1] * (o[1] - a[1]);
+            let speed = n[0] * d[0] + n[1] * d[1];
+            if speed.abs() < 1e-12 {
+                if dist < 0.0 {
+                    return None;
+                }
+                continue;
+            }
+            let t = -dist / speed;
+            if speed > 0.0 {
+                if t > t0 {
+                    (t0, e0) = (t, i);
+                }
+            } else if t < t1 {
+                (t1, e1) = (t, i);
+            }
+        }
+        (t0 < t1 && e0 != usize::MAX && e1 != usize::MAX).then_some((t0, e0, t1, e1))
+    }
+
+    /// What one ray of solid angle `omega` from outside shows, weighted.
+    pub fn cast(
+        &self,
+        o: [f64; 3],
+        d: [f64; 3],
+        omega: f64,
+        id: u64,
+        out: &mut Vec<(Seen, f64, usize)>,
+    ) {
+        let Some((t_in, e_in, t_out, e_out)) = self.through(o, d) else {
+            return;
+        };
+        let (lo, hi) = (self.stories[0][0], self.stories[self.stories.len() - 1][1]);
+        let z_in = o[2] + t_in * d[2];
+        if !(lo..=hi).contains(&z_in) {
+            return;
+        }
+        let ray = Ray {
+            origin: o,
+            dir: d,
+            id,
+        };
+        let hit = self.bvh.closest(&ray, 1e-6, t_out + 0.05);
+        let area = |t: f64, cos: f64| t * t * omega / cos.abs().max(0.2);
+        let mut weight = 1.0;
+        match hit {
+            Some(h) if h.t < t_in - 0.3 => return,
+            Some(h) if h.t <= t_in + 0.3 && self.bvh.primitive(&h).surface < SLAB => {
+                // The facade, from outside: seen already unless its back.
+                let w = self.bvh.primitive(&h).surface as usize;
+                if self.facing(w, d) {
+                    out.push((
+                        Seen::Wall {
+                            face: Face::WallBack(w),
+                            m2: area(h.t, h.cos_incidence),
+                        },
+                        1.0,
+                        e_in,
+                    ));
+                }
+                return;
+            }
+            _ => {}
+        }
+        if self.edge_wall[e_in].is_none() {
+            // A facade the scan has not seen: new from outside, and partly open.
+            let cos = horizontal_cos(&self.hull, e_in, d);
+            out.push((
+                Seen::Wall {
+                    face: Face::EdgeOuter(e_in),
+                    m2: area(t_in, cos),
+                },
+                1.0,
+                e_in,
+            ));
+            weight = UNSEEN_OPEN;
+        }
+        let end = match hit {
+            Some(h) if h.t < t_out => h,
+            _ => {
+                let cos = horizontal_cos(&self.hull, e_out, d);
+                let face = match self.edge_wall[e_out] {
+                    Some(w) if !self.facing(w, d) => return,
+                    Some(w) => Face::WallBack(w),
+                    None => Face::EdgeInner(e_out),
+                };
+                out.push((
+                    Seen::Wall {
+                        face,
+                        m2: area(t_out, cos),
+                    },
+                    weight,
+                    e_in,
+                ));
+                return;
+            }
+        };
+        let prim = self.bvh.primitive(&end);
+        let m2 = area(end.t, end.cos_incidence);
+        match prim.surface {
+            OBSTACLE => {}
+            SLAB => {
+                let p = [
+                    o[0] + end.t * d[0],
+                    o[1] + end.t * d[1],
+                    o[2] + end.t * d[2],
+                ];
+                let story = self.stories.iter().position(|s| (p[2] - s[1]).abs() < 1e-6);
+                if let Some(k) = story
+                    && d[2] > 0.0
+                    && !self.ceiling_cells[k].contains(&cell(p[0], p[1]))
+                {
+                    out.push((Seen::Ceiling { m2 }, weight, e_in));
+                }
+            }
+            w => {
+                let w = w as usize;
+                if self.facing(w, d) {
+                    out.push((
+                        Seen::Wall {
+                            face: Face::WallBack(w),
+                            m2,
+                        },
+                        weight,
+                        e_in,
+                    ));
+                }
+            }
+        }
+    }
+
+    /// A ray along `d` meets wall `w`'s side that was not seen: the plan's
+    /// normal points to the side seen from.
+    fn facing(&self, w: usize, d: [f64; 3]) -> bool {
+        let n = self.walls[w].normal;
+        n[0] * d[0] + n[1] * d[1] > 0.0
+    }
+}
+
+fn cross(o: [f64; 2], a: [f64; 2], b: [f64; 2]) -> f64 {
+    (a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0])
+}
+
+fn horizontal_cos(hull: &[[f64; 2]], e: usize, d: [f64; 3]) -> f64 {
+    let (a, b) = (hull[e], hull[(e + 1) % hull.len()]);
+    let len = (b[0] - a[0]).hypot(b[1] - a[1]).max(1e-9);
+    let n = [-(b[1] - a[1]) / len, (b[0] - a[0]) / len];
+    n[0] * d[0] + n[1] * d[1]
+}
+
+/// Whether wall `w` runs along the hull edge `a`-`b` (within 0.5 m, over
+/// a third of the edge at least).
+fn along(w: &crate::fit::plan::PlanWall, a: [f64; 2], b: [f64; 2]) -> bool {
+    let len = (b[0] - a[0]).hypot(b[1] - a[1]);
+    if len < 1e-6 {
+        return false;
+    }
+    let (ux, uy) = ((b[0] - a[0]) / len, (b[1] - a[1]) / len);
+    let off = |p: [f64; 2]| ((p[0] - a[0]) * -uy + (p[1] - a[1]) * ux).abs();
+    let u = |p: [f64; 2]| (p[0] - a[0]) * ux + (p[1] - a[1]) * uy;
+    let (s, e) = (u(w.start).clamp(0.0, len), u(w.end).clamp(0.0, len));
+    off(w.start) < 0.5 && off(w.end) < 0.5 && (e - s).abs() > len / 3.0
+}
+
+/// Wall `w` minus its openings, as rectangles.
+fn wall_rects(w: &crate::fit::plan::PlanWall, surface: u32, out: &mut Vec<Primitive>) {
+    let (dx, dy) = (w.end[0] - w.start[0], w.end[1] - w.start[1]);
+    let len = dx.hypot(dy);
+    if len < 1e-6 || w.z_max <= w.z_min {
+        return;
+    }
+    let u = [dx / len, dy / len, 0.0];
+    let holes: Vec<Rect2> = w
+        .openings
+        .iter()
+        .map(|o| Rect2 {
+            u: [o.u_start, o.u_end],
+            z: [o.z_min, o.z_max],
+        })
+        .collect();
+    let face = Rect2 {
+        u: [0.0, len],
+        z: [w.z_min, w.z_max],
+    };
+    for r in subtract(face, &holes) {
+        out.push(Primitive {
+            shape: Shape::Rect {
+                origin: [
+                    w.start[0] + u[0] * r.u[0],
+                    w.start[1] + u[1] * r.u[0],
+                    r.z[0],
+                ],
+                u,
+                v: [0.0, 0.0, 1.0],
+                size: [r.u[1] - r.u[0], r.z[1] - r.z[0]],
+            },
+            opacity: 1.0,
+            surface,
+        });
+    }
+}
