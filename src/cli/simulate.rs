@@ -45,7 +45,7 @@ pub struct SimulateArgs {
     /// (heading in degrees counter-clockwise from +x; without it, facing
     /// the footprint's centre). Repeatable; each takes the building's
     /// first setup's scanner otherwise.
-    #[arg(long = "setup", value_parser = parse_setup, allow_negative_numbers = true)]
+    #[arg(long = "setup", value_parser = parse_setup, allow_hyphen_values = true)]
     setups: Vec<[f64; 4]>,
     /// Horizontal field of view of every setup, degrees, centred on its
     /// heading (360: all round).

@@ -13,7 +13,7 @@
 pub mod model;
 pub mod site;
 
-use std::collections::HashMap;
+use rustc_hash::FxHashMap as HashMap;
 
 use rayon::prelude::*;
 use serde::Serialize;
@@ -56,7 +56,8 @@ impl Default for Params {
 
 #[derive(Debug, Clone, Serialize, PartialEq)]
 pub struct Expected {
-    /// Wall faces not yet seen that this setup would see (1 m² or more).
+    /// Wall faces not yet seen that this setup would see, each under
+    /// [`WELL_SEEN`] or more.
     pub walls: usize,
     pub wall_m2: f64,
     pub ceiling_m2: f64,
@@ -92,29 +93,38 @@ pub struct Suggestions {
 #[derive(Debug, Clone, Default)]
 struct Gain {
     faces: HashMap<Face, f64>,
+    /// Solid angle of each face in view, steradians: how many points it
+    /// would get, at any angular step.
+    views: HashMap<Face, f64>,
     ceiling_m2: f64,
     /// Wall area newly seen by the hull edge the rays came in through.
     through: HashMap<usize, f64>,
 }
 
 impl Gain {
+    /// New faces count most, each once however large (softly, by the
+    /// solid angle it is seen under), then ceiling area.
     fn score(&self) -> f64 {
         let faces: f64 = self
-            .faces
+            .views
             .values()
-            .map(|a| 10.0 * (1.0 - (-a / 2.0).exp()))
+            .map(|w| 10.0 * (1.0 - (-w / WELL_SEEN).exp()))
             .sum();
-        faces + self.faces.values().sum::<f64>() / 5.0 + self.ceiling_m2 / 10.0
+        faces + self.ceiling_m2 / 10.0
     }
 
     fn expected(&self) -> Expected {
         Expected {
-            walls: self.faces.values().filter(|a| **a >= 1.0).count(),
+            walls: self.views.values().filter(|w| **w >= WELL_SEEN).count(),
             wall_m2: round(self.faces.values().sum()),
             ceiling_m2: round(self.ceiling_m2),
         }
     }
 }
+
+/// A face seen under this solid angle counts as seen (16 square degrees:
+/// a door 25 m away, a window's view of a wall 10 m behind it).
+pub const WELL_SEEN: f64 = 0.005;
 
 fn round(v: f64) -> f64 {
     (v * 10.0).round() / 10.0
@@ -141,20 +151,23 @@ pub fn suggest(plan: &Plan, input: &FitInput, scanner: [f64; 3], params: &Params
         .filter(|p| site.clear(*p, 1.0) && (p[0] - scanner[0]).hypot(p[1] - scanner[1]) > 2.0)
         .map(|p| [p[0], p[1], site.ground_at(p) + site.height])
         .collect();
-    let mut scored: Vec<([f64; 3], Gain)> = candidates
+    let mut scored: Vec<([f64; 3], f64, Gain)> = candidates
         .par_iter()
-        .map(|&c| (c, sweep(&model, c, params)))
+        .map(|&c| {
+            let g = sweep(&model, c, params);
+            (c, g.score(), g)
+        })
         .collect();
-    scored.sort_by(|a, b| b.1.score().total_cmp(&a.1.score()));
+    scored.sort_by(|a, b| b.1.total_cmp(&a.1));
     let mut chosen: Vec<([f64; 3], Gain)> = Vec::new();
-    for (p, g) in scored {
+    for (p, score, g) in scored {
         if chosen.len() == params.count {
             break;
         }
         let apart = chosen
             .iter()
             .all(|(q, _)| (p[0] - q[0]).hypot(p[1] - q[1]) >= params.separation);
-        if apart && g.score() > 0.0 {
+        if apart && score > 0.0 {
             chosen.push((p, g));
         }
     }
@@ -184,6 +197,18 @@ fn rings(hull: &[[f64; 2]], params: &Params) -> Vec<[f64; 2]> {
                 continue;
             }
             let out_n = [(b[1] - a[1]) / len, -(b[0] - a[0]) / len];
+            // Round the corner at `a` from the previous side's normal.
+            let p = hull[(i + n - 1) % n];
+            let plen = (a[0] - p[0]).hypot(a[1] - p[1]).max(1e-9);
+            let prev_n = [(a[1] - p[1]) / plen, -(a[0] - p[0]) / plen];
+            let turn = (prev_n[0] * out_n[1] - prev_n[1] * out_n[0])
+                .atan2(prev_n[0] * out_n[0] + prev_n[1] * out_n[1]);
+            let arc = ((turn.abs() * d / params.spacing).ceil() as usize).max(1);
+            let base = prev_n[1].atan2(prev_n[0]);
+            for k in 1..arc {
+                let angle = base + turn * k as f64 / arc as f64;
+                out.push([a[0] + d * angle.cos(), a[1] + d * angle.sin()]);
+            }
             let steps = (len / params.spacing).ceil().max(1.0) as usize;
             for k in 0..=steps {
                 let f = k as f64 / steps as f64;
@@ -228,6 +253,7 @@ fn sweep(model: &Model, c: [f64; 3], params: &Params) -> Gain {
                 match seen {
                     Seen::Wall { face, m2 } => {
                         *gain.faces.entry(face).or_default() += m2 * weight;
+                        *gain.views.entry(face).or_default() += omega * weight;
                         *gain.through.entry(entry).or_default() += m2 * weight;
                     }
                     Seen::Ceiling { m2 } => gain.ceiling_m2 += m2 * weight,
@@ -303,6 +329,7 @@ fn reason(model: &Model, g: &Gain) -> String {
 
 fn list(names: &[&str]) -> String {
     let mut v: Vec<&str> = names.to_vec();
+    v.sort();
     v.dedup();
     match v.len() {
         0 => String::new(),

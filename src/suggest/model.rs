@@ -17,7 +17,6 @@
 use std::collections::HashSet;
 
 use crate::building::openings::{Rect2, subtract};
-use crate::fit::hull::Hull;
 use crate::fit::{FitInput, Plan};
 use crate::raycast::{Bvh, Primitive, Ray, Shape};
 
@@ -67,9 +66,10 @@ fn cell(x: f64, y: f64) -> (i64, i64) {
 
 impl Model {
     pub fn new(plan: &Plan, input: &FitInput, obstacles: &[[f64; 4]]) -> Option<Model> {
-        let ends = plan.walls.iter().flat_map(|w| [w.start, w.end]);
-        let hull = Hull::of(ends).vertices().to_vec();
-        if hull.len() < 3 || plan.stories.is_empty() {
+        let Some(hull) = footprint(plan, input) else {
+            return None;
+        };
+        if plan.stories.is_empty() {
             return None;
         }
         let stories: Vec<[f64; 2]> = plan
@@ -297,6 +297,48 @@ impl Model {
         let n = self.walls[w].normal;
         n[0] * d[0] + n[1] * d[1] > 0.0
     }
+}
+
+/// The footprint as the scan knows it: the rectangle along the longest
+/// wall that holds every wall's ends and every ceiling point (a footprint
+/// seen from one side reaches at least as deep as its ceilings; buildings
+/// are mostly rectangles, and a hull of what was seen would cut their
+/// unseen corners off). Counter-clockwise.
+fn footprint(plan: &Plan, input: &FitInput) -> Option<Vec<[f64; 2]>> {
+    let longest = plan.walls.iter().max_by(|a, b| {
+        let len =
+            |w: &crate::fit::plan::PlanWall| (w.end[0] - w.start[0]).hypot(w.end[1] - w.start[1]);
+        len(a).total_cmp(&len(b))
+    })?;
+    let angle = (longest.end[1] - longest.start[1]).atan2(longest.end[0] - longest.start[0]);
+    let (c, s) = (angle.cos(), angle.sin());
+    let ceilings = input.points.iter().filter(|p| {
+        plan.ceilings.iter().any(|k| {
+            let [x0, y0, x1, y1] = k.bbox;
+            (p[2] - k.z).abs() < 0.1 && (x0..=x1).contains(&p[0]) && (y0..=y1).contains(&p[1])
+        })
+    });
+    let points = plan
+        .walls
+        .iter()
+        .flat_map(|w| [w.start, w.end])
+        .chain(ceilings.map(|p| [p[0], p[1]]));
+    let (mut lo, mut hi) = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]);
+    for p in points {
+        let (u, v) = (p[0] * c + p[1] * s, -p[0] * s + p[1] * c);
+        lo = [lo[0].min(u), lo[1].min(v)];
+        hi = [hi[0].max(u), hi[1].max(v)];
+    }
+    if !(hi[0] - lo[0] > 0.5 && hi[1] - lo[1] > 0.5) {
+        return None;
+    }
+    let back = |u: f64, v: f64| [u * c - v * s, u * s + v * c];
+    Some(vec![
+        back(lo[0], lo[1]),
+        back(hi[0], lo[1]),
+        back(hi[0], hi[1]),
+        back(lo[0], hi[1]),
+    ])
 }
 
 fn cross(o: [f64; 2], a: [f64; 2], b: [f64; 2]) -> f64 {

@@ -138,10 +138,9 @@ pub fn run(args: SuggestBenchArgs) -> Result<(), Failure> {
         let found = suggest::suggest(&plan, &input, first, &Params::default());
         let took = clock.elapsed().as_secs_f64();
         let gain = |at: [f64; 3]| -> Result<usize, Failure> {
-            Ok(added(
-                &truth,
-                &scan_from(&b, at, scale, args.seed, args.points)?.1,
-            ))
+            let n = added(&truth, &scan_from(&b, at, scale, args.seed, args.points)?.1);
+            tracing::info!("{name}: from ({:.1}, {:.1}) {n} faces added", at[0], at[1]);
+            Ok(n)
         };
         let suggested = match found.suggestions.first() {
             Some(s) => gain(s.position)?,
