@@ -66,9 +66,7 @@ fn cell(x: f64, y: f64) -> (i64, i64) {
 
 impl Model {
     pub fn new(plan: &Plan, input: &FitInput, obstacles: &[[f64; 4]]) -> Option<Model> {
-        let Some(hull) = footprint(plan, input) else {
-            return None;
-        };
+        let hull = footprint(plan, input)?;
         if plan.stories.is_empty() {
             return None;
         }
@@ -401,5 +399,115 @@ fn wall_rects(w: &crate::fit::plan::PlanWall, surface: u32, out: &mut Vec<Primit
             opacity: 1.0,
             surface,
         });
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::fit::plan::{FloorSource, Opening, OpeningKind, PlanCeiling, PlanStory, PlanWall};
+
+    /// A facade y = 0 seen from the south with a window at x 4..6, z 1..2,
+    /// and a ceiling seen 8 m deep behind it.
+    fn facade() -> (Plan, FitInput) {
+        let wall = PlanWall {
+            id: 0,
+            stories: vec![0],
+            start: [0.0, 0.0],
+            end: [10.0, 0.0],
+            z_min: 0.0,
+            z_max: 3.0,
+            normal: [0.0, -1.0],
+            inliers: 1000,
+            rms: 0.01,
+            openings: vec![Opening {
+                kind: OpeningKind::Window,
+                u_start: 4.0,
+                u_end: 6.0,
+                start: [4.0, 0.0],
+                end: [6.0, 0.0],
+                z_min: 1.0,
+                z_max: 2.0,
+                bottom_seen: true,
+            }],
+            unseen: Vec::new(),
+        };
+        let plan = Plan {
+            method: "default".into(),
+            parameters: serde_json::Value::Null,
+            stories: vec![PlanStory {
+                index: 0,
+                ceiling_z: 3.0,
+                floor_z: 0.0,
+                floor_source: FloorSource::Seen,
+                floor_range: [0.0, 0.0],
+            }],
+            walls: vec![wall],
+            ceilings: vec![PlanCeiling {
+                story: 0,
+                z: 3.0,
+                inliers: 2,
+                bbox: [4.0, 0.0, 6.0, 8.0],
+            }],
+            points: Default::default(),
+            setups: Vec::new(),
+            extent: [0.0, 0.0, 10.0, 8.0],
+        };
+        let input = FitInput {
+            points: vec![[4.0, 0.5, 3.0], [6.0, 8.0, 3.0]],
+            setup_of: vec![0, 0],
+            setups: vec![[5.0, -5.0, 1.5]],
+        };
+        (plan, input)
+    }
+
+    fn cast(model: &Model, o: [f64; 3], d: [f64; 3]) -> Vec<(Seen, f64, usize)> {
+        let mut out = Vec::new();
+        model.cast(o, d, 1e-4, 1, &mut out);
+        out
+    }
+
+    #[test]
+    fn a_ray_through_the_window_shows_the_unseen_far_side() {
+        let (plan, input) = facade();
+        let model = Model::new(&plan, &input, &[]).unwrap();
+        let seen = cast(&model, [5.0, -5.0, 1.5], [0.0, 1.0, 0.0]);
+        assert!(
+            matches!(seen[..], [(Seen::Wall { face: Face::EdgeInner(_), m2 }, w, _)] if m2 > 0.0 && w == 1.0),
+            "{seen:?}"
+        );
+        // Beside the window the facade, seen already, stops it.
+        assert!(cast(&model, [2.0, -5.0, 1.5], [0.0, 1.0, 0.0]).is_empty());
+    }
+
+    #[test]
+    fn from_behind_the_unseen_facade_is_new_and_a_quarter_goes_on_to_the_wall_s_back() {
+        let (plan, input) = facade();
+        let model = Model::new(&plan, &input, &[]).unwrap();
+        let seen = cast(&model, [2.0, 20.0, 1.5], [0.0, -1.0, 0.0]);
+        assert!(
+            matches!(
+                seen[..],
+                [
+                    (
+                        Seen::Wall {
+                            face: Face::EdgeOuter(_),
+                            ..
+                        },
+                        1.0,
+                        _
+                    ),
+                    (
+                        Seen::Wall {
+                            face: Face::WallBack(0),
+                            ..
+                        },
+                        UNSEEN_OPEN,
+                        _
+                    )
+                ]
+            ),
+            "{seen:?}"
+        );
     }
 }
