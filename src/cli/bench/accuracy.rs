@@ -81,14 +81,7 @@ pub fn run(args: AccuracyArgs) -> Result<(), Failure> {
     );
     println!("|---|---|---|---|---|---|---|---|---|---|---|---|---|");
     let (mut recalled, mut counted, mut precise, mut detected) = (0.0, 0.0, 0.0, 0.0);
-    for path in &paths {
-        let building = Building::load(path).map_err(|e| Failure {
-            error: e.into(),
-            code: 2,
-        })?;
-        let name = path
-            .file_stem()
-            .map_or("?".into(), |s| s.to_string_lossy().into_owned());
+    for (name, building) in paths {
         let turned = realistic(building.clone(), args.rotate);
         for (scan, b) in [("clean", building), ("realism", turned)] {
             let s = run_one(b, args.seed, args.method);

@@ -468,11 +468,32 @@ pub fn run(global: &Global, cmd: BenchCommand) -> Result<(), Failure> {
     Ok(())
 }
 
-/// The building models named, or every .toml in fixtures/buildings.
-pub fn buildings(given: &[PathBuf]) -> Result<Vec<PathBuf>, Failure> {
-    if !given.is_empty() {
-        return Ok(given.to_vec());
-    }
+/// The building models named, or every .toml in fixtures/buildings,
+/// loaded, each with its file's stem.
+pub fn buildings(
+    given: &[PathBuf],
+) -> Result<Vec<(String, fenestra::building::Building)>, Failure> {
+    let paths = if given.is_empty() {
+        fixture_buildings()?
+    } else {
+        given.to_vec()
+    };
+    paths
+        .iter()
+        .map(|path| {
+            let b = fenestra::building::Building::load(path).map_err(|e| Failure {
+                error: e.into(),
+                code: 2,
+            })?;
+            let name = path
+                .file_stem()
+                .map_or("?".into(), |s| s.to_string_lossy().into_owned());
+            Ok((name, b))
+        })
+        .collect()
+}
+
+fn fixture_buildings() -> Result<Vec<PathBuf>, Failure> {
     let dir = std::fs::read_dir("fixtures/buildings").map_err(|e| Failure {
         error: anyhow::anyhow!(
             "fixtures/buildings: {e} (run from the repository, or name the models)"

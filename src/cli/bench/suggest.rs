@@ -120,14 +120,7 @@ pub fn run(args: SuggestBenchArgs) -> Result<(), Failure> {
     println!("|---|---|---|---|---|---|---|");
     let mut passed = 0;
     let paths = super::buildings(&args.buildings)?;
-    for path in &paths {
-        let b = Building::load(path).map_err(|e| Failure {
-            error: e.into(),
-            code: 2,
-        })?;
-        let name = path
-            .file_stem()
-            .map_or("?".into(), |s| s.to_string_lossy().into_owned());
+    for (name, b) in paths {
         let Some(first) = b.setups.first().map(|s| s.position) else {
             continue;
         };
