@@ -120,6 +120,7 @@ pub fn run(args: SuggestBenchArgs) -> Result<(), Failure> {
     println!("|---|---|---|---|---|---|---|");
     let mut passed = 0;
     let paths = super::buildings(&args.buildings)?;
+    let total = paths.len();
     for (name, b) in paths {
         let Some(first) = b.setups.first().map(|s| s.position) else {
             continue;
@@ -159,7 +160,7 @@ pub fn run(args: SuggestBenchArgs) -> Result<(), Failure> {
     }
     println!(
         "\n{passed} of {} buildings: the suggestion adds at least as many faces as 75 % of random positions and as the rule of thumb",
-        paths.len()
+        total
     );
     Ok(())
 }
