@@ -4,7 +4,7 @@
 //! obstacles are columns of points standing well above that ground
 //! outside the footprint (trees, cars, bushes).
 
-use std::collections::HashMap;
+use rustc_hash::FxHashMap as HashMap;
 
 use crate::fit::FitInput;
 
@@ -35,13 +35,13 @@ impl Site {
     /// `inside` tells the building's footprint, whose points are no
     /// ground and no obstacle.
     pub fn new(input: &FitInput, scanner: [f64; 3], inside: impl Fn([f64; 2]) -> bool) -> Site {
-        let mut cells: HashMap<(i64, i64), Vec<f64>> = HashMap::new();
+        let mut cells: HashMap<(i64, i64), Vec<f64>> = HashMap::default();
         for p in &input.points {
             if !inside([p[0], p[1]]) {
                 cells.entry(key(p[0], p[1])).or_default().push(p[2]);
             }
         }
-        let mut ground = HashMap::new();
+        let mut ground = HashMap::default();
         let mut obstacles = Vec::new();
         for (k, zs) in &mut cells {
             zs.sort_by(f64::total_cmp);
