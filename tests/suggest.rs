@@ -108,3 +108,52 @@ fn bad_suggest_arguments_are_named() {
         common::stderr(&out)
     );
 }
+
+/// The daemon makes suggestions with the refit after each setup and at
+/// the end of the scan: pushed to watchers (SUGGEST), on `?SUGGEST;`, and
+/// at `GET /api/suggest`.
+#[test]
+fn the_daemon_suggests_the_next_setup_as_setups_end() {
+    use common::process::{Client, Process};
+    use std::time::Duration;
+    let (_scanner, at) =
+        Process::fake_scanner("c_four_sides", &["--points", "60000", "--rate", "30000"]);
+    let (daemon, address) = Process::serve(&at, &[]);
+    let mut client = Client::connect(&address);
+    client.send("?WATCH={\"plan\":true,\"status\":false,\"suggest\":true};");
+    // The complete plan, and the suggestions made from all its points
+    // (pushed after it, or before it when the last refit had them).
+    let (mut total, mut pushed) = (None, Vec::new());
+    let start = std::time::Instant::now();
+    while start.elapsed() < Duration::from_secs(120) {
+        let m = client.next().expect("the daemon keeps the connection");
+        match m["class"].as_str() {
+            Some("PLAN") if m["complete"] == true => total = m["plan"]["points"]["total"].as_u64(),
+            Some("SUGGEST") => pushed.push(m["points"].as_u64()),
+            _ => {}
+        }
+        if total.is_some() && pushed.contains(&total) {
+            break;
+        }
+    }
+    assert!(
+        total.is_some() && pushed.contains(&total),
+        "{total:?} {pushed:?}"
+    );
+    // One after a setup ended, before the last.
+    assert!(pushed.len() >= 2, "{pushed:?}");
+    client.send("?SUGGEST;");
+    let asked = client.until("SUGGEST", Duration::from_secs(30), |_| true);
+    let suggestions = asked["suggestions"].as_array().unwrap();
+    assert!(!suggestions.is_empty(), "{asked}");
+    assert!(
+        asked["seen"]["interior_m2"].as_f64().unwrap() > 0.0,
+        "{asked}"
+    );
+    let page = daemon.page.as_deref().unwrap();
+    let reply = common::http::get(page, "/api/suggest");
+    assert_eq!(reply.status, 200);
+    let body = reply.json();
+    assert_eq!(body["suggestions"], asked["suggestions"], "{body}");
+    assert!(body.get("class").is_none());
+}

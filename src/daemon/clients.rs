@@ -43,9 +43,20 @@ pub struct Hub {
     /// The source's own errors (a file of a watched folder that could not
     /// be read), to every client as ERROR.
     pub source_errors: Option<broadcast::Sender<String>>,
+    /// The latest suggested setups, and where to ask for new ones.
+    pub suggestions: watch::Receiver<Arc<super::live::Suggested>>,
+    pub suggest_asked: Arc<std::sync::atomic::AtomicBool>,
 }
 
 impl Hub {
+    /// The latest suggestions as a SUGGEST message, asking the fitting
+    /// stage for new ones (made with its next refit).
+    pub fn suggest(&self) -> String {
+        self.suggest_asked
+            .store(true, std::sync::atomic::Ordering::Relaxed);
+        protocol::suggest(&self.suggestions.borrow())
+    }
+
     /// Keeps the last plans for deltas. Runs for the daemon's life.
     pub async fn record(self: Arc<Hub>) {
         let mut rx = self.plans.clone();
@@ -188,6 +199,7 @@ async fn write_loop<'a, W: AsyncWrite + Unpin>(
     let token_deadline = tokio::time::Instant::now() + hub.slots.token_timeout;
     let mut stopping = hub.stopping.clone();
     let mut source_errors = hub.source_errors.as_ref().map(|e| e.subscribe());
+    let mut suggestions = hub.suggestions.clone();
     send(writer, timeout, protocol::version(&hub.session)).await?;
     let mut plans = hub.plans.clone();
     let mut sent = Sent {
@@ -225,6 +237,14 @@ async fn write_loop<'a, W: AsyncWrite + Unpin>(
                     send(writer, timeout, protocol::status(&s)).await?;
                 }
                 return Err("the daemon is stopping".into());
+            }
+            changed = suggestions.changed(), if watching && sent.watch.suggest => {
+                if changed.is_ok() {
+                    let latest = suggestions.borrow_and_update().clone();
+                    send(writer, timeout, protocol::suggest(&latest)).await?;
+                } else {
+                    sent.watch.suggest = false;
+                }
             }
             message = next_error(&mut source_errors), if sent.access != Access::None => {
                 send(writer, timeout, protocol::error(&message)).await?;
@@ -370,6 +390,7 @@ fn answer(
     match command {
         Command::Version => vec![protocol::version(&hub.session)],
         Command::Devices => vec![devices(&hub.status.borrow())],
+        Command::Suggest => vec![hub.suggest()],
         Command::Scanner(None) => {
             vec![protocol::scanner(
                 *hub.control.borrow(),

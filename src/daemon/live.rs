@@ -48,6 +48,47 @@ pub struct LiveConfig {
     pub refit_interval: Duration,
 }
 
+/// The latest suggested setups (`fenestra suggest` on the live store):
+/// recomputed with the refit after a setup ends, when the scan ends, and
+/// when a client asks.
+#[derive(Debug, Default)]
+pub struct Suggested {
+    /// Stored points they were computed from (0: none yet).
+    pub points: u64,
+    /// `{"suggestions":[...],"seen":{...}}` (protocol/plan.md).
+    pub json: String,
+}
+
+/// Where suggestions leave the fitting stage, and where a client asks.
+#[derive(Clone)]
+pub struct SuggestChannel {
+    pub tx: Arc<watch::Sender<Arc<Suggested>>>,
+    pub asked: Arc<AtomicBool>,
+}
+
+impl SuggestChannel {
+    /// Suggestions for `plan` of `input`, the current setup the last:
+    /// published by the refit thread after its plan, which never waits.
+    fn make(&self, plan: &Plan, input: &crate::fit::FitInput) {
+        let Some(&at) = input.setups.last() else {
+            return;
+        };
+        let found = crate::suggest::suggest(plan, input, at, &Default::default());
+        match serde_json::to_string(&found) {
+            Ok(json) => {
+                self.tx.send_replace(Arc::new(Suggested {
+                    points: input.points.len() as u64,
+                    json,
+                }));
+            }
+            Err(e) => tracing::error!("suggestions: {e}"),
+        }
+    }
+}
+
+/// What a refit thread sends back.
+type Refitted = (Plan, usize, Duration);
+
 /// One published plan. Immutable: shared by every client.
 #[derive(Debug)]
 pub struct Snapshot {
@@ -153,6 +194,9 @@ pub struct Stage {
     /// When the last refit was adopted (or the stage started), and what
     /// it took: the time floor's clock.
     last_refit: (Instant, Duration),
+    suggest: SuggestChannel,
+    /// A setup ended (or the scan did) since suggestions were made.
+    suggest_due: bool,
 }
 
 impl Stage {
@@ -162,6 +206,7 @@ impl Stage {
         plans: watch::Sender<Arc<Snapshot>>,
         counters: Arc<FitCounters>,
         latencies: Option<Latencies>,
+        suggest: SuggestChannel,
     ) -> Stage {
         Stage {
             store: Store::new(config.voxel),
@@ -177,6 +222,8 @@ impl Stage {
             dirty: false,
             coverage_built: None,
             last_refit: (Instant::now(), Duration::ZERO),
+            suggest,
+            suggest_due: false,
         }
     }
 
@@ -203,7 +250,10 @@ impl Stage {
     }
 
     fn ingest(&mut self, batch: Batch) {
+        let setups = self.store.setups();
         let kept = self.store.insert(&batch);
+        // A new setup begins: the one before has ended.
+        self.suggest_due |= setups > 0 && self.store.setups() > setups;
         if let Some(j) = self.journal.as_mut()
             && !kept.is_empty()
         {
@@ -350,7 +400,7 @@ impl Stage {
     /// waited for.
     pub fn run(mut self, journal: Vec<Batch>, batches: Receiver<Arrival>, stop: Arc<AtomicBool>) {
         self.restore(journal);
-        let (done_tx, done_rx) = crossbeam_channel::bounded::<(Plan, usize, Duration)>(1);
+        let (done_tx, done_rx) = crossbeam_channel::bounded::<Refitted>(1);
         let mut refitting = false;
         let mut open = true;
         // The source has nothing more waiting (a folder between files):
@@ -413,16 +463,29 @@ impl Stage {
             // While the scan runs, refit when enough has changed; once it
             // has ended, refit once more over everything.
             let everything = (!open || settle) && self.covered < self.store.len();
-            if !refitting && (self.wants_refit() || everything) {
+            let asked = self.suggest.asked.load(Ordering::Relaxed) && !self.store.is_empty();
+            if !refitting && (self.wants_refit() || everything || asked) {
                 refitting = true;
+                // With the last refit of a setup or of the scan, or asked.
+                let with_suggestions = asked || self.suggest_due || !open || settle;
+                if with_suggestions {
+                    self.suggest.asked.store(false, Ordering::Relaxed);
+                    self.suggest_due = false;
+                }
                 let frozen = self.store.freeze();
                 let covered = frozen.len();
                 let tx = done_tx.clone();
+                let suggest = with_suggestions.then(|| self.suggest.clone());
                 std::thread::spawn(move || {
                     lower_priority();
                     let clock = Instant::now();
-                    let plan = fit_default(&frozen.to_fit_input(), &Params::default());
+                    let input = frozen.to_fit_input();
+                    let plan = fit_default(&input, &Params::default());
+                    let made = suggest.is_some().then(|| plan.clone());
                     let _ = tx.send((plan, covered, clock.elapsed()));
+                    if let (Some(s), Some(plan)) = (suggest, made) {
+                        s.make(&plan, &input);
+                    }
                 });
             }
             if let Some(every) = watchdog

@@ -160,6 +160,8 @@ impl Daemon {
             stopping,
             session: protocol::new_session(),
             source_errors: link.folder.as_ref().map(|f| f.errors.clone()),
+            suggestions: fitting.suggestions.clone(),
+            suggest_asked: fitting.suggest_asked.clone(),
         });
         tokio::spawn(hub.clone().record());
         let (tcp, http) = (listeners.tcp_addr, listeners.http_addr);
@@ -235,6 +237,9 @@ struct Stopping {
 /// The fitting thread (live.rs) and what it publishes.
 struct Fitting {
     plans: watch::Receiver<Arc<Snapshot>>,
+    suggestions: watch::Receiver<Arc<live::Suggested>>,
+    /// Set by a client asking for suggestions; the stage takes it.
+    suggest_asked: Arc<AtomicBool>,
     counters: Arc<FitCounters>,
     /// Keeps the plan channel open after the fitting thread is done.
     _plan_sender: watch::Sender<Arc<Snapshot>>,
@@ -252,6 +257,8 @@ impl Fitting {
         hooks: Hooks,
     ) -> Result<(crossbeam_channel::Sender<Arrival>, Fitting), DaemonError> {
         let (plan_tx, plans) = watch::channel(Arc::new(Snapshot::empty()));
+        let (suggest_tx, suggestions) = watch::channel(Arc::new(live::Suggested::default()));
+        let suggest_asked = Arc::new(AtomicBool::new(false));
         let counters = Arc::new(FitCounters::default());
         let plan_sender = plan_tx.clone();
         let stage = Stage::new(
@@ -266,6 +273,10 @@ impl Fitting {
             plan_tx,
             counters.clone(),
             hooks.latencies,
+            live::SuggestChannel {
+                tx: Arc::new(suggest_tx),
+                asked: suggest_asked.clone(),
+            },
         );
         let stop = Arc::new(AtomicBool::new(false));
         let (batch_tx, batch_rx) = crossbeam_channel::bounded::<Arrival>(BATCH_QUEUE);
@@ -279,6 +290,8 @@ impl Fitting {
             })?;
         let fitting = Fitting {
             plans,
+            suggestions,
+            suggest_asked,
             counters,
             _plan_sender: plan_sender,
             thread: Some(thread),

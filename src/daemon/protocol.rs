@@ -25,6 +25,8 @@ pub struct Watch {
     pub delta: bool,
     /// COVERAGE messages (points per plan cell), at most one a second.
     pub coverage: bool,
+    /// SUGGEST messages whenever the suggested setups are made anew.
+    pub suggest: bool,
 }
 
 impl Default for Watch {
@@ -35,6 +37,7 @@ impl Default for Watch {
             status: true,
             delta: false,
             coverage: false,
+            suggest: false,
         }
     }
 }
@@ -47,6 +50,7 @@ struct WatchRequest {
     status: Option<bool>,
     delta: Option<bool>,
     coverage: Option<bool>,
+    suggest: Option<bool>,
     /// The first delta is against this version, if the server still has it
     /// and `session` is this daemon's: versions restart with the daemon.
     since: Option<u64>,
@@ -74,6 +78,8 @@ pub enum Command {
     Scanner(Option<Control>),
     Poll,
     Devices,
+    /// `?SUGGEST;`: the latest suggested setups, and new ones asked for.
+    Suggest,
     Version,
 }
 
@@ -98,6 +104,7 @@ pub fn parse(line: &str, current: &Watch) -> Result<Command, String> {
                 watch.status = r.status.unwrap_or(watch.status);
                 watch.delta = r.delta.unwrap_or(watch.delta);
                 watch.coverage = r.coverage.unwrap_or(watch.coverage);
+                watch.suggest = r.suggest.unwrap_or(watch.suggest);
                 since = r.since;
                 session = r.session;
                 token = r.token;
@@ -117,11 +124,12 @@ pub fn parse(line: &str, current: &Watch) -> Result<Command, String> {
                 Ok(Command::Scanner(Some(r.action)))
             }
         },
-        "?POLL" | "?DEVICES" | "?VERSION" if json.is_some() => {
+        "?POLL" | "?DEVICES" | "?VERSION" | "?SUGGEST" if json.is_some() => {
             Err(format!("{name} takes no arguments"))
         }
         "?POLL" => Ok(Command::Poll),
         "?DEVICES" => Ok(Command::Devices),
+        "?SUGGEST" => Ok(Command::Suggest),
         "?VERSION" => Ok(Command::Version),
         "" => Err("empty command".into()),
         other if !other.starts_with('?') => {
@@ -163,6 +171,19 @@ pub fn watch(w: &Watch) -> String {
     let mut v = serde_json::to_value(w).unwrap_or_default();
     v["class"] = "WATCH".into();
     line(v)
+}
+
+/// SUGGEST: where the next setup should stand (protocol/plan.md), from
+/// `points` stored points; `pending` until the first are made.
+pub fn suggest(s: &super::live::Suggested) -> String {
+    if s.points == 0 {
+        return "{\"class\":\"SUGGEST\",\"pending\":true,\"points\":0,\"suggestions\":[]}\n".into();
+    }
+    format!(
+        "{{\"class\":\"SUGGEST\",\"pending\":false,\"points\":{},{}\n",
+        s.points,
+        s.json.strip_prefix('{').unwrap_or(&s.json)
+    )
 }
 
 pub fn error(message: &str) -> String {

@@ -107,6 +107,11 @@ impl Store {
         self.len == 0
     }
 
+    /// Setups that have brought points.
+    pub fn setups(&self) -> usize {
+        self.positions.len()
+    }
+
     /// Index of a setup, adding it when new.
     fn setup(&mut self, setup: &Arc<Setup>) -> u32 {
         if let Some(&i) = self.index_of.get(&setup.id) {

@@ -94,6 +94,7 @@ pub fn router(state: Arc<HttpState>) -> Router {
         .route("/api/plan.geojson", get(render::plan_geojson))
         .route("/api/plan.dxf", get(render::plan_dxf))
         .route("/api/coverage", get(coverage))
+        .route("/api/suggest", get(suggest))
         .route("/api/status", get(status))
         .route("/api/access", get(access))
         .route("/api/scanner", get(scanner))
@@ -260,6 +261,14 @@ async fn coverage(State(s): State<Arc<HttpState>>) -> Response {
         snap.coverage_version, snap.coverage_json
     );
     versioned("application/json", snap.version, body)
+}
+
+/// The latest suggested setups (the SUGGEST message without `class`);
+/// new ones are asked for, made with the next refit.
+async fn suggest(State(s): State<Arc<HttpState>>) -> Response {
+    let message = s.hub.suggest();
+    let body = message.replacen("\"class\":\"SUGGEST\",", "", 1);
+    ([(header::CONTENT_TYPE, "application/json")], body).into_response()
 }
 
 fn page(kind: &'static str, body: &'static str) -> Response {
