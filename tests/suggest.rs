@@ -150,6 +150,16 @@ fn the_daemon_suggests_the_next_setup_as_setups_end() {
         asked["seen"]["interior_m2"].as_f64().unwrap() > 0.0,
         "{asked}"
     );
+    // The interior's coverage, as crews know it from quality maps.
+    client.send("?POLL;");
+    client.send("?WATCH={\"status\":true};");
+    let status = client.until("STATUS", Duration::from_secs(30), |s| {
+        s["coverage"].is_object()
+    });
+    let c = &status["coverage"];
+    let share = |k: &str| c[k].as_f64().unwrap();
+    assert!(share("ceiling") > 0.0 && share("ceiling") <= 1.0, "{c}");
+    assert!(share("both") <= share("ceiling").min(share("floor")), "{c}");
     let page = daemon.page.as_deref().unwrap();
     let reply = common::http::get(page, "/api/suggest");
     assert_eq!(reply.status, 200);

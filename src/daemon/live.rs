@@ -145,6 +145,8 @@ pub struct FitCounters {
     pub journal_errors: AtomicU64,
     /// Why the journal failed, while it has (STATUS `journal_error`).
     pub journal_failure: Mutex<Option<String>>,
+    /// The interior's coverage as of the last refit (STATUS `coverage`).
+    pub interior: Mutex<Option<crate::suggest::coverage::InteriorCoverage>>,
     pub memory_bytes: AtomicU64,
 }
 
@@ -476,15 +478,21 @@ impl Stage {
                 let covered = frozen.len();
                 let tx = done_tx.clone();
                 let suggest = with_suggestions.then(|| self.suggest.clone());
+                let counters = self.counters.clone();
                 std::thread::spawn(move || {
                     lower_priority();
                     let clock = Instant::now();
                     let input = frozen.to_fit_input();
                     let plan = fit_default(&input, &Params::default());
-                    let made = suggest.is_some().then(|| plan.clone());
+                    let kept = plan.clone();
                     let _ = tx.send((plan, covered, clock.elapsed()));
-                    if let (Some(s), Some(plan)) = (suggest, made) {
-                        s.make(&plan, &input);
+                    // After the plan, which never waits for these.
+                    let coverage = crate::suggest::coverage::interior_coverage(&kept, &input);
+                    if let Ok(mut slot) = counters.interior.lock() {
+                        *slot = coverage;
+                    }
+                    if let Some(s) = suggest {
+                        s.make(&kept, &input);
                     }
                 });
             }

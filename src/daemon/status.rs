@@ -50,6 +50,9 @@ pub struct Status {
     pub journal_error: Option<String>,
     /// Journal writes and syncs that failed since the start.
     pub journal_errors: u64,
+    /// The footprint's share with ceiling seen, floor seen, and both, as
+    /// of the last refit (protocol/client.md); `None` before one.
+    pub coverage: Option<crate::suggest::coverage::InteriorCoverage>,
     /// A watched folder (`dir://`): files taken since the start...
     #[serde(skip_serializing_if = "Option::is_none")]
     pub files_taken: Option<u64>,
@@ -123,6 +126,7 @@ impl Sources {
             },
             journal_error,
             journal_errors: get(&f.journal_errors),
+            coverage: f.interior.lock().map(|c| *c).unwrap_or_default(),
             files_taken: self.folder.as_ref().map(|r| get(&r.files_taken)),
             files_failed: self
                 .folder

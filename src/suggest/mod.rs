@@ -10,6 +10,7 @@
 //! walls and openings seen so far, and takes a quarter of an unseen
 //! facade to be open.
 
+pub mod coverage;
 pub mod model;
 pub mod site;
 

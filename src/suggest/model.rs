@@ -302,7 +302,7 @@ impl Model {
 /// seen from one side reaches at least as deep as its ceilings; buildings
 /// are mostly rectangles, and a hull of what was seen would cut their
 /// unseen corners off). Counter-clockwise.
-fn footprint(plan: &Plan, input: &FitInput) -> Option<Vec<[f64; 2]>> {
+pub fn footprint(plan: &Plan, input: &FitInput) -> Option<Vec<[f64; 2]>> {
     let longest = plan.walls.iter().max_by(|a, b| {
         let len =
             |w: &crate::fit::plan::PlanWall| (w.end[0] - w.start[0]).hypot(w.end[1] - w.start[1]);
