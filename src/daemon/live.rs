@@ -484,14 +484,16 @@ impl Stage {
                     let clock = Instant::now();
                     let input = frozen.to_fit_input();
                     let plan = fit_default(&input, &Params::default());
-                    let kept = plan.clone();
+                    let kept = suggest.is_some().then(|| plan.clone());
                     let _ = tx.send((plan, covered, clock.elapsed()));
-                    // After the plan, which never waits for these.
-                    let coverage = crate::suggest::coverage::interior_coverage(&kept, &input);
-                    if let Ok(mut slot) = counters.interior.lock() {
-                        *slot = coverage;
-                    }
-                    if let Some(s) = suggest {
+                    // After the plan, which never waits for these; only
+                    // when a setup or the scan ends, or a client asks, so
+                    // a long scan's ingest keeps its cores.
+                    if let (Some(s), Some(kept)) = (suggest, kept) {
+                        let coverage = crate::suggest::coverage::interior_coverage(&kept, &input);
+                        if let Ok(mut slot) = counters.interior.lock() {
+                            *slot = coverage;
+                        }
                         s.make(&kept, &input);
                     }
                 });

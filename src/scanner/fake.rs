@@ -96,9 +96,10 @@ struct Shared {
 
 pub struct FakeScanner {
     setups: Vec<FakeSetup>,
-    /// Per setup, its beams by direction: what a plain instrument turned
+    /// Per setup, its beams by direction (built at the first measurement:
+    /// only a plain instrument needs them): what a plain instrument turned
     /// to a direction measures.
-    beams: Vec<Beams>,
+    beams: Vec<std::sync::OnceLock<Beams>>,
     config: FakeConfig,
     shared: Mutex<Shared>,
     /// Connections so far: each draws its faults from its own stream.
@@ -109,7 +110,7 @@ impl FakeScanner {
     pub fn new(setups: Vec<FakeSetup>, config: FakeConfig) -> Arc<FakeScanner> {
         let station = setups.first().map(|s| s.station).unwrap_or_default();
         Arc::new(FakeScanner {
-            beams: setups.iter().map(|s| Beams::new(&s.points)).collect(),
+            beams: setups.iter().map(|_| std::sync::OnceLock::new()).collect(),
             setups,
             config,
             connections: std::sync::atomic::AtomicU64::new(0),
@@ -292,7 +293,11 @@ impl FakeScanner {
     /// the recorded beam nearest that direction, if one is near enough.
     fn measure(&self, s: &Shared) -> Option<f64> {
         let setup = self.setups.get(s.setup)?;
-        let k = self.beams.get(s.setup)?.nearest(s.hz, s.v)?;
+        let beams = self
+            .beams
+            .get(s.setup)?
+            .get_or_init(|| Beams::new(&setup.points));
+        let k = beams.nearest(s.hz, s.v)?;
         setup.points.get(k)?.distance
     }
 
