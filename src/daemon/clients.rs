@@ -49,12 +49,12 @@ pub struct Hub {
 }
 
 impl Hub {
-    /// The latest suggestions as a SUGGEST message, asking the fitting
-    /// stage for new ones (made with its next refit).
-    pub fn suggest(&self) -> String {
+    /// The latest suggestions, asking the fitting stage for new ones
+    /// (made with its next refit).
+    pub fn ask_suggestions(&self) -> Arc<super::live::Suggested> {
         self.suggest_asked
             .store(true, std::sync::atomic::Ordering::Relaxed);
-        protocol::suggest(&self.suggestions.borrow())
+        self.suggestions.borrow().clone()
     }
 
     /// Keeps the last plans for deltas. Runs for the daemon's life.
@@ -390,7 +390,7 @@ fn answer(
     match command {
         Command::Version => vec![protocol::version(&hub.session)],
         Command::Devices => vec![devices(&hub.status.borrow())],
-        Command::Suggest => vec![hub.suggest()],
+        Command::Suggest => vec![protocol::suggest(&hub.ask_suggestions())],
         Command::Scanner(None) => {
             vec![protocol::scanner(
                 *hub.control.borrow(),

@@ -173,17 +173,21 @@ pub fn watch(w: &Watch) -> String {
     line(v)
 }
 
-/// SUGGEST: where the next setup should stand (protocol/plan.md), from
-/// `points` stored points; `pending` until the first are made.
-pub fn suggest(s: &super::live::Suggested) -> String {
+/// The suggested setups as JSON (protocol/client.md, SUGGEST; also
+/// `GET /api/suggest`): from `points` stored points, `pending` until the
+/// first are made.
+pub fn suggestions(s: &super::live::Suggested) -> String {
     if s.points == 0 {
-        return "{\"class\":\"SUGGEST\",\"pending\":true,\"points\":0,\"suggestions\":[]}\n".into();
+        return "{\"pending\":true,\"points\":0,\"suggestions\":[]}".into();
     }
-    format!(
-        "{{\"class\":\"SUGGEST\",\"pending\":false,\"points\":{},{}\n",
-        s.points,
-        s.json.strip_prefix('{').unwrap_or(&s.json)
-    )
+    let rest = s.json.strip_prefix('{').unwrap_or(&s.json);
+    format!("{{\"pending\":false,\"points\":{},{rest}", s.points)
+}
+
+/// SUGGEST: [`suggestions`] as a message.
+pub fn suggest(s: &super::live::Suggested) -> String {
+    let body = suggestions(s);
+    format!("{{\"class\":\"SUGGEST\",{}\n", &body[1..])
 }
 
 pub fn error(message: &str) -> String {

@@ -6,10 +6,9 @@
 use rustc_hash::FxHashSet;
 use serde::Serialize;
 
+use super::model::{CELL, area, cell, contains, footprint};
 use crate::fit::{FitInput, Plan};
 
-/// Cells of the footprint, metres.
-const CELL: f64 = 0.5;
 /// A point this close to a story's ceiling or floor height is on it.
 const ON: f64 = 0.1;
 
@@ -24,21 +23,15 @@ pub struct InteriorCoverage {
 /// points, with floor points (of stories whose floor was seen at all),
 /// and with both. `None` without a footprint.
 pub fn interior_coverage(plan: &Plan, input: &FitInput) -> Option<InteriorCoverage> {
-    let hull = super::model::footprint(plan, input)?;
-    let inside = |p: [f64; 2]| {
-        (0..hull.len()).all(|i| {
-            let (a, b) = (hull[i], hull[(i + 1) % hull.len()]);
-            (b[0] - a[0]) * (p[1] - a[1]) - (b[1] - a[1]) * (p[0] - a[0]) >= 0.0
-        })
-    };
+    let hull = footprint(plan, input)?;
     let stories = &plan.stories;
     let mut ceiling: Vec<FxHashSet<(i64, i64)>> = vec![FxHashSet::default(); stories.len()];
     let mut floor = ceiling.clone();
     for p in &input.points {
-        if !inside([p[0], p[1]]) {
+        if !contains(&hull, [p[0], p[1]]) {
             continue;
         }
-        let cell = ((p[0] / CELL).floor() as i64, (p[1] / CELL).floor() as i64);
+        let cell = cell(p[0], p[1]);
         for (k, s) in stories.iter().enumerate() {
             if (p[2] - s.ceiling_z).abs() < ON {
                 ceiling[k].insert(cell);
@@ -47,16 +40,7 @@ pub fn interior_coverage(plan: &Plan, input: &FitInput) -> Option<InteriorCovera
             }
         }
     }
-    let area = {
-        let twice: f64 = (0..hull.len())
-            .map(|i| {
-                let (a, b) = (hull[i], hull[(i + 1) % hull.len()]);
-                a[0] * b[1] - b[0] * a[1]
-            })
-            .sum();
-        twice.abs() / 2.0
-    };
-    let cells = (area / (CELL * CELL)).max(1.0) * stories.len().max(1) as f64;
+    let cells = (area(&hull) / (CELL * CELL)).max(1.0) * stories.len().max(1) as f64;
     let count = |sets: &[FxHashSet<(i64, i64)>]| sets.iter().map(|s| s.len()).sum::<usize>() as f64;
     let both: usize = ceiling
         .iter()
@@ -74,7 +58,7 @@ pub fn interior_coverage(plan: &Plan, input: &FitInput) -> Option<InteriorCovera
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::fit::plan::{FloorSource, PlanStory, PlanWall};
+    use crate::fit::plan::PlanWall;
 
     fn wall(start: [f64; 2], end: [f64; 2]) -> PlanWall {
         PlanWall {
@@ -94,22 +78,8 @@ mod tests {
 
     #[test]
     fn ceiling_over_the_west_half_and_floor_over_the_south_half() {
-        let plan = Plan {
-            method: "default".into(),
-            parameters: serde_json::Value::Null,
-            stories: vec![PlanStory {
-                index: 0,
-                ceiling_z: 3.0,
-                floor_z: 0.0,
-                floor_source: FloorSource::Seen,
-                floor_range: [0.0, 0.0],
-            }],
-            walls: vec![wall([0.0, 0.0], [10.0, 0.0]), wall([0.0, 8.0], [10.0, 8.0])],
-            ceilings: Vec::new(),
-            points: Default::default(),
-            setups: Vec::new(),
-            extent: [0.0, 0.0, 10.0, 8.0],
-        };
+        let walls = vec![wall([0.0, 0.0], [10.0, 0.0]), wall([0.0, 8.0], [10.0, 8.0])];
+        let plan = crate::suggest::one_story_plan(walls, Vec::new());
         let mut points = Vec::new();
         for i in 0..20 {
             for j in 0..16 {

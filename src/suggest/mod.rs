@@ -134,14 +134,14 @@ fn round(v: f64) -> f64 {
 /// The best next setups for a scan of `input` fitted as `plan`, the
 /// current setup standing at `scanner`.
 pub fn suggest(plan: &Plan, input: &FitInput, scanner: [f64; 3], params: &Params) -> Suggestions {
-    let Some(probe) = Model::new(plan, input, &[]) else {
+    let Some(hull) = model::footprint(plan, input) else {
         return Suggestions {
             suggestions: Vec::new(),
             seen: seen_so_far(plan, None),
         };
     };
-    let site = Site::new(input, scanner, |p| probe.inside(p));
-    let Some(model) = Model::new(plan, input, &site.obstacles) else {
+    let site = Site::new(input, scanner, |p| model::contains(&hull, p));
+    let Some(model) = Model::new(plan, input, hull, &site.obstacles) else {
         return Suggestions {
             suggestions: Vec::new(),
             seen: seen_so_far(plan, None),
@@ -365,5 +365,30 @@ fn seen_so_far(plan: &Plan, model: Option<&Model>) -> SeenSoFar {
         } else {
             0.0
         },
+    }
+}
+
+/// A plan of one story, floor 0 and ceiling 3 m, for the tests.
+#[cfg(test)]
+pub(crate) fn one_story_plan(
+    walls: Vec<crate::fit::plan::PlanWall>,
+    ceilings: Vec<crate::fit::plan::PlanCeiling>,
+) -> Plan {
+    use crate::fit::plan::{FloorSource, PlanStory};
+    Plan {
+        method: "default".into(),
+        parameters: serde_json::Value::Null,
+        stories: vec![PlanStory {
+            index: 0,
+            ceiling_z: 3.0,
+            floor_z: 0.0,
+            floor_source: FloorSource::Seen,
+            floor_range: [0.0, 0.0],
+        }],
+        walls,
+        ceilings,
+        points: Default::default(),
+        setups: Vec::new(),
+        extent: [0.0; 4],
     }
 }

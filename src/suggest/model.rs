@@ -23,7 +23,7 @@ use crate::raycast::{Bvh, Primitive, Ray, Shape};
 /// The share of an unseen facade's rays taken to go on inside it.
 pub const UNSEEN_OPEN: f64 = 0.25;
 /// Ceiling coverage cells, metres.
-const CELL: f64 = 0.5;
+pub(super) const CELL: f64 = 0.5;
 /// Surface ids of the BVH: walls are their plan index; then these.
 const SLAB: u32 = 1 << 30;
 const OBSTACLE: u32 = 1 << 31;
@@ -31,8 +31,7 @@ const OBSTACLE: u32 = 1 << 31;
 /// What a ray newly shows, its area and where.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Seen {
-    /// A face not seen before: a plan wall's other side (`wall`, its
-    /// index), a footprint side's inner face or outer face (`edge`).
+    /// A face not seen before (see [`Face`]) and the area the ray meets.
     Wall {
         face: Face,
         m2: f64,
@@ -44,7 +43,9 @@ pub enum Seen {
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub enum Face {
+    /// The side of plan wall N it was not seen from.
     WallBack(usize),
+    /// The inner and the outer face of footprint side N (no plan wall).
     EdgeInner(usize),
     EdgeOuter(usize),
 }
@@ -60,13 +61,36 @@ pub struct Model {
     ceiling_cells: Vec<HashSet<(i64, i64)>>,
 }
 
-fn cell(x: f64, y: f64) -> (i64, i64) {
+/// The 50 cm cell holding a point, in plan.
+pub(super) fn cell(x: f64, y: f64) -> (i64, i64) {
     ((x / CELL).floor() as i64, (y / CELL).floor() as i64)
 }
 
+/// Inside (or on) the counter-clockwise convex polygon `hull`.
+pub fn contains(hull: &[[f64; 2]], p: [f64; 2]) -> bool {
+    (0..hull.len()).all(|i| cross(hull[i], hull[(i + 1) % hull.len()], p) >= 0.0)
+}
+
+/// The area of the polygon `hull`, m².
+pub fn area(hull: &[[f64; 2]]) -> f64 {
+    let twice: f64 = (0..hull.len())
+        .map(|i| {
+            let (a, b) = (hull[i], hull[(i + 1) % hull.len()]);
+            a[0] * b[1] - b[0] * a[1]
+        })
+        .sum();
+    twice.abs() / 2.0
+}
+
 impl Model {
-    pub fn new(plan: &Plan, input: &FitInput, obstacles: &[[f64; 4]]) -> Option<Model> {
-        let hull = footprint(plan, input)?;
+    /// The model of `plan` on its `hull` ([`footprint`]), with the
+    /// obstacles found around it.
+    pub fn new(
+        plan: &Plan,
+        input: &FitInput,
+        hull: Vec<[f64; 2]>,
+        obstacles: &[[f64; 4]],
+    ) -> Option<Model> {
         if plan.stories.is_empty() {
             return None;
         }
@@ -134,19 +158,7 @@ impl Model {
 
     /// The footprint's area times the stories.
     pub fn interior_m2(&self) -> f64 {
-        let v = &self.hull;
-        let twice: f64 = (0..v.len())
-            .map(|i| {
-                let (a, b) = (v[i], v[(i + 1) % v.len()]);
-                a[0] * b[1] - b[0] * a[1]
-            })
-            .sum();
-        twice.abs() / 2.0 * self.stories.len() as f64
-    }
-
-    pub fn inside(&self, p: [f64; 2]) -> bool {
-        let v = &self.hull;
-        (0..v.len()).all(|i| cross(v[i], v[(i + 1) % v.len()], p) >= 0.0)
+        area(&self.hull) * self.stories.len() as f64
     }
 
     /// Where a ray from `o` along `d` (horizontal part) enters and leaves
@@ -405,7 +417,7 @@ fn wall_rects(w: &crate::fit::plan::PlanWall, surface: u32, out: &mut Vec<Primit
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::fit::plan::{FloorSource, Opening, OpeningKind, PlanCeiling, PlanStory, PlanWall};
+    use crate::fit::plan::{Opening, OpeningKind, PlanCeiling, PlanWall};
 
     /// A facade y = 0 seen from the south with a window at x 4..6, z 1..2,
     /// and a ceiling seen 8 m deep behind it.
@@ -432,27 +444,13 @@ mod tests {
             }],
             unseen: Vec::new(),
         };
-        let plan = Plan {
-            method: "default".into(),
-            parameters: serde_json::Value::Null,
-            stories: vec![PlanStory {
-                index: 0,
-                ceiling_z: 3.0,
-                floor_z: 0.0,
-                floor_source: FloorSource::Seen,
-                floor_range: [0.0, 0.0],
-            }],
-            walls: vec![wall],
-            ceilings: vec![PlanCeiling {
-                story: 0,
-                z: 3.0,
-                inliers: 2,
-                bbox: [4.0, 0.0, 6.0, 8.0],
-            }],
-            points: Default::default(),
-            setups: Vec::new(),
-            extent: [0.0, 0.0, 10.0, 8.0],
+        let ceiling = PlanCeiling {
+            story: 0,
+            z: 3.0,
+            inliers: 2,
+            bbox: [4.0, 0.0, 6.0, 8.0],
         };
+        let plan = crate::suggest::one_story_plan(vec![wall], vec![ceiling]);
         let input = FitInput {
             points: vec![[4.0, 0.5, 3.0], [6.0, 8.0, 3.0]],
             setup_of: vec![0, 0],
@@ -470,7 +468,8 @@ mod tests {
     #[test]
     fn a_ray_through_the_window_shows_the_unseen_far_side() {
         let (plan, input) = facade();
-        let model = Model::new(&plan, &input, &[]).unwrap();
+        let hull = footprint(&plan, &input).unwrap();
+        let model = Model::new(&plan, &input, hull, &[]).unwrap();
         let seen = cast(&model, [5.0, -5.0, 1.5], [0.0, 1.0, 0.0]);
         assert!(
             matches!(seen[..], [(Seen::Wall { face: Face::EdgeInner(_), m2 }, w, _)] if m2 > 0.0 && w == 1.0),
@@ -483,7 +482,8 @@ mod tests {
     #[test]
     fn from_behind_the_unseen_facade_is_new_and_a_quarter_goes_on_to_the_wall_s_back() {
         let (plan, input) = facade();
-        let model = Model::new(&plan, &input, &[]).unwrap();
+        let hull = footprint(&plan, &input).unwrap();
+        let model = Model::new(&plan, &input, hull, &[]).unwrap();
         let seen = cast(&model, [2.0, 20.0, 1.5], [0.0, -1.0, 0.0]);
         assert!(
             matches!(

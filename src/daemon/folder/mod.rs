@@ -167,10 +167,7 @@ impl Folder {
             }
             self.counters.set_state(LinkState::Watching);
             let files = list(&path)?;
-            for file in readiness.update(&files, Instant::now()) {
-                let Some(stamp) = files.iter().find(|(p, _)| *p == file).map(|f| f.1) else {
-                    continue;
-                };
+            for (file, stamp) in readiness.update(&files, Instant::now()) {
                 readiness.taken(&file, stamp);
                 if self.journaled_as(&file, stamp) {
                     continue;
@@ -215,38 +212,32 @@ impl Folder {
         hashes: &mut HashSet<[u8; 32]>,
         tx: &mpsc::Sender<Arrival>,
     ) -> Option<bool> {
-        let (path_buf, tx2, counters) = (path.to_path_buf(), tx.clone(), self.counters.clone());
-        let first_setup = self.next_setup;
-        let known = hashes.clone();
-        let outcome = tokio::task::spawn_blocking(move || {
-            let hash = match taken::hash_file(&path_buf) {
-                Ok(h) => h,
-                // Gone again before it could be read: nothing to take.
-                Err(e) => return Some(Err(e)),
-            };
-            if known.contains(&hash) {
-                return Some(Ok(None));
-            }
-            let reading = read::Reading {
-                tx: &tx2,
-                counters: &counters,
-                first_setup,
-            };
-            reading.file(&path_buf, stamp, hash).map(|f| Ok(Some(f)))
-        })
-        .await
-        .ok()??;
-        let file = match outcome {
-            Ok(Some(file)) => file,
-            Ok(None) => {
-                tracing::info!("{}: the same content was taken before", path.display());
-                return Some(false);
-            }
+        let owned = path.to_path_buf();
+        let hashed = tokio::task::spawn_blocking(move || taken::hash_file(&owned));
+        let hash = match hashed.await.ok()? {
+            Ok(h) => h,
+            // Gone again before it could be read: nothing to take.
             Err(e) => {
                 tracing::warn!("{}: {e}", path.display());
                 return Some(false);
             }
         };
+        if hashes.contains(&hash) {
+            tracing::info!("{}: the same content was taken before", path.display());
+            return Some(false);
+        }
+        let (owned, tx2, counters) = (path.to_path_buf(), tx.clone(), self.counters.clone());
+        let first_setup = self.next_setup;
+        let file = tokio::task::spawn_blocking(move || {
+            let reading = read::Reading {
+                tx: &tx2,
+                counters: &counters,
+                first_setup,
+            };
+            reading.file(&owned, stamp, hash)
+        })
+        .await
+        .ok()??;
         hashes.insert(file.hash);
         self.next_setup += file.setups;
         self.report.files_taken.fetch_add(1, Ordering::Relaxed);

@@ -64,8 +64,9 @@ impl Readiness {
     }
 
     /// What the folder holds now (regular files and their stamps); returns
-    /// the files ready to be taken, oldest first, and forgets files gone.
-    pub fn update(&mut self, files: &[(PathBuf, Stamp)], now: Instant) -> Vec<PathBuf> {
+    /// the files ready to be taken with their stamps, oldest first, and
+    /// forgets files gone.
+    pub fn update(&mut self, files: &[(PathBuf, Stamp)], now: Instant) -> Vec<(PathBuf, Stamp)> {
         let present: std::collections::HashSet<&PathBuf> = files.iter().map(|(p, _)| p).collect();
         self.waiting.retain(|p, _| present.contains(p));
         self.taken.retain(|p, _| present.contains(p));
@@ -87,14 +88,14 @@ impl Readiness {
                 };
             }
         }
-        let mut ready: Vec<(i64, PathBuf)> = self
+        let mut ready: Vec<(PathBuf, Stamp)> = self
             .waiting
             .iter()
             .filter(|(_, s)| s.renamed || now.duration_since(s.since) >= self.settle)
-            .map(|(p, s)| (s.stamp.1, p.clone()))
+            .map(|(p, s)| (p.clone(), s.stamp))
             .collect();
-        ready.sort();
-        ready.into_iter().map(|(_, p)| p).collect()
+        ready.sort_by(|a, b| (a.1.1, &a.0).cmp(&(b.1.1, &b.0)));
+        ready
     }
 
     /// Files seen that are not ready yet.
@@ -140,7 +141,7 @@ mod tests {
             "it grew"
         );
         let ready = r.update(&[file("a.ptx", 20)], t + SETTLE * 2);
-        assert_eq!(ready, vec![PathBuf::from("/scans/a.ptx")]);
+        assert_eq!(ready, vec![file("a.ptx", 20)]);
     }
 
     #[test]
@@ -149,7 +150,10 @@ mod tests {
         let t = Instant::now();
         let (path, stamp) = file("b.ptx", 10);
         r.renamed_in(&path, stamp, t);
-        assert_eq!(r.update(&[(path.clone(), stamp)], t), vec![path.clone()]);
+        assert_eq!(
+            r.update(&[(path.clone(), stamp)], t),
+            vec![(path.clone(), stamp)]
+        );
         r.taken(&path, stamp);
         assert!(
             r.update(&[(path.clone(), stamp)], t + SETTLE * 3)
@@ -164,7 +168,7 @@ mod tests {
         );
         assert_eq!(
             r.update(&[(path.clone(), newer)], t + SETTLE * 5),
-            vec![path]
+            vec![(path, newer)]
         );
     }
 }

@@ -33,6 +33,7 @@ pub mod server;
 use super::auth::{Access, WATCH_ONLY};
 use super::clients::{self, Hub};
 use super::live::FitCounters;
+use super::protocol;
 use crate::scanner::link::{Control, LinkState};
 
 pub struct HttpState {
@@ -266,8 +267,7 @@ async fn coverage(State(s): State<Arc<HttpState>>) -> Response {
 /// The latest suggested setups (the SUGGEST message without `class`);
 /// new ones are asked for, made with the next refit.
 async fn suggest(State(s): State<Arc<HttpState>>) -> Response {
-    let message = s.hub.suggest();
-    let body = message.replacen("\"class\":\"SUGGEST\",", "", 1);
+    let body = protocol::suggestions(&s.hub.ask_suggestions());
     ([(header::CONTENT_TYPE, "application/json")], body).into_response()
 }
 
