@@ -2,7 +2,8 @@
 //! (chromedriver) from this test: walls appear as the scan proceeds,
 //! switching stories changes the drawing, the status numbers are the
 //! daemon's, the coverage layer is the daemon's, and the page recovers
-//! when the daemon restarts; on a daemon beyond loopback it asks for the
+//! when the daemon restarts, the top three suggested setups are drawn
+//! with lines from the current setup; on a daemon beyond loopback it asks for the
 //! token and, given the control token, stops and starts the scanner.
 //! Saves a screenshot to target/test-artifacts/field-page.png.
 
@@ -171,6 +172,22 @@ fn number(v: &Value) -> u64 {
         .unwrap_or(0)
 }
 
+/// The daemon's suggestions, once made (bounded wait).
+fn wait_for_suggestions(page: &str) -> Vec<Value> {
+    let start = Instant::now();
+    loop {
+        let s = http::get(page, "/api/suggest").json();
+        if s["pending"] == false {
+            return s["suggestions"].as_array().unwrap().clone();
+        }
+        assert!(
+            start.elapsed() < Duration::from_secs(30),
+            "no suggestions: {s}"
+        );
+        std::thread::sleep(Duration::from_millis(200));
+    }
+}
+
 #[test]
 fn the_field_page_follows_the_scan_and_survives_a_restart() {
     let (_scanner, at) =
@@ -273,6 +290,58 @@ fn the_field_page_follows_the_scan_and_survives_a_restart() {
     assert_eq!(browser.js(cells), 0, "hidden");
     browser.js("document.getElementById('show-coverage').click()");
     assert_eq!(browser.js(cells).as_u64(), Some(seen(0)));
+
+    // The top three suggested setups are drawn where the daemon puts them,
+    // each with a line from the current setup and a line in the list.
+    let suggested = wait_for_suggestions(&page);
+    let top: Vec<&Value> = suggested.iter().take(3).collect();
+    assert!(!top.is_empty(), "the finished scan has suggestions");
+    let marks = browser.wait_for(
+        &format!(
+            "const m = document.querySelectorAll('#suggested-marks circle'); \
+             return m.length === {} && Array.from(m).map(c => [Number(c.dataset.x), Number(c.dataset.y)])",
+            top.len()
+        ),
+        "the suggested setups on the page",
+        Duration::from_secs(20),
+    );
+    for (mark, s) in marks.as_array().unwrap().iter().zip(&top) {
+        for k in 0..2 {
+            let (drawn, given) = (
+                mark[k].as_f64().unwrap(),
+                s["position"][k].as_f64().unwrap(),
+            );
+            assert!(
+                (drawn - given).abs() < 1e-6,
+                "drawn at {mark}, suggested {s}"
+            );
+        }
+    }
+    let current = plan["plan"]["setups"].as_array().unwrap().last().unwrap()["position"].clone();
+    let lines = browser.js(
+        "return Array.from(document.querySelectorAll('#suggested line')).map(l => [Number(l.getAttribute('x1')), Number(l.getAttribute('y1'))])",
+    );
+    assert_eq!(lines.as_array().unwrap().len(), top.len());
+    for from in lines.as_array().unwrap() {
+        for k in 0..2 {
+            assert!((from[k].as_f64().unwrap() - current[k].as_f64().unwrap()).abs() < 1e-6);
+        }
+    }
+    let listed = browser.js(
+        "return Array.from(document.querySelectorAll('#suggestions li')).map(l => l.textContent)",
+    );
+    for (line, s) in listed.as_array().unwrap().iter().zip(&top) {
+        let line = line.as_str().unwrap();
+        assert!(
+            line.starts_with(&format!("+{} walls", s["expected"]["walls"]))
+                && line.ends_with(s["reason"].as_str().unwrap()),
+            "the list says what {s} expects: {line}"
+        );
+    }
+    assert_eq!(
+        browser.js("return document.querySelectorAll('#suggested-marks text').length"),
+        json!(2 * top.len())
+    );
     browser.screenshot("field-page.png");
 
     // The daemon goes away: the page says so; it comes back: the page

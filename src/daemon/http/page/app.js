@@ -3,7 +3,7 @@
 const $ = (id) => document.getElementById(id);
 const NS = "http://www.w3.org/2000/svg";
 const state = { plan: null, version: 0, planAt: 0, story: 0, view: null, retry: 1000,
-  coverage: [], showCoverage: true, access: "" };
+  coverage: [], showCoverage: true, access: "", suggestions: [], setup: null };
 
 function el(tag, attrs, parent) {
   const e = document.createElementNS(NS, tag);
@@ -57,7 +57,7 @@ async function connect() {
     state.retry = 1000;
     $("link").textContent = "live"; $("link").className = "up";
     $("banner").classList.remove("show");
-    ws.send('?WATCH={"plan":true,"status":true,"coverage":true};');
+    ws.send('?WATCH={"plan":true,"status":true,"coverage":true,"suggest":true};');
   };
   ws.onmessage = (ev) => {
     const m = JSON.parse(ev.data);
@@ -68,12 +68,19 @@ async function connect() {
     } else if (m.class === "COVERAGE") {
       state.coverage = m.stories;
       drawCoverage();
+    } else if (m.class === "SUGGEST") {
+      state.suggestions = m.suggestions.slice(0, 3);
+      draw();
     } else if (m.class === "STATUS") {
       showStatus(m);
     }
   };
   ws.onclose = offline;
+  state.ws = ws;
 }
+
+// New suggestions on request: the answer is the latest, new ones follow.
+$("ask-suggest").onclick = () => { if (state.ws) state.ws.send("?SUGGEST;"); };
 
 // Stop and start the scanner (the control token's buttons).
 for (const action of ["stop", "start"]) {
@@ -86,6 +93,7 @@ for (const action of ["stop", "start"]) {
 function showStatus(s) {
   $("scanner").textContent = s.scanner;
   $("setup").textContent = s.setup;
+  state.setup = s.setup;
   $("progress").value = s.setup_progress;
   $("received").textContent = s.points_received.toLocaleString("en");
   $("stored").textContent = s.points_stored.toLocaleString("en");
@@ -158,13 +166,13 @@ function draw() {
   // The whole plan and every scanner in view, until the user pans or zooms.
   if (!state.moved) {
     let [a, b, c, d] = [x0, y0, x1, y1];
-    for (const s of plan.setups) {
+    for (const s of [...plan.setups, ...state.suggestions]) {
       a = Math.min(a, s.position[0]); b = Math.min(b, s.position[1]);
       c = Math.max(c, s.position[0]); d = Math.max(d, s.position[1]);
     }
     state.view = { cx: (a + c) / 2, cy: (b + d) / 2, span: Math.max(c - a, d - b, 10) * 1.1 };
   }
-  const layers = ["fov", "ceilings", "walls", "unseen", "openings", "setups"];
+  const layers = ["fov", "ceilings", "walls", "unseen", "openings", "setups", "suggested"];
   for (const id of layers) $(id).textContent = "";
   const story = plan.stories.find((s) => s.index === state.story);
   const walls = plan.walls.filter((w) => w.stories.includes(state.story));
@@ -202,10 +210,56 @@ function draw() {
         stroke: o.kind === "door" ? "#b00000" : "#0050d0", "stroke-width": 0.3 }, $("openings"));
     }
   }
+  drawSuggestions(plan);
   $("plan").dataset.story = story ? story.index : "";
   $("plan").dataset.walls = walls.length;
   drawCoverage();
   place();
+}
+
+// The current setup: the one the scanner reports, else the last one.
+function currentSetup(plan) {
+  return plan.setups.find((s) => s.id === state.setup) || plan.setups[plan.setups.length - 1];
+}
+
+// The top three suggested setups: a dashed line from the current setup to
+// each, and a list of what each is expected to add (the marks: below).
+// Predictions, so drawn open and dashed, never like a measured scanner.
+function drawSuggestions(plan) {
+  const from = currentSetup(plan);
+  const list = $("suggestions");
+  list.textContent = "";
+  list.hidden = state.suggestions.length === 0;
+  state.suggestions.forEach((g, k) => {
+    const [x, y] = g.position;
+    if (from) {
+      el("line", { x1: from.position[0], y1: from.position[1], x2: x, y2: y, stroke: "#6a00b0",
+        "stroke-width": 0.12, "stroke-dasharray": "0.6 0.4", "data-to": k + 1 }, $("suggested"));
+    }
+    const item = document.createElement("li");
+    const e = g.expected; // the reason says the ceiling
+    item.textContent = `+${e.walls} walls, ${Math.round(e.wall_m2)} m\u00b2 of wall: ${g.reason}`;
+    list.appendChild(item);
+  });
+}
+
+// The marks stay upright and the same size at any zoom: drawn on the
+// screen, a numbered ring with the walls it is expected to add.
+function markSuggestions(scale) {
+  const g = $("suggested-marks"); g.textContent = "";
+  const v = state.view, box = $("view").getBoundingClientRect();
+  state.suggestions.forEach((s, k) => {
+    const [x, y] = s.position;
+    const px = box.width / 2 + (x - v.cx) * scale, py = box.height / 2 - (y - v.cy) * scale;
+    el("circle", { cx: px, cy: py, r: 15, fill: "#fff", stroke: "#6a00b0", "stroke-width": 4,
+      "data-rank": k + 1, "data-x": x, "data-y": y }, g);
+    const n = el("text", { x: px, y: py + 7, "font-size": 20, "font-weight": "bold",
+      "text-anchor": "middle", fill: "#6a00b0" }, g);
+    n.textContent = k + 1;
+    const t = el("text", { x: px + 20, y: py - 14, "font-size": 18, fill: "#6a00b0",
+      stroke: "#fff", "stroke-width": 4, "paint-order": "stroke" }, g);
+    t.textContent = `+${s.expected.walls} walls`;
+  });
 }
 
 // World metres to the screen: y up, pan and zoom through one transform.
@@ -217,6 +271,7 @@ function place() {
   if (!(scale > 0)) return;
   $("world").setAttribute("transform",
     `translate(${box.width / 2} ${box.height / 2}) scale(${scale} ${-scale}) translate(${-v.cx} ${-v.cy})`);
+  markSuggestions(scale);
   // Scale bar: the longest round length within a fifth of the width.
   const target = box.width / 5 / scale;
   const nice = [500, 200, 100, 50, 20, 10, 5, 2, 1].find((n) => n <= target) || 0.5;
