@@ -2,9 +2,11 @@
 //! stand outside the footprint on rings around it, clear of obstacles, on
 //! the ground; each is scored by casting a sweep of rays through the
 //! building as the plan knows it ([`model`]) and counting what it would
-//! newly see: wall faces not yet seen (weighted most, counted once each
-//! however large), their area, and ceiling area. The best are returned
-//! with the gain they predict and one line a crew can read.
+//! newly see: wall faces not yet seen, story by story (weighted most,
+//! counted once each however large, and only by the chance of seeing
+//! them: a face behind a facade nobody has seen yet counts for
+//! [`model::UNSEEN_OPEN`] of one), their area, and ceiling area. The best
+//! are returned with the gain they predict and one line a crew can read.
 //!
 //! What is predicted is inferred, not measured: the model knows only the
 //! walls and openings seen so far, and takes a quarter of an unseen
@@ -20,7 +22,7 @@ use rayon::prelude::*;
 use serde::Serialize;
 
 use crate::fit::{FitInput, Plan};
-use model::{Face, Model, Seen};
+use model::{Face, Model, Seen, UNSEEN_OPEN};
 use site::Site;
 
 #[derive(Debug, Clone)]
@@ -57,8 +59,9 @@ impl Default for Params {
 
 #[derive(Debug, Clone, Serialize, PartialEq)]
 pub struct Expected {
-    /// Wall faces not yet seen that this setup would see, each under
-    /// [`WELL_SEEN`] or more.
+    /// Wall faces (one per wall and story) not yet seen that this setup
+    /// is expected to see under [`WELL_SEEN`] or more: the sum of each
+    /// face's chance, rounded.
     pub walls: usize,
     pub wall_m2: f64,
     pub ceiling_m2: f64,
@@ -94,32 +97,29 @@ pub struct Suggestions {
 #[derive(Debug, Clone, Default)]
 struct Gain {
     faces: HashMap<Face, f64>,
-    /// Solid angle of each face in view, steradians: how many points it
-    /// would get, at any angular step.
-    views: HashMap<Face, f64>,
+    /// Solid angle of each face in view, steradians (how many points it
+    /// would get, at any angular step): through what is known to be
+    /// open, and through facades not seen yet, whose openings are a guess.
+    views: HashMap<Face, [f64; 2]>,
     ceiling_m2: f64,
     /// Wall area newly seen by the hull edge the rays came in through.
     through: HashMap<usize, f64>,
 }
 
 impl Gain {
-    /// New faces count most, each once however large (softly, by the
-    /// solid angle it is seen under), then ceiling area.
+    /// New faces count most, each once however large, then ceiling area.
     fn score(&self) -> f64 {
-        let faces: f64 = self
-            .views
-            .values()
-            .map(|w| 10.0 * (1.0 - (-w / WELL_SEEN).exp()))
-            .sum();
-        faces + self.ceiling_m2 / 10.0
+        10.0 * self.faces_expected() + self.ceiling_m2 / 10.0
     }
 
-    fn expected(&self) -> Expected {
-        Expected {
-            walls: self.views.values().filter(|w| **w >= WELL_SEEN).count(),
-            wall_m2: round(self.faces.values().sum()),
-            ceiling_m2: round(self.ceiling_m2),
-        }
+    /// The faces expected to be seen well: each by the chance that it
+    /// is, softly by the solid angle it is seen under.
+    fn faces_expected(&self) -> f64 {
+        let well = |omega: f64| 1.0 - (-omega / WELL_SEEN).exp();
+        self.views
+            .values()
+            .map(|&[known, guessed]| well(known).max(UNSEEN_OPEN * well(known + guessed)))
+            .sum()
     }
 }
 
@@ -141,7 +141,8 @@ pub fn suggest(plan: &Plan, input: &FitInput, scanner: [f64; 3], params: &Params
         };
     };
     let site = Site::new(input, scanner, |p| model::contains(&hull, p));
-    let Some(model) = Model::new(plan, input, hull, &site.obstacles) else {
+    let models = Model::hypotheses(plan, input, hull, &site.obstacles);
+    let Some(model) = models.first() else {
         return Suggestions {
             suggestions: Vec::new(),
             seen: seen_so_far(plan, None),
@@ -152,36 +153,70 @@ pub fn suggest(plan: &Plan, input: &FitInput, scanner: [f64; 3], params: &Params
         .filter(|p| site.clear(*p, 1.0) && (p[0] - scanner[0]).hypot(p[1] - scanner[1]) > 2.0)
         .map(|p| [p[0], p[1], site.ground_at(p) + site.height])
         .collect();
-    let mut scored: Vec<([f64; 3], f64, Gain)> = candidates
+    let mut scored: Vec<Predicted> = candidates
         .par_iter()
-        .map(|&c| {
-            let g = sweep(&model, c, params);
-            (c, g.score(), g)
-        })
+        .map(|&c| predict(&models, c, params))
         .collect();
-    scored.sort_by(|a, b| b.1.total_cmp(&a.1));
-    let mut chosen: Vec<([f64; 3], Gain)> = Vec::new();
-    for (p, score, g) in scored {
+    scored.sort_by(|a, b| b.score.total_cmp(&a.score));
+    let mut chosen: Vec<Predicted> = Vec::new();
+    for p in scored {
         if chosen.len() == params.count {
             break;
         }
+        let at = p.position;
         let apart = chosen
             .iter()
-            .all(|(q, _)| (p[0] - q[0]).hypot(p[1] - q[1]) >= params.separation);
-        if apart && score > 0.0 {
-            chosen.push((p, g));
+            .all(|q| (at[0] - q.position[0]).hypot(at[1] - q.position[1]) >= params.separation);
+        if apart && p.score > 0.0 {
+            chosen.push(p);
         }
     }
     Suggestions {
         suggestions: chosen
             .into_iter()
-            .map(|(p, g)| Suggestion {
-                position: p.map(|v| (v * 1000.0).round() / 1000.0),
-                expected: g.expected(),
-                reason: reason(&model, &g),
+            .map(|p| Suggestion {
+                position: p.position.map(|v| (v * 1000.0).round() / 1000.0),
+                reason: reason(model, &p),
+                expected: p.expected,
             })
             .collect(),
-        seen: seen_so_far(plan, Some(&model)),
+        seen: seen_so_far(plan, Some(model)),
+    }
+}
+
+/// What a setup at one position is expected to add.
+struct Predicted {
+    position: [f64; 3],
+    score: f64,
+    expected: Expected,
+    /// Where it comes from, on the footprint as seen.
+    seen_footprint: Gain,
+}
+
+/// The gain of a setup at `c`, averaged over the footprints the scan
+/// allows (`models`): on those it would stand inside, it adds nothing.
+fn predict(models: &[Model], c: [f64; 3], params: &Params) -> Predicted {
+    let gains: Vec<Gain> = models
+        .iter()
+        .map(|m| {
+            if model::contains(&m.hull, [c[0], c[1]]) {
+                Gain::default()
+            } else {
+                sweep(m, c, params)
+            }
+        })
+        .collect();
+    let n = gains.len().max(1) as f64;
+    let mean = |f: &dyn Fn(&Gain) -> f64| gains.iter().map(f).sum::<f64>() / n;
+    Predicted {
+        position: c,
+        score: mean(&Gain::score),
+        expected: Expected {
+            walls: mean(&Gain::faces_expected).round() as usize,
+            wall_m2: round(mean(&|g| g.faces.values().sum())),
+            ceiling_m2: round(mean(&|g| g.ceiling_m2)),
+        },
+        seen_footprint: gains.into_iter().next().unwrap_or_default(),
     }
 }
 
@@ -254,7 +289,9 @@ fn sweep(model: &Model, c: [f64; 3], params: &Params) -> Gain {
                 match seen {
                     Seen::Wall { face, m2 } => {
                         *gain.faces.entry(face).or_default() += m2 * weight;
-                        *gain.views.entry(face).or_default() += omega * weight;
+                        let view = gain.views.entry(face).or_default();
+                        // A weight below one: behind a facade not seen yet.
+                        view[usize::from(weight < 1.0)] += omega;
                         *gain.through.entry(entry).or_default() += m2 * weight;
                     }
                     Seen::Ceiling { m2 } => gain.ceiling_m2 += m2 * weight,
@@ -282,13 +319,16 @@ fn compass(hull: &[[f64; 2]], e: usize) -> &'static str {
     NAMES[((angle.rem_euclid(360.0) + 22.5) / 45.0) as usize % 8]
 }
 
-fn reason(model: &Model, g: &Gain) -> String {
+/// One line for the crew: which facades are new from there, how many
+/// wall faces it should add through which sides, and the ceiling.
+fn reason(model: &Model, p: &Predicted) -> String {
+    let g = &p.seen_footprint;
     let mut parts = Vec::new();
     let unseen: Vec<&str> = g
         .faces
         .iter()
         .filter_map(|(f, a)| match f {
-            Face::EdgeOuter(e) if *a >= 1.0 => Some(compass(&model.hull, *e)),
+            Face::EdgeOuter(e, _) if *a >= 1.0 => Some(compass(&model.hull, *e)),
             _ => None,
         })
         .collect();
@@ -302,24 +342,20 @@ fn reason(model: &Model, g: &Gain) -> String {
         .map(|(e, a)| (*e, *a))
         .collect();
     sides.sort_by(|a, b| b.1.total_cmp(&a.1));
-    let inner = g
-        .faces
-        .iter()
-        .filter(|(f, a)| !matches!(f, Face::EdgeOuter(_)) && **a >= 1.0)
-        .count();
-    if inner > 0 {
+    if p.expected.walls > 0 {
         let names: Vec<&str> = sides
             .iter()
             .take(2)
             .map(|(e, _)| compass(&model.hull, *e))
             .collect();
         parts.push(format!(
-            "{inner} wall faces inside, through the {} side",
+            "about {} new wall faces, through the {} side",
+            p.expected.walls,
             list(&names)
         ));
     }
-    if g.ceiling_m2 >= 1.0 {
-        parts.push(format!("{:.0} m² of ceiling", g.ceiling_m2));
+    if p.expected.ceiling_m2 >= 1.0 {
+        parts.push(format!("{:.0} m² of ceiling", p.expected.ceiling_m2));
     }
     if parts.is_empty() {
         "little that is new from here".into()

@@ -7,12 +7,13 @@
 //!
 //! A ray's fate, in order along it: blocked outside (an obstacle, a
 //! facade's solid part), or into the building through a known opening
-//! (all of it goes on) or an unseen facade (its outer face is new; a
-//! fraction [`UNSEEN_OPEN`] goes on, the share of a facade that is
-//! typically window); inside, it ends on a wall, a slab, or the
-//! footprint's far side. What it ends on is new unless the scan already
-//! saw that face: the side of a plan wall it was seen from, or a ceiling
-//! cell with ceiling points.
+//! (all of it goes on) or a facade (or stretch of one) the scan has not
+//! seen (its outer face is new; a fraction [`UNSEEN_OPEN`] goes on, the
+//! share of a facade that is typically window); inside, it ends on a
+//! wall, a slab, or the footprint's far side. What it ends on is new
+//! unless the scan already saw that face: the side of a plan wall it was
+//! seen from, or a ceiling cell with ceiling points. Faces are told
+//! apart story by story, as a plan of each story shows them.
 
 use std::collections::HashSet;
 
@@ -22,6 +23,12 @@ use crate::raycast::{Bvh, Primitive, Ray, Shape};
 
 /// The share of an unseen facade's rays taken to go on inside it.
 pub const UNSEEN_OPEN: f64 = 0.25;
+/// How much farther than the scan shows a side of the footprint that no
+/// plan wall runs along may stand, metres, each taken as equally likely:
+/// seen from one side, a building reaches at least as deep as its
+/// ceilings, and often a room or two deeper (4 m: a typical office or
+/// bedroom depth).
+pub const UNSEEN_DEPTHS: [f64; 3] = [0.0, 4.0, 8.0];
 /// Ceiling coverage cells, metres.
 pub(super) const CELL: f64 = 0.5;
 /// Surface ids of the BVH: walls are their plan index; then these.
@@ -41,13 +48,14 @@ pub enum Seen {
     },
 }
 
+/// A wall face on one story (the index into the plan's stories).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub enum Face {
     /// The side of plan wall N it was not seen from.
-    WallBack(usize),
+    WallBack(usize, usize),
     /// The inner and the outer face of footprint side N (no plan wall).
-    EdgeInner(usize),
-    EdgeOuter(usize),
+    EdgeInner(usize, usize),
+    EdgeOuter(usize, usize),
 }
 
 pub struct Model {
@@ -83,22 +91,52 @@ pub fn area(hull: &[[f64; 2]]) -> f64 {
 }
 
 impl Model {
-    /// The model of `plan` on its `hull` ([`footprint`]), with the
-    /// obstacles found around it.
-    pub fn new(
+    /// The model of `plan` on each footprint the scan allows: `hull`
+    /// ([`footprint`]) with its sides that no plan wall runs along pushed
+    /// out by each of [`UNSEEN_DEPTHS`] (one model when there are none),
+    /// with the obstacles found around it.
+    pub fn hypotheses(
         plan: &Plan,
         input: &FitInput,
         hull: Vec<[f64; 2]>,
         obstacles: &[[f64; 4]],
-    ) -> Option<Model> {
+    ) -> Vec<Model> {
         if plan.stories.is_empty() {
-            return None;
+            return Vec::new();
         }
         let stories: Vec<[f64; 2]> = plan
             .stories
             .iter()
             .map(|s| [s.floor_z, s.ceiling_z])
             .collect();
+        let cells = ceiling_cells(input, &stories);
+        let edge_wall = edge_walls(plan, &hull);
+        let depths = if edge_wall.iter().all(Option::is_some) {
+            &UNSEEN_DEPTHS[..1]
+        } else {
+            &UNSEEN_DEPTHS[..]
+        };
+        depths
+            .iter()
+            .map(|&by| {
+                let hull = push_out(&hull, &edge_wall, by);
+                let (edge_wall, stories, cells) =
+                    (edge_wall.clone(), stories.clone(), cells.clone());
+                Model::new(plan, hull, edge_wall, stories, cells, obstacles)
+            })
+            .collect()
+    }
+
+    /// The model of `plan` on `hull`, whose sides run along the plan
+    /// walls `edge_wall`.
+    fn new(
+        plan: &Plan,
+        hull: Vec<[f64; 2]>,
+        edge_wall: Vec<Option<usize>>,
+        stories: Vec<[f64; 2]>,
+        ceiling_cells: Vec<HashSet<(i64, i64)>>,
+        obstacles: &[[f64; 4]],
+    ) -> Model {
         let mut prims = Vec::new();
         for (i, w) in plan.walls.iter().enumerate() {
             wall_rects(w, i as u32, &mut prims);
@@ -126,28 +164,14 @@ impl Model {
                 surface: OBSTACLE,
             });
         }
-        let edge_wall = (0..hull.len())
-            .map(|e| {
-                let (a, b) = (hull[e], hull[(e + 1) % hull.len()]);
-                plan.walls.iter().position(|w| along(w, a, b))
-            })
-            .collect();
-        let mut ceiling_cells = vec![HashSet::new(); stories.len()];
-        for p in &input.points {
-            for (k, s) in stories.iter().enumerate() {
-                if (p[2] - s[1]).abs() < 0.1 {
-                    ceiling_cells[k].insert(cell(p[0], p[1]));
-                }
-            }
-        }
-        Some(Model {
+        Model {
             bvh: Bvh::build(prims),
             hull,
             edge_wall,
             walls: plan.walls.clone(),
             stories,
             ceiling_cells,
-        })
+        }
     }
 
     /// Ceiling area with ceiling points, over every story.
@@ -159,6 +183,11 @@ impl Model {
     /// The footprint's area times the stories.
     pub fn interior_m2(&self) -> f64 {
         area(&self.hull) * self.stories.len() as f64
+    }
+
+    /// The story at height `z`: from its floor to the next one's.
+    fn story_at(&self, z: f64) -> usize {
+        self.stories[1..].iter().take_while(|s| z >= s[0]).count()
     }
 
     /// Where a ray from `o` along `d` (horizontal part) enters and leaves
@@ -214,6 +243,7 @@ impl Model {
         };
         let hit = self.bvh.closest(&ray, 1e-6, t_out + 0.05);
         let area = |t: f64, cos: f64| t * t * omega / cos.abs().max(0.2);
+        let story = |t: f64| self.story_at(o[2] + t * d[2]);
         let mut weight = 1.0;
         match hit {
             Some(h) if h.t < t_in - 0.3 => return,
@@ -223,7 +253,7 @@ impl Model {
                 if self.facing(w, d) {
                     out.push((
                         Seen::Wall {
-                            face: Face::WallBack(w),
+                            face: Face::WallBack(w, story(h.t)),
                             m2: area(h.t, h.cos_incidence),
                         },
                         1.0,
@@ -234,17 +264,21 @@ impl Model {
             }
             _ => {}
         }
-        if self.edge_wall[e_in].is_none() {
-            // A facade the scan has not seen: new from outside, and partly open.
-            let cos = horizontal_cos(&self.hull, e_in, d);
-            out.push((
-                Seen::Wall {
-                    face: Face::EdgeOuter(e_in),
-                    m2: area(t_in, cos),
-                },
-                1.0,
-                e_in,
-            ));
+        let entry = [o[0] + t_in * d[0], o[1] + t_in * d[1], z_in];
+        let outer = match self.edge_wall[e_in] {
+            // Through one of the facade's known openings: all goes on.
+            Some(w) if covers(&self.walls[w], entry) => None,
+            // A stretch of a known facade that no beam reached.
+            Some(w) => Some(self.facing(w, d).then_some(Face::WallBack(w, story(t_in)))),
+            None => Some(Some(Face::EdgeOuter(e_in, story(t_in)))),
+        };
+        if let Some(face) = outer {
+            // Not seen from outside: new, and partly open.
+            if let Some(face) = face {
+                let cos = horizontal_cos(&self.hull, e_in, d);
+                let m2 = area(t_in, cos);
+                out.push((Seen::Wall { face, m2 }, 1.0, e_in));
+            }
             weight = UNSEEN_OPEN;
         }
         let end = match hit {
@@ -253,8 +287,8 @@ impl Model {
                 let cos = horizontal_cos(&self.hull, e_out, d);
                 let face = match self.edge_wall[e_out] {
                     Some(w) if !self.facing(w, d) => return,
-                    Some(w) => Face::WallBack(w),
-                    None => Face::EdgeInner(e_out),
+                    Some(w) => Face::WallBack(w, story(t_out)),
+                    None => Face::EdgeInner(e_out, story(t_out)),
                 };
                 out.push((
                     Seen::Wall {
@@ -290,7 +324,7 @@ impl Model {
                 if self.facing(w, d) {
                     out.push((
                         Seen::Wall {
-                            face: Face::WallBack(w),
+                            face: Face::WallBack(w, story(end.t)),
                             m2,
                         },
                         weight,
@@ -351,6 +385,45 @@ pub fn footprint(plan: &Plan, input: &FitInput) -> Option<Vec<[f64; 2]>> {
     ])
 }
 
+/// The cells of each story's ceiling (`[floor, ceiling]`) with points.
+fn ceiling_cells(input: &FitInput, stories: &[[f64; 2]]) -> Vec<HashSet<(i64, i64)>> {
+    let mut cells = vec![HashSet::new(); stories.len()];
+    for p in &input.points {
+        for (k, s) in stories.iter().enumerate() {
+            if (p[2] - s[1]).abs() < 0.1 {
+                cells[k].insert(cell(p[0], p[1]));
+            }
+        }
+    }
+    cells
+}
+
+/// Which plan wall runs along each side of `hull`, if any.
+fn edge_walls(plan: &Plan, hull: &[[f64; 2]]) -> Vec<Option<usize>> {
+    (0..hull.len())
+        .map(|e| {
+            let (a, b) = (hull[e], hull[(e + 1) % hull.len()]);
+            plan.walls.iter().position(|w| along(w, a, b))
+        })
+        .collect()
+}
+
+/// The rectangle `hull` with each side that no plan wall runs along
+/// moved out by `by` metres (its ends along the neighbouring sides).
+fn push_out(hull: &[[f64; 2]], edge_wall: &[Option<usize>], by: f64) -> Vec<[f64; 2]> {
+    let n = hull.len();
+    let mut out = hull.to_vec();
+    for e in (0..n).filter(|e| edge_wall[*e].is_none()) {
+        let (a, b) = (hull[e], hull[(e + 1) % n]);
+        let len = (b[0] - a[0]).hypot(b[1] - a[1]).max(1e-9);
+        let outward = [(b[1] - a[1]) / len * by, -(b[0] - a[0]) / len * by];
+        for v in [e, (e + 1) % n] {
+            out[v] = [out[v][0] + outward[0], out[v][1] + outward[1]];
+        }
+    }
+    out
+}
+
 fn cross(o: [f64; 2], a: [f64; 2], b: [f64; 2]) -> f64 {
     (a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0])
 }
@@ -374,6 +447,14 @@ fn along(w: &crate::fit::plan::PlanWall, a: [f64; 2], b: [f64; 2]) -> bool {
     let u = |p: [f64; 2]| (p[0] - a[0]) * ux + (p[1] - a[1]) * uy;
     let (s, e) = (u(w.start).clamp(0.0, len), u(w.end).clamp(0.0, len));
     off(w.start) < 0.5 && off(w.end) < 0.5 && (e - s).abs() > len / 3.0
+}
+
+/// Whether `p`, on wall `w`'s line, falls within its rectangle.
+fn covers(w: &crate::fit::plan::PlanWall, p: [f64; 3]) -> bool {
+    let (dx, dy) = (w.end[0] - w.start[0], w.end[1] - w.start[1]);
+    let len = dx.hypot(dy).max(1e-9);
+    let u = ((p[0] - w.start[0]) * dx + (p[1] - w.start[1]) * dy) / len;
+    (-0.3..=len + 0.3).contains(&u) && (w.z_min - 0.3..=w.z_max + 0.3).contains(&p[2])
 }
 
 /// Wall `w` minus its openings, as rectangles.
@@ -469,10 +550,10 @@ mod tests {
     fn a_ray_through_the_window_shows_the_unseen_far_side() {
         let (plan, input) = facade();
         let hull = footprint(&plan, &input).unwrap();
-        let model = Model::new(&plan, &input, hull, &[]).unwrap();
+        let model = Model::hypotheses(&plan, &input, hull, &[]).remove(0);
         let seen = cast(&model, [5.0, -5.0, 1.5], [0.0, 1.0, 0.0]);
         assert!(
-            matches!(seen[..], [(Seen::Wall { face: Face::EdgeInner(_), m2 }, w, _)] if m2 > 0.0 && w == 1.0),
+            matches!(seen[..], [(Seen::Wall { face: Face::EdgeInner(_, 0), m2 }, w, _)] if m2 > 0.0 && w == 1.0),
             "{seen:?}"
         );
         // Beside the window the facade, seen already, stops it.
@@ -480,10 +561,64 @@ mod tests {
     }
 
     #[test]
+    fn the_sides_no_wall_runs_along_may_stand_deeper_than_seen() {
+        let (plan, input) = facade();
+        let hull = footprint(&plan, &input).unwrap();
+        let models = Model::hypotheses(&plan, &input, hull.clone(), &[]);
+        assert_eq!(models.len(), UNSEEN_DEPTHS.len());
+        for (m, by) in models.iter().zip(UNSEEN_DEPTHS) {
+            // The facade (y = 0) stays; the other three sides move out.
+            let (lo, hi) = m
+                .hull
+                .iter()
+                .fold(([f64::MAX; 2], [f64::MIN; 2]), |(lo, hi), v| {
+                    (
+                        [lo[0].min(v[0]), lo[1].min(v[1])],
+                        [hi[0].max(v[0]), hi[1].max(v[1])],
+                    )
+                });
+            let close =
+                |a: [f64; 2], b: [f64; 2]| (a[0] - b[0]).abs() < 1e-9 && (a[1] - b[1]).abs() < 1e-9;
+            assert!(
+                close(lo, [-by, 0.0]) && close(hi, [10.0 + by, 8.0 + by]),
+                "{by}: {:?}",
+                m.hull
+            );
+        }
+    }
+
+    #[test]
+    fn past_the_end_of_a_facade_seen_from_outside_a_quarter_goes_on_and_nothing_is_new_there() {
+        let (plan, input) = facade();
+        let hull = footprint(&plan, &input).unwrap();
+        let deeper = Model::hypotheses(&plan, &input, hull, &[]).remove(1);
+        let seen = cast(&deeper, [12.0, -5.0, 1.5], [0.0, 1.0, 0.0]);
+        assert!(
+            matches!(seen[..], [(Seen::Wall { face: Face::EdgeInner(_, 0), .. }, w, _)] if w == UNSEEN_OPEN),
+            "{seen:?}"
+        );
+    }
+
+    #[test]
+    fn faces_are_told_apart_by_story() {
+        let (mut plan, input) = facade();
+        let mut upper = plan.stories[0].clone();
+        (upper.index, upper.floor_z, upper.ceiling_z) = (1, 3.5, 6.5);
+        plan.stories.push(upper);
+        let hull = footprint(&plan, &input).unwrap();
+        let model = Model::hypotheses(&plan, &input, hull, &[]).remove(0);
+        let story = |z: f64| model.story_at(z);
+        assert_eq!(
+            [story(-1.0), story(1.0), story(3.2), story(3.5), story(9.0)],
+            [0, 0, 0, 1, 1]
+        );
+    }
+
+    #[test]
     fn from_behind_the_unseen_facade_is_new_and_a_quarter_goes_on_to_the_wall_s_back() {
         let (plan, input) = facade();
         let hull = footprint(&plan, &input).unwrap();
-        let model = Model::new(&plan, &input, hull, &[]).unwrap();
+        let model = Model::hypotheses(&plan, &input, hull, &[]).remove(0);
         let seen = cast(&model, [2.0, 20.0, 1.5], [0.0, -1.0, 0.0]);
         assert!(
             matches!(
@@ -491,7 +626,7 @@ mod tests {
                 [
                     (
                         Seen::Wall {
-                            face: Face::EdgeOuter(_),
+                            face: Face::EdgeOuter(_, 0),
                             ..
                         },
                         1.0,
@@ -499,7 +634,7 @@ mod tests {
                     ),
                     (
                         Seen::Wall {
-                            face: Face::WallBack(0),
+                            face: Face::WallBack(0, 0),
                             ..
                         },
                         UNSEEN_OPEN,
