@@ -12,6 +12,7 @@ pub mod export;
 pub mod fit;
 pub mod io;
 pub mod raycast;
+pub mod rooms;
 pub mod scanner;
 pub mod score;
 pub mod simulate;

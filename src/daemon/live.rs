@@ -569,6 +569,7 @@ fn plan_without_walls() -> Plan {
         points: PointCounts::default(),
         setups: Vec::new(),
         extent: [0.0; 4],
+        rooms: Vec::new(),
     }
 }
 

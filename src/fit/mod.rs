@@ -23,8 +23,8 @@ mod structure;
 mod walls;
 
 pub use plan::{
-    FloorSource, Opening, OpeningKind, Plan, PlanCeiling, PlanSetup, PlanStory, PlanWall,
-    PointCounts,
+    FloorSource, Opening, OpeningKind, Plan, PlanCeiling, PlanRoom, PlanSetup, PlanStory,
+    PlanWall, PointCounts, RoomEdge,
 };
 
 use serde::Serialize;
@@ -147,11 +147,12 @@ pub fn fit_default(input: &FitInput, params: &Params) -> Plan {
     with_outliers(input, |bulk| fit_bulk(bulk, params))
 }
 
-/// `fit` of the points within the scan's robust extent; the plan counts
-/// every point, and the rest as outliers.
+/// `fit` of the points within the scan's robust extent, with the rooms its
+/// walls close; the plan counts every point, and the rest as outliers.
 fn with_outliers(input: &FitInput, fit: impl FnOnce(&FitInput) -> Plan) -> Plan {
     let (bulk, outliers) = outliers::without_outliers(input);
     let mut plan = fit(&bulk);
+    plan.rooms = crate::rooms::of(&plan, &bulk);
     plan.points.total = input.points.len() as u64;
     plan.points.outliers = outliers;
     plan
@@ -205,6 +206,7 @@ fn fit_bulk(input: &FitInput, params: &Params) -> Plan {
         },
         setups: plan_setups(&input.setups),
         extent: extent_of(input),
+        rooms: Vec::new(),
     }
 }
 

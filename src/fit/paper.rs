@@ -313,5 +313,6 @@ pub fn fit(input: &FitInput, p: &PaperParams) -> Plan {
         },
         setups: super::plan_setups(&input.setups),
         extent: super::extent_of(input),
+        rooms: Vec::new(),
     }
 }

@@ -105,6 +105,10 @@ pub struct Plan {
     pub setups: Vec<PlanSetup>,
     /// The points' plan extent: `[x_min, y_min, x_max, y_max]`.
     pub extent: [f64; 4],
+    /// Rooms closed from the walls, story by story (absent in plans
+    /// written before them).
+    #[serde(default)]
+    pub rooms: Vec<PlanRoom>,
 }
 
 impl Plan {
@@ -114,4 +118,32 @@ impl Plan {
             .iter()
             .filter(move |w| w.stories.contains(&index))
     }
+}
+
+/// A room of one story: a closed polygon and which of its sides were seen
+/// (protocol/plan.md, "Rooms").
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct PlanRoom {
+    pub id: u32,
+    pub story: usize,
+    /// Counter-clockwise, metres, project frame; not closed (the last
+    /// vertex is not the first again).
+    pub polygon: Vec<[f64; 2]>,
+    /// m².
+    pub area: f64,
+    /// One per side of `polygon`, side k from vertex k to k + 1.
+    pub edges: Vec<RoomEdge>,
+    /// The share of the perimeter that runs along wall seen there.
+    pub confidence: f64,
+    /// Returns inside the room, its walls' faces included.
+    pub points: u64,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct RoomEdge {
+    /// The plan wall this side runs along (its face, or the back of it at
+    /// an assumed thickness); null where the side was inferred.
+    pub wall: Option<u32>,
+    /// The wall's face was seen along most of this side.
+    pub seen: bool,
 }

@@ -426,5 +426,6 @@ pub(crate) fn one_story_plan(
         points: Default::default(),
         setups: Vec::new(),
         extent: [0.0; 4],
+        rooms: Vec::new(),
     }
 }

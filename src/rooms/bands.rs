@@ -1,0 +1,325 @@
+//! The walls of one story as the solid bands that divide it into rooms:
+//! each plan wall's face with its body behind it (as thick as the face
+//! seen behind it says, else a stated default), stretched along its line
+//! to the walls it meets wherever the scan's beams do not forbid it.
+
+use crate::fit::{FitInput, PlanWall};
+
+use super::free_space::Beams;
+
+/// A partition's thickness where only one face was seen: 150 mm, a
+/// common stud or block partition (100 to 150 mm; DIN 4103, blockwork).
+pub const PARTITION: f64 = 0.15;
+/// An exterior wall's where only its outer face was seen: 300 mm, a
+/// common masonry or insulated frame wall (250 to 400 mm).
+pub const EXTERIOR: f64 = 0.30;
+/// Two antiparallel faces this close, one behind the other, are the two
+/// faces of one wall.
+const MAX_THICKNESS: f64 = 0.6;
+/// A wall end this close to the wall it meets is taken to reach it,
+/// whatever the beams say: corners are where mixed pixels are.
+const CORNER: f64 = 0.5;
+/// Lines closer to parallel than this (sine of the angle) never meet.
+const MIN_SINE: f64 = 0.34;
+/// An end goes across at most this many lines of walls not seen there.
+const MAX_LINES_CROSSED: usize = 4;
+/// Beams crossing an extension within this of its ends do not count.
+const END_MARGIN: f64 = 0.2;
+/// Beams through an extension spread over no more than this are a door
+/// (rooms are closed across doors).
+const DOOR: f64 = 1.2;
+
+/// One wall's band.
+#[derive(Debug, Clone)]
+pub struct Band {
+    /// Index into the plan's walls.
+    pub wall: usize,
+    pub origin: [f64; 2],
+    /// Unit, along the wall from its start.
+    pub dir: [f64; 2],
+    /// Unit, towards the side the wall was seen from.
+    pub normal: [f64; 2],
+    /// The wall as fitted, `[0, length]`, and the stretches seen.
+    pub length: f64,
+    pub seen: Vec<[f64; 2]>,
+    /// Along the line, after stretching to the walls it meets.
+    pub span: [f64; 2],
+    /// From the face back to the other face.
+    pub thickness: f64,
+    /// The face was seen from outside the building.
+    pub outer: bool,
+}
+
+impl Band {
+    fn of(i: usize, w: &PlanWall) -> Option<Band> {
+        let (dx, dy) = (w.end[0] - w.start[0], w.end[1] - w.start[1]);
+        let length = dx.hypot(dy);
+        if length < 1e-6 {
+            return None;
+        }
+        Some(Band {
+            wall: i,
+            origin: w.start,
+            dir: [dx / length, dy / length],
+            normal: w.normal,
+            length,
+            seen: seen_stretches(w, length),
+            span: [0.0, length],
+            thickness: PARTITION,
+            outer: false,
+        })
+    }
+
+    pub fn at(&self, u: f64) -> [f64; 2] {
+        [
+            self.origin[0] + u * self.dir[0],
+            self.origin[1] + u * self.dir[1],
+        ]
+    }
+
+    /// Along and off the face line (positive on the seen side).
+    pub fn local(&self, p: [f64; 2]) -> (f64, f64) {
+        let d = [p[0] - self.origin[0], p[1] - self.origin[1]];
+        (
+            d[0] * self.dir[0] + d[1] * self.dir[1],
+            d[0] * self.normal[0] + d[1] * self.normal[1],
+        )
+    }
+
+    /// The band's four corners: the face, then the back.
+    pub fn corners(&self) -> [[f64; 2]; 4] {
+        let back = |p: [f64; 2]| {
+            [
+                p[0] - self.thickness * self.normal[0],
+                p[1] - self.thickness * self.normal[1],
+            ]
+        };
+        let (a, b) = (self.at(self.span[0]), self.at(self.span[1]));
+        [a, b, back(b), back(a)]
+    }
+
+    /// Where this band's line meets `other`'s: along each, or None when
+    /// they are near parallel.
+    fn meets(&self, other: &Band) -> Option<(f64, f64)> {
+        let cross = self.dir[0] * other.dir[1] - self.dir[1] * other.dir[0];
+        if cross.abs() < MIN_SINE {
+            return None;
+        }
+        let d = [
+            other.origin[0] - self.origin[0],
+            other.origin[1] - self.origin[1],
+        ];
+        let u = (d[0] * other.dir[1] - d[1] * other.dir[0]) / cross;
+        let v = (d[0] * self.dir[1] - d[1] * self.dir[0]) / cross;
+        Some((u, v))
+    }
+}
+
+/// The stretches of a wall that beams reached: `[0, length]` less its
+/// unseen stretches.
+fn seen_stretches(w: &PlanWall, length: f64) -> Vec<[f64; 2]> {
+    let mut unseen = w.unseen.clone();
+    unseen.sort_by(|a, b| a[0].total_cmp(&b[0]));
+    let mut out = Vec::new();
+    let mut from = 0.0;
+    for [a, b] in unseen {
+        if a > from {
+            out.push([from, a.min(length)]);
+        }
+        from = from.max(b);
+    }
+    if from < length {
+        out.push([from, length]);
+    }
+    out
+}
+
+/// The bands of the walls spanning story `story`, stretched to meet
+/// within the convex `region` where the story's `beams` allow.
+pub fn of_story(
+    walls: &[PlanWall],
+    story: usize,
+    input: &FitInput,
+    beams: &Beams,
+    region: &[[f64; 2]],
+) -> Vec<Band> {
+    let mut bands: Vec<Band> = walls
+        .iter()
+        .enumerate()
+        .filter(|(_, w)| w.stories.contains(&story))
+        .filter_map(|(i, w)| Band::of(i, w))
+        .collect();
+    mark_outer(&mut bands, &input.setups);
+    pair_faces(&mut bands);
+    stretch(&mut bands, beams, region);
+    bands
+}
+
+/// A face is outer when a setup on its seen side sees its middle past
+/// every other wall of the story.
+fn mark_outer(bands: &mut [Band], setups: &[[f64; 3]]) {
+    let outer: Vec<bool> = bands
+        .iter()
+        .enumerate()
+        .map(|(i, b)| {
+            let mid = b.at(b.length / 2.0);
+            setups.iter().any(|s| {
+                let s = [s[0], s[1]];
+                b.local(s).1 > 0.0
+                    && bands
+                        .iter()
+                        .enumerate()
+                        .all(|(j, o)| j == i || !crosses(s, mid, o.at(0.0), o.at(o.length)))
+            })
+        })
+        .collect();
+    for (b, o) in bands.iter_mut().zip(outer) {
+        b.outer = o;
+        if o {
+            b.thickness = EXTERIOR;
+        }
+    }
+}
+
+/// Two antiparallel faces, one close behind the other and overlapping,
+/// are one wall: its thickness is measured (the nearest such face).
+fn pair_faces(bands: &mut [Band]) {
+    let measured: Vec<Option<f64>> = bands
+        .iter()
+        .enumerate()
+        .map(|(i, a)| {
+            bands
+                .iter()
+                .enumerate()
+                .filter(|(j, b)| *j != i && a.normal[0] * b.normal[0] + a.normal[1] * b.normal[1] < -0.99)
+                .filter_map(|(_, b)| {
+                    let (u0, off0) = a.local(b.origin);
+                    let (u1, off1) = a.local(b.at(b.length));
+                    let behind = -(off0 + off1) / 2.0;
+                    let overlap = u0.max(u1).min(a.length) - u0.min(u1).max(0.0);
+                    ((0.02..=MAX_THICKNESS).contains(&behind)
+                        && overlap > 0.3 * a.length.min(b.length))
+                    .then_some(behind)
+                })
+                .min_by(f64::total_cmp)
+        })
+        .collect();
+    for (b, m) in bands.iter_mut().zip(measured) {
+        if let Some(t) = m {
+            b.thickness = t;
+        }
+    }
+}
+
+/// Each band's ends move out along its line, one wall line at a time,
+/// while no beams passed there (a wall would have stopped them). An end
+/// stops for good on a wall whose band covers the meeting point (a
+/// corner, or a T); across a line where the other wall was not seen it
+/// may go on to the next. `region` bounds it all.
+fn stretch(bands: &mut [Band], beams: &Beams, region: &[[f64; 2]]) {
+    let mut open = vec![[true; 2]; bands.len()];
+    for _ in 0..MAX_LINES_CROSSED {
+        let steps: Vec<[Option<(f64, bool)>; 2]> = (0..bands.len())
+            .map(|i| {
+                [0, 1].map(|end| {
+                    open[i][end]
+                        .then(|| next_stop(bands, i, end, region))
+                        .flatten()
+                })
+            })
+            .collect();
+        let mut moved = false;
+        for (i, step) in steps.into_iter().enumerate() {
+            for (end, stop) in step.into_iter().enumerate() {
+                let Some((to, last)) = stop else {
+                    open[i][end] = false;
+                    continue;
+                };
+                let b = &bands[i];
+                let from = b.span[end];
+                if (to - from).abs() <= CORNER || allowed(beams, b.at(from), b.at(to)) {
+                    bands[i].span[end] = to;
+                    open[i][end] = !last;
+                    moved = true;
+                } else {
+                    open[i][end] = false;
+                }
+            }
+        }
+        if !moved {
+            break;
+        }
+    }
+}
+
+/// Along band `i`, beyond its `end` (0: start, 1: end), the next wall
+/// line it meets (through that wall's body, so the corner is closed) and
+/// whether that wall is there (its band covers the point), else where it
+/// leaves `region` (a last stop too).
+fn next_stop(bands: &[Band], i: usize, end: usize, region: &[[f64; 2]]) -> Option<(f64, bool)> {
+    let b = &bands[i];
+    let from = b.span[end];
+    let sign = if end == 0 { -1.0 } else { 1.0 };
+    let edge = leaves(b, from, sign, region)?;
+    let line = bands
+        .iter()
+        .enumerate()
+        .filter(|(j, _)| *j != i)
+        .filter_map(|(_, o)| {
+            let (u, v) = b.meets(o)?;
+            let beyond = (u - from) * sign;
+            let reach = CORNER + o.thickness;
+            let there = (o.span[0] - reach..=o.span[1] + reach).contains(&v);
+            (beyond > 1e-6).then_some((beyond + o.thickness, there))
+        })
+        .min_by(|a, b| a.0.total_cmp(&b.0));
+    match line {
+        Some((d, there)) if d < edge => Some((from + sign * d, there)),
+        _ => (edge > 1e-6).then_some((from + sign * edge, true)),
+    }
+}
+
+/// How far band `b` may run from `from` in direction `sign` before it
+/// leaves the convex `region`.
+fn leaves(b: &Band, from: f64, sign: f64, region: &[[f64; 2]]) -> Option<f64> {
+    let o = b.at(from);
+    let d = [sign * b.dir[0], sign * b.dir[1]];
+    let n = region.len();
+    let mut t_max = f64::INFINITY;
+    for k in 0..n {
+        let (a, c) = (region[k], region[(k + 1) % n]);
+        // Inward normal of a counter-clockwise side.
+        let inward = [-(c[1] - a[1]), c[0] - a[0]];
+        let dist = inward[0] * (o[0] - a[0]) + inward[1] * (o[1] - a[1]);
+        let speed = inward[0] * d[0] + inward[1] * d[1];
+        if speed < -1e-12 {
+            t_max = t_max.min(-dist / speed);
+        }
+    }
+    t_max.is_finite().then_some(t_max.max(0.0))
+}
+
+/// Whether a wall may run from `a` to `z`: no beams crossed it, but at
+/// its ends or through one door's width.
+fn allowed(beams: &Beams, a: [f64; 2], z: [f64; 2]) -> bool {
+    let len = (z[0] - a[0]).hypot(z[1] - a[1]);
+    let mut at: Vec<f64> = beams
+        .crossings(a, z)
+        .into_iter()
+        .map(|t| t * len)
+        .filter(|u| (END_MARGIN..=len - END_MARGIN).contains(u))
+        .collect();
+    at.sort_by(f64::total_cmp);
+    match (at.first(), at.last()) {
+        (Some(lo), Some(hi)) => at.len() < 3 || hi - lo <= DOOR,
+        _ => true,
+    }
+}
+
+/// Whether segments `p`-`q` and `a`-`b` cross.
+pub fn crosses(p: [f64; 2], q: [f64; 2], a: [f64; 2], b: [f64; 2]) -> bool {
+    let side = |o: [f64; 2], s: [f64; 2], t: [f64; 2]| {
+        (s[0] - o[0]) * (t[1] - o[1]) - (s[1] - o[1]) * (t[0] - o[0])
+    };
+    side(p, q, a) * side(p, q, b) < 0.0 && side(a, b, p) * side(a, b, q) < 0.0
+}

@@ -1,0 +1,204 @@
+//! Rooms: each story's walls as solid bands ([`bands`]), stretched to
+//! meet where the beams allow ([`free_space`]), cut out of the footprint;
+//! what is left, inside the building and seen by the scan, is the rooms
+//! (protocol/plan.md, "Rooms"). Each side of a room says which wall it
+//! runs along and whether that wall was seen there.
+
+pub mod bands;
+pub mod free_space;
+
+use geo::{
+    Area, BooleanOps, Buffer, Contains, Coord, LineString, MultiPolygon, Orient, Polygon,
+    Simplify, orient::Direction,
+};
+
+use geo::algorithm::buffer::{BufferStyle, LineJoin};
+
+use crate::fit::{FitInput, Plan, PlanRoom, RoomEdge};
+use bands::Band;
+use free_space::Beams;
+
+/// Smaller pieces are not rooms (slivers between bands), m².
+const MIN_AREA: f64 = 1.0;
+/// A room the scan saw has this many returns inside (as the score counts
+/// a truth room seen).
+pub const MIN_RETURNS: u64 = 200;
+/// Half the narrowest a room can be, metres.
+const NARROW: f64 = 0.2;
+/// Corners with an interior angle above this (radians) stay sharp when
+/// a room is shrunk and grown back.
+const SHARP: f64 = 0.1;
+/// A side runs along a wall's face within this, metres.
+const ON_LINE: f64 = 0.02;
+
+/// The rooms of `plan`, fitted to the points of `input`.
+pub fn of(plan: &Plan, input: &FitInput) -> Vec<PlanRoom> {
+    let Some(footprint) = crate::suggest::model::footprint(plan, input) else {
+        return Vec::new();
+    };
+    let region = polygon(&footprint);
+    let mut rooms: Vec<PlanRoom> = plan
+        .stories
+        .iter()
+        .enumerate()
+        .flat_map(|(k, s)| {
+            let beams = Beams::of_story(input, s.floor_z, s.ceiling_z);
+            let bands = bands::of_story(&plan.walls, k, input, &beams, &footprint);
+            story_rooms(plan, input, k, &region, &bands)
+        })
+        .collect();
+    rooms.sort_by(|a, b| {
+        let key = |r: &PlanRoom| (r.story, r.polygon[0][1].round() as i64, r.polygon[0][0].round() as i64);
+        key(a).cmp(&key(b))
+    });
+    for (i, r) in rooms.iter_mut().enumerate() {
+        r.id = i as u32;
+    }
+    rooms
+}
+
+fn polygon(ring: &[[f64; 2]]) -> Polygon {
+    Polygon::new(
+        LineString::from(ring.iter().map(|p| (p[0], p[1])).collect::<Vec<_>>()),
+        vec![],
+    )
+}
+
+/// Story `k`'s rooms: `region` less the bands, inside the building, seen.
+fn story_rooms(
+    plan: &Plan,
+    input: &FitInput,
+    k: usize,
+    region: &Polygon,
+    bands: &[Band],
+) -> Vec<PlanRoom> {
+    let walls = bands.iter().fold(MultiPolygon::new(Vec::new()), |all, b| {
+        all.union(&MultiPolygon::new(vec![polygon(&b.corners())]))
+    });
+    let story = &plan.stories[k];
+    let z = [story.floor_z - 0.1, story.ceiling_z + 0.1];
+    // In front of a face seen from outside, and where a scanner stood, is
+    // outside the building.
+    let outside: Vec<Coord> = bands
+        .iter()
+        .filter(|b| b.outer)
+        .map(|b| {
+            let m = b.at(b.length / 2.0);
+            Coord { x: m[0] + 0.1 * b.normal[0], y: m[1] + 0.1 * b.normal[1] }
+        })
+        .chain(input.setups.iter().map(|s| Coord { x: s[0], y: s[1] }))
+        .collect();
+    // Less what is narrower than 2 x NARROW: slivers between bands and
+    // the footprint's edge, and the gaps bands leave at corners.
+    let style = BufferStyle::new(-NARROW).line_join(LineJoin::Miter(SHARP));
+    let opened = region.difference(&walls).buffer_with_style(style.clone());
+    let style = BufferStyle::new(NARROW).line_join(LineJoin::Miter(SHARP));
+    opened
+        .buffer_with_style(style)
+        .0
+        .into_iter()
+        .filter(|p| p.unsigned_area() >= MIN_AREA && !outside.iter().any(|c| p.contains(c)))
+        .filter_map(|p| {
+            let points = returns_in(&p, input, z);
+            (points >= MIN_RETURNS).then(|| room(plan, k, p, points, bands))
+        })
+        .collect()
+}
+
+/// Returns between heights `z` inside `p` or on its walls' faces.
+fn returns_in(p: &Polygon, input: &FitInput, z: [f64; 2]) -> u64 {
+    let grown = p.buffer(0.1);
+    let Some(bbox) = geo::BoundingRect::bounding_rect(&grown) else {
+        return 0;
+    };
+    let (lo, hi) = (bbox.min(), bbox.max());
+    input
+        .points
+        .iter()
+        .filter(|q| {
+            (z[0]..=z[1]).contains(&q[2])
+                && (lo.x..=hi.x).contains(&q[0])
+                && (lo.y..=hi.y).contains(&q[1])
+                && grown.contains(&Coord { x: q[0], y: q[1] })
+        })
+        .count() as u64
+}
+
+/// A room of story `k` from its piece `p`: counter-clockwise, its sides
+/// told by the bands they run along.
+fn room(plan: &Plan, k: usize, p: Polygon, points: u64, bands: &[Band]) -> PlanRoom {
+    let p = p.simplify(0.01).orient(Direction::Default);
+    let mut ring: Vec<[f64; 2]> = p.exterior().0.iter().map(|c| [c.x, c.y]).collect();
+    ring.pop(); // closed: the first again
+    let ring = without_straight_vertices(ring);
+    let n = ring.len();
+    let mut seen_length = 0.0;
+    let mut perimeter = 0.0;
+    let edges = (0..n)
+        .map(|i| {
+            let (a, b) = (ring[i], ring[(i + 1) % n]);
+            let len = (b[0] - a[0]).hypot(b[1] - a[1]);
+            let (edge, seen) = side(plan, a, b, bands);
+            perimeter += len;
+            seen_length += seen;
+            edge
+        })
+        .collect();
+    PlanRoom {
+        id: 0,
+        story: k,
+        polygon: ring.iter().map(|q| q.map(|v| (v * 1000.0).round() / 1000.0)).collect(),
+        area: (p.unsigned_area() * 100.0).round() / 100.0,
+        edges,
+        confidence: if perimeter > 0.0 { ((seen_length / perimeter) * 100.0).round() / 100.0 } else { 0.0 },
+        points,
+    }
+}
+
+/// `ring` less the vertices where it goes straight on (within 1 cm).
+fn without_straight_vertices(mut ring: Vec<[f64; 2]>) -> Vec<[f64; 2]> {
+    let mut k = 0;
+    while ring.len() > 3 && k < ring.len() {
+        let n = ring.len();
+        let (p, q, r) = (ring[(k + n - 1) % n], ring[k], ring[(k + 1) % n]);
+        let base = (r[0] - p[0]).hypot(r[1] - p[1]).max(1e-9);
+        let off = ((q[0] - p[0]) * (r[1] - p[1]) - (q[1] - p[1]) * (r[0] - p[0])).abs() / base;
+        if off < 0.01 {
+            ring.remove(k);
+        } else {
+            k += 1;
+        }
+    }
+    ring
+}
+
+/// The wall side `a`-`b` runs along, and how much of it was seen: a
+/// band's face (seen if the wall was seen along most of it), else a
+/// band's back (at an assumed or measured thickness: not seen), else
+/// none (the footprint's edge, inferred).
+fn side(plan: &Plan, a: [f64; 2], b: [f64; 2], bands: &[Band]) -> (RoomEdge, f64) {
+    let len = (b[0] - a[0]).hypot(b[1] - a[1]);
+    let on = |band: &&Band, off: f64| {
+        (band.local(a).1 - off).abs() < ON_LINE && (band.local(b).1 - off).abs() < ON_LINE
+    };
+    if let Some(band) = bands.iter().find(|band| on(band, 0.0)) {
+        let (x, y) = (band.local(a).0, band.local(b).0);
+        let (u0, u1) = (x.min(y), x.max(y));
+        let seen: f64 = band
+            .seen
+            .iter()
+            .map(|s| (s[1].min(u1) - s[0].max(u0)).max(0.0))
+            .sum();
+        let edge = RoomEdge {
+            wall: Some(plan.walls[band.wall].id),
+            seen: seen >= 0.5 * len,
+        };
+        return (edge, seen);
+    }
+    let back = bands.iter().find(|band| on(band, -band.thickness));
+    let edge = RoomEdge {
+        wall: back.map(|band| plan.walls[band.wall].id),
+        seen: false,
+    };
+    (edge, 0.0)
+}
