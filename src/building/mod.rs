@@ -6,6 +6,7 @@ pub mod geometry;
 pub mod model;
 pub mod openings;
 pub mod realism;
+pub mod rooms;
 mod rotate;
 mod setups;
 

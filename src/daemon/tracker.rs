@@ -318,7 +318,7 @@ mod tests {
             points: PointCounts::default(),
             setups: Vec::new(),
             extent: [0.0; 4],
-        rooms: Vec::new(),
+            rooms: Vec::new(),
         }
     }
 

@@ -23,8 +23,8 @@ mod structure;
 mod walls;
 
 pub use plan::{
-    FloorSource, Opening, OpeningKind, Plan, PlanCeiling, PlanRoom, PlanSetup, PlanStory,
-    PlanWall, PointCounts, RoomEdge,
+    FloorSource, Opening, OpeningKind, Plan, PlanCeiling, PlanRoom, PlanSetup, PlanStory, PlanWall,
+    PointCounts, RoomEdge,
 };
 
 use serde::Serialize;

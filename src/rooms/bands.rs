@@ -191,7 +191,9 @@ fn pair_faces(bands: &mut [Band]) {
             bands
                 .iter()
                 .enumerate()
-                .filter(|(j, b)| *j != i && a.normal[0] * b.normal[0] + a.normal[1] * b.normal[1] < -0.99)
+                .filter(|(j, b)| {
+                    *j != i && a.normal[0] * b.normal[0] + a.normal[1] * b.normal[1] < -0.99
+                })
                 .filter_map(|(_, b)| {
                     let (u0, off0) = a.local(b.origin);
                     let (u1, off1) = a.local(b.at(b.length));

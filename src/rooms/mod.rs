@@ -6,17 +6,16 @@
 
 pub mod bands;
 pub mod free_space;
+pub mod shape;
 
-use geo::{
-    Area, BooleanOps, Buffer, Contains, Coord, LineString, MultiPolygon, Orient, Polygon,
-    Simplify, orient::Direction,
-};
+use geo::{Area, BooleanOps, Buffer, Contains, Coord, MultiPolygon, Polygon};
 
 use geo::algorithm::buffer::{BufferStyle, LineJoin};
 
 use crate::fit::{FitInput, Plan, PlanRoom, RoomEdge};
 use bands::Band;
 use free_space::Beams;
+use shape::polygon;
 
 /// Smaller pieces are not rooms (slivers between bands), m².
 const MIN_AREA: f64 = 1.0;
@@ -48,20 +47,19 @@ pub fn of(plan: &Plan, input: &FitInput) -> Vec<PlanRoom> {
         })
         .collect();
     rooms.sort_by(|a, b| {
-        let key = |r: &PlanRoom| (r.story, r.polygon[0][1].round() as i64, r.polygon[0][0].round() as i64);
+        let key = |r: &PlanRoom| {
+            (
+                r.story,
+                r.polygon[0][1].round() as i64,
+                r.polygon[0][0].round() as i64,
+            )
+        };
         key(a).cmp(&key(b))
     });
     for (i, r) in rooms.iter_mut().enumerate() {
         r.id = i as u32;
     }
     rooms
-}
-
-fn polygon(ring: &[[f64; 2]]) -> Polygon {
-    Polygon::new(
-        LineString::from(ring.iter().map(|p| (p[0], p[1])).collect::<Vec<_>>()),
-        vec![],
-    )
 }
 
 /// Story `k`'s rooms: `region` less the bands, inside the building, seen.
@@ -84,7 +82,10 @@ fn story_rooms(
         .filter(|b| b.outer)
         .map(|b| {
             let m = b.at(b.length / 2.0);
-            Coord { x: m[0] + 0.1 * b.normal[0], y: m[1] + 0.1 * b.normal[1] }
+            Coord {
+                x: m[0] + 0.1 * b.normal[0],
+                y: m[1] + 0.1 * b.normal[1],
+            }
         })
         .chain(input.setups.iter().map(|s| Coord { x: s[0], y: s[1] }))
         .collect();
@@ -107,30 +108,14 @@ fn story_rooms(
 
 /// Returns between heights `z` inside `p` or on its walls' faces.
 fn returns_in(p: &Polygon, input: &FitInput, z: [f64; 2]) -> u64 {
-    let grown = p.buffer(0.1);
-    let Some(bbox) = geo::BoundingRect::bounding_rect(&grown) else {
-        return 0;
-    };
-    let (lo, hi) = (bbox.min(), bbox.max());
-    input
-        .points
-        .iter()
-        .filter(|q| {
-            (z[0]..=z[1]).contains(&q[2])
-                && (lo.x..=hi.x).contains(&q[0])
-                && (lo.y..=hi.y).contains(&q[1])
-                && grown.contains(&Coord { x: q[0], y: q[1] })
-        })
-        .count() as u64
+    let catchment = shape::Catchment::new(p, z);
+    input.points.iter().filter(|q| catchment.holds(**q)).count() as u64
 }
 
 /// A room of story `k` from its piece `p`: counter-clockwise, its sides
 /// told by the bands they run along.
 fn room(plan: &Plan, k: usize, p: Polygon, points: u64, bands: &[Band]) -> PlanRoom {
-    let p = p.simplify(0.01).orient(Direction::Default);
-    let mut ring: Vec<[f64; 2]> = p.exterior().0.iter().map(|c| [c.x, c.y]).collect();
-    ring.pop(); // closed: the first again
-    let ring = without_straight_vertices(ring);
+    let ring = without_straight_vertices(shape::ring(&p));
     let n = ring.len();
     let mut seen_length = 0.0;
     let mut perimeter = 0.0;
@@ -147,10 +132,17 @@ fn room(plan: &Plan, k: usize, p: Polygon, points: u64, bands: &[Band]) -> PlanR
     PlanRoom {
         id: 0,
         story: k,
-        polygon: ring.iter().map(|q| q.map(|v| (v * 1000.0).round() / 1000.0)).collect(),
+        polygon: ring
+            .iter()
+            .map(|q| q.map(|v| (v * 1000.0).round() / 1000.0))
+            .collect(),
         area: (p.unsigned_area() * 100.0).round() / 100.0,
         edges,
-        confidence: if perimeter > 0.0 { ((seen_length / perimeter) * 100.0).round() / 100.0 } else { 0.0 },
+        confidence: if perimeter > 0.0 {
+            ((seen_length / perimeter) * 100.0).round() / 100.0
+        } else {
+            0.0
+        },
         points,
     }
 }

@@ -3,6 +3,7 @@
 //! angles of matched walls, coverage of visible wall length, raster IoU.
 
 pub mod fixture;
+pub mod rooms;
 
 use serde::Serialize;
 
@@ -87,6 +88,7 @@ pub struct Score {
     pub explained: f64,
     pub floors: Vec<FloorScore>,
     pub openings: OpeningScore,
+    pub rooms: rooms::RoomScore,
 }
 
 fn len(a: [f64; 2], b: [f64; 2]) -> f64 {
@@ -308,9 +310,16 @@ pub fn score(plan: &Plan, truth: &Truth) -> Score {
             }
         })
         .collect();
+    let rooms = rooms::score(plan, truth, |k| {
+        stories
+            .iter()
+            .find(|s| s.story == k)
+            .and_then(|s| s.plan_story)
+    });
     Score {
         truth_stories: truth.stories.len(),
         plan_stories: plan.stories.len(),
+        rooms,
         stories,
         overall,
         explained: plan.points.explained as f64 / plan.points.total.max(1) as f64,

@@ -5,7 +5,9 @@
 use std::collections::BTreeMap;
 
 use super::{Label, SetupSweep, Simulation};
+use crate::building::rooms::ModelRoom;
 use crate::building::{SurfaceClass, TruthFace, TruthOpening};
+use crate::rooms::shape::{Catchment, polygon};
 
 #[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
 pub struct TruthStory {
@@ -23,6 +25,15 @@ pub struct TruthWall {
     /// Returns that hit this face (its visibility).
     pub returns: u64,
     pub seen: bool,
+}
+
+/// A room of the model with how many returns fell in it (its walls'
+/// faces included).
+#[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
+pub struct TruthRoom {
+    #[serde(flatten)]
+    pub room: ModelRoom,
+    pub returns: u64,
 }
 
 /// A window or door with how many beams passed through it.
@@ -59,6 +70,9 @@ pub struct Truth {
     /// Windows and doors (absent in truth files written before them).
     #[serde(default)]
     pub openings: Vec<TruthOpeningSeen>,
+    /// The model's rooms (absent in truth files written before them).
+    #[serde(default)]
+    pub rooms: Vec<TruthRoom>,
     /// Returns per surface class, and `outlier`.
     pub returns: BTreeMap<String, u64>,
     pub points: u64,
@@ -84,6 +98,15 @@ impl Truth {
         let mut points = 0;
         let openings = &sim.geometry.openings;
         let mut beams = vec![0u64; openings.len()];
+        let rooms = sim.building.rooms();
+        let catchments: Vec<Catchment> = rooms
+            .iter()
+            .map(|r| {
+                let s = &sim.building.stories[r.story];
+                Catchment::new(&polygon(&r.polygon), [s.floor - 0.1, s.ceiling + 0.1])
+            })
+            .collect();
+        let mut in_room = vec![0u64; rooms.len()];
         for sweep in sweeps {
             let mut count = 0;
             let origin = sweep.setup.config.position;
@@ -92,6 +115,9 @@ impl Truth {
                 let hit = sweep.setup.true_pose.apply(r.local);
                 for (o, b) in openings.iter().zip(beams.iter_mut()) {
                     *b += u64::from(crosses(o, origin, hit));
+                }
+                for (c, n) in catchments.iter().zip(in_room.iter_mut()) {
+                    *n += u64::from(c.holds(hit));
                 }
                 let class = match r.label {
                     Label::Outlier => "outlier",
@@ -151,6 +177,11 @@ impl Truth {
                     returns: n,
                     seen: n > 0,
                 })
+                .collect(),
+            rooms: rooms
+                .into_iter()
+                .zip(in_room)
+                .map(|(room, returns)| TruthRoom { room, returns })
                 .collect(),
             returns,
             points,

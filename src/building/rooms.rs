@@ -1,0 +1,100 @@
+//! The rooms of a building model, as the truth the plan's rooms are
+//! scored against: per story, the footprint's inner boundary (the
+//! exterior walls' inner faces) less the partitions of that story, door
+//! gaps closed (a partition counts over its whole length).
+
+use geo::algorithm::buffer::{BufferStyle, LineJoin};
+use geo::{Area, BooleanOps, Buffer, MultiPolygon};
+
+use super::Building;
+use crate::rooms::shape::{polygon, ring};
+
+/// Smaller pieces are not rooms, m².
+const MIN_AREA: f64 = 1.0;
+/// A partition reaches this far into the wall it ends on, metres.
+const OVERLAP: f64 = 0.05;
+
+/// One room of the model.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct ModelRoom {
+    pub story: usize,
+    /// Counter-clockwise, not closed.
+    pub polygon: Vec<[f64; 2]>,
+    pub area: f64,
+}
+
+impl Building {
+    /// Every story's rooms.
+    pub fn rooms(&self) -> Vec<ModelRoom> {
+        let inside = polygon(&self.footprint).buffer_with_style(
+            BufferStyle::new(-self.exterior_thickness).line_join(LineJoin::Miter(0.1)),
+        );
+        (0..self.stories.len())
+            .flat_map(|k| {
+                let partitions = self
+                    .interior_walls
+                    .iter()
+                    .filter(|w| w.stories.contains(&k))
+                    .fold(MultiPolygon::new(Vec::new()), |all, w| {
+                        all.union(&MultiPolygon::new(vec![polygon(&band(
+                            w.start,
+                            w.end,
+                            w.thickness,
+                        ))]))
+                    });
+                inside
+                    .difference(&partitions)
+                    .0
+                    .into_iter()
+                    .filter(|p| p.unsigned_area() >= MIN_AREA)
+                    .map(move |p| ModelRoom {
+                        story: k,
+                        polygon: ring(&p),
+                        area: p.unsigned_area(),
+                    })
+            })
+            .collect()
+    }
+}
+
+/// The rectangle of a wall `thickness` thick about the line `a`-`b`,
+/// [`OVERLAP`] longer at each end: partitions end on other walls' faces.
+fn band(a: [f64; 2], b: [f64; 2], thickness: f64) -> [[f64; 2]; 4] {
+    let len = (b[0] - a[0]).hypot(b[1] - a[1]).max(1e-9);
+    let d = [(b[0] - a[0]) / len, (b[1] - a[1]) / len];
+    let (a, b) = (
+        [a[0] - OVERLAP * d[0], a[1] - OVERLAP * d[1]],
+        [b[0] + OVERLAP * d[0], b[1] + OVERLAP * d[1]],
+    );
+    let h = thickness / 2.0;
+    let n = [-d[1] * h, d[0] * h];
+    [
+        [a[0] + n[0], a[1] + n[1]],
+        [b[0] + n[0], b[1] + n[1]],
+        [b[0] - n[0], b[1] - n[1]],
+        [a[0] - n[0], a[1] - n[1]],
+    ]
+}
+
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn the_office_has_offices_a_corridor_and_back_rooms_on_every_story() {
+        let b = crate::building::Building::load(std::path::Path::new(concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/fixtures/buildings/a_office.toml"
+        )))
+        .unwrap();
+        let rooms = b.rooms();
+        let inner = (40.0 - 0.7) * (16.0 - 0.7);
+        for k in 0..3 {
+            let story: Vec<_> = rooms.iter().filter(|r| r.story == k).collect();
+            let area: f64 = story.iter().map(|r| r.area).sum();
+            assert!(story.len() > 3, "story {k}: {} rooms", story.len());
+            assert!(
+                area < inner && area > inner * 0.9,
+                "story {k}: {area} m² of {inner}"
+            );
+        }
+    }
+}
