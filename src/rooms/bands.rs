@@ -149,6 +149,23 @@ pub fn of_story(
         .filter(|(_, w)| w.stories.contains(&story))
         .filter_map(|(i, w)| Band::of(i, w))
         .collect();
+    // A wall of the story above or below most often stands here too
+    // (partitions stack): taken, as not seen here, where no beam of this
+    // story passed through it.
+    let adjacent = |w: &PlanWall| {
+        !w.stories.contains(&story) && w.stories.iter().any(|s| s.abs_diff(story) == 1)
+    };
+    bands.extend(
+        walls
+            .iter()
+            .enumerate()
+            .filter(|(_, w)| adjacent(w) && allowed(beams, w.start, w.end))
+            .filter_map(|(i, w)| Band::of(i, w))
+            .map(|b| Band {
+                seen: Vec::new(),
+                ..b
+            }),
+    );
     mark_outer(&mut bands, &input.setups);
     pair_faces(&mut bands);
     stretch(&mut bands, beams, region);

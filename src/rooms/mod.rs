@@ -22,6 +22,8 @@ const MIN_AREA: f64 = 1.0;
 /// A room the scan saw has this many returns inside (as the score counts
 /// a truth room seen).
 pub const MIN_RETURNS: u64 = 200;
+/// A room reaches at most this far past the returns that show it, metres.
+const BEYOND_SEEN: f64 = 0.25;
 /// Half the narrowest a room can be, metres.
 const NARROW: f64 = 0.2;
 /// Corners with an interior angle above this (radians) stay sharp when
@@ -35,7 +37,6 @@ pub fn of(plan: &Plan, input: &FitInput) -> Vec<PlanRoom> {
     let Some(footprint) = crate::suggest::model::footprint(plan, input) else {
         return Vec::new();
     };
-    let region = polygon(&footprint);
     let mut rooms: Vec<PlanRoom> = plan
         .stories
         .iter()
@@ -43,7 +44,7 @@ pub fn of(plan: &Plan, input: &FitInput) -> Vec<PlanRoom> {
         .flat_map(|(k, s)| {
             let beams = Beams::of_story(input, s.floor_z, s.ceiling_z);
             let bands = bands::of_story(&plan.walls, k, input, &beams, &footprint);
-            story_rooms(plan, input, k, &region, &bands)
+            story_rooms(plan, input, k, &footprint, &bands)
         })
         .collect();
     rooms.sort_by(|a, b| {
@@ -67,14 +68,20 @@ fn story_rooms(
     plan: &Plan,
     input: &FitInput,
     k: usize,
-    region: &Polygon,
+    footprint: &[[f64; 2]],
     bands: &[Band],
 ) -> Vec<PlanRoom> {
+    let region = polygon(footprint);
     let walls = bands.iter().fold(MultiPolygon::new(Vec::new()), |all, b| {
         all.union(&MultiPolygon::new(vec![polygon(&b.corners())]))
     });
     let story = &plan.stories[k];
     let z = [story.floor_z - 0.1, story.ceiling_z + 0.1];
+    let axis = {
+        let (a, b) = (footprint[0], footprint[1]);
+        let len = (b[0] - a[0]).hypot(b[1] - a[1]).max(1e-9);
+        [(b[0] - a[0]) / len, (b[1] - a[1]) / len]
+    };
     // In front of a face seen from outside, and where a scanner stood, is
     // outside the building.
     let outside: Vec<Coord> = bands
@@ -100,16 +107,76 @@ fn story_rooms(
         .into_iter()
         .filter(|p| p.unsigned_area() >= MIN_AREA && !outside.iter().any(|c| p.contains(c)))
         .filter_map(|p| {
-            let points = returns_in(&p, input, z);
-            (points >= MIN_RETURNS).then(|| room(plan, k, p, points, bands))
+            let (points, seen) = seen_part(&p, input, z, axis)?;
+            (points >= MIN_RETURNS).then(|| room(plan, k, seen, points, bands))
         })
         .collect()
 }
 
-/// Returns between heights `z` inside `p` or on its walls' faces.
-fn returns_in(p: &Polygon, input: &FitInput, z: [f64; 2]) -> u64 {
+/// The returns between heights `z` inside `p` or on its walls' faces,
+/// and the part of `p` they show: along the building's axes (`axis`,
+/// unit), where more of `p` lies past the returns' extent than within
+/// it, it is cut [`BEYOND_SEEN`] past them, since what lies past what
+/// any return shows is not known to be this room (an unseen partition
+/// may close it first).
+fn seen_part(p: &Polygon, input: &FitInput, z: [f64; 2], axis: [f64; 2]) -> Option<(u64, Polygon)> {
     let catchment = shape::Catchment::new(p, z);
-    input.points.iter().filter(|q| catchment.holds(**q)).count() as u64
+    let to_uv = |q: [f64; 2]| {
+        [
+            q[0] * axis[0] + q[1] * axis[1],
+            -q[0] * axis[1] + q[1] * axis[0],
+        ]
+    };
+    let (mut lo, mut hi) = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]);
+    let mut n = 0;
+    for q in input.points.iter().filter(|q| catchment.holds(**q)) {
+        let uv = to_uv([q[0], q[1]]);
+        lo = [lo[0].min(uv[0]), lo[1].min(uv[1])];
+        hi = [hi[0].max(uv[0]), hi[1].max(uv[1])];
+        n += 1;
+    }
+    if n == 0 {
+        return None;
+    }
+    // Cut only where more of the room lies past the returns than within
+    // them: a little past them is most often the wall they did not reach.
+    let (room_lo, room_hi) =
+        p.exterior()
+            .0
+            .iter()
+            .fold(([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]), |(a, b), c| {
+                let uv = to_uv([c.x, c.y]);
+                (
+                    [a[0].min(uv[0]), a[1].min(uv[1])],
+                    [b[0].max(uv[0]), b[1].max(uv[1])],
+                )
+            });
+    for k in 0..2 {
+        let seen = hi[k] - lo[k];
+        lo[k] = if lo[k] - room_lo[k] > seen {
+            lo[k] - BEYOND_SEEN
+        } else {
+            room_lo[k] - 1.0
+        };
+        hi[k] = if room_hi[k] - hi[k] > seen {
+            hi[k] + BEYOND_SEEN
+        } else {
+            room_hi[k] + 1.0
+        };
+    }
+    let back = |u: f64, v: f64| [u * axis[0] - v * axis[1], u * axis[1] + v * axis[0]];
+    let extent = polygon(&[
+        back(lo[0], lo[1]),
+        back(hi[0], lo[1]),
+        back(hi[0], hi[1]),
+        back(lo[0], hi[1]),
+    ]);
+    let largest = p
+        .intersection(&extent)
+        .0
+        .into_iter()
+        .max_by(|a, b| a.unsigned_area().total_cmp(&b.unsigned_area()))?;
+    Some((n, largest))
 }
 
 /// A room of story `k` from its piece `p`: counter-clockwise, its sides
