@@ -153,6 +153,40 @@ fn default_method_on_every_small_fixture() {
     pooled.at_least(0.95, 0.98);
 }
 
+/// Where the walls are complete, the rooms are: the office's offices on
+/// every story (through their windows) and the four-sided building's four
+/// rooms per story, closed on the partitions found, within 5 % of their
+/// area (protocol/score.md, "Rooms").
+#[test]
+fn rooms_close_where_the_walls_are_complete() {
+    for name in ["a_office", "c_four_sides"] {
+        let (plan, s) = scored(name, Method::Default);
+        let r = &s.rooms;
+        eprintln!("{name}: rooms {r:?}");
+        assert!(r.truth_seen >= 8, "{name}: {} rooms seen", r.truth_seen);
+        assert!(r.recall >= 0.9, "{name}: room recall {:.2}", r.recall);
+        assert!(
+            r.precision >= 0.9,
+            "{name}: room precision {:.2}",
+            r.precision
+        );
+        assert!(
+            r.median_area_error.is_some_and(|e| e <= 0.05),
+            "{name}: {r:?}"
+        );
+        for room in &plan.rooms {
+            assert_eq!(
+                room.edges.len(),
+                room.polygon.len(),
+                "{name}: one edge per side"
+            );
+            assert!(room.points >= 200 && room.area > 1.0, "{name}: {room:?}");
+            // A side that runs along no wall was inferred, never seen.
+            assert!(room.edges.iter().all(|e| e.wall.is_some() || !e.seen));
+        }
+    }
+}
+
 /// Scanner realism (noise by range and incidence, mixed pixels, glass
 /// returns and ghosts, bowed and leaning walls, registration error) on
 /// every fixture, turned by a non-integer angle.

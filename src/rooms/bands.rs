@@ -166,7 +166,14 @@ pub fn of_story(
                 ..b
             }),
     );
-    mark_outer(&mut bands, &input.setups);
+    // Only a setup outside the footprint sees faces from outside.
+    let outside: Vec<[f64; 3]> = input
+        .setups
+        .iter()
+        .filter(|s| !crate::suggest::model::contains(region, [s[0], s[1]]))
+        .copied()
+        .collect();
+    mark_outer(&mut bands, &outside);
     pair_faces(&mut bands);
     stretch(&mut bands, beams, region);
     bands

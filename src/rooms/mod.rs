@@ -11,6 +11,7 @@ pub mod shape;
 use geo::{Area, BooleanOps, Buffer, Contains, Coord, MultiPolygon, Polygon};
 
 use geo::algorithm::buffer::{BufferStyle, LineJoin};
+use rayon::prelude::*;
 
 use crate::fit::{FitInput, Plan, PlanRoom, RoomEdge};
 use bands::Band;
@@ -34,14 +35,15 @@ const ON_LINE: f64 = 0.02;
 
 /// The rooms of `plan`, fitted to the points of `input`.
 pub fn of(plan: &Plan, input: &FitInput) -> Vec<PlanRoom> {
+    let clock = std::time::Instant::now();
     let Some(footprint) = crate::suggest::model::footprint(plan, input) else {
         return Vec::new();
     };
     let mut rooms: Vec<PlanRoom> = plan
         .stories
-        .iter()
+        .par_iter()
         .enumerate()
-        .flat_map(|(k, s)| {
+        .flat_map_iter(|(k, s)| {
             let beams = Beams::of_story(input, s.floor_z, s.ceiling_z);
             let bands = bands::of_story(&plan.walls, k, input, &beams, &footprint);
             story_rooms(plan, input, k, &footprint, &bands)
@@ -60,6 +62,11 @@ pub fn of(plan: &Plan, input: &FitInput) -> Vec<PlanRoom> {
     for (i, r) in rooms.iter_mut().enumerate() {
         r.id = i as u32;
     }
+    tracing::debug!(
+        "{} rooms: {:.3} s",
+        rooms.len(),
+        clock.elapsed().as_secs_f64()
+    );
     rooms
 }
 
@@ -82,8 +89,7 @@ fn story_rooms(
         let len = (b[0] - a[0]).hypot(b[1] - a[1]).max(1e-9);
         [(b[0] - a[0]) / len, (b[1] - a[1]) / len]
     };
-    // In front of a face seen from outside, and where a scanner stood, is
-    // outside the building.
+    // In front of a face seen from outside is outside the building.
     let outside: Vec<Coord> = bands
         .iter()
         .filter(|b| b.outer)
@@ -94,7 +100,6 @@ fn story_rooms(
                 y: m[1] + 0.1 * b.normal[1],
             }
         })
-        .chain(input.setups.iter().map(|s| Coord { x: s[0], y: s[1] }))
         .collect();
     // Less what is narrower than 2 x NARROW: slivers between bands and
     // the footprint's edge, and the gaps bands leave at corners.
@@ -260,4 +265,122 @@ fn side(plan: &Plan, a: [f64; 2], b: [f64; 2], bands: &[Band]) -> (RoomEdge, f64
         seen: false,
     };
     (edge, 0.0)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::fit::PlanWall;
+
+    fn wall(id: u32, start: [f64; 2], end: [f64; 2], normal: [f64; 2]) -> PlanWall {
+        PlanWall {
+            id,
+            stories: vec![0],
+            start,
+            end,
+            z_min: 0.0,
+            z_max: 3.0,
+            normal,
+            inliers: 1000,
+            rms: 0.01,
+            openings: Vec::new(),
+            unseen: Vec::new(),
+        }
+    }
+
+    /// A 10 x 6 m building seen from the south: the facade from outside,
+    /// the back and side walls from inside, and a partition at x = 5 seen
+    /// from the west over its first 3.7 m only; ceiling points fill both
+    /// rooms.
+    fn two_rooms() -> (Plan, FitInput) {
+        let walls = vec![
+            wall(0, [0.0, 0.0], [10.0, 0.0], [0.0, -1.0]),
+            wall(1, [0.3, 6.0], [9.7, 6.0], [0.0, -1.0]),
+            wall(2, [0.3, 0.3], [0.3, 6.0], [1.0, 0.0]),
+            wall(3, [9.7, 0.3], [9.7, 6.0], [-1.0, 0.0]),
+            wall(4, [5.0, 0.3], [5.0, 4.0], [-1.0, 0.0]),
+        ];
+        let plan = crate::suggest::one_story_plan(walls, Vec::new());
+        let mut points = Vec::new();
+        for i in 0..38 {
+            for j in 0..22 {
+                let (x, y) = (0.45 + i as f64 * 0.25, 0.45 + j as f64 * 0.25);
+                if (x - 5.07).abs() > 0.15 {
+                    points.push([x, y, 3.0]);
+                }
+            }
+        }
+        let input = FitInput {
+            setup_of: vec![0; points.len()],
+            points,
+            setups: vec![[5.0, -10.0, 1.5]],
+        };
+        (plan, input)
+    }
+
+    #[test]
+    fn a_partition_seen_in_part_closes_two_rooms_on_the_walls_it_lines_up_with() {
+        let (plan, input) = two_rooms();
+        let rooms = of(&plan, &input);
+        assert_eq!(rooms.len(), 2, "{rooms:?}");
+        let (west, east) = (&rooms[0], &rooms[1]);
+        // The facade's body is assumed 30 cm thick, the partition's 15 cm.
+        assert!((west.area - 4.7 * 5.7).abs() < 0.05, "{}", west.area);
+        assert!((east.area - 4.55 * 5.7).abs() < 0.05, "{}", east.area);
+        let side = |r: &PlanRoom, wall: u32| r.edges.iter().find(|e| e.wall == Some(wall)).copied();
+        // The west room runs along the partition's face, seen over most of
+        // it; the east room along its back, which was not seen.
+        assert_eq!(
+            side(west, 4),
+            Some(RoomEdge {
+                wall: Some(4),
+                seen: true
+            })
+        );
+        assert_eq!(
+            side(east, 4),
+            Some(RoomEdge {
+                wall: Some(4),
+                seen: false
+            })
+        );
+        // The facade's inner face was never seen: no side of it is seen.
+        assert_eq!(side(west, 0).map(|e| e.seen), Some(false));
+        for r in &rooms {
+            assert_eq!(r.edges.len(), r.polygon.len());
+            let twice: f64 = (0..r.polygon.len())
+                .map(|i| {
+                    let (a, b) = (r.polygon[i], r.polygon[(i + 1) % r.polygon.len()]);
+                    a[0] * b[1] - b[0] * a[1]
+                })
+                .sum();
+            assert!(twice > 0.0, "counter-clockwise");
+        }
+    }
+
+    #[test]
+    fn beams_through_where_the_partition_would_run_leave_one_room() {
+        let (plan, mut input) = two_rooms();
+        // A second scanner inside the east room whose beams cross x = 5
+        // at y 3.9 to 5.4, into the west room: wider than a door.
+        input.setups.push([9.0, 5.0, 1.5]);
+        for k in 0..40 {
+            input.points.push([2.0, 3.0 + k as f64 * 0.07, 2.0]);
+            input.setup_of.push(1);
+        }
+        let rooms = of(&plan, &input);
+        assert_eq!(rooms.len(), 1, "{rooms:?}");
+    }
+
+    #[test]
+    fn a_room_without_returns_gets_no_polygon() {
+        let (plan, mut input) = two_rooms();
+        let keep: Vec<bool> = input.points.iter().map(|p| p[0] < 5.0).collect();
+        let mut k = keep.iter();
+        input.points.retain(|_| *k.next().unwrap_or(&false));
+        input.setup_of.truncate(input.points.len());
+        let rooms = of(&plan, &input);
+        assert_eq!(rooms.len(), 1, "{rooms:?}");
+        assert!(rooms[0].polygon.iter().all(|p| p[0] <= 5.0));
+    }
 }

@@ -74,6 +74,20 @@ fn row(name: &str, scan: &str, s: &Score) -> String {
     )
 }
 
+/// Rooms against the truth's (protocol/score.md, "Rooms").
+fn room_row(name: &str, scan: &str, s: &Score) -> String {
+    let r = &s.rooms;
+    format!(
+        "| {name} | {scan} | {} | {} | {:.2} | {:.2} | {} |",
+        r.truth_seen,
+        r.detected,
+        r.recall,
+        r.precision,
+        r.median_area_error
+            .map_or("-".into(), |e| format!("{:.1} %", e * 100.0)),
+    )
+}
+
 pub fn run(args: AccuracyArgs) -> Result<(), Failure> {
     let paths = super::buildings(&args.buildings)?;
     println!(
@@ -81,6 +95,7 @@ pub fn run(args: AccuracyArgs) -> Result<(), Failure> {
     );
     println!("|---|---|---|---|---|---|---|---|---|---|---|---|---|");
     let (mut recalled, mut counted, mut precise, mut detected) = (0.0, 0.0, 0.0, 0.0);
+    let mut rooms = Vec::new();
     for (name, building) in paths {
         let turned = realistic(building.clone(), args.rotate);
         for (scan, b) in [("clean", building), ("realism", turned)] {
@@ -91,7 +106,15 @@ pub fn run(args: AccuracyArgs) -> Result<(), Failure> {
             precise += o.precision * o.detected_walls as f64;
             detected += o.detected_walls as f64;
             println!("{}", row(&name, scan, &s));
+            rooms.push(room_row(&name, scan, &s));
         }
+    }
+    println!(
+        "\n| fixture | scan | rooms seen | plan rooms | room recall | room precision | median area error |"
+    );
+    println!("|---|---|---|---|---|---|---|");
+    for r in rooms {
+        println!("{r}");
     }
     println!(
         "\npooled: recall {:.3} over {counted} faces, precision {:.3} over {detected} walls",
