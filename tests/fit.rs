@@ -389,7 +389,25 @@ fn fit_cli_writes_every_plan_format() {
     assert!(svg.contains("class=\"setup\"") && svg.contains("class=\"scale\""));
     let geo: serde_json::Value =
         serde_json::from_slice(&std::fs::read(dir.path().join("plan.geojson")).unwrap()).unwrap();
-    assert_eq!(geo["features"].as_array().unwrap().len(), plan.walls.len());
+    let features = geo["features"].as_array().unwrap();
+    let of_kind = |kind: &'static str| {
+        features
+            .iter()
+            .filter(move |f| f["properties"]["kind"] == kind)
+    };
+    assert_eq!(of_kind("wall").count(), plan.walls.len());
+    // Rooms as closed Polygons with their areas.
+    assert_eq!(of_kind("room").count(), plan.rooms.len());
+    for (f, r) in of_kind("room").zip(&plan.rooms) {
+        let ring = f["geometry"]["coordinates"][0].as_array().unwrap();
+        assert_eq!(
+            (f["geometry"]["type"].as_str(), ring.len()),
+            (Some("Polygon"), r.polygon.len() + 1)
+        );
+        assert_eq!(ring.first(), ring.last());
+        assert_eq!(f["properties"]["area"].as_f64(), Some(r.area));
+        assert_eq!(f["properties"]["story"].as_u64(), Some(r.story as u64));
+    }
     let dxf = std::fs::read_to_string(dir.path().join("plan.dxf")).unwrap();
     assert_eq!(
         dxf.matches("\nLINE\r\n").count() + dxf.matches("\nLINE\n").count(),
