@@ -383,7 +383,7 @@ fn blobs(center: [f64; 3], radius: f64, count: usize, size: [f64; 2]) -> Vec<Sha
 
 /// The inner polygon: each edge moved inward by `t`, corners where
 /// neighbouring offset lines meet.
-fn inset(poly: &[[f64; 2]], t: f64) -> Vec<[f64; 2]> {
+pub(super) fn inset(poly: &[[f64; 2]], t: f64) -> Vec<[f64; 2]> {
     let n = poly.len();
     (0..n)
         .map(|i| {

@@ -3,8 +3,7 @@
 //! exterior walls' inner faces) less the partitions of that story, door
 //! gaps closed (a partition counts over its whole length).
 
-use geo::algorithm::buffer::{BufferStyle, LineJoin};
-use geo::{Area, BooleanOps, Buffer, MultiPolygon};
+use geo::{Area, BooleanOps, MultiPolygon};
 
 use super::Building;
 use crate::rooms::shape::{polygon, ring};
@@ -26,9 +25,11 @@ pub struct ModelRoom {
 impl Building {
     /// Every story's rooms.
     pub fn rooms(&self) -> Vec<ModelRoom> {
-        let inside = polygon(&self.footprint).buffer_with_style(
-            BufferStyle::new(-self.exterior_thickness).line_join(LineJoin::Miter(0.1)),
-        );
+        // The exterior walls' inner faces, as the simulated geometry has them.
+        let inside = polygon(&super::geometry::inset(
+            &self.footprint,
+            self.exterior_thickness,
+        ));
         (0..self.stories.len())
             .flat_map(|k| {
                 let partitions = self

@@ -3,7 +3,7 @@
 /// Counter-clockwise vertices; fewer than three means no area.
 pub struct Hull(Vec<[f64; 2]>);
 
-fn cross(o: [f64; 2], a: [f64; 2], b: [f64; 2]) -> f64 {
+pub(super) fn cross(o: [f64; 2], a: [f64; 2], b: [f64; 2]) -> f64 {
     (a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0])
 }
 

@@ -10,6 +10,7 @@
 mod cells;
 mod face;
 mod floors;
+pub mod footprint;
 mod gaps;
 pub mod hull;
 pub mod line;

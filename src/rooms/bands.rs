@@ -3,7 +3,8 @@
 //! seen behind it says, else a stated default), stretched along its line
 //! to the walls it meets wherever the scan's beams do not forbid it.
 
-use crate::fit::{FitInput, PlanWall};
+use crate::fit::PlanWall;
+use crate::fit::footprint::{contains, ray_span};
 
 use super::free_space::Beams;
 
@@ -134,12 +135,13 @@ fn seen_stretches(w: &PlanWall, length: f64) -> Vec<[f64; 2]> {
     out
 }
 
-/// The bands of the walls spanning story `story`, stretched to meet
-/// within the convex `region` where the story's `beams` allow.
+/// The bands of the walls spanning story `story`, seen from `setups`,
+/// stretched to meet within the convex `region` where the story's
+/// `beams` allow.
 pub fn of_story(
     walls: &[PlanWall],
     story: usize,
-    input: &FitInput,
+    setups: &[[f64; 3]],
     beams: &Beams,
     region: &[[f64; 2]],
 ) -> Vec<Band> {
@@ -167,10 +169,9 @@ pub fn of_story(
             }),
     );
     // Only a setup outside the footprint sees faces from outside.
-    let outside: Vec<[f64; 3]> = input
-        .setups
+    let outside: Vec<[f64; 3]> = setups
         .iter()
-        .filter(|s| !crate::suggest::model::contains(region, [s[0], s[1]]))
+        .filter(|s| !contains(region, [s[0], s[1]]))
         .copied()
         .collect();
     mark_outer(&mut bands, &outside);
@@ -308,21 +309,8 @@ fn next_stop(bands: &[Band], i: usize, end: usize, region: &[[f64; 2]]) -> Optio
 /// How far band `b` may run from `from` in direction `sign` before it
 /// leaves the convex `region`.
 fn leaves(b: &Band, from: f64, sign: f64, region: &[[f64; 2]]) -> Option<f64> {
-    let o = b.at(from);
     let d = [sign * b.dir[0], sign * b.dir[1]];
-    let n = region.len();
-    let mut t_max = f64::INFINITY;
-    for k in 0..n {
-        let (a, c) = (region[k], region[(k + 1) % n]);
-        // Inward normal of a counter-clockwise side.
-        let inward = [-(c[1] - a[1]), c[0] - a[0]];
-        let dist = inward[0] * (o[0] - a[0]) + inward[1] * (o[1] - a[1]);
-        let speed = inward[0] * d[0] + inward[1] * d[1];
-        if speed < -1e-12 {
-            t_max = t_max.min(-dist / speed);
-        }
-    }
-    t_max.is_finite().then_some(t_max.max(0.0))
+    ray_span(region, b.at(from), d).map(|(_, _, t1, _)| t1)
 }
 
 /// Whether a wall may run from `a` to `z`: no beams crossed it, but at

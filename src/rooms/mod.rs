@@ -13,6 +13,7 @@ use geo::{Area, BooleanOps, Buffer, Contains, Coord, MultiPolygon, Polygon};
 use geo::algorithm::buffer::{BufferStyle, LineJoin};
 use rayon::prelude::*;
 
+use crate::cloud::Range;
 use crate::fit::{FitInput, Plan, PlanRoom, RoomEdge};
 use bands::Band;
 use free_space::Beams;
@@ -36,7 +37,7 @@ const ON_LINE: f64 = 0.02;
 /// The rooms of `plan`, fitted to the points of `input`.
 pub fn of(plan: &Plan, input: &FitInput) -> Vec<PlanRoom> {
     let clock = std::time::Instant::now();
-    let Some(footprint) = crate::suggest::model::footprint(plan, input) else {
+    let Some(footprint) = crate::fit::footprint::footprint(plan, input) else {
         return Vec::new();
     };
     let mut rooms: Vec<PlanRoom> = plan
@@ -45,7 +46,7 @@ pub fn of(plan: &Plan, input: &FitInput) -> Vec<PlanRoom> {
         .enumerate()
         .flat_map_iter(|(k, s)| {
             let beams = Beams::of_story(input, s.floor_z, s.ceiling_z);
-            let bands = bands::of_story(&plan.walls, k, input, &beams, &footprint);
+            let bands = bands::of_story(&plan.walls, k, &input.setups, &beams, &footprint);
             story_rooms(plan, input, k, &footprint, &bands)
         })
         .collect();
@@ -132,56 +133,52 @@ fn seen_part(p: &Polygon, input: &FitInput, z: [f64; 2], axis: [f64; 2]) -> Opti
             -q[0] * axis[1] + q[1] * axis[0],
         ]
     };
-    let (mut lo, mut hi) = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]);
     let mut n = 0;
-    for q in input.points.iter().filter(|q| catchment.holds(**q)) {
-        let uv = to_uv([q[0], q[1]]);
-        lo = [lo[0].min(uv[0]), lo[1].min(uv[1])];
-        hi = [hi[0].max(uv[0]), hi[1].max(uv[1])];
-        n += 1;
-    }
-    if n == 0 {
-        return None;
-    }
+    let returns = input.points.iter().filter(|q| catchment.holds(**q));
+    let seen = extent(returns.inspect(|_| n += 1).map(|q| to_uv([q[0], q[1]])))?;
+    let room = extent(p.exterior().0.iter().map(|c| to_uv([c.x, c.y])))?;
     // Cut only where more of the room lies past the returns than within
     // them: a little past them is most often the wall they did not reach.
-    let (room_lo, room_hi) =
-        p.exterior()
-            .0
-            .iter()
-            .fold(([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]), |(a, b), c| {
-                let uv = to_uv([c.x, c.y]);
-                (
-                    [a[0].min(uv[0]), a[1].min(uv[1])],
-                    [b[0].max(uv[0]), b[1].max(uv[1])],
-                )
-            });
-    for k in 0..2 {
-        let seen = hi[k] - lo[k];
-        lo[k] = if lo[k] - room_lo[k] > seen {
-            lo[k] - BEYOND_SEEN
-        } else {
-            room_lo[k] - 1.0
-        };
-        hi[k] = if room_hi[k] - hi[k] > seen {
-            hi[k] + BEYOND_SEEN
-        } else {
-            room_hi[k] + 1.0
-        };
-    }
+    let kept = |k: usize| {
+        let (s, r) = (seen[k], room[k]);
+        let within = s.max - s.min;
+        Range {
+            min: if s.min - r.min > within {
+                s.min - BEYOND_SEEN
+            } else {
+                r.min - 1.0
+            },
+            max: if r.max - s.max > within {
+                s.max + BEYOND_SEEN
+            } else {
+                r.max + 1.0
+            },
+        }
+    };
+    let (u, v) = (kept(0), kept(1));
     let back = |u: f64, v: f64| [u * axis[0] - v * axis[1], u * axis[1] + v * axis[0]];
-    let extent = polygon(&[
-        back(lo[0], lo[1]),
-        back(hi[0], lo[1]),
-        back(hi[0], hi[1]),
-        back(lo[0], hi[1]),
+    let cut = polygon(&[
+        back(u.min, v.min),
+        back(u.max, v.min),
+        back(u.max, v.max),
+        back(u.min, v.max),
     ]);
     let largest = p
-        .intersection(&extent)
+        .intersection(&cut)
         .0
         .into_iter()
         .max_by(|a, b| a.unsigned_area().total_cmp(&b.unsigned_area()))?;
     Some((n, largest))
+}
+
+/// The range of `points` along each axis; None without any.
+fn extent(points: impl Iterator<Item = [f64; 2]>) -> Option<[Range; 2]> {
+    let mut r: [Option<Range>; 2] = [None, None];
+    for q in points {
+        Range::extend(&mut r[0], q[0]);
+        Range::extend(&mut r[1], q[1]);
+    }
+    Some([r[0]?, r[1]?])
 }
 
 /// A room of story `k` from its piece `p`: counter-clockwise, its sides

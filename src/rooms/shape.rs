@@ -1,6 +1,9 @@
 //! Between the plan's `[x, y]` rings and `geo`'s polygons.
 
-use geo::{LineString, Orient, Polygon, orient::Direction};
+use geo::{
+    BoundingRect, Buffer, Contains, Coord, LineString, MultiPolygon, Orient, Polygon,
+    orient::Direction,
+};
 
 /// The polygon of the ring `ring` (closed or not).
 pub fn polygon(ring: &[[f64; 2]]) -> Polygon {
@@ -21,7 +24,7 @@ pub fn ring(p: &Polygon) -> Vec<[f64; 2]> {
 /// A room grown by 10 cm (its walls' faces inside), for counting the
 /// returns in it.
 pub struct Catchment {
-    grown: geo::MultiPolygon,
+    grown: MultiPolygon,
     lo: [f64; 2],
     hi: [f64; 2],
     /// Heights counted.
@@ -31,7 +34,6 @@ pub struct Catchment {
 impl Catchment {
     /// The returns of `p` between heights `z`, and on its walls' faces.
     pub fn new(p: &Polygon, z: [f64; 2]) -> Catchment {
-        use geo::{BoundingRect, Buffer};
         let grown = p.buffer(0.1);
         let (lo, hi) = match grown.bounding_rect() {
             Some(r) => ([r.min().x, r.min().y], [r.max().x, r.max().y]),
@@ -41,10 +43,9 @@ impl Catchment {
     }
 
     pub fn holds(&self, q: [f64; 3]) -> bool {
-        use geo::Contains;
         (self.z[0]..=self.z[1]).contains(&q[2])
             && (self.lo[0]..=self.hi[0]).contains(&q[0])
             && (self.lo[1]..=self.hi[1]).contains(&q[1])
-            && self.grown.contains(&geo::Coord { x: q[0], y: q[1] })
+            && self.grown.contains(&Coord { x: q[0], y: q[1] })
     }
 }

@@ -7,6 +7,7 @@ use geo::{Area, BooleanOps};
 use serde::Serialize;
 
 use crate::fit::Plan;
+use crate::rooms::MIN_RETURNS;
 use crate::rooms::shape::polygon;
 use crate::simulate::Truth;
 
@@ -67,14 +68,14 @@ pub fn score(plan: &Plan, truth: &Truth, plan_story: impl Fn(usize) -> Option<us
         let area = truth.rooms[t].room.area;
         errors.push((plan.rooms[p].area - area).abs() / area);
         ious.push(v);
-        if truth.rooms[t].returns >= super::MIN_RETURNS {
+        if truth.rooms[t].returns >= MIN_RETURNS {
             matched_seen += 1;
         }
     }
     let seen = truth
         .rooms
         .iter()
-        .filter(|r| r.returns >= super::MIN_RETURNS)
+        .filter(|r| r.returns >= MIN_RETURNS)
         .count();
     let matched = p_used.iter().filter(|u| **u).count();
     RoomScore {

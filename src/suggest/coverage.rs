@@ -6,7 +6,8 @@
 use rustc_hash::FxHashSet;
 use serde::Serialize;
 
-use super::model::{CELL, area, cell, contains, footprint};
+use super::model::{CELL, cell};
+use crate::fit::footprint::{area, contains, footprint};
 use crate::fit::{FitInput, Plan};
 
 /// A point this close to a story's ceiling or floor height is on it.

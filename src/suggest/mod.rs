@@ -21,7 +21,7 @@ use rustc_hash::FxHashMap as HashMap;
 use rayon::prelude::*;
 use serde::Serialize;
 
-use crate::fit::{FitInput, Plan};
+use crate::fit::{FitInput, Plan, footprint};
 use model::{Face, Model, Seen, UNSEEN_OPEN};
 use site::Site;
 
@@ -134,13 +134,13 @@ fn round(v: f64) -> f64 {
 /// The best next setups for a scan of `input` fitted as `plan`, the
 /// current setup standing at `scanner`.
 pub fn suggest(plan: &Plan, input: &FitInput, scanner: [f64; 3], params: &Params) -> Suggestions {
-    let Some(hull) = model::footprint(plan, input) else {
+    let Some(hull) = footprint::footprint(plan, input) else {
         return Suggestions {
             suggestions: Vec::new(),
             seen: seen_so_far(plan, None),
         };
     };
-    let site = Site::new(input, scanner, |p| model::contains(&hull, p));
+    let site = Site::new(input, scanner, |p| footprint::contains(&hull, p));
     let models = Model::hypotheses(plan, input, hull, &site.obstacles);
     let Some(model) = models.first() else {
         return Suggestions {
@@ -199,7 +199,7 @@ fn predict(models: &[Model], c: [f64; 3], params: &Params) -> Predicted {
     let gains: Vec<Gain> = models
         .iter()
         .map(|m| {
-            if model::contains(&m.hull, [c[0], c[1]]) {
+            if footprint::contains(&m.hull, [c[0], c[1]]) {
                 Gain::default()
             } else {
                 sweep(m, c, params)

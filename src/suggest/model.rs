@@ -18,6 +18,7 @@
 use std::collections::HashSet;
 
 use crate::building::openings::{Rect2, subtract};
+use crate::fit::footprint::{area, ray_span};
 use crate::fit::{FitInput, Plan};
 use crate::raycast::{Bvh, Primitive, Ray, Shape};
 
@@ -72,22 +73,6 @@ pub struct Model {
 /// The 50 cm cell holding a point, in plan.
 pub(super) fn cell(x: f64, y: f64) -> (i64, i64) {
     ((x / CELL).floor() as i64, (y / CELL).floor() as i64)
-}
-
-/// Inside (or on) the counter-clockwise convex polygon `hull`.
-pub fn contains(hull: &[[f64; 2]], p: [f64; 2]) -> bool {
-    (0..hull.len()).all(|i| cross(hull[i], hull[(i + 1) % hull.len()], p) >= 0.0)
-}
-
-/// The area of the polygon `hull`, m².
-pub fn area(hull: &[[f64; 2]]) -> f64 {
-    let twice: f64 = (0..hull.len())
-        .map(|i| {
-            let (a, b) = (hull[i], hull[(i + 1) % hull.len()]);
-            a[0] * b[1] - b[0] * a[1]
-        })
-        .sum();
-    twice.abs() / 2.0
 }
 
 impl Model {
@@ -190,33 +175,11 @@ impl Model {
         self.stories[1..].iter().take_while(|s| z >= s[0]).count()
     }
 
-    /// Where a ray from `o` along `d` (horizontal part) enters and leaves
-    /// the footprint, and the edges it crosses there.
+    /// Where a ray from outside, from `o` along `d` (horizontal part),
+    /// enters and leaves the footprint, and the sides it crosses there.
     fn through(&self, o: [f64; 3], d: [f64; 3]) -> Option<(f64, usize, f64, usize)> {
-        let (mut t0, mut t1, mut e0, mut e1) = (0.0f64, f64::INFINITY, usize::MAX, usize::MAX);
-        let v = &self.hull;
-        for i in 0..v.len() {
-            let (a, b) = (v[i], v[(i + 1) % v.len()]);
-            // Inward normal of a counter-clockwise edge.
-            let n = [-(b[1] - a[1]), b[0] - a[0]];
-            let dist = n[0] * (o[0] - a[0]) + n[1] * (o[1] - a[1]);
-            let speed = n[0] * d[0] + n[1] * d[1];
-            if speed.abs() < 1e-12 {
-                if dist < 0.0 {
-                    return None;
-                }
-                continue;
-            }
-            let t = -dist / speed;
-            if speed > 0.0 {
-                if t > t0 {
-                    (t0, e0) = (t, i);
-                }
-            } else if t < t1 {
-                (t1, e1) = (t, i);
-            }
-        }
-        (t0 < t1 && e0 != usize::MAX && e1 != usize::MAX).then_some((t0, e0, t1, e1))
+        let (t0, e0, t1, e1) = ray_span(&self.hull, [o[0], o[1]], [d[0], d[1]])?;
+        Some((t0, e0?, t1, e1))
     }
 
     /// What one ray of solid angle `omega` from outside shows, weighted.
@@ -343,48 +306,6 @@ impl Model {
     }
 }
 
-/// The footprint as the scan knows it: the rectangle along the longest
-/// wall that holds every wall's ends and every ceiling point (a footprint
-/// seen from one side reaches at least as deep as its ceilings; buildings
-/// are mostly rectangles, and a hull of what was seen would cut their
-/// unseen corners off). Counter-clockwise.
-pub fn footprint(plan: &Plan, input: &FitInput) -> Option<Vec<[f64; 2]>> {
-    let longest = plan.walls.iter().max_by(|a, b| {
-        let len =
-            |w: &crate::fit::plan::PlanWall| (w.end[0] - w.start[0]).hypot(w.end[1] - w.start[1]);
-        len(a).total_cmp(&len(b))
-    })?;
-    let angle = (longest.end[1] - longest.start[1]).atan2(longest.end[0] - longest.start[0]);
-    let (c, s) = (angle.cos(), angle.sin());
-    let ceilings = input.points.iter().filter(|p| {
-        plan.ceilings.iter().any(|k| {
-            let [x0, y0, x1, y1] = k.bbox;
-            (p[2] - k.z).abs() < 0.1 && (x0..=x1).contains(&p[0]) && (y0..=y1).contains(&p[1])
-        })
-    });
-    let points = plan
-        .walls
-        .iter()
-        .flat_map(|w| [w.start, w.end])
-        .chain(ceilings.map(|p| [p[0], p[1]]));
-    let (mut lo, mut hi) = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]);
-    for p in points {
-        let (u, v) = (p[0] * c + p[1] * s, -p[0] * s + p[1] * c);
-        lo = [lo[0].min(u), lo[1].min(v)];
-        hi = [hi[0].max(u), hi[1].max(v)];
-    }
-    if !(hi[0] - lo[0] > 0.5 && hi[1] - lo[1] > 0.5) {
-        return None;
-    }
-    let back = |u: f64, v: f64| [u * c - v * s, u * s + v * c];
-    Some(vec![
-        back(lo[0], lo[1]),
-        back(hi[0], lo[1]),
-        back(hi[0], hi[1]),
-        back(lo[0], hi[1]),
-    ])
-}
-
 /// The cells of each story's ceiling (`[floor, ceiling]`) with points.
 fn ceiling_cells(input: &FitInput, stories: &[[f64; 2]]) -> Vec<HashSet<(i64, i64)>> {
     let mut cells = vec![HashSet::new(); stories.len()];
@@ -422,10 +343,6 @@ fn push_out(hull: &[[f64; 2]], edge_wall: &[Option<usize>], by: f64) -> Vec<[f64
         }
     }
     out
-}
-
-fn cross(o: [f64; 2], a: [f64; 2], b: [f64; 2]) -> f64 {
-    (a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0])
 }
 
 fn horizontal_cos(hull: &[[f64; 2]], e: usize, d: [f64; 3]) -> f64 {
@@ -498,6 +415,7 @@ fn wall_rects(w: &crate::fit::plan::PlanWall, surface: u32, out: &mut Vec<Primit
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::fit::footprint::footprint;
     use crate::fit::plan::{Opening, OpeningKind, PlanCeiling, PlanWall};
 
     /// A facade y = 0 seen from the south with a window at x 4..6, z 1..2,
@@ -540,6 +458,13 @@ mod tests {
         (plan, input)
     }
 
+    /// [`facade`]'s models, on each footprint it allows.
+    fn facade_models() -> Vec<Model> {
+        let (plan, input) = facade();
+        let hull = footprint(&plan, &input).unwrap();
+        Model::hypotheses(&plan, &input, hull, &[])
+    }
+
     fn cast(model: &Model, o: [f64; 3], d: [f64; 3]) -> Vec<(Seen, f64, usize)> {
         let mut out = Vec::new();
         model.cast(o, d, 1e-4, 1, &mut out);
@@ -548,9 +473,7 @@ mod tests {
 
     #[test]
     fn a_ray_through_the_window_shows_the_unseen_far_side() {
-        let (plan, input) = facade();
-        let hull = footprint(&plan, &input).unwrap();
-        let model = Model::hypotheses(&plan, &input, hull, &[]).remove(0);
+        let model = facade_models().remove(0);
         let seen = cast(&model, [5.0, -5.0, 1.5], [0.0, 1.0, 0.0]);
         assert!(
             matches!(seen[..], [(Seen::Wall { face: Face::EdgeInner(_, 0), m2 }, w, _)] if m2 > 0.0 && w == 1.0),
@@ -562,9 +485,7 @@ mod tests {
 
     #[test]
     fn the_sides_no_wall_runs_along_may_stand_deeper_than_seen() {
-        let (plan, input) = facade();
-        let hull = footprint(&plan, &input).unwrap();
-        let models = Model::hypotheses(&plan, &input, hull.clone(), &[]);
+        let models = facade_models();
         assert_eq!(models.len(), UNSEEN_DEPTHS.len());
         for (m, by) in models.iter().zip(UNSEEN_DEPTHS) {
             // The facade (y = 0) stays; the other three sides move out.
@@ -589,9 +510,7 @@ mod tests {
 
     #[test]
     fn past_the_end_of_a_facade_seen_from_outside_a_quarter_goes_on_and_nothing_is_new_there() {
-        let (plan, input) = facade();
-        let hull = footprint(&plan, &input).unwrap();
-        let deeper = Model::hypotheses(&plan, &input, hull, &[]).remove(1);
+        let deeper = facade_models().remove(1);
         let seen = cast(&deeper, [12.0, -5.0, 1.5], [0.0, 1.0, 0.0]);
         assert!(
             matches!(seen[..], [(Seen::Wall { face: Face::EdgeInner(_, 0), .. }, w, _)] if w == UNSEEN_OPEN),
@@ -616,9 +535,7 @@ mod tests {
 
     #[test]
     fn from_behind_the_unseen_facade_is_new_and_a_quarter_goes_on_to_the_wall_s_back() {
-        let (plan, input) = facade();
-        let hull = footprint(&plan, &input).unwrap();
-        let model = Model::hypotheses(&plan, &input, hull, &[]).remove(0);
+        let model = facade_models().remove(0);
         let seen = cast(&model, [2.0, 20.0, 1.5], [0.0, -1.0, 0.0]);
         assert!(
             matches!(
