@@ -387,6 +387,16 @@ fn fit_cli_writes_every_plan_format() {
     let unseen: usize = plan.walls.iter().map(|w| w.unseen.len()).sum();
     assert_eq!(svg.matches("class=\"unseen\"").count(), unseen);
     assert!(svg.contains("class=\"setup\"") && svg.contains("class=\"scale\""));
+    // Rooms filled, each with its area as a label.
+    assert!(!plan.rooms.is_empty());
+    assert_eq!(svg.matches("class=\"room\"").count(), plan.rooms.len());
+    for r in &plan.rooms {
+        assert!(
+            svg.contains(&format!(">{:.1} m²</text>", r.area)),
+            "{}",
+            r.area
+        );
+    }
     let geo: serde_json::Value =
         serde_json::from_slice(&std::fs::read(dir.path().join("plan.geojson")).unwrap()).unwrap();
     let features = geo["features"].as_array().unwrap();
@@ -409,10 +419,17 @@ fn fit_cli_writes_every_plan_format() {
         assert_eq!(f["properties"]["story"].as_u64(), Some(r.story as u64));
     }
     let dxf = std::fs::read_to_string(dir.path().join("plan.dxf")).unwrap();
+    let entities = |kind: &str| {
+        dxf.matches(&format!("\n{kind}\r\n")).count() + dxf.matches(&format!("\n{kind}\n")).count()
+    };
     assert_eq!(
-        dxf.matches("\nLINE\r\n").count() + dxf.matches("\nLINE\n").count(),
+        entities("LINE"),
         plan.walls.len() + plan.walls.iter().map(|w| w.openings.len()).sum::<usize>()
     );
+    // Rooms on rooms-N: one closed polyline and one area text each.
+    assert_eq!(entities("LWPOLYLINE"), plan.rooms.len());
+    assert_eq!(entities("TEXT"), plan.rooms.len());
+    assert!(dxf.contains("rooms-0"));
     // Without -o: JSON on stdout; the paper's method on request.
     let out = fenestra(&["fit", "--method", "paper", path_str(&scan)]);
     let paper: Plan = serde_json::from_slice(&out.stdout).unwrap();

@@ -1,6 +1,6 @@
-//! One story's plan as SVG: walls shaded by their support (darker: more
-//! inliers), openings drawn over them, ceilings' extent, scanner
-//! positions, a scale bar. y points up in the project frame, down in SVG.
+//! One story's plan as SVG: rooms filled lightly with their areas, walls
+//! shaded by their support (darker: more inliers), openings drawn over
+//! them, ceilings' extent, scanner positions, a scale bar. y points up in the project frame, down in SVG.
 
 use std::fmt::Write;
 
@@ -43,6 +43,22 @@ pub fn render(plan: &Plan, story: usize) -> String {
             py(cy1),
             (cx1 - cx0) * PX_PER_M,
             (cy1 - cy0) * PX_PER_M
+        );
+    }
+    for room in plan.rooms_of(story) {
+        let points: Vec<String> = room
+            .polygon
+            .iter()
+            .map(|p| format!("{:.1},{:.1}", px(p[0]), py(p[1])))
+            .collect();
+        let _ = writeln!(
+            s,
+            r##"<polygon class="room" data-id="{}" points="{}" fill="#dcefdc" fill-opacity="0.7" stroke="none"><title>room {} ({}, confidence {:.2})</title></polygon>"##,
+            room.id,
+            points.join(" "),
+            room.id,
+            room.area_label(),
+            room.confidence
         );
     }
     let max_support = plan
@@ -112,6 +128,16 @@ pub fn render(plan: &Plan, story: usize) -> String {
             px(setup.position[0]),
             py(setup.position[1]),
             setup.id
+        );
+    }
+    for room in plan.rooms_of(story) {
+        let [x, y] = room.label_point();
+        let _ = writeln!(
+            s,
+            r##"<text class="room-area" x="{:.1}" y="{:.1}" font-size="14" text-anchor="middle" fill="#2d6a2d">{}</text>"##,
+            px(x),
+            py(y),
+            room.area_label()
         );
     }
     // Scale bar: the largest round length under a quarter of the width.

@@ -118,6 +118,11 @@ impl Plan {
             .iter()
             .filter(move |w| w.stories.contains(&index))
     }
+
+    /// The rooms of story `index`.
+    pub fn rooms_of(&self, index: usize) -> impl Iterator<Item = &PlanRoom> {
+        self.rooms.iter().filter(move |r| r.story == index)
+    }
 }
 
 /// A room of one story: a closed polygon and which of its sides were seen
@@ -137,6 +142,23 @@ pub struct PlanRoom {
     pub confidence: f64,
     /// Returns inside the room, its walls' faces included.
     pub points: u64,
+}
+
+impl PlanRoom {
+    /// Where its label goes: a point inside it, also for an L-shaped room
+    /// whose centroid lies outside.
+    pub fn label_point(&self) -> [f64; 2] {
+        use geo::InteriorPoint;
+        crate::rooms::shape::polygon(&self.polygon)
+            .interior_point()
+            .map(|p| [p.x(), p.y()])
+            .unwrap_or_else(|| self.polygon.first().copied().unwrap_or([0.0, 0.0]))
+    }
+
+    /// "12.3 m²".
+    pub fn area_label(&self) -> String {
+        format!("{:.1} m²", self.area)
+    }
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
