@@ -189,7 +189,9 @@ impl Tracker {
     /// wall it continues, or a new one. Returns the plan with those ids.
     pub fn reset(&mut self, mut plan: Plan) -> Plan {
         let mut taken = vec![false; self.walls.len()];
+        let mut renamed = rustc_hash::FxHashMap::default();
         for w in &mut plan.walls {
+            let fitted = w.id;
             let line = Line {
                 n: w.normal,
                 d: w.normal[0] * w.start[0] + w.normal[1] * w.start[1],
@@ -213,6 +215,17 @@ impl Tracker {
                     self.next_id - 1
                 }
             };
+            renamed.insert(fitted, w.id);
+        }
+        // What names walls by id names them by their new ids.
+        let rename = |id: &mut Option<u32>| *id = id.and_then(|i| renamed.get(&i).copied());
+        for w in &mut plan.walls {
+            if let Some(t) = &mut w.thickness {
+                rename(&mut t.other_face);
+            }
+        }
+        for e in plan.rooms.iter_mut().flat_map(|r| r.edges.iter_mut()) {
+            rename(&mut e.wall);
         }
         let noise = plan
             .parameters
@@ -285,7 +298,7 @@ fn overlap(old: &PlanWall, new: &PlanWall, line: &Line) -> f64 {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::fit::{PlanCeiling, PointCounts};
+    use crate::fit::{PlanCeiling, PlanRoom, PointCounts, RoomEdge};
 
     fn wall(id: u32, start: [f64; 2], end: [f64; 2], normal: [f64; 2]) -> PlanWall {
         PlanWall {
@@ -300,6 +313,7 @@ mod tests {
             rms: 0.005,
             openings: Vec::new(),
             unseen: Vec::new(),
+            thickness: None,
         }
     }
 
@@ -362,14 +376,29 @@ mod tests {
         ]));
         let ids: Vec<u32> = first.walls.iter().map(|w| w.id).collect();
         // The refit numbers walls its own way; one wall is new.
-        let second = t.reset(plan(vec![
+        let mut refit = plan(vec![
             wall(0, [5.0, 5.0], [9.0, 5.0], [0.0, -1.0]),
             wall(1, [0.02, 0.01], [0.0, 3.5], [1.0, 0.0]),
             wall(2, [-0.5, 0.03], [4.5, 0.0], [0.0, 1.0]),
-        ]));
+        ]);
+        refit.rooms.push(PlanRoom {
+            id: 0,
+            story: 0,
+            polygon: vec![[0.0, 0.0], [4.0, 0.0], [4.0, 3.0], [0.0, 3.0]],
+            area: 12.0,
+            edges: [Some(2), None, None, Some(1)]
+                .map(|wall| RoomEdge { wall, seen: true })
+                .to_vec(),
+            confidence: 0.5,
+            points: 1000,
+        });
+        let second = t.reset(refit);
         let got: Vec<u32> = second.walls.iter().map(|w| w.id).collect();
         assert_eq!(got[1], ids[1]);
         assert_eq!(got[2], ids[0]);
         assert!(!ids.contains(&got[0]), "a new wall gets a new id: {got:?}");
+        // Rooms name their walls by the ids the walls now have.
+        let named: Vec<Option<u32>> = second.rooms[0].edges.iter().map(|e| e.wall).collect();
+        assert_eq!(named, vec![Some(ids[0]), None, None, Some(ids[1])]);
     }
 }

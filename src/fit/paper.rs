@@ -267,6 +267,7 @@ pub fn fit(input: &FitInput, p: &PaperParams) -> Plan {
                 rms: (ss / w.inliers.len().max(1) as f64).sqrt(),
                 openings: Vec::new(),
                 unseen: Vec::new(),
+                thickness: None,
             }
         })
         .collect();

@@ -66,6 +66,29 @@ pub struct PlanWall {
     /// `[u_start, u_end]` stretches (metres from `start`) that no beam
     /// reached: the wall is assumed to run through them.
     pub unseen: Vec<[f64; 2]>,
+    /// How thick the wall is behind its face, as the rooms take it (absent
+    /// in plans written before them, and where no room was closed).
+    #[serde(default)]
+    pub thickness: Option<Thickness>,
+}
+
+/// A wall's body behind its face (protocol/plan.md, "Rooms").
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Thickness {
+    /// Metres from the face to the other face.
+    pub value: f64,
+    pub source: ThicknessSource,
+    /// The plan wall that is this wall's other face, when it was seen.
+    pub other_face: Option<u32>,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ThicknessSource {
+    /// The distance to the other face, seen behind this one.
+    Measured,
+    /// A stated default: exterior or partition (protocol/plan.md).
+    Assumed,
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]

@@ -108,6 +108,7 @@ impl Wall {
             rms: w.rms,
             openings: w.openings.clone(),
             unseen: w.unseen.clone(),
+            thickness: None,
         }
     }
 }

@@ -3,8 +3,8 @@
 //! seen behind it says, else a stated default), stretched along its line
 //! to the walls it meets wherever the scan's beams do not forbid it.
 
-use crate::fit::PlanWall;
 use crate::fit::footprint::{contains, ray_span};
+use crate::fit::{PlanWall, Thickness, ThicknessSource};
 
 use super::free_space::Beams;
 
@@ -47,6 +47,8 @@ pub struct Band {
     pub span: [f64; 2],
     /// From the face back to the other face.
     pub thickness: f64,
+    /// The plan wall seen as the other face, which measured `thickness`.
+    pub other_face: Option<usize>,
     /// The face was seen from outside the building.
     pub outer: bool,
 }
@@ -67,6 +69,7 @@ impl Band {
             seen: seen_stretches(w, length),
             span: [0.0, length],
             thickness: PARTITION,
+            other_face: None,
             outer: false,
         })
     }
@@ -209,7 +212,7 @@ fn mark_outer(bands: &mut [Band], setups: &[[f64; 3]]) {
 /// Two antiparallel faces, one close behind the other and overlapping,
 /// are one wall: its thickness is measured (the nearest such face).
 fn pair_faces(bands: &mut [Band]) {
-    let measured: Vec<Option<f64>> = bands
+    let measured: Vec<Option<(f64, usize)>> = bands
         .iter()
         .enumerate()
         .map(|(i, a)| {
@@ -226,14 +229,15 @@ fn pair_faces(bands: &mut [Band]) {
                     let overlap = u0.max(u1).min(a.length) - u0.min(u1).max(0.0);
                     ((0.02..=MAX_THICKNESS).contains(&behind)
                         && overlap > 0.3 * a.length.min(b.length))
-                    .then_some(behind)
+                    .then_some((behind, b.wall))
                 })
-                .min_by(f64::total_cmp)
+                .min_by(|x, y| x.0.total_cmp(&y.0))
         })
         .collect();
     for (b, m) in bands.iter_mut().zip(measured) {
-        if let Some(t) = m {
+        if let Some((t, other)) = m {
             b.thickness = t;
+            b.other_face = Some(other);
         }
     }
 }
@@ -336,4 +340,33 @@ pub fn crosses(p: [f64; 2], q: [f64; 2], a: [f64; 2], b: [f64; 2]) -> bool {
         (s[0] - o[0]) * (t[1] - o[1]) - (s[1] - o[1]) * (t[0] - o[0])
     };
     side(p, q, a) * side(p, q, b) < 0.0 && side(a, b, p) * side(a, b, q) < 0.0
+}
+
+impl Band {
+    /// The thickness this band takes, in the plan's terms.
+    pub fn thickness(&self, walls: &[PlanWall]) -> Thickness {
+        Thickness {
+            value: self.thickness,
+            source: match self.other_face {
+                Some(_) => ThicknessSource::Measured,
+                None => ThicknessSource::Assumed,
+            },
+            other_face: self.other_face.map(|j| walls[j].id),
+        }
+    }
+}
+
+/// Of a wall's thicknesses in the stories it spans, the one to keep: a
+/// measured one before an assumed one, then the thinner (a measured pair
+/// nearer is the wall's own other face), an exterior default before a
+/// partition's.
+pub fn preferred(a: Thickness, b: Thickness) -> Thickness {
+    let assumed = |t: &Thickness| t.source == ThicknessSource::Assumed;
+    match (assumed(&a), assumed(&b)) {
+        (false, true) => a,
+        (true, false) => b,
+        (false, false) if b.value < a.value => b,
+        (true, true) if b.value > a.value => b,
+        _ => a,
+    }
 }

@@ -14,7 +14,7 @@ use geo::algorithm::buffer::{BufferStyle, LineJoin};
 use rayon::prelude::*;
 
 use crate::cloud::Range;
-use crate::fit::{FitInput, Plan, PlanRoom, RoomEdge};
+use crate::fit::{FitInput, Plan, PlanRoom, RoomEdge, Thickness};
 use bands::Band;
 use free_space::Beams;
 use shape::polygon;
@@ -34,22 +34,33 @@ const SHARP: f64 = 0.1;
 /// A side runs along a wall's face within this, metres.
 const ON_LINE: f64 = 0.02;
 
-/// The rooms of `plan`, fitted to the points of `input`.
-pub fn of(plan: &Plan, input: &FitInput) -> Vec<PlanRoom> {
+/// The rooms of `plan`, fitted to the points of `input`, and the
+/// thickness they take each wall to have (by index into `plan.walls`).
+pub fn of(plan: &Plan, input: &FitInput) -> (Vec<PlanRoom>, Vec<Option<Thickness>>) {
     let clock = std::time::Instant::now();
+    let mut thickness = vec![None; plan.walls.len()];
     let Some(footprint) = crate::fit::footprint::footprint(plan, input) else {
-        return Vec::new();
+        return (Vec::new(), thickness);
     };
-    let mut rooms: Vec<PlanRoom> = plan
+    let stories: Vec<(Vec<PlanRoom>, Vec<Band>)> = plan
         .stories
         .par_iter()
         .enumerate()
-        .flat_map_iter(|(k, s)| {
+        .map(|(k, s)| {
             let beams = Beams::of_story(input, s.floor_z, s.ceiling_z);
             let bands = bands::of_story(&plan.walls, k, &input.setups, &beams, &footprint);
-            story_rooms(plan, input, k, &footprint, &bands)
+            (story_rooms(plan, input, k, &footprint, &bands), bands)
         })
         .collect();
+    let mut rooms = Vec::new();
+    for (story, bands) in stories {
+        rooms.extend(story);
+        for b in bands {
+            let t = b.thickness(&plan.walls);
+            let kept = &mut thickness[b.wall];
+            *kept = Some(kept.map_or(t, |k| bands::preferred(k, t)));
+        }
+    }
     rooms.sort_by(|a, b| {
         let key = |r: &PlanRoom| {
             (
@@ -68,7 +79,7 @@ pub fn of(plan: &Plan, input: &FitInput) -> Vec<PlanRoom> {
         rooms.len(),
         clock.elapsed().as_secs_f64()
     );
-    rooms
+    (rooms, thickness)
 }
 
 /// Story `k`'s rooms: `region` less the bands, inside the building, seen.
@@ -282,6 +293,7 @@ mod tests {
             rms: 0.01,
             openings: Vec::new(),
             unseen: Vec::new(),
+            thickness: None,
         }
     }
 
@@ -318,10 +330,18 @@ mod tests {
     #[test]
     fn a_partition_seen_in_part_closes_two_rooms_on_the_walls_it_lines_up_with() {
         let (plan, input) = two_rooms();
-        let rooms = of(&plan, &input);
+        let (rooms, thickness) = of(&plan, &input);
         assert_eq!(rooms.len(), 2, "{rooms:?}");
-        let (west, east) = (&rooms[0], &rooms[1]);
         // The facade's body is assumed 30 cm thick, the partition's 15 cm.
+        let assumed = |value| {
+            Some(Thickness {
+                value,
+                source: crate::fit::ThicknessSource::Assumed,
+                other_face: None,
+            })
+        };
+        assert_eq!((thickness[0], thickness[4]), (assumed(0.30), assumed(0.15)));
+        let (west, east) = (&rooms[0], &rooms[1]);
         assert!((west.area - 4.7 * 5.7).abs() < 0.05, "{}", west.area);
         assert!((east.area - 4.55 * 5.7).abs() < 0.05, "{}", east.area);
         let side = |r: &PlanRoom, wall: u32| r.edges.iter().find(|e| e.wall == Some(wall)).copied();
@@ -356,6 +376,22 @@ mod tests {
     }
 
     #[test]
+    fn a_partition_seen_from_both_sides_is_as_thick_as_its_faces_are_apart() {
+        let (mut plan, input) = two_rooms();
+        plan.walls
+            .push(wall(5, [5.12, 0.3], [5.12, 3.5], [1.0, 0.0]));
+        let (rooms, thickness) = of(&plan, &input);
+        assert_eq!(rooms.len(), 2, "{rooms:?}");
+        let t = thickness[4].unwrap();
+        assert_eq!(
+            (t.source, t.other_face),
+            (crate::fit::ThicknessSource::Measured, Some(5))
+        );
+        assert!((t.value - 0.12).abs() < 1e-9, "{}", t.value);
+        assert_eq!(thickness[5].unwrap().other_face, Some(4));
+    }
+
+    #[test]
     fn beams_through_where_the_partition_would_run_leave_one_room() {
         let (plan, mut input) = two_rooms();
         // A second scanner inside the east room whose beams cross x = 5
@@ -365,7 +401,7 @@ mod tests {
             input.points.push([2.0, 3.0 + k as f64 * 0.07, 2.0]);
             input.setup_of.push(1);
         }
-        let rooms = of(&plan, &input);
+        let (rooms, _) = of(&plan, &input);
         assert_eq!(rooms.len(), 1, "{rooms:?}");
     }
 
@@ -376,7 +412,7 @@ mod tests {
         let mut k = keep.iter();
         input.points.retain(|_| *k.next().unwrap_or(&false));
         input.setup_of.truncate(input.points.len());
-        let rooms = of(&plan, &input);
+        let (rooms, _) = of(&plan, &input);
         assert_eq!(rooms.len(), 1, "{rooms:?}");
         assert!(rooms[0].polygon.iter().all(|p| p[0] <= 5.0));
     }

@@ -74,6 +74,7 @@ mod tests {
             rms: 0.01,
             openings: Vec::new(),
             unseen: Vec::new(),
+            thickness: None,
         }
     }
 

@@ -442,6 +442,7 @@ mod tests {
                 bottom_seen: true,
             }],
             unseen: Vec::new(),
+            thickness: None,
         };
         let ceiling = PlanCeiling {
             story: 0,
