@@ -56,6 +56,14 @@ fn every_endpoint_serves_the_current_plan() {
     let dxf = get(&page, "/api/plan.dxf");
     assert_eq!(dxf.status, 200);
     assert!(String::from_utf8_lossy(&dxf.body).contains("LINE"));
+    let ifc = get(&page, "/api/plan.ifc");
+    assert_eq!(ifc.status, 200);
+    let ifc = String::from_utf8_lossy(&ifc.body).into_owned();
+    assert!(ifc.starts_with("ISO-10303-21;") && ifc.contains("FILE_SCHEMA(('IFC4'));"));
+    let rooms = plan["plan"]["rooms"].as_array().unwrap().len();
+    assert_eq!(ifc.matches("=IFCSPACE(").count(), rooms);
+    let stories = plan["plan"]["stories"].as_array().unwrap().len();
+    assert_eq!(ifc.matches("=IFCBUILDINGSTOREY(").count(), stories);
 
     let status: Value = serde_json::from_slice(&get(&page, "/api/status").body).unwrap();
     assert_eq!(status["points_stored"], plan["plan"]["points"]["total"]);

@@ -160,3 +160,138 @@ fn we_read_laspy_las_and_laz() {
         assert_same(&ours, &points_of(&truth["setups"][0]), 1e-9, 1e-6, ext);
     }
 }
+
+/// `fenestra fit` of the building's simulated scan, as the plan and as IFC
+/// read by IfcOpenShell.
+fn fitted_as_ifc(py: &Path, building: &str) -> (fenestra::fit::Plan, Value) {
+    let dir = tempfile::tempdir().unwrap();
+    let (scan, json, ifc) = (
+        dir.path().join("scan.ptx"),
+        dir.path().join("plan.json"),
+        dir.path().join("plan.ifc"),
+    );
+    let building = common::fixture(&format!("buildings/{building}.toml"));
+    let out = common::fenestra(&[
+        "simulate",
+        path_str(&building),
+        "-o",
+        path_str(&scan),
+        "--points",
+        "60000",
+        "-q",
+    ]);
+    assert!(out.status.success(), "{}", common::stderr(&out));
+    for plan in [&json, &ifc] {
+        let out = common::fenestra(&["fit", path_str(&scan), "-o", path_str(plan)]);
+        assert!(out.status.success(), "{}", common::stderr(&out));
+    }
+    let plan = serde_json::from_slice(&std::fs::read(&json).unwrap()).unwrap();
+    (plan, peer(py, "ifc", &ifc))
+}
+
+fn count(v: &Value, key: &str) -> usize {
+    v[key].as_array().map_or(0, Vec::len)
+}
+
+#[test]
+fn ifcopenshell_reads_our_ifc_with_storeys_walls_openings_and_room_areas() {
+    let Some(py) = python() else { return };
+    let (plan, ifc) = fitted_as_ifc(&py, "a_office");
+    assert_eq!(ifc["schema"], "IFC4");
+    assert_eq!(ifc["problems"], serde_json::json!([]), "valid IFC4");
+    // A storey per story, at its floor.
+    assert_eq!(count(&ifc, "storeys"), plan.stories.len());
+    for (s, st) in ifc["storeys"].as_array().unwrap().iter().zip(&plan.stories) {
+        assert_eq!(s["name"], format!("Story {}", st.index));
+        assert!((s["elevation"].as_f64().unwrap() - st.floor_z).abs() < 1e-9);
+    }
+    // No wall of this office is seen from both sides: an IfcWall per wall
+    // and story, in that story's storey, with its thickness's source.
+    assert!(
+        plan.walls
+            .iter()
+            .all(|w| w.thickness.is_none_or(|t| t.other_face.is_none()))
+    );
+    let walls = ifc["walls"].as_array().unwrap();
+    assert_eq!(
+        walls.len(),
+        plan.walls.iter().map(|w| w.stories.len()).sum::<usize>()
+    );
+    for w in walls {
+        let source = &w["psets"]["Fenestra_Wall"]["ThicknessSource"];
+        assert!(source == "measured" || source == "assumed", "{w}");
+        assert!(w["storey"].as_str().unwrap().starts_with("Story "));
+    }
+    // Every opening voids its wall and holds a window or a door.
+    let openings: Vec<_> = plan.walls.iter().flat_map(|w| &w.openings).collect();
+    let windows = openings
+        .iter()
+        .filter(|o| o.kind == fenestra::fit::OpeningKind::Window)
+        .count();
+    assert_eq!(count(&ifc, "openings"), openings.len());
+    assert_eq!(
+        (ifc["windows"].as_u64(), ifc["doors"].as_u64()),
+        (
+            Some(windows as u64),
+            Some((openings.len() - windows) as u64)
+        )
+    );
+    for o in ifc["openings"].as_array().unwrap() {
+        assert_eq!(o["fillings"].as_array().unwrap().len(), 1, "{o}");
+    }
+    let voided: u64 = walls.iter().map(|w| w["openings"].as_u64().unwrap()).sum();
+    assert_eq!(voided as usize, openings.len());
+    // A space per room, in its storey, whose area reads back as the plan's.
+    assert!(!plan.rooms.is_empty());
+    let spaces = ifc["spaces"].as_array().unwrap();
+    assert_eq!(spaces.len(), plan.rooms.len());
+    for r in &plan.rooms {
+        let space = spaces
+            .iter()
+            .find(|s| s["name"] == format!("Room {}", r.id))
+            .unwrap();
+        assert_eq!(space["storey"], format!("Story {}", r.story));
+        let area = space["psets"]["Qto_SpaceBaseQuantities"]["NetFloorArea"]
+            .as_f64()
+            .unwrap();
+        assert!((area - r.area).abs() < 1e-9, "{area} vs {}", r.area);
+    }
+}
+
+#[test]
+fn a_wall_seen_from_both_sides_is_one_ifc_wall_as_thick_as_its_faces_are_apart() {
+    let Some(py) = python() else { return };
+    let (plan, ifc) = fitted_as_ifc(&py, "c_four_sides");
+    assert_eq!(ifc["problems"], serde_json::json!([]), "valid IFC4");
+    let faces_of = |id: u32| plan.walls.iter().find(|w| w.id == id);
+    let other = |w: &fenestra::fit::PlanWall| {
+        w.thickness
+            .and_then(|t| t.other_face)
+            .and_then(faces_of)
+            .filter(|o| o.thickness.and_then(|t| t.other_face) == Some(w.id))
+    };
+    // Per story, a pair of faces sharing it is one wall.
+    let paired: usize = plan
+        .walls
+        .iter()
+        .filter_map(|w| Some((w, other(w)?)))
+        .filter(|(w, o)| w.id < o.id)
+        .map(|(w, o)| w.stories.iter().filter(|s| o.stories.contains(s)).count())
+        .sum();
+    assert!(paired >= 4, "the facades' inner faces are seen: {paired}");
+    let walls = ifc["walls"].as_array().unwrap();
+    assert_eq!(
+        walls.len(),
+        plan.walls.iter().map(|w| w.stories.len()).sum::<usize>() - paired
+    );
+    for w in walls
+        .iter()
+        .filter(|w| w["tag"].as_str().unwrap().contains('+'))
+    {
+        let set = &w["psets"]["Fenestra_Wall"];
+        assert_eq!(set["ThicknessSource"], "measured");
+        // The building's walls are 0.15 and 0.30 m thick.
+        let t = set["Thickness"].as_f64().unwrap();
+        assert!((t - 0.15).abs() < 0.03 || (t - 0.30).abs() < 0.03, "{w}");
+    }
+}

@@ -97,6 +97,7 @@ fn beyond_loopback_every_request_needs_a_token() {
         "/api/plan.png",
         "/api/plan.geojson",
         "/api/plan.dxf",
+        "/api/plan.ifc",
         "/api/coverage",
         "/api/status",
         "/api/access",

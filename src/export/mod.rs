@@ -1,9 +1,11 @@
 //! A plan written out: the paper's per-story bitmap (PNG), vector plans
-//! (SVG), GeoJSON and DXF. Coordinates stay in the project frame (metres).
+//! (SVG), GeoJSON, DXF and IFC. Coordinates stay in the project frame
+//! (metres).
 
 mod bitmap;
 pub mod dxf;
 pub mod geojson;
+pub mod ifc;
 pub mod svg;
 
 use std::path::{Path, PathBuf};
@@ -21,7 +23,7 @@ pub enum ExportError {
     },
     #[error("{path}: {message}")]
     Encode { path: String, message: String },
-    #[error("{path}: unknown plan format (use .json, .png, .svg, .geojson or .dxf)")]
+    #[error("{path}: unknown plan format (use .json, .png, .svg, .geojson, .dxf or .ifc)")]
     UnknownFormat { path: String },
     #[error("the plan has no story {0}")]
     NoSuchStory(usize),
@@ -76,6 +78,14 @@ pub fn write(plan: &Plan, path: &Path, story: Option<usize>) -> Result<Vec<PathB
         }
         "dxf" => {
             dxf::write(plan, path)?;
+            Ok(vec![path.to_path_buf()])
+        }
+        "ifc" => {
+            let name = path
+                .file_name()
+                .map(|n| n.to_string_lossy().into_owned())
+                .unwrap_or_default();
+            std::fs::write(path, ifc::render(plan, &name)).map_err(io_err(path))?;
             Ok(vec![path.to_path_buf()])
         }
         "png" | "svg" => {

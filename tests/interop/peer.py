@@ -1,8 +1,10 @@
 """Third-party peers for fenestra's interop tests: pye57 (libE57Format) and
-laspy read what fenestra wrote, and write files for fenestra to read.
+laspy read what fenestra wrote, and write files for fenestra to read;
+IfcOpenShell reads the IFC fenestra wrote.
 
     peer.py read  FILE          prints {"setups": [{"pose": ..., "points": [[x,y,z,i], ...]}]}
     peer.py write FILE          writes a known scan, prints it in the same form
+    peer.py ifc   FILE          prints the IFC file's storeys, walls, openings, fillings and spaces
 Points are in the project frame; E57 intensity is written over 0..1 so that
 normalising by the file's limits leaves it unchanged.
 """
@@ -91,5 +93,35 @@ def write(path):
         dump([{"points": back.tolist()}])
 
 
+def ifc(path):
+    import ifcopenshell
+    import ifcopenshell.util.element as element
+    import ifcopenshell.validate
+
+    f = ifcopenshell.open(path)
+    problems = ifcopenshell.validate.json_logger()
+    ifcopenshell.validate.validate(f, problems)
+
+    def storey_of(e):
+        container = element.get_container(e) or element.get_aggregate(e)
+        return container.Name if container else None
+
+    def psets(e):
+        return {k: {n: v for n, v in props.items() if n != "id"} for k, props in element.get_psets(e).items()}
+
+    print(json.dumps({
+        "schema": f.schema,
+        "problems": [str(p) for p in problems.statements],
+        "storeys": [{"name": s.Name, "elevation": s.Elevation} for s in f.by_type("IfcBuildingStorey")],
+        "walls": [{"tag": w.Tag, "storey": storey_of(w), "openings": len(w.HasOpenings), "psets": psets(w)}
+                  for w in f.by_type("IfcWall")],
+        "openings": [{"fillings": [r.RelatedBuildingElement.is_a() for r in o.HasFillings]}
+                     for o in f.by_type("IfcOpeningElement")],
+        "windows": len(f.by_type("IfcWindow")),
+        "doors": len(f.by_type("IfcDoor")),
+        "spaces": [{"name": s.Name, "storey": storey_of(s), "psets": psets(s)} for s in f.by_type("IfcSpace")],
+    }))
+
+
 if __name__ == "__main__":
-    {"read": read, "write": write}[sys.argv[1]](sys.argv[2])
+    {"read": read, "write": write, "ifc": ifc}[sys.argv[1]](sys.argv[2])

@@ -94,6 +94,7 @@ pub fn router(state: Arc<HttpState>) -> Router {
         .route("/api/plan.png", get(render::plan_png))
         .route("/api/plan.geojson", get(render::plan_geojson))
         .route("/api/plan.dxf", get(render::plan_dxf))
+        .route("/api/plan.ifc", get(render::plan_ifc))
         .route("/api/coverage", get(coverage))
         .route("/api/suggest", get(suggest))
         .route("/api/status", get(status))

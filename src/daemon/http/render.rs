@@ -1,4 +1,4 @@
-//! The plan drawn for HTTP clients: SVG, PNG, GeoJSON and DXF. Drawing a
+//! The plan drawn for HTTP clients: SVG, PNG, GeoJSON, DXF and IFC. Drawing a
 //! large plan takes milliseconds to tens of them, so it runs on tokio's
 //! blocking threads, a few at a time ([`RENDERS`]): the async workers stay
 //! free for the scanner link, whose replies have a deadline.
@@ -73,6 +73,13 @@ pub async fn plan_geojson(State(s): State<Arc<HttpState>>) -> Response {
 pub async fn plan_dxf(State(s): State<Arc<HttpState>>) -> Response {
     rendered(&s, "image/vnd.dxf", None, |plan, _| {
         export::dxf::render(plan)
+    })
+    .await
+}
+
+pub async fn plan_ifc(State(s): State<Arc<HttpState>>) -> Response {
+    rendered(&s, "application/x-step", None, |plan, _| {
+        Ok(export::ifc::render(plan, "plan.ifc").into_bytes())
     })
     .await
 }
