@@ -1,10 +1,11 @@
 //! The field page in real headless Chromium, driven over WebDriver
 //! (chromedriver) from this test: walls appear as the scan proceeds,
 //! switching stories changes the drawing, the status numbers are the
-//! daemon's, the coverage layer is the daemon's, and the page recovers
-//! when the daemon restarts, the top three suggested setups are drawn
-//! with lines from the current setup; on a daemon beyond loopback it asks for the
-//! token and, given the control token, stops and starts the scanner.
+//! daemon's, the coverage layer is the daemon's, rooms are drawn with
+//! their areas, the top three suggested setups are drawn with lines from
+//! the current setup, and the page recovers when the daemon restarts; on
+//! a daemon beyond loopback it asks for the token and, given the control
+//! token, stops and starts the scanner.
 //! Saves a screenshot to target/test-artifacts/field-page.png.
 
 mod common;
@@ -290,6 +291,43 @@ fn the_field_page_follows_the_scan_and_survives_a_restart() {
     assert_eq!(browser.js(cells), 0, "hidden");
     browser.js("document.getElementById('show-coverage').click()");
     assert_eq!(browser.js(cells).as_u64(), Some(seen(0)));
+
+    // Story 0's rooms are filled, each labelled with its area, and the
+    // button hides them.
+    let rooms0: Vec<&Value> = plan["plan"]["rooms"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter(|r| r["story"] == 0)
+        .collect();
+    assert!(!rooms0.is_empty(), "the office's ground story has rooms");
+    let drawn = browser.wait_for(
+        &format!(
+            "const p = document.querySelectorAll('#rooms polygon'); \
+             return p.length === {} && Array.from(p).map(e => Number(e.dataset.area))",
+            rooms0.len()
+        ),
+        "story 0's rooms",
+        Duration::from_secs(10),
+    );
+    let areas: Vec<f64> = rooms0.iter().map(|r| r["area"].as_f64().unwrap()).collect();
+    let drawn: Vec<f64> = drawn
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|a| a.as_f64().unwrap())
+        .collect();
+    assert_eq!(drawn, areas);
+    let labels = browser.js(
+        "return Array.from(document.querySelectorAll('#room-labels text')).map(t => t.textContent)",
+    );
+    let expected: Vec<String> = areas.iter().map(|a| format!("{a:.1} m²")).collect();
+    assert_eq!(labels, json!(expected));
+    let shown = "return document.querySelectorAll('#rooms polygon, #room-labels text').length";
+    browser.js("document.getElementById('show-rooms').click()");
+    assert_eq!(browser.js(shown), 0, "hidden");
+    browser.js("document.getElementById('show-rooms').click()");
+    assert_eq!(browser.js(shown).as_u64(), Some(2 * areas.len() as u64));
 
     // The top three suggested setups are drawn where the daemon puts them,
     // each with a line from the current setup and a line in the list.

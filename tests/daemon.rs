@@ -157,6 +157,7 @@ fn deltas_rebuild_the_full_plan() {
         .map(|w| (w["id"].as_u64().unwrap(), w.clone()))
         .collect();
     let mut version = first["version"].as_u64().unwrap();
+    let mut rooms;
     let mut deltas = 0;
     loop {
         let m = client.until("PLAN", Duration::from_secs(60), |_| true);
@@ -167,6 +168,7 @@ fn deltas_rebuild_the_full_plan() {
             "each delta follows the last"
         );
         version = m["version"].as_u64().unwrap();
+        rooms = m["rooms"].clone();
         deltas += 1;
         for id in m["removed"].as_array().unwrap() {
             assert!(
@@ -194,6 +196,9 @@ fn deltas_rebuild_the_full_plan() {
     let mut expected_sorted = expected.clone();
     expected_sorted.sort_by_key(|w| w["id"].as_u64());
     assert_eq!(rebuilt, expected_sorted);
+    // Rooms come whole with every delta.
+    assert_eq!(rooms, full["plan"]["rooms"]);
+    assert!(!rooms.as_array().unwrap().is_empty());
 }
 
 #[test]

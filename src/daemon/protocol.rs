@@ -277,6 +277,7 @@ pub fn delta(s: &Snapshot, before: &Snapshot, session: &str, skipped: u64) -> St
         "points": p.points,
         "setups": p.setups,
         "extent": p.extent,
+        "rooms": p.rooms,
     }))
 }
 

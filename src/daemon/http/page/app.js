@@ -3,7 +3,7 @@
 const $ = (id) => document.getElementById(id);
 const NS = "http://www.w3.org/2000/svg";
 const state = { plan: null, version: 0, planAt: 0, story: 0, view: null, retry: 1000,
-  coverage: [], showCoverage: true, access: "", suggestions: [], setup: null };
+  coverage: [], showCoverage: true, showRooms: true, access: "", suggestions: [], setup: null };
 
 function el(tag, attrs, parent) {
   const e = document.createElementNS(NS, tag);
@@ -172,7 +172,7 @@ function draw() {
     }
     state.view = { cx: (a + c) / 2, cy: (b + d) / 2, span: Math.max(c - a, d - b, 10) * 1.1 };
   }
-  const layers = ["fov", "ceilings", "walls", "unseen", "openings", "setups", "suggested"];
+  const layers = ["fov", "rooms", "ceilings", "walls", "unseen", "openings", "setups", "suggested"];
   for (const id of layers) $(id).textContent = "";
   const story = plan.stories.find((s) => s.index === state.story);
   const walls = plan.walls.filter((w) => w.stories.includes(state.story));
@@ -210,11 +210,69 @@ function draw() {
         stroke: o.kind === "door" ? "#b00000" : "#0050d0", "stroke-width": 0.3 }, $("openings"));
     }
   }
+  drawRooms(plan);
   drawSuggestions(plan);
   $("plan").dataset.story = story ? story.index : "";
   $("plan").dataset.walls = walls.length;
   drawCoverage();
   place();
+}
+
+// The story's rooms, filled lightly over the coverage; a side the scan
+// did not bound (inferred: along no wall) is dashed. Their areas are
+// labelled on the screen (labelRooms), upright at any zoom.
+function shownRooms(plan) {
+  return state.showRooms ? (plan.rooms || []).filter((r) => r.story === state.story) : [];
+}
+function drawRooms(plan) {
+  for (const r of shownRooms(plan)) {
+    el("polygon", { points: r.polygon.map((p) => p.join(",")).join(" "), fill: "#1f8a4c",
+      "fill-opacity": 0.16, stroke: "none", "data-room-id": r.id, "data-area": r.area }, $("rooms"));
+    r.edges.forEach((e, k) => {
+      if (e.wall !== null) return;
+      const [a, b] = [r.polygon[k], r.polygon[(k + 1) % r.polygon.length]];
+      el("line", { x1: a[0], y1: a[1], x2: b[0], y2: b[1], stroke: "#1f8a4c", "stroke-width": 0.08,
+        "stroke-dasharray": "0.3 0.2", "data-inferred": r.id }, $("rooms"));
+    });
+  }
+}
+$("show-rooms").onclick = () => {
+  state.showRooms = !state.showRooms;
+  $("show-rooms").setAttribute("aria-pressed", String(state.showRooms));
+  draw();
+};
+
+// A point inside a polygon, also an L-shaped one: the middle of the widest
+// stretch of the horizontal line through its vertices' mean height.
+function insidePoint(poly) {
+  const y = poly.reduce((s, p) => s + p[1], 0) / poly.length;
+  const xs = [];
+  poly.forEach((a, k) => {
+    const b = poly[(k + 1) % poly.length];
+    if ((a[1] <= y) !== (b[1] <= y)) xs.push(a[0] + (y - a[1]) * (b[0] - a[0]) / (b[1] - a[1]));
+  });
+  xs.sort((p, q) => p - q);
+  let best = [poly[0][0], poly[0][0]];
+  for (let k = 0; k + 1 < xs.length; k += 2) {
+    if (xs[k + 1] - xs[k] > best[1] - best[0]) best = [xs[k], xs[k + 1]];
+  }
+  return [(best[0] + best[1]) / 2, y];
+}
+function labelRooms(scale) {
+  const g = $("room-labels"); g.textContent = "";
+  if (!state.plan) return;
+  const v = state.view, box = $("view").getBoundingClientRect();
+  for (const r of shownRooms(state.plan)) {
+    const [x, y] = insidePoint(r.polygon);
+    const text = r.area.toFixed(1) + " m\u00b2";
+    // As large as fits across the room, up to the page's 20 px.
+    const xs = r.polygon.map((p) => p[0]);
+    const size = Math.max(10, Math.min(20, (Math.max(...xs) - Math.min(...xs)) * scale / (0.62 * text.length)));
+    const t = el("text", { x: box.width / 2 + (x - v.cx) * scale, y: box.height / 2 - (y - v.cy) * scale + size / 3,
+      "font-size": size.toFixed(1), "text-anchor": "middle", fill: "#0d4d28", stroke: "#fff",
+      "stroke-width": size / 5, "paint-order": "stroke", "data-room-id": r.id }, g);
+    t.textContent = text;
+  }
 }
 
 // The current setup: the one the scanner reports, else the last one.
@@ -271,6 +329,7 @@ function place() {
   if (!(scale > 0)) return;
   $("world").setAttribute("transform",
     `translate(${box.width / 2} ${box.height / 2}) scale(${scale} ${-scale}) translate(${-v.cx} ${-v.cy})`);
+  labelRooms(scale);
   markSuggestions(scale);
   // Scale bar: the longest round length within a fifth of the width.
   const target = box.width / 5 / scale;
