@@ -142,8 +142,8 @@ fn metrics_are_prometheus_text() {
     );
     let text = String::from_utf8(r.body).unwrap();
     let mut typed = std::collections::HashMap::new();
-    let mut buckets = Vec::new();
-    let mut count = None;
+    let mut buckets: std::collections::HashMap<String, Vec<f64>> = Default::default();
+    let mut counts: std::collections::HashMap<String, f64> = Default::default();
     for line in text.lines() {
         if let Some(rest) = line.strip_prefix("# TYPE ") {
             let (name, kind) = rest.split_once(' ').unwrap();
@@ -170,22 +170,27 @@ fn metrics_are_prometheus_text() {
             })
             .unwrap_or(name);
         assert!(typed.contains_key(family), "no TYPE before {line}");
-        if name == "fenestra_refit_duration_seconds_bucket" {
-            buckets.push(value);
+        if let Some(h) = name.strip_suffix("_bucket") {
+            buckets.entry(h.to_string()).or_default().push(value);
         }
-        if name == "fenestra_refit_duration_seconds_count" {
-            count = Some(value);
+        if let Some(h) = name.strip_suffix("_count") {
+            counts.insert(h.to_string(), value);
         }
         if name == "fenestra_points_received_total" {
             assert!(value > 0.0);
         }
     }
-    assert!(
-        buckets.windows(2).all(|w| w[0] <= w[1]),
-        "cumulative: {buckets:?}"
-    );
-    assert_eq!(buckets.last().copied(), count);
-    assert!(count.unwrap() >= 1.0, "refits were timed");
+    for (h, b) in &buckets {
+        assert!(b.windows(2).all(|w| w[0] <= w[1]), "{h} cumulative: {b:?}");
+        assert_eq!(b.last(), counts.get(h), "{h}: +Inf is the count");
+    }
+    // Refits were timed, and so was each batch until a plan held it.
+    for h in [
+        "fenestra_refit_duration_seconds",
+        "fenestra_plan_latency_seconds",
+    ] {
+        assert!(counts.get(h).is_some_and(|n| *n >= 1.0), "{h}: {counts:?}");
+    }
 }
 
 #[test]

@@ -19,6 +19,7 @@ use crossbeam_channel::{Receiver, select};
 use tokio::sync::watch;
 
 use super::arrival::Arrival;
+use super::histogram::Histogram;
 use super::journal::{Event as JournalEvent, Journal};
 use super::notify::{notify, watchdog_interval};
 use super::store::Store;
@@ -126,15 +127,15 @@ impl Snapshot {
 pub const COVERAGE_EVERY: Duration = Duration::from_secs(1);
 
 /// Upper bounds of the refit-duration histogram, seconds (`/metrics`).
-pub const REFIT_BUCKETS: [f64; 8] = [0.01, 0.03, 0.1, 0.3, 1.0, 3.0, 10.0, 30.0];
+const REFIT_BUCKETS: [f64; 8] = [0.01, 0.03, 0.1, 0.3, 1.0, 3.0, 10.0, 30.0];
 
-/// What the fitting stage tells STATUS.
+/// What the fitting stage tells STATUS and `/metrics`.
 #[derive(Debug, Default)]
 pub struct FitCounters {
-    /// Refits per bucket of [`REFIT_BUCKETS`] (not cumulative), and the
-    /// sum of their durations.
-    pub refit_histogram: [AtomicU64; 8],
-    pub refit_total_us: AtomicU64,
+    /// How long full refits take.
+    pub refit_seconds: Histogram,
+    /// Per batch, from its arrival to the first plan that includes it.
+    pub plan_latency: Histogram,
     pub received: AtomicU64,
     /// In the store and, when there is a journal, flushed to it.
     pub stored: AtomicU64,
@@ -151,6 +152,14 @@ pub struct FitCounters {
 }
 
 impl FitCounters {
+    pub fn new() -> FitCounters {
+        FitCounters {
+            refit_seconds: Histogram::new(REFIT_BUCKETS.to_vec()),
+            plan_latency: Histogram::decades(0.001, 30.0),
+            ..FitCounters::default()
+        }
+    }
+
     /// What the journal's writer reports.
     fn journal(&self, event: JournalEvent) {
         let failure = |why: Option<String>| {
@@ -272,9 +281,7 @@ impl Stage {
                 .stored
                 .store(self.store.len() as u64, Ordering::Relaxed);
         }
-        if self.latencies.is_some() {
-            self.waiting.push(Instant::now());
-        }
+        self.waiting.push(Instant::now());
         self.dirty = true;
     }
 
@@ -319,11 +326,7 @@ impl Stage {
         c.refits.fetch_add(1, Ordering::Relaxed);
         c.last_refit_us
             .store(took.as_micros() as u64, Ordering::Relaxed);
-        c.refit_total_us
-            .fetch_add(took.as_micros() as u64, Ordering::Relaxed);
-        if let Some(k) = REFIT_BUCKETS.iter().position(|b| took.as_secs_f64() <= *b) {
-            c.refit_histogram[k].fetch_add(1, Ordering::Relaxed);
-        }
+        c.refit_seconds.observe(took.as_secs_f64());
         let clock = Instant::now();
         let plan = self.tracker.reset(plan);
         self.tracker.offer(self.store.points_from(covered));
@@ -387,10 +390,17 @@ impl Stage {
             (self.store.bytes_per_point() * self.store.len() as f64) as u64,
             Ordering::Relaxed,
         );
+        let now = Instant::now();
+        let waited: Vec<f64> = self
+            .waiting
+            .drain(..)
+            .map(|t| (now - t).as_secs_f64())
+            .collect();
+        for w in &waited {
+            self.counters.plan_latency.observe(*w);
+        }
         if let Some(l) = &self.latencies {
-            let now = Instant::now();
-            let mut l = l.lock().unwrap_or_else(|e| e.into_inner());
-            l.extend(self.waiting.drain(..).map(|t| (now - t).as_secs_f64()));
+            l.lock().unwrap_or_else(|e| e.into_inner()).extend(waited);
         }
         self.dirty = false;
     }

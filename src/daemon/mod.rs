@@ -18,6 +18,7 @@ pub mod clients;
 pub mod config;
 pub mod coverage;
 pub mod folder;
+pub mod histogram;
 pub mod http;
 pub mod journal;
 pub mod live;
@@ -259,7 +260,7 @@ impl Fitting {
         let (plan_tx, plans) = watch::channel(Arc::new(Snapshot::empty()));
         let (suggest_tx, suggestions) = watch::channel(Arc::new(live::Suggested::default()));
         let suggest_asked = Arc::new(AtomicBool::new(false));
-        let counters = Arc::new(FitCounters::default());
+        let counters = Arc::new(FitCounters::new());
         let plan_sender = plan_tx.clone();
         let stage = Stage::new(
             LiveConfig {

@@ -1,14 +1,12 @@
 //! `GET /metrics`: the daemon's counters in Prometheus's text format.
 
 use std::sync::Arc;
-use std::sync::atomic::Ordering;
 
 use axum::extract::State;
 use axum::http::header;
 use axum::response::{IntoResponse, Response};
 
 use super::HttpState;
-use crate::daemon::live::REFIT_BUCKETS;
 
 /// Prometheus text exposition format, version 0.0.4.
 pub async fn metrics(State(s): State<Arc<HttpState>>) -> Response {
@@ -80,16 +78,15 @@ pub async fn metrics(State(s): State<Arc<HttpState>>) -> Response {
         "Version of the latest plan.",
         st.plan_version as f64,
     );
-    let name = "fenestra_refit_duration_seconds";
-    out += &format!("# HELP {name} Duration of full refits.\n# TYPE {name} histogram\n");
-    let mut cumulative = 0;
-    for (k, bound) in REFIT_BUCKETS.iter().enumerate() {
-        cumulative += s.fit.refit_histogram[k].load(Ordering::Relaxed);
-        out += &format!("{name}_bucket{{le=\"{bound}\"}} {cumulative}\n");
-    }
-    let count = s.fit.refits.load(Ordering::Relaxed);
-    out += &format!("{name}_bucket{{le=\"+Inf\"}} {count}\n");
-    let sum = s.fit.refit_total_us.load(Ordering::Relaxed) as f64 / 1e6;
-    out += &format!("{name}_sum {sum}\n{name}_count {count}\n");
+    s.fit.refit_seconds.render(
+        "fenestra_refit_duration_seconds",
+        "Duration of full refits.",
+        &mut out,
+    );
+    s.fit.plan_latency.render(
+        "fenestra_plan_latency_seconds",
+        "From a batch's arrival to the first plan that includes it.",
+        &mut out,
+    );
     ([(header::CONTENT_TYPE, "text/plain; version=0.0.4")], out).into_response()
 }
