@@ -1,4 +1,5 @@
-//! The `info` and `convert` subcommands as a user runs them.
+//! The `info`, `convert` and `bench ingest --external` subcommands as a user
+//! runs them.
 
 mod common;
 
@@ -121,4 +122,34 @@ fn serve_refuses_a_zero_interval_naming_the_key_and_its_line() {
             "{err}"
         );
     }
+}
+
+/// The external ingest bench runs the daemon and the fake scanner as
+/// processes of their own and reports a row for each size (its figures
+/// are the README's; here only that it runs and counts what it sent).
+#[test]
+fn bench_ingest_external_starts_both_processes_and_reports_what_they_did() {
+    let out = fenestra(&[
+        "bench",
+        "ingest",
+        "--external",
+        "--building",
+        path_str(&fixture("buildings/b_hallway.toml")),
+        "--sizes",
+        "20000",
+        "--seed",
+        "7",
+    ]);
+    assert_eq!(out.status.code(), Some(0), "{}", stderr(&out));
+    let text = String::from_utf8_lossy(&out.stdout);
+    let row: Vec<&str> = text.lines().nth(1).unwrap().split_whitespace().collect();
+    let (received, stored): (u64, u64) = (row[0].parse().unwrap(), row[1].parse().unwrap());
+    assert!(
+        received > 10_000 && stored > 0 && stored <= received,
+        "{text}"
+    );
+    assert!(
+        row.contains(&"M/s") && row.iter().any(|c| *c == "ms"),
+        "{text}"
+    );
 }

@@ -7,36 +7,34 @@ use crate::fit::FitInput;
 /// return on a wall lies within a few noise sigmas of it.
 const PAST: f64 = 0.1;
 
-/// One beam: from the scanner to its return, with their heights.
-#[derive(Debug, Clone, Copy)]
-struct Beam {
-    from: [f64; 3],
-    to: [f64; 3],
-}
-
-pub struct Beams {
-    beams: Vec<Beam>,
+/// The beams of one story: indices of its returns in the input (4 bytes
+/// a beam, where the beam itself would be 48: a fit of millions of
+/// points holds them for every story at once).
+pub struct Beams<'a> {
+    input: &'a FitInput,
+    returns: Vec<u32>,
     /// The story's heights where a crossing counts.
     z: [f64; 2],
 }
 
-impl Beams {
+impl<'a> Beams<'a> {
     /// The beams ending within story `[floor, ceiling]` (a beam inside a
     /// building stays in the story it ends in), crossing where they are
     /// between the two.
-    pub fn of_story(input: &FitInput, floor: f64, ceiling: f64) -> Beams {
-        let beams = input
+    pub fn of_story(input: &'a FitInput, floor: f64, ceiling: f64) -> Beams<'a> {
+        let returns = input
             .points
             .iter()
             .zip(&input.setup_of)
-            .filter(|(p, _)| (floor..=ceiling + 0.1).contains(&p[2]))
-            .filter_map(|(p, s)| {
-                let from = *input.setups.get(*s as usize)?;
-                Some(Beam { from, to: *p })
+            .enumerate()
+            .filter(|(_, (p, s))| {
+                (floor..=ceiling + 0.1).contains(&p[2]) && (**s as usize) < input.setups.len()
             })
+            .map(|(k, _)| k as u32)
             .collect();
         Beams {
-            beams,
+            input,
+            returns,
             z: [floor, ceiling],
         }
     }
@@ -50,8 +48,12 @@ impl Beams {
         );
         let e = [b[0] - a[0], b[1] - a[1]];
         let mut out = Vec::new();
-        for beam in &self.beams {
-            let (f, t) = (beam.from, beam.to);
+        for &k in &self.returns {
+            let k = k as usize;
+            let (f, t) = (
+                self.input.setups[self.input.setup_of[k] as usize],
+                self.input.points[k],
+            );
             if f[0].max(t[0]) < lo[0]
                 || f[0].min(t[0]) > hi[0]
                 || f[1].max(t[1]) < lo[1]

@@ -2,7 +2,9 @@
 //! scanner at full speed over loopback TCP, the scanner link, the voxel
 //! store, the journal and the incremental fitting; prints the sustained
 //! ingest rate, plan latency (arrival of a batch to the first published
-//! plan that includes it) and memory per stored point.
+//! plan that includes it) and memory per stored point. With `--external`
+//! the daemon and the fake scanner run as processes of their own
+//! (`external.rs`).
 
 use std::path::PathBuf;
 use std::sync::atomic::Ordering;
@@ -39,9 +41,20 @@ pub struct IngestArgs {
     /// Unexplained fraction that triggers a full refit.
     #[arg(long, default_value_t = 0.05)]
     refit_unexplained: f64,
+    /// The simulation's seed.
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+    /// `fenestra serve` and `fenestra fake-scanner` as separate processes,
+    /// timed from outside (the daemon's own settings; only --building,
+    /// --sizes and --seed apply).
+    #[arg(long)]
+    external: bool,
 }
 
 pub fn run(args: IngestArgs) -> Result<(), Failure> {
+    if args.external {
+        return super::external::run(&args.building, &args.sizes, args.seed);
+    }
     let building = Building::load(&args.building).map_err(|e| Failure {
         error: e.into(),
         code: 2,
@@ -59,7 +72,7 @@ pub fn run(args: IngestArgs) -> Result<(), Failure> {
         "peak RSS"
     );
     for &size in &args.sizes {
-        let mut sim = Simulation::new(building.clone(), 1);
+        let mut sim = Simulation::new(building.clone(), args.seed);
         sim.aim_for_points(size);
         let setups = sources::from_simulation(&sim.run());
         let expected: u64 = setups

@@ -2,6 +2,7 @@
 //! in MB/s and points/s. Run it from a release build.
 
 mod accuracy;
+mod external;
 mod ingest;
 mod suggest;
 
