@@ -148,8 +148,5 @@ fn bench_ingest_external_starts_both_processes_and_reports_what_they_did() {
         received > 10_000 && stored > 0 && stored <= received,
         "{text}"
     );
-    assert!(
-        row.contains(&"M/s") && row.iter().any(|c| *c == "ms"),
-        "{text}"
-    );
+    assert!(row.contains(&"M/s") && row.contains(&"ms"), "{text}");
 }
