@@ -29,6 +29,13 @@ const END_MARGIN: f64 = 0.2;
 /// Beams through an extension spread over no more than this are a door
 /// (rooms are closed across doors).
 const DOOR: f64 = 1.2;
+/// Crossings narrower than this in plan pass one vertical edge, metres:
+/// a mixed pixel's lateral spread is a beam's footprint, millimetres to
+/// centimetres at field ranges.
+const EDGE: f64 = 0.1;
+/// Crossings this far apart belong to different openings, metres: half
+/// the narrowest door.
+const APART: f64 = 0.4;
 
 /// One wall's band.
 #[derive(Debug, Clone)]
@@ -328,10 +335,38 @@ fn allowed(beams: &Beams, a: [f64; 2], z: [f64; 2]) -> bool {
         .filter(|u| (END_MARGIN..=len - END_MARGIN).contains(u))
         .collect();
     at.sort_by(f64::total_cmp);
+    let at = without_lone_edges(at);
     match (at.first(), at.last()) {
         (Some(lo), Some(hi)) => at.len() < 3 || hi - lo <= DOOR,
         _ => true,
     }
+}
+
+/// Crossings (sorted) less the lone edges: groups of crossings with no
+/// other within [`APART`], all within [`EDGE`] of one another. Those are
+/// mixed pixels at a vertical edge (a door's jamb, a wall's end), which
+/// put returns past the edge along the beam, at every height the edge
+/// spans, in one place in plan. Free space is crossed over a width, by
+/// one scanner column after another.
+fn without_lone_edges(at: Vec<f64>) -> Vec<f64> {
+    let mut kept = Vec::with_capacity(at.len());
+    let mut group: Vec<f64> = Vec::new();
+    let mut close = |group: &mut Vec<f64>| {
+        if let (Some(first), Some(last)) = (group.first(), group.last())
+            && last - first >= EDGE
+        {
+            kept.append(group);
+        }
+        group.clear();
+    };
+    for u in at {
+        if group.last().is_some_and(|last| u - last > APART) {
+            close(&mut group);
+        }
+        group.push(u);
+    }
+    close(&mut group);
+    kept
 }
 
 /// Whether segments `p`-`q` and `a`-`b` cross.

@@ -125,7 +125,9 @@ fn story_rooms(
         .filter(|p| p.unsigned_area() >= MIN_AREA && !outside.iter().any(|c| p.contains(c)))
         .filter_map(|p| {
             let (points, seen) = seen_part(&p, input, z, axis)?;
-            (points >= MIN_RETURNS).then(|| room(plan, k, seen, points, bands))
+            // What the returns show may be a sliver of the piece.
+            (points >= MIN_RETURNS && seen.unsigned_area() >= MIN_AREA)
+                .then(|| room(plan, k, seen, points, bands))
         })
         .collect()
 }
@@ -403,6 +405,27 @@ mod tests {
         }
         let (rooms, _) = of(&plan, &input);
         assert_eq!(rooms.len(), 1, "{rooms:?}");
+    }
+
+    #[test]
+    fn mixed_pixels_at_door_jambs_do_not_open_the_wall_they_are_in() {
+        let (plan, mut input) = two_rooms();
+        // From inside the east room, three lone columns of returns past
+        // where the partition runs (at y 4.3, 5.0 and 5.6: wider apart
+        // than a door), each at every height of one edge.
+        input.setups.push([9.0, 5.0, 1.5]);
+        for y in [4.3, 5.0, 5.6] {
+            for k in 0..12 {
+                // Past x = 5 on the line from the setup through (5, y).
+                let t = 1.5;
+                input
+                    .points
+                    .push([9.0 - 4.0 * t, 5.0 + (y - 5.0) * t, 0.4 + 0.2 * k as f64]);
+                input.setup_of.push(1);
+            }
+        }
+        let (rooms, _) = of(&plan, &input);
+        assert_eq!(rooms.len(), 2, "{rooms:?}");
     }
 
     #[test]
