@@ -26,6 +26,10 @@ const MIN_AREA: f64 = 1.0;
 pub const MIN_RETURNS: u64 = 200;
 /// A room reaches at most this far past the returns that show it, metres.
 const BEYOND_SEEN: f64 = 0.25;
+/// Pieces narrower than this are corridors, which run on to the walls
+/// that end them, metres: corridors are 1.2 to 2.4 m wide (building
+/// codes' minimum widths to common office corridors); rooms are wider.
+const CORRIDOR: f64 = 2.5;
 /// Half the narrowest a room can be, metres.
 const NARROW: f64 = 0.2;
 /// Corners with an interior angle above this (radians) stay sharp when
@@ -154,7 +158,13 @@ fn seen_part(p: &Polygon, input: &FitInput, z: [f64; 2], axis: [f64; 2]) -> Opti
     // them: a little past them is most often the wall they did not reach.
     let kept = |k: usize| {
         let (s, r) = (seen[k], room[k]);
-        let within = s.max - s.min;
+        // A corridor runs on to its end: narrow pieces are not cut along.
+        let across = room[1 - k].max - room[1 - k].min;
+        let within = if across < CORRIDOR {
+            f64::INFINITY
+        } else {
+            s.max - s.min
+        };
         Range {
             min: if s.min - r.min > within {
                 s.min - BEYOND_SEEN
@@ -426,6 +436,53 @@ mod tests {
         }
         let (rooms, _) = of(&plan, &input);
         assert_eq!(rooms.len(), 2, "{rooms:?}");
+    }
+
+    /// A 10 m long building `depth` deep inside, seen from the south, with
+    /// ceiling returns only through one door's width (x 4 to 5).
+    fn seen_through_a_door(depth: f64) -> Vec<PlanRoom> {
+        let back = 0.3 + depth;
+        let walls = vec![
+            wall(0, [0.0, 0.0], [10.0, 0.0], [0.0, -1.0]),
+            wall(1, [0.3, back], [9.7, back], [0.0, -1.0]),
+            wall(2, [0.3, 0.3], [0.3, back], [1.0, 0.0]),
+            wall(3, [9.7, 0.3], [9.7, back], [-1.0, 0.0]),
+        ];
+        let plan = crate::suggest::one_story_plan(walls, Vec::new());
+        let mut points = Vec::new();
+        for i in 0..20 {
+            for j in 0..40 {
+                points.push([4.0 + i as f64 * 0.05, 0.35 + j as f64 * depth / 41.0, 3.0]);
+            }
+        }
+        let input = FitInput {
+            setup_of: vec![0; points.len()],
+            points,
+            setups: vec![[4.5, -10.0, 1.5]],
+        };
+        of(&plan, &input).0
+    }
+
+    #[test]
+    fn a_room_seen_through_a_door_is_cut_past_its_returns_but_a_corridor_runs_on() {
+        // 5.7 m deep: a room, which an unseen partition may close; what
+        // lies far past its returns is not taken to be it.
+        let room = seen_through_a_door(5.7);
+        assert_eq!(room.len(), 1, "{room:?}");
+        // The returns span x 4 to 4.95; 25 cm more each side.
+        assert!((room[0].area - 1.45 * 5.7).abs() < 0.1, "{}", room[0].area);
+        assert!(
+            room[0].edges.iter().any(|e| e.wall.is_none()),
+            "the cuts are inferred"
+        );
+        // 1.8 m deep: a corridor, which runs on to the walls that end it.
+        let corridor = seen_through_a_door(1.8);
+        assert_eq!(corridor.len(), 1, "{corridor:?}");
+        assert!(
+            (corridor[0].area - 9.4 * 1.8).abs() < 0.1,
+            "{}",
+            corridor[0].area
+        );
     }
 
     #[test]
