@@ -22,6 +22,7 @@ use super::arrival::Arrival;
 use super::histogram::Histogram;
 use super::journal::{Event as JournalEvent, Journal};
 use super::notify::{notify, watchdog_interval};
+use super::stages::{Stage as Step, StageClock};
 use super::store::Store;
 use super::tracker::Tracker;
 use crate::cloud::Batch;
@@ -136,6 +137,8 @@ pub struct FitCounters {
     pub refit_seconds: Histogram,
     /// Per batch, from its arrival to the first plan that includes it.
     pub plan_latency: Histogram,
+    /// Where the time goes.
+    pub stages: StageClock,
     pub received: AtomicU64,
     /// In the store and, when there is a journal, flushed to it.
     pub stored: AtomicU64,
@@ -262,17 +265,22 @@ impl Stage {
 
     fn ingest(&mut self, batch: Batch) {
         let setups = self.store.setups();
-        let kept = self.store.insert(&batch);
+        let clock = &self.counters.stages;
+        let kept = clock.time(Step::Insert, || self.store.insert(&batch));
         // A new setup begins: the one before has ended.
         self.suggest_due |= setups > 0 && self.store.setups() > setups;
         if let Some(j) = self.journal.as_mut()
             && !kept.is_empty()
         {
-            let points: Vec<_> = kept.iter().map(|&k| batch.points[k]).collect();
-            j.append(&batch.setup, &points);
+            clock.time(Step::Journal, || {
+                let points: Vec<_> = kept.iter().map(|&k| batch.points[k]).collect();
+                j.append(&batch.setup, &points);
+            });
         }
-        self.tracker
-            .offer(kept.iter().map(|&k| batch.points[k].xyz()));
+        clock.time(Step::Tracker, || {
+            self.tracker
+                .offer(kept.iter().map(|&k| batch.points[k].xyz()))
+        });
         self.counters
             .received
             .store(self.store.received, Ordering::Relaxed);
@@ -342,6 +350,13 @@ impl Stage {
     }
 
     fn publish(&mut self, complete: bool) {
+        let counters = self.counters.clone();
+        counters
+            .stages
+            .time(Step::Publish, || self.publish_now(complete));
+    }
+
+    fn publish_now(&mut self, complete: bool) {
         let mut plan = match self.base.as_ref() {
             Some(base) => {
                 let mut p = base.clone();
@@ -492,19 +507,23 @@ impl Stage {
                 std::thread::spawn(move || {
                     lower_priority();
                     let clock = Instant::now();
-                    let input = frozen.to_fit_input();
-                    let plan = fit_default(&input, &Params::default());
+                    let stages = &counters.stages;
+                    let input = stages.time(Step::RefitCopy, || frozen.to_fit_input());
+                    let plan = stages.time(Step::Refit, || fit_default(&input, &Params::default()));
                     let kept = suggest.is_some().then(|| plan.clone());
                     let _ = tx.send((plan, covered, clock.elapsed()));
                     // After the plan, which never waits for these; only
                     // when a setup or the scan ends, or a client asks, so
                     // a long scan's ingest keeps its cores.
                     if let (Some(s), Some(kept)) = (suggest, kept) {
-                        let coverage = crate::suggest::coverage::interior_coverage(&kept, &input);
-                        if let Ok(mut slot) = counters.interior.lock() {
-                            *slot = coverage;
-                        }
-                        s.make(&kept, &input);
+                        stages.time(Step::Suggest, || {
+                            let coverage =
+                                crate::suggest::coverage::interior_coverage(&kept, &input);
+                            if let Ok(mut slot) = counters.interior.lock() {
+                                *slot = coverage;
+                            }
+                            s.make(&kept, &input);
+                        });
                     }
                 });
             }

@@ -25,6 +25,7 @@ pub mod live;
 pub mod lock;
 pub mod notify;
 pub mod protocol;
+pub mod stages;
 pub mod status;
 pub mod store;
 pub mod tracker;

@@ -35,6 +35,8 @@ pub struct Row {
     pub latency_p50: Option<f64>,
     pub latency_p99: Option<f64>,
     pub peak_rss_bytes: u64,
+    /// Seconds per step of the fitting stage (`/metrics`).
+    pub split: Vec<(String, f64)>,
 }
 
 /// Kills the child when dropped: a failed bench leaves nothing running.
@@ -73,6 +75,12 @@ pub fn run(building: &Path, sizes: &[usize], seed: u64) -> Result<(), Failure> {
             ms(row.latency_p99),
             row.peak_rss_bytes as f64 / row.stored.max(1) as f64,
         );
+        let split: Vec<String> = row
+            .split
+            .iter()
+            .map(|(stage, s)| format!("{stage} {s:.2} s"))
+            .collect();
+        println!("  fitting stage: {}", split.join(", "));
     }
     Ok(())
 }
@@ -142,7 +150,20 @@ fn one(building: &Path, size: usize, seed: u64) -> anyhow::Result<Row> {
         latency_p50: quantile(&buckets, 0.5),
         latency_p99: quantile(&buckets, 0.99),
         peak_rss_bytes,
+        split: stage_seconds(&metrics),
     })
+}
+
+/// `fenestra_stage_seconds_total` per stage, in the order `/metrics` has.
+fn stage_seconds(metrics: &str) -> Vec<(String, f64)> {
+    let prefix = "fenestra_stage_seconds_total{stage=\"";
+    metrics
+        .lines()
+        .filter_map(|l| {
+            let (stage, value) = l.strip_prefix(prefix)?.split_once("\"} ")?;
+            Some((stage.to_string(), value.parse().ok()?))
+        })
+        .collect()
 }
 
 /// The scan of `building` at `size` points, simulated once and kept in

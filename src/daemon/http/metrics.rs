@@ -7,6 +7,7 @@ use axum::http::header;
 use axum::response::{IntoResponse, Response};
 
 use super::HttpState;
+use crate::daemon::stages::Stage;
 
 /// Prometheus text exposition format, version 0.0.4.
 pub async fn metrics(State(s): State<Arc<HttpState>>) -> Response {
@@ -78,6 +79,14 @@ pub async fn metrics(State(s): State<Arc<HttpState>>) -> Response {
         "Version of the latest plan.",
         st.plan_version as f64,
     );
+    let name = "fenestra_stage_seconds_total";
+    out += &format!(
+        "# HELP {name} Time the fitting stage spent per step since the start.\n# TYPE {name} counter\n"
+    );
+    for stage in Stage::ALL {
+        let seconds = s.fit.stages.seconds(stage);
+        out += &format!("{name}{{stage=\"{}\"}} {seconds}\n", stage.name());
+    }
     s.fit.refit_seconds.render(
         "fenestra_refit_duration_seconds",
         "Duration of full refits.",
