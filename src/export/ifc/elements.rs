@@ -253,18 +253,8 @@ impl Ifc<'_> {
                 Param::Enum("OPENING"),
             ],
         );
-        let guid = self.guid(&format!("{key}/voids"));
-        self.data.add(
-            "IFCRELVOIDSELEMENT",
-            vec![
-                guid,
-                Param::Null,
-                Param::Null,
-                Param::Null,
-                wall.into(),
-                opening.into(),
-            ],
-        );
+        let voids = format!("{key}/voids");
+        self.relation("IFCRELVOIDSELEMENT", &voids, wall.into(), opening.into());
         // The filling: a 5 cm panel in the middle of the wall.
         let middle = (w.body[0] + w.body[1]) / 2.0;
         let panel = self.rectangle(u, [middle - 0.025, middle + 0.025]);
@@ -294,18 +284,8 @@ impl Ifc<'_> {
                 Param::Null,
             ],
         );
-        let guid = self.guid(&format!("{key}/fills"));
-        self.data.add(
-            "IFCRELFILLSELEMENT",
-            vec![
-                guid,
-                Param::Null,
-                Param::Null,
-                Param::Null,
-                opening.into(),
-                filling.into(),
-            ],
-        );
+        let fills = format!("{key}/fills");
+        self.relation("IFCRELFILLSELEMENT", &fills, opening.into(), filling.into());
         filling
     }
 

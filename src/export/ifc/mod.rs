@@ -198,30 +198,22 @@ impl<'a> Ifc<'a> {
     /// The site and the building in it, aggregated under the project.
     fn spatial_root(&mut self) -> SpatialRoot {
         let site_at = self.placement(None, [0.0; 3], None);
-        let guid = self.guid("site");
-        let site = self.data.add(
+        let site = self.spatial(
             "IFCSITE",
-            [
-                vec![guid, Param::Null, "Site".into()],
-                vec![Param::Null; 2],
-                vec![site_at.into(), Param::Null, Param::Null],
-                vec![Param::Enum("ELEMENT")],
-                vec![Param::Null; 5],
-            ]
-            .concat(),
+            "site",
+            "Site",
+            Param::Null,
+            site_at,
+            vec![Param::Null; 5],
         );
         let placement = self.placement(Some(site_at), [0.0; 3], None);
-        let guid = self.guid("building");
-        let building = self.data.add(
+        let building = self.spatial(
             "IFCBUILDING",
-            [
-                vec![guid, Param::Null, "Building".into()],
-                vec![Param::Null; 2],
-                vec![placement.into(), Param::Null, Param::Null],
-                vec![Param::Enum("ELEMENT")],
-                vec![Param::Null; 3],
-            ]
-            .concat(),
+            "building",
+            "Building",
+            Param::Null,
+            placement,
+            vec![Param::Null; 3],
         );
         self.aggregate("project", self.project, vec![site]);
         self.aggregate("site", site, vec![building]);
@@ -229,6 +221,29 @@ impl<'a> Ifc<'a> {
             building,
             placement,
         }
+    }
+
+    /// A spatial element (site, building, storey): its attributes up to
+    /// its CompositionType, then the entity's own, `tail`.
+    fn spatial(
+        &mut self,
+        entity: &str,
+        key: &str,
+        name: &str,
+        description: Param,
+        placement: Ref,
+        tail: Vec<Param>,
+    ) -> Ref {
+        let guid = self.guid(key);
+        let mut params = vec![guid, Param::Null, name.into(), description, Param::Null];
+        params.extend([
+            placement.into(),
+            Param::Null,
+            Param::Null,
+            Param::Enum("ELEMENT"),
+        ]);
+        params.extend(tail);
+        self.data.add(entity, params)
     }
 
     /// Story `s`'s storey at its floor, which says how the floor is known.
@@ -241,59 +256,45 @@ impl<'a> Ifc<'a> {
                 s.floor_z, s.floor_range[0], s.floor_range[1]
             ),
         };
-        let guid = self.guid(&format!("storey/{}", s.index));
-        let storey = self.data.add(
+        let description = format!("{floor}; ceiling {:.3} m", s.ceiling_z);
+        let key = format!("storey/{}", s.index);
+        let name = format!("Story {}", s.index);
+        let storey = self.spatial(
             "IFCBUILDINGSTOREY",
-            [
-                vec![guid, Param::Null, format!("Story {}", s.index).into()],
-                vec![
-                    format!("{floor}; ceiling {:.3} m", s.ceiling_z).into(),
-                    Param::Null,
-                ],
-                vec![placement.into(), Param::Null, Param::Null],
-                vec![Param::Enum("ELEMENT"), s.floor_z.into()],
-            ]
-            .concat(),
+            &key,
+            &name,
+            description.into(),
+            placement,
+            vec![s.floor_z.into()],
         );
         (storey, placement)
     }
 
+    /// A relationship `entity` (GlobalId, no owner, name or description)
+    /// from `relating` to `related`, in the order the entity wants them.
+    fn relation(&mut self, entity: &str, key: &str, first: Param, second: Param) {
+        let guid = self.guid(key);
+        self.data.add(
+            entity,
+            vec![guid, Param::Null, Param::Null, Param::Null, first, second],
+        );
+    }
+
     /// `parts` make up `whole` (IfcRelAggregates).
     fn aggregate(&mut self, key: &str, whole: Ref, parts: Vec<Ref>) {
-        if parts.is_empty() {
-            return;
+        if !parts.is_empty() {
+            let key = format!("aggregates/{key}");
+            self.relation("IFCRELAGGREGATES", &key, whole.into(), parts.into());
         }
-        let guid = self.guid(&format!("aggregates/{key}"));
-        self.data.add(
-            "IFCRELAGGREGATES",
-            vec![
-                guid,
-                Param::Null,
-                Param::Null,
-                Param::Null,
-                whole.into(),
-                parts.into(),
-            ],
-        );
     }
 
     /// `elements` stand in storey `storey` of story `story`.
     fn contain(&mut self, story: usize, storey: Ref, elements: Vec<Ref>) {
-        if elements.is_empty() {
-            return;
+        if !elements.is_empty() {
+            let key = format!("contains/{story}");
+            let entity = "IFCRELCONTAINEDINSPATIALSTRUCTURE";
+            self.relation(entity, &key, elements.into(), storey.into());
         }
-        let guid = self.guid(&format!("contains/{story}"));
-        self.data.add(
-            "IFCRELCONTAINEDINSPATIALSTRUCTURE",
-            vec![
-                guid,
-                Param::Null,
-                Param::Null,
-                Param::Null,
-                elements.into(),
-                storey.into(),
-            ],
-        );
     }
 
     /// A body: `profile` extruded up by `height` from its placement.
@@ -370,18 +371,9 @@ impl<'a> Ifc<'a> {
 
     /// `definition` (a property set or quantities) describes `of`.
     fn defines(&mut self, key: &str, of: Ref, definition: Ref) {
-        let guid = self.guid(&format!("defines/{key}"));
-        self.data.add(
-            "IFCRELDEFINESBYPROPERTIES",
-            vec![
-                guid,
-                Param::Null,
-                Param::Null,
-                Param::Null,
-                vec![of].into(),
-                definition.into(),
-            ],
-        );
+        let key = format!("defines/{key}");
+        let entity = "IFCRELDEFINESBYPROPERTIES";
+        self.relation(entity, &key, vec![of].into(), definition.into());
     }
 }
 
