@@ -13,6 +13,15 @@ pub struct Storey {
     pub placement: Ref,
 }
 
+/// An opening as written: along the wall (x) and up from the storey's
+/// floor, and the key its GlobalIds derive from.
+struct Hole<'a> {
+    key: String,
+    opening: &'a Opening,
+    u: [f64; 2],
+    z: [f64; 2],
+}
+
 /// One physical wall on one story, in its own frame: x along the wall
 /// from `origin`, y to the left of it.
 pub struct PhysicalWall<'a> {
@@ -150,26 +159,7 @@ impl Ifc<'_> {
             [w.origin[0], w.origin[1], 0.0],
             Some(w.dir),
         );
-        let middle = (w.body[0] + w.body[1]) / 2.0;
-        let start = self
-            .data
-            .add("IFCCARTESIANPOINT", vec![reals([w.span[0], middle])]);
-        let end = self
-            .data
-            .add("IFCCARTESIANPOINT", vec![reals([w.span[1], middle])]);
-        let line = self.data.add("IFCPOLYLINE", vec![vec![start, end].into()]);
-        let axis = self.data.add(
-            "IFCSHAPEREPRESENTATION",
-            vec![
-                self.axis.into(),
-                "Axis".into(),
-                "Curve2D".into(),
-                vec![line].into(),
-            ],
-        );
-        let profile = self.rectangle(w.span, w.body);
-        let body = self.extruded(profile, height);
-        let shape = self.shape(vec![axis, body]);
+        let shape = self.wall_shape(w, height);
         let source = if w.measured { "measured" } else { "assumed" };
         let guid = self.guid(&key);
         let wall = self.data.add(
@@ -186,59 +176,67 @@ impl Ifc<'_> {
                 Param::Enum("NOTDEFINED"),
             ],
         );
-        self.properties(
-            &key,
-            wall,
-            "Fenestra_Wall",
-            vec![
-                (
-                    "Thickness",
-                    Param::Typed("IFCPOSITIVELENGTHMEASURE", Box::new(w.thickness.into())),
-                ),
-                (
-                    "ThicknessSource",
-                    Param::Typed("IFCLABEL", Box::new(source.into())),
-                ),
-                (
-                    "PlanWalls",
-                    Param::Typed("IFCLABEL", Box::new(w.ids().into())),
-                ),
-            ],
-        );
+        let typed = |kind: &'static str, value: Param| Param::Typed(kind, Box::new(value));
+        let values = vec![
+            (
+                "Thickness",
+                typed("IFCPOSITIVELENGTHMEASURE", w.thickness.into()),
+            ),
+            ("ThicknessSource", typed("IFCLABEL", source.into())),
+            ("PlanWalls", typed("IFCLABEL", w.ids().into())),
+        ];
+        self.properties(&key, wall, "Fenestra_Wall", values);
         let mut contained = vec![wall];
         for (k, (o, u)) in w.openings.iter().enumerate() {
-            let z = [o.z_min - floor, o.z_max - floor].map(|z| z.clamp(0.0, height));
-            let key = format!("{key}/opening/{k}");
-            contained.push(self.opening(&key, wall, placement, w, o, *u, z));
+            let hole = Hole {
+                key: format!("{key}/opening/{k}"),
+                opening: o,
+                u: *u,
+                z: [o.z_min - floor, o.z_max - floor].map(|z| z.clamp(0.0, height)),
+            };
+            contained.push(self.opening(&hole, wall, placement, w));
         }
         contained
     }
 
+    /// The wall's axis along the middle of its body, and the body.
+    fn wall_shape(&mut self, w: &PhysicalWall, height: f64) -> Ref {
+        let middle = (w.body[0] + w.body[1]) / 2.0;
+        let ends: Vec<Ref> = w
+            .span
+            .map(|u| self.data.add("IFCCARTESIANPOINT", vec![reals([u, middle])]))
+            .to_vec();
+        let line = self.data.add("IFCPOLYLINE", vec![ends.into()]);
+        let axis = self.data.add(
+            "IFCSHAPEREPRESENTATION",
+            vec![
+                self.axis.into(),
+                "Axis".into(),
+                "Curve2D".into(),
+                vec![line].into(),
+            ],
+        );
+        let profile = self.rectangle(w.span, w.body);
+        let body = self.extruded(profile, height);
+        self.shape(vec![axis, body])
+    }
+
     /// An opening through the wall's whole thickness, and the window or
     /// door that fills it, which it returns.
-    #[allow(clippy::too_many_arguments)]
-    fn opening(
-        &mut self,
-        key: &str,
-        wall: Ref,
-        wall_at: Ref,
-        w: &PhysicalWall,
-        o: &Opening,
-        u: [f64; 2],
-        z: [f64; 2],
-    ) -> Ref {
+    fn opening(&mut self, hole: &Hole, wall: Ref, wall_at: Ref, w: &PhysicalWall) -> Ref {
+        let (u, z) = (hole.u, hole.z);
         let placement = self.placement(Some(wall_at), [0.0, 0.0, z[0]], None);
         // A little past both faces, so the void cuts clean through.
         let across = [w.body[0] - 0.05, w.body[1] + 0.05];
         let profile = self.rectangle(u, across);
         let body = self.extruded(profile, z[1] - z[0]);
         let shape = self.shape(vec![body]);
-        let bottom = if o.bottom_seen {
+        let bottom = if hole.opening.bottom_seen {
             "bottom seen"
         } else {
             "bottom not seen: it may reach lower"
         };
-        let guid = self.guid(key);
+        let guid = self.guid(&hole.key);
         let opening = self.data.add(
             "IFCOPENINGELEMENT",
             vec![
@@ -253,20 +251,29 @@ impl Ifc<'_> {
                 Param::Enum("OPENING"),
             ],
         );
-        let voids = format!("{key}/voids");
+        let voids = format!("{}/voids", hole.key);
         self.relation("IFCRELVOIDSELEMENT", &voids, wall.into(), opening.into());
-        // The filling: a 5 cm panel in the middle of the wall.
+        let filling = self.filling(hole, placement, w);
+        let fills = format!("{}/fills", hole.key);
+        self.relation("IFCRELFILLSELEMENT", &fills, opening.into(), filling.into());
+        filling
+    }
+
+    /// The window or door in an opening placed at `at`: a 5 cm panel in
+    /// the middle of the wall.
+    fn filling(&mut self, hole: &Hole, at: Ref, w: &PhysicalWall) -> Ref {
+        let (u, z) = (hole.u, hole.z);
         let middle = (w.body[0] + w.body[1]) / 2.0;
         let panel = self.rectangle(u, [middle - 0.025, middle + 0.025]);
         let body = self.extruded(panel, z[1] - z[0]);
         let shape = self.shape(vec![body]);
-        let panel_at = self.placement(Some(placement), [0.0; 3], None);
-        let (entity, name, kind) = match o.kind {
+        let panel_at = self.placement(Some(at), [0.0; 3], None);
+        let (entity, name, kind) = match hole.opening.kind {
             OpeningKind::Window => ("IFCWINDOW", "Window", "WINDOW"),
             OpeningKind::Door => ("IFCDOOR", "Door", "DOOR"),
         };
-        let guid = self.guid(&format!("{key}/filling"));
-        let filling = self.data.add(
+        let guid = self.guid(&format!("{}/filling", hole.key));
+        self.data.add(
             entity,
             vec![
                 guid,
@@ -283,10 +290,7 @@ impl Ifc<'_> {
                 Param::Null,
                 Param::Null,
             ],
-        );
-        let fills = format!("{key}/fills");
-        self.relation("IFCRELFILLSELEMENT", &fills, opening.into(), filling.into());
-        filling
+        )
     }
 
     /// The room as a space from floor to ceiling, with its net floor area.
