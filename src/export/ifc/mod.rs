@@ -423,4 +423,102 @@ mod tests {
         assert_ne!(guid_hash(b"wall/1", 0), guid_hash(b"wall/2", 0));
         assert_ne!(guid_hash(b"wall/1", 0), guid_hash(b"wall/1", 1));
     }
+
+    /// Every `#n` the file refers to is an instance written before it,
+    /// and every GlobalId is its own.
+    fn well_formed(file: &str) {
+        let mut defined = std::collections::HashSet::new();
+        let mut guids = std::collections::HashSet::new();
+        for line in file.lines().filter(|l| l.starts_with('#')) {
+            let (id, body) = line.split_once('=').unwrap();
+            for r in body.split('#').skip(1) {
+                let n: String = r.chars().take_while(char::is_ascii_digit).collect();
+                assert!(
+                    defined.contains(&format!("#{n}")),
+                    "{line}: #{n} not yet written"
+                );
+            }
+            // A rooted entity's first parameter: `IFCWALL('22 characters',`.
+            let first = body.split_once("('").map(|(_, rest)| rest);
+            if let Some(guid) = first
+                .and_then(|r| r.get(..22))
+                .filter(|_| first.is_some_and(|r| r.get(22..24) == Some("',")))
+            {
+                assert!(guids.insert(guid.to_string()), "{guid} twice");
+            }
+            defined.insert(id.to_string());
+        }
+    }
+
+    #[test]
+    fn a_plan_with_nothing_yet_is_a_project_site_and_building() {
+        let mut plan = crate::suggest::one_story_plan(Vec::new(), Vec::new());
+        plan.stories.clear();
+        let file = render(&plan, "empty.ifc");
+        well_formed(&file);
+        for entity in ["=IFCPROJECT(", "=IFCSITE(", "=IFCBUILDING("] {
+            assert_eq!(file.matches(entity).count(), 1, "{entity}");
+        }
+        assert!(!file.contains("IFCBUILDINGSTOREY"));
+    }
+
+    #[test]
+    fn a_story_with_a_wall_an_opening_and_a_room_is_a_storey_holding_them() {
+        use crate::fit::{Opening, OpeningKind, PlanRoom, PlanWall, RoomEdge};
+        let wall = PlanWall {
+            id: 7,
+            stories: vec![0],
+            start: [0.0, 0.0],
+            end: [5.0, 0.0],
+            z_min: 0.0,
+            z_max: 3.0,
+            normal: [0.0, -1.0],
+            inliers: 1000,
+            rms: 0.003,
+            openings: vec![Opening {
+                kind: OpeningKind::Window,
+                u_start: 1.0,
+                u_end: 2.0,
+                start: [1.0, 0.0],
+                end: [2.0, 0.0],
+                z_min: 0.9,
+                z_max: 2.1,
+                bottom_seen: true,
+            }],
+            unseen: Vec::new(),
+            thickness: None,
+        };
+        let mut plan = crate::suggest::one_story_plan(vec![wall], Vec::new());
+        plan.rooms.push(PlanRoom {
+            id: 0,
+            story: 0,
+            polygon: vec![[0.0, 0.3], [5.0, 0.3], [5.0, 4.0], [0.0, 4.0]],
+            area: 18.5,
+            edges: vec![
+                RoomEdge {
+                    wall: Some(7),
+                    seen: false
+                };
+                4
+            ],
+            confidence: 0.0,
+            points: 500,
+        });
+        let file = render(&plan, "one.ifc");
+        well_formed(&file);
+        for (entity, n) in [
+            ("=IFCBUILDINGSTOREY(", 1),
+            ("=IFCWALL(", 1),
+            ("=IFCOPENINGELEMENT(", 1),
+            ("=IFCWINDOW(", 1),
+            ("=IFCRELVOIDSELEMENT(", 1),
+            ("=IFCRELFILLSELEMENT(", 1),
+            ("=IFCSPACE(", 1),
+        ] {
+            assert_eq!(file.matches(entity).count(), n, "{entity}");
+        }
+        // No thickness in the plan: the partition default, said to be assumed.
+        assert!(file.contains("'thickness 0.150 m, assumed'"));
+        assert!(file.contains("IFCQUANTITYAREA('NetFloorArea',$,$,18.5,$)"));
+    }
 }
