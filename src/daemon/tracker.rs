@@ -314,6 +314,7 @@ mod tests {
             openings: Vec::new(),
             unseen: Vec::new(),
             thickness: None,
+            reach: Vec::new(),
         }
     }
 

@@ -25,7 +25,7 @@ mod walls;
 
 pub use plan::{
     FloorSource, Opening, OpeningKind, Plan, PlanCeiling, PlanRoom, PlanSetup, PlanStory, PlanWall,
-    PointCounts, RoomEdge, Thickness, ThicknessSource,
+    PointCounts, Reach, RoomEdge, Thickness, ThicknessSource,
 };
 
 use serde::Serialize;
@@ -153,10 +153,11 @@ pub fn fit_default(input: &FitInput, params: &Params) -> Plan {
 fn with_outliers(input: &FitInput, fit: impl FnOnce(&FitInput) -> Plan) -> Plan {
     let (bulk, outliers) = outliers::without_outliers(input);
     let mut plan = fit(&bulk);
-    let (rooms, thickness) = crate::rooms::of(&plan, &bulk);
+    let (rooms, closure) = crate::rooms::of(&plan, &bulk);
     plan.rooms = rooms;
-    for (w, t) in plan.walls.iter_mut().zip(thickness) {
-        w.thickness = t;
+    for (w, c) in plan.walls.iter_mut().zip(closure) {
+        w.thickness = c.thickness;
+        w.reach = c.reach;
     }
     plan.points.total = input.points.len() as u64;
     plan.points.outliers = outliers;

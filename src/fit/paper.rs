@@ -268,6 +268,7 @@ pub fn fit(input: &FitInput, p: &PaperParams) -> Plan {
                 openings: Vec::new(),
                 unseen: Vec::new(),
                 thickness: None,
+                reach: Vec::new(),
             }
         })
         .collect();

@@ -70,6 +70,18 @@ pub struct PlanWall {
     /// in plans written before them, and where no room was closed).
     #[serde(default)]
     pub thickness: Option<Thickness>,
+    /// Per story, where the rooms take the wall to run: to the walls it
+    /// meets. Past the fitted `start` and `end` this is inferred.
+    #[serde(default)]
+    pub reach: Vec<Reach>,
+}
+
+/// A wall's run on one story as the rooms close it, project frame.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Reach {
+    pub story: usize,
+    pub start: [f64; 2],
+    pub end: [f64; 2],
 }
 
 /// A wall's body behind its face (protocol/plan.md, "Rooms").

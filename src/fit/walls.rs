@@ -109,6 +109,7 @@ impl Wall {
             openings: w.openings.clone(),
             unseen: w.unseen.clone(),
             thickness: None,
+            reach: Vec::new(),
         }
     }
 }

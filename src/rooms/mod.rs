@@ -14,7 +14,7 @@ use geo::algorithm::buffer::{BufferStyle, LineJoin};
 use rayon::prelude::*;
 
 use crate::cloud::Range;
-use crate::fit::{FitInput, Plan, PlanRoom, RoomEdge, Thickness};
+use crate::fit::{FitInput, Plan, PlanRoom, Reach, RoomEdge, Thickness};
 use bands::Band;
 use free_space::Beams;
 use shape::polygon;
@@ -38,13 +38,21 @@ const SHARP: f64 = 0.1;
 /// A side runs along a wall's face within this, metres.
 const ON_LINE: f64 = 0.02;
 
-/// The rooms of `plan`, fitted to the points of `input`, and the
-/// thickness they take each wall to have (by index into `plan.walls`).
-pub fn of(plan: &Plan, input: &FitInput) -> (Vec<PlanRoom>, Vec<Option<Thickness>>) {
+/// What closing the rooms takes a wall to be.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Closure {
+    pub thickness: Option<Thickness>,
+    /// Per story it spans, its band's run.
+    pub reach: Vec<Reach>,
+}
+
+/// The rooms of `plan`, fitted to the points of `input`, and what they
+/// take each wall to be (by index into `plan.walls`).
+pub fn of(plan: &Plan, input: &FitInput) -> (Vec<PlanRoom>, Vec<Closure>) {
     let clock = std::time::Instant::now();
-    let mut thickness = vec![None; plan.walls.len()];
+    let mut closure = vec![Closure::default(); plan.walls.len()];
     let Some(footprint) = crate::fit::footprint::footprint(plan, input) else {
-        return (Vec::new(), thickness);
+        return (Vec::new(), closure);
     };
     let stories: Vec<(Vec<PlanRoom>, Vec<Band>)> = plan
         .stories
@@ -57,12 +65,20 @@ pub fn of(plan: &Plan, input: &FitInput) -> (Vec<PlanRoom>, Vec<Option<Thickness
         })
         .collect();
     let mut rooms = Vec::new();
-    for (story, bands) in stories {
+    for (k, (story, bands)) in stories.into_iter().enumerate() {
         rooms.extend(story);
         for b in bands {
             let t = b.thickness(&plan.walls);
-            let kept = &mut thickness[b.wall];
-            *kept = Some(kept.map_or(t, |k| bands::preferred(k, t)));
+            let c = &mut closure[b.wall];
+            c.thickness = Some(c.thickness.map_or(t, |kept| bands::preferred(kept, t)));
+            // Walls borrowed from the story above or below are not on it.
+            if plan.walls[b.wall].stories.contains(&plan.stories[k].index) {
+                c.reach.push(Reach {
+                    story: plan.stories[k].index,
+                    start: b.at(b.span[0]),
+                    end: b.at(b.span[1]),
+                });
+            }
         }
     }
     rooms.sort_by(|a, b| {
@@ -83,7 +99,7 @@ pub fn of(plan: &Plan, input: &FitInput) -> (Vec<PlanRoom>, Vec<Option<Thickness
         rooms.len(),
         clock.elapsed().as_secs_f64()
     );
-    (rooms, thickness)
+    (rooms, closure)
 }
 
 /// Story `k`'s rooms: `region` less the bands, inside the building, seen.
@@ -306,6 +322,7 @@ mod tests {
             openings: Vec::new(),
             unseen: Vec::new(),
             thickness: None,
+            reach: Vec::new(),
         }
     }
 
@@ -342,7 +359,8 @@ mod tests {
     #[test]
     fn a_partition_seen_in_part_closes_two_rooms_on_the_walls_it_lines_up_with() {
         let (plan, input) = two_rooms();
-        let (rooms, thickness) = of(&plan, &input);
+        let (rooms, closure) = of(&plan, &input);
+        let thickness: Vec<_> = closure.iter().map(|c| c.thickness).collect();
         assert_eq!(rooms.len(), 2, "{rooms:?}");
         // The facade's body is assumed 30 cm thick, the partition's 15 cm.
         let assumed = |value| {
@@ -353,6 +371,14 @@ mod tests {
             })
         };
         assert_eq!((thickness[0], thickness[4]), (assumed(0.30), assumed(0.15)));
+        // The partition, seen from y 0.3 to 4.0, runs on through the
+        // facade's body and to the back wall's face: its corners close.
+        let reach = closure[4].reach.as_slice();
+        let near = |p: [f64; 2], q: [f64; 2]| (p[0] - q[0]).hypot(p[1] - q[1]) < 1e-9;
+        assert!(
+            matches!(reach, [r] if r.story == 0 && near(r.start, [5.0, 0.0]) && near(r.end, [5.0, 6.0])),
+            "{reach:?}"
+        );
         let (west, east) = (&rooms[0], &rooms[1]);
         assert!((west.area - 4.7 * 5.7).abs() < 0.05, "{}", west.area);
         assert!((east.area - 4.55 * 5.7).abs() < 0.05, "{}", east.area);
@@ -392,7 +418,8 @@ mod tests {
         let (mut plan, input) = two_rooms();
         plan.walls
             .push(wall(5, [5.12, 0.3], [5.12, 3.5], [1.0, 0.0]));
-        let (rooms, thickness) = of(&plan, &input);
+        let (rooms, closure) = of(&plan, &input);
+        let thickness: Vec<_> = closure.iter().map(|c| c.thickness).collect();
         assert_eq!(rooms.len(), 2, "{rooms:?}");
         let t = thickness[4].unwrap();
         assert_eq!(

@@ -75,6 +75,7 @@ mod tests {
             openings: Vec::new(),
             unseen: Vec::new(),
             thickness: None,
+            reach: Vec::new(),
         }
     }
 

@@ -443,6 +443,7 @@ mod tests {
             }],
             unseen: Vec::new(),
             thickness: None,
+            reach: Vec::new(),
         };
         let ceiling = PlanCeiling {
             story: 0,

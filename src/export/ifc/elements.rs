@@ -98,9 +98,17 @@ fn physical<'a>(
         measured,
         openings: Vec::new(),
     };
-    if let Some(w) = other {
-        let (a, b) = (wall.along(w.start), wall.along(w.end));
-        wall.span = [wall.span[0].min(a.min(b)), wall.span[1].max(a.max(b))];
+    // Along both faces, and on to the walls it meets, as the rooms took
+    // it: walls joined at their corners.
+    for w in &wall.faces.clone() {
+        let reach = w.reach.iter().filter(|r| r.story == story);
+        for p in [w.start, w.end]
+            .into_iter()
+            .chain(reach.flat_map(|r| [r.start, r.end]))
+        {
+            let u = wall.along(p);
+            wall.span = [wall.span[0].min(u), wall.span[1].max(u)];
+        }
     }
     for (k, w) in wall.faces.clone().into_iter().enumerate() {
         let known = wall.openings.len();

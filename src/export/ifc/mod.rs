@@ -487,6 +487,7 @@ mod tests {
             }],
             unseen: Vec::new(),
             thickness: None,
+            reach: Vec::new(),
         };
         let mut plan = crate::suggest::one_story_plan(vec![wall], Vec::new());
         plan.rooms.push(PlanRoom {
