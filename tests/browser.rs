@@ -233,6 +233,29 @@ fn the_field_page_follows_the_scan_and_survives_a_restart() {
         .filter(|w| w["stories"].as_array().unwrap().contains(&json!(0)))
         .count() as u64;
     assert_eq!(late, expected0, "the page draws story 0's walls");
+    // Where the rooms take walls on past their fitted ends: drawn apart.
+    let inferred0: usize = plan["plan"]["walls"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .flat_map(|w| {
+            let at = |p: &Value| [p[0].as_f64().unwrap(), p[1].as_f64().unwrap()];
+            let (start, end) = (at(&w["start"]), at(&w["end"]));
+            w["reach"]
+                .as_array()
+                .unwrap()
+                .iter()
+                .filter(|r| r["story"] == 0)
+                .flat_map(move |r| [(at(&r["start"]), start), (end, at(&r["end"]))])
+                .collect::<Vec<_>>()
+        })
+        .filter(|(a, b)| (b[0] - a[0]).hypot(b[1] - a[1]) > 0.05)
+        .count();
+    assert!(inferred0 > 0, "the office's partitions run on to its walls");
+    assert_eq!(
+        browser.js("return document.querySelectorAll('#inferred line').length"),
+        json!(inferred0)
+    );
 
     // The status numbers are the daemon's.
     let status = client.final_status(&plan);

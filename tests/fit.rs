@@ -387,6 +387,8 @@ fn fit_cli_writes_every_plan_format() {
     let unseen: usize = plan.walls.iter().map(|w| w.unseen.len()).sum();
     assert_eq!(svg.matches("class=\"unseen\"").count(), unseen);
     assert!(svg.contains("class=\"setup\"") && svg.contains("class=\"scale\""));
+    // Walls run on past their fitted ends as the rooms take them, apart.
+    assert!(svg.contains("class=\"inferred\""));
     // Rooms filled, each with its area as a label.
     assert!(!plan.rooms.is_empty());
     assert_eq!(svg.matches("class=\"room\"").count(), plan.rooms.len());

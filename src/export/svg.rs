@@ -1,6 +1,7 @@
 //! One story's plan as SVG: rooms filled lightly with their areas, walls
-//! shaded by their support (darker: more inliers), openings drawn over
-//! them, ceilings' extent, scanner positions, a scale bar. y points up in the project frame, down in SVG.
+//! shaded by their support (darker: more inliers) and dashed where they
+//! are taken to run on to the walls they meet, openings drawn over them,
+//! ceilings' extent, scanner positions, a scale bar. y points up in the project frame, down in SVG.
 
 use std::fmt::Write;
 
@@ -84,6 +85,23 @@ pub fn render(plan: &Plan, story: usize) -> String {
             wall.inliers,
             wall.rms * 1000.0
         );
+        // Where the rooms take the wall to run on past its fitted ends, to
+        // the walls it meets: inferred, drawn thin and dashed.
+        for r in wall.reach.iter().filter(|r| r.story == story) {
+            for (a, b) in [(r.start, wall.start), (wall.end, r.end)] {
+                if (b[0] - a[0]).hypot(b[1] - a[1]) > 0.05 {
+                    let _ = writeln!(
+                        s,
+                        r##"<line class="inferred" x1="{:.1}" y1="{:.1}" x2="{:.1}" y2="{:.1}" stroke="#888" stroke-width="2" stroke-dasharray="4 4"><title>wall {} inferred here</title></line>"##,
+                        px(a[0]),
+                        py(a[1]),
+                        px(b[0]),
+                        py(b[1]),
+                        wall.id
+                    );
+                }
+            }
+        }
         // Stretches no beam reached: the wall is assumed there, drawn dashed.
         let len = (wall.end[0] - wall.start[0])
             .hypot(wall.end[1] - wall.start[1])

@@ -172,7 +172,7 @@ function draw() {
     }
     state.view = { cx: (a + c) / 2, cy: (b + d) / 2, span: Math.max(c - a, d - b, 10) * 1.1 };
   }
-  const layers = ["fov", "rooms", "ceilings", "walls", "unseen", "openings", "setups", "suggested"];
+  const layers = ["fov", "rooms", "ceilings", "inferred", "walls", "unseen", "openings", "setups", "suggested"];
   for (const id of layers) $(id).textContent = "";
   const story = plan.stories.find((s) => s.index === state.story);
   const walls = plan.walls.filter((w) => w.stories.includes(state.story));
@@ -197,6 +197,14 @@ function draw() {
     el("line", { x1: w.start[0], y1: w.start[1], x2: w.end[0], y2: w.end[1], stroke: "#000",
       "stroke-opacity": 0.35 + 0.65 * support, "stroke-width": 0.18, "stroke-linecap": "square",
       "data-wall-id": w.id }, $("walls"));
+    // Where the rooms take the wall on to the walls it meets: inferred.
+    for (const r of (w.reach || []).filter((r) => r.story === state.story)) {
+      for (const [a, b] of [[r.start, w.start], [w.end, r.end]]) {
+        if (Math.hypot(b[0] - a[0], b[1] - a[1]) <= 0.05) continue;
+        el("line", { x1: a[0], y1: a[1], x2: b[0], y2: b[1], stroke: "#777", "stroke-width": 0.06,
+          "stroke-dasharray": "0.3 0.3", "data-wall-id": w.id }, $("inferred"));
+      }
+    }
     // Stretches no beam reached: assumed, so drawn dashed.
     for (const [u0, u1] of w.unseen || []) {
       const at = (u) => [w.start[0] + (w.end[0] - w.start[0]) * u / len,
