@@ -273,9 +273,9 @@ function labelRooms(scale) {
   for (const r of shownRooms(state.plan)) {
     const [x, y] = insidePoint(r.polygon);
     const text = r.area.toFixed(1) + " m\u00b2";
-    // As large as fits across the room, up to the page's 20 px.
-    const xs = r.polygon.map((p) => p[0]);
-    const size = Math.max(10, Math.min(20, (Math.max(...xs) - Math.min(...xs)) * scale / (0.62 * text.length)));
+    // As large as fits in the room, up to the page's 20 px.
+    const span = (k) => { const v = r.polygon.map((p) => p[k]); return (Math.max(...v) - Math.min(...v)) * scale; };
+    const size = Math.max(10, Math.min(20, span(0) / (0.62 * text.length), 0.7 * span(1)));
     const t = el("text", { x: box.width / 2 + (x - v.cx) * scale, y: box.height / 2 - (y - v.cy) * scale + size / 3,
       "font-size": size.toFixed(1), "text-anchor": "middle", fill: "#0d4d28", stroke: "#fff",
       "stroke-width": size / 5, "paint-order": "stroke", "data-room-id": r.id }, g);
