@@ -22,6 +22,8 @@ pub fn render(plan: &Plan) -> String {
                 "inliers": w.inliers,
                 "rms": w.rms,
                 "openings": w.openings,
+                "thickness": w.thickness,
+                "reach": w.reach,
             },
         })
     });
