@@ -302,19 +302,9 @@ mod tests {
 
     fn wall(id: u32, start: [f64; 2], end: [f64; 2], normal: [f64; 2]) -> PlanWall {
         PlanWall {
-            id,
-            stories: vec![0],
-            start,
-            end,
-            z_min: 0.0,
             z_max: 2.5,
-            normal,
-            inliers: 1000,
             rms: 0.005,
-            openings: Vec::new(),
-            unseen: Vec::new(),
-            thickness: None,
-            reach: Vec::new(),
+            ..PlanWall::plain(id, start, end, normal)
         }
     }
 

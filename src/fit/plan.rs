@@ -84,6 +84,28 @@ pub struct Reach {
     pub end: [f64; 2],
 }
 
+#[cfg(test)]
+impl PlanWall {
+    /// For tests: a wall of story 0, 3 m high, 1000 inliers, nothing else.
+    pub(crate) fn plain(id: u32, start: [f64; 2], end: [f64; 2], normal: [f64; 2]) -> PlanWall {
+        PlanWall {
+            id,
+            stories: vec![0],
+            start,
+            end,
+            z_min: 0.0,
+            z_max: 3.0,
+            normal,
+            inliers: 1000,
+            rms: 0.01,
+            openings: Vec::new(),
+            unseen: Vec::new(),
+            thickness: None,
+            reach: Vec::new(),
+        }
+    }
+}
+
 /// A wall's body behind its face (protocol/plan.md, "Rooms").
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct Thickness {

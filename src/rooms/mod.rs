@@ -309,21 +309,7 @@ mod tests {
     use crate::fit::PlanWall;
 
     fn wall(id: u32, start: [f64; 2], end: [f64; 2], normal: [f64; 2]) -> PlanWall {
-        PlanWall {
-            id,
-            stories: vec![0],
-            start,
-            end,
-            z_min: 0.0,
-            z_max: 3.0,
-            normal,
-            inliers: 1000,
-            rms: 0.01,
-            openings: Vec::new(),
-            unseen: Vec::new(),
-            thickness: None,
-            reach: Vec::new(),
-        }
+        PlanWall::plain(id, start, end, normal)
     }
 
     /// A 10 x 6 m building seen from the south: the facade from outside,

@@ -63,19 +63,8 @@ mod tests {
 
     fn wall(start: [f64; 2], end: [f64; 2]) -> PlanWall {
         PlanWall {
-            id: 0,
-            stories: vec![0],
-            start,
-            end,
-            z_min: 0.0,
-            z_max: 3.0,
-            normal: [0.0, -1.0],
             inliers: 100,
-            rms: 0.01,
-            openings: Vec::new(),
-            unseen: Vec::new(),
-            thickness: None,
-            reach: Vec::new(),
+            ..PlanWall::plain(0, start, end, [0.0, -1.0])
         }
     }
 

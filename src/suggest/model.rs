@@ -422,15 +422,6 @@ mod tests {
     /// and a ceiling seen 8 m deep behind it.
     fn facade() -> (Plan, FitInput) {
         let wall = PlanWall {
-            id: 0,
-            stories: vec![0],
-            start: [0.0, 0.0],
-            end: [10.0, 0.0],
-            z_min: 0.0,
-            z_max: 3.0,
-            normal: [0.0, -1.0],
-            inliers: 1000,
-            rms: 0.01,
             openings: vec![Opening {
                 kind: OpeningKind::Window,
                 u_start: 4.0,
@@ -441,9 +432,7 @@ mod tests {
                 z_max: 2.0,
                 bottom_seen: true,
             }],
-            unseen: Vec::new(),
-            thickness: None,
-            reach: Vec::new(),
+            ..PlanWall::plain(0, [0.0, 0.0], [10.0, 0.0], [0.0, -1.0])
         };
         let ceiling = PlanCeiling {
             story: 0,

@@ -319,11 +319,7 @@ fn histogram(metrics: &str, name: &str) -> Vec<(f64, u64)> {
 }
 
 fn vm_hwm_bytes(pid: u32) -> anyhow::Result<u64> {
-    let status = std::fs::read_to_string(format!("/proc/{pid}/status"))?;
-    status
-        .lines()
-        .find_map(|l| l.strip_prefix("VmHWM:"))
-        .and_then(|v| v.split_whitespace().next()?.parse::<u64>().ok())
+    super::status_kb(&pid.to_string(), "VmHWM:")
         .map(|kb| kb * 1024)
         .ok_or_else(|| anyhow!("/proc/{pid}/status has no VmHWM"))
 }

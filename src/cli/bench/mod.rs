@@ -69,16 +69,20 @@ pub struct FitBenchArgs {
 
 /// Peak and current resident memory of this process, MB (Linux).
 fn memory_mb() -> (f64, f64) {
-    let status = std::fs::read_to_string("/proc/self/status").unwrap_or_default();
-    let field = |name: &str| {
-        status
-            .lines()
-            .find(|l| l.starts_with(name))
-            .and_then(|l| l.split_whitespace().nth(1))
-            .and_then(|v| v.parse::<f64>().ok())
-            .map_or(f64::NAN, |kb| kb / 1024.0)
-    };
-    (field("VmHWM:"), field("VmRSS:"))
+    let mb = |name| status_kb("self", name).map_or(f64::NAN, |kb| kb as f64 / 1024.0);
+    (mb("VmHWM:"), mb("VmRSS:"))
+}
+
+/// A field of `/proc/PID/status` in kB (`pid`: a number or "self").
+fn status_kb(pid: &str, name: &str) -> Option<u64> {
+    std::fs::read_to_string(format!("/proc/{pid}/status"))
+        .ok()?
+        .lines()
+        .find_map(|l| l.strip_prefix(name))?
+        .split_whitespace()
+        .next()?
+        .parse()
+        .ok()
 }
 
 fn decode_bench(points: usize) {

@@ -61,8 +61,14 @@ pub fn physical_walls(plan: &Plan, story: usize) -> Vec<PhysicalWall<'_>> {
             .filter(|o| o.stories.contains(&story))
     };
     plan.walls_of(story)
-        .filter(|w| other_face(w).is_none_or(|o| w.id < o.id))
-        .filter_map(|w| physical(plan, story, w, other_face(w)))
+        .filter_map(|w| {
+            let other = other_face(w);
+            // A pair is written once, from its lower id.
+            if other.is_some_and(|o| o.id < w.id) {
+                return None;
+            }
+            physical(plan, story, w, other)
+        })
         .collect()
 }
 

@@ -466,15 +466,6 @@ mod tests {
     fn a_story_with_a_wall_an_opening_and_a_room_is_a_storey_holding_them() {
         use crate::fit::{Opening, OpeningKind, PlanRoom, PlanWall, RoomEdge};
         let wall = PlanWall {
-            id: 7,
-            stories: vec![0],
-            start: [0.0, 0.0],
-            end: [5.0, 0.0],
-            z_min: 0.0,
-            z_max: 3.0,
-            normal: [0.0, -1.0],
-            inliers: 1000,
-            rms: 0.003,
             openings: vec![Opening {
                 kind: OpeningKind::Window,
                 u_start: 1.0,
@@ -485,9 +476,7 @@ mod tests {
                 z_max: 2.1,
                 bottom_seen: true,
             }],
-            unseen: Vec::new(),
-            thickness: None,
-            reach: Vec::new(),
+            ..PlanWall::plain(7, [0.0, 0.0], [5.0, 0.0], [0.0, -1.0])
         };
         let mut plan = crate::suggest::one_story_plan(vec![wall], Vec::new());
         plan.rooms.push(PlanRoom {
