@@ -2,7 +2,7 @@
 //! footprint, openings, interior walls, clutter and scanner setups, as
 //! deserialised and validated.
 
-use serde::Deserialize;
+use serde::{Deserialize, Serialize};
 
 fn default_exterior_thickness() -> f64 {
     0.3
@@ -32,7 +32,7 @@ fn default_step() -> f64 {
     0.1
 }
 
-#[derive(Debug, Clone, Deserialize)]
+#[derive(Debug, Clone, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct Building {
     pub name: String,
@@ -67,14 +67,14 @@ pub struct Building {
     pub variants: std::collections::BTreeMap<String, usize>,
 }
 
-#[derive(Debug, Clone, Deserialize)]
+#[derive(Debug, Clone, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct Story {
     pub floor: f64,
     pub ceiling: f64,
 }
 
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Serialize)]
 #[serde(rename_all = "lowercase")]
 pub enum WindowKind {
     /// Clear glass: the beam passes.
@@ -86,14 +86,14 @@ pub enum WindowKind {
 }
 
 /// Repeats an opening along its wall: `count` copies `spacing` apart.
-#[derive(Debug, Clone, Copy, Deserialize)]
+#[derive(Debug, Clone, Copy, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct Repeat {
     pub count: usize,
     pub spacing: f64,
 }
 
-#[derive(Debug, Clone, Deserialize)]
+#[derive(Debug, Clone, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct Window {
     /// Footprint edge: from vertex `wall` to vertex `wall + 1`.
@@ -110,7 +110,7 @@ pub struct Window {
     pub repeat: Option<Repeat>,
 }
 
-#[derive(Debug, Clone, Deserialize)]
+#[derive(Debug, Clone, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct Door {
     pub wall: usize,
@@ -124,7 +124,7 @@ pub struct Door {
     pub glass: bool,
 }
 
-#[derive(Debug, Clone, Deserialize)]
+#[derive(Debug, Clone, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct Gap {
     /// Along the wall from `start`.
@@ -134,7 +134,7 @@ pub struct Gap {
     pub head: f64,
 }
 
-#[derive(Debug, Clone, Deserialize)]
+#[derive(Debug, Clone, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct InteriorWall {
     pub stories: Vec<usize>,
@@ -147,7 +147,7 @@ pub struct InteriorWall {
     pub doors: Vec<Gap>,
 }
 
-#[derive(Debug, Clone, Deserialize)]
+#[derive(Debug, Clone, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct Furniture {
     pub story: usize,
@@ -158,7 +158,7 @@ pub struct Furniture {
     pub heading: f64,
 }
 
-#[derive(Debug, Clone, Deserialize)]
+#[derive(Debug, Clone, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct Ground {
     #[serde(default)]
@@ -172,7 +172,7 @@ fn default_ground_margin() -> f64 {
     40.0
 }
 
-#[derive(Debug, Clone, Deserialize)]
+#[derive(Debug, Clone, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct Tree {
     pub position: [f64; 2],
@@ -194,7 +194,7 @@ fn default_crown_radius() -> f64 {
     2.5
 }
 
-#[derive(Debug, Clone, Deserialize)]
+#[derive(Debug, Clone, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct Bush {
     pub position: [f64; 2],
@@ -206,7 +206,7 @@ fn default_bush_radius() -> f64 {
     0.8
 }
 
-#[derive(Debug, Clone, Deserialize)]
+#[derive(Debug, Clone, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct Car {
     pub position: [f64; 2],
@@ -215,7 +215,7 @@ pub struct Car {
 }
 
 /// Registration error of one setup: its recorded pose is off by this much.
-#[derive(Debug, Clone, Copy, Default, Deserialize)]
+#[derive(Debug, Clone, Copy, Default, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct RegistrationError {
     /// Metres, each horizontal axis and height.
@@ -226,7 +226,7 @@ pub struct RegistrationError {
     pub heading: f64,
 }
 
-#[derive(Debug, Clone, Deserialize)]
+#[derive(Debug, Clone, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct ScannerSetup {
     /// Optical centre, project frame.

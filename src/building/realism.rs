@@ -5,11 +5,11 @@
 //! the rooms; walls bow and lean. Registration error is per setup
 //! (`registration_error`); [`Realism::field`] sets it too.
 
-use serde::Deserialize;
+use serde::{Deserialize, Serialize};
 
 use super::Building;
 
-#[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct Realism {
     /// Range noise grows by this many metres (1 sigma) per metre of range.

@@ -7,6 +7,7 @@ mod demo;
 mod export;
 mod fake_scanner;
 mod fit;
+mod generate;
 mod info;
 mod progress;
 mod score;
@@ -57,6 +58,8 @@ enum Command {
     Score(score::ScoreArgs),
     /// Simulate an exterior scan of a building model, with ground truth.
     Simulate(simulate::SimulateArgs),
+    /// A building model drawn at random from a seed (TOML).
+    Generate(generate::GenerateArgs),
     /// Where to put the tripod next: suggested setups, best first (JSON).
     Suggest(suggest::SuggestArgs),
     /// The live daemon: scanner link, incremental fitting, clients.
@@ -115,6 +118,7 @@ pub fn run(cli: Cli) -> Result<(), Failure> {
         Command::Score(args) => score::run(&cli.global, args),
         Command::Simulate(args) => simulate::run(&cli.global, args),
         Command::Suggest(args) => suggest::run(&cli.global, args),
+        Command::Generate(args) => generate::run(args),
         Command::Bench(cmd) => bench::run(&cli.global, cmd),
     }
 }

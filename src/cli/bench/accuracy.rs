@@ -23,6 +23,12 @@ pub struct AccuracyArgs {
     rotate: f64,
     #[arg(long, value_enum, default_value_t = Method::Default)]
     method: Method,
+    /// Instead of the models, this many generated buildings (`fenestra
+    /// generate`), seeds from `--first` on: buildings never tuned to.
+    #[arg(long)]
+    generated: Option<u64>,
+    #[arg(long, default_value_t = 1)]
+    first: u64,
 }
 
 /// Simulates `building` at its small variant and scores `method` on it.
@@ -89,7 +95,12 @@ fn room_row(name: &str, scan: &str, s: &Score) -> String {
 }
 
 pub fn run(args: AccuracyArgs) -> Result<(), Failure> {
-    let paths = super::buildings(&args.buildings)?;
+    let paths = match args.generated {
+        Some(n) => (args.first..args.first + n)
+            .map(|seed| (format!("generated {seed}"), Building::generated(seed)))
+            .collect(),
+        None => super::buildings(&args.buildings)?,
+    };
     println!(
         "| fixture | scan | stories | recall | precision | walls per face | floors | windows as window | doors as door | opening recall | facade opening precision | max sill cm | max head cm |"
     );
