@@ -66,6 +66,20 @@ pub fn render(s: &Score) -> String {
     }
     out += &row("all", &s.overall);
     out += "\n";
+    for st in &s.stories {
+        for (f, returns) in &st.missed {
+            out += &format!(
+                "story {}: missed face ({:.2}, {:.2}) to ({:.2}, {:.2}), {returns} returns\n",
+                st.story, f[0], f[1], f[2], f[3]
+            );
+        }
+        if !st.extra.is_empty() {
+            out += &format!(
+                "story {}: walls matching no face: {:?}\n",
+                st.story, st.extra
+            );
+        }
+    }
     for f in &s.floors {
         out += &format!(
             "floor {}: truth {:.2} m, plan {} {}, error {} cm, range {} ({})\n",

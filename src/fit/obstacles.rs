@@ -46,12 +46,34 @@ pub fn in_front(input: &FitInput, walls: &[Wall]) -> Vec<bool> {
             2 * crossed < samples[k].len()
         })
         .collect();
+    // From a setup among walls (a room scanned inside), walls stand on
+    // every side of the scanner.
+    let outside: Vec<bool> = input
+        .setups
+        .iter()
+        .map(|s| !super::openings::enclosed(walls, *s))
+        .collect();
     (0..walls.len())
         .map(|k| {
+            let from_outside = walls[k]
+                .inliers
+                .iter()
+                .all(|&i| outside[input.setup_of[i as usize] as usize]);
+            let before = from_outside
+                && (0..walls.len()).any(|j| {
+                    j != k
+                        && direct[j]
+                        && larger(j, k)
+                        && stands_before(&samples[k], &walls[k], &walls[j])
+                });
+            if before {
+                return true;
+            }
             let shadowing = samples[k]
                 .iter()
                 .filter(|(s, p)| {
-                    (0..walls.len()).any(|j| j != k && direct[j] && shadows(*s, *p, &walls[j]))
+                    (0..walls.len())
+                        .any(|j| j != k && direct[j] && shadows(*s, *p, &walls[j], larger(j, k)))
                 })
                 .count();
             tracing::trace!(
@@ -63,6 +85,24 @@ pub fn in_front(input: &FitInput, walls: &[Wall]) -> Vec<bool> {
             2 * shadowing > samples[k].len()
         })
         .collect()
+}
+
+/// Clear of a wall's face: a return that meets it stands off it by less.
+const CLEAR: f64 = 0.5;
+
+/// `k` stands wholly in front of `j`, within `j`'s length, on the side
+/// every scanner that saw `k` stood: from outside, nothing of the building
+/// stands there but what is built onto the facade, and that touches it.
+fn stands_before(seen_from: &[([f64; 3], [f64; 3])], k: &Wall, j: &Wall) -> bool {
+    let ends = [k.line.at(k.u[0]), k.line.at(k.u[1])];
+    let scanners_before = seen_from
+        .iter()
+        .all(|(s, _)| j.line.dist([s[0], s[1]]) > CLEAR);
+    scanners_before
+        && ends.iter().all(|&e| {
+            let u = j.line.u(e);
+            j.line.dist(e) > CLEAR && u >= j.u[0] && u <= j.u[1]
+        })
 }
 
 /// The beam from `s` to `p` passed through one of `w`'s height runs.
@@ -77,8 +117,10 @@ fn crosses(s: [f64; 3], p: [f64; 3], w: &Wall) -> bool {
 }
 
 /// The beam from `s` through `p`, carried on, meets `w` behind `p`, or
-/// passes over its top (a crown in front of the facade and above it).
-fn shadows(s: [f64; 3], p: [f64; 3], w: &Wall) -> bool {
+/// passes over its top (a crown in front of the facade and above it), or,
+/// when `w` is the larger, under its foot: a beam down to a car's flank
+/// or a hedge would have reached the ground in front of the facade.
+fn shadows(s: [f64; 3], p: [f64; 3], w: &Wall, larger: bool) -> bool {
     let (ds, dp) = (w.line.dist([s[0], s[1]]), w.line.dist([p[0], p[1]]));
     // Both in front of the wall's seen side, the point nearer to it.
     if ds <= 0.0 || dp <= 0.05 || dp >= ds {
@@ -86,6 +128,111 @@ fn shadows(s: [f64; 3], p: [f64; 3], w: &Wall) -> bool {
     }
     w.meets(s, p).is_some_and(|(t, u, z)| {
         let travelled = (t - 1.0) * ((p[0] - s[0]).powi(2) + (p[1] - s[1]).powi(2)).sqrt();
-        u >= w.u[0] && u <= w.u[1] && z >= w.z_min() && travelled <= REACH
+        u >= w.u[0] && u <= w.u[1] && (larger || z >= w.z_min()) && travelled <= REACH
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::fit::line::Line;
+
+    /// A wall from `a` to `b` with `runs` and `inliers`, facing `seen_from`
+    /// as fitted walls face their scanner.
+    fn wall(
+        a: [f64; 2],
+        b: [f64; 2],
+        runs: [f64; 2],
+        inliers: std::ops::Range<u32>,
+        seen_from: [f64; 3],
+    ) -> Wall {
+        let mut line = Line::fit([a, b].into_iter(), &Line::from_angle(0.0, 0.0))
+            .unwrap()
+            .0;
+        if line.dist([seen_from[0], seen_from[1]]) < 0.0 {
+            line = line.flipped();
+        }
+        let (ua, ub) = (line.u(a), line.u(b));
+        Wall {
+            line,
+            u: [ua.min(ub), ua.max(ub)],
+            runs: vec![runs],
+            inliers: inliers.collect(),
+            rms: 0.0,
+            stories: Vec::new(),
+            openings: Vec::new(),
+            unseen: Vec::new(),
+        }
+    }
+
+    /// Points on a vertical rectangle over `a`..`b` and `z`, all seen
+    /// from `setup` 0.
+    fn face(input: &mut FitInput, a: [f64; 2], b: [f64; 2], z: [f64; 2], n: usize) {
+        for k in 0..n {
+            let (s, t) = ((k % 20) as f64 / 19.0, (k / 20) as f64 / (n / 20) as f64);
+            input.points.push([
+                a[0] + s * (b[0] - a[0]),
+                a[1] + s * (b[1] - a[1]),
+                z[0] + t * (z[1] - z[0]),
+            ]);
+            input.setup_of.push(0);
+        }
+    }
+
+    const SCANNER: [f64; 3] = [8.0, -12.0, 1.6];
+
+    /// A facade along y = 0 from x 0 to 16, scanned from 12 m out.
+    fn street() -> (FitInput, Wall) {
+        let mut input = FitInput {
+            setups: vec![SCANNER],
+            ..FitInput::default()
+        };
+        face(&mut input, [0.0, 0.0], [16.0, 0.0], [0.0, 6.0], 2000);
+        let facade = wall([0.0, 0.0], [16.0, 0.0], [0.0, 6.0], 0..2000, SCANNER);
+        (input, facade)
+    }
+
+    #[test]
+    fn a_cars_flank_below_the_scanner_is_in_front_of_the_building() {
+        // Beams down to it, carried on, reach the ground before the facade.
+        let (mut input, facade) = street();
+        face(&mut input, [4.0, -3.5], [8.5, -3.5], [0.2, 1.4], 400);
+        let car = wall([4.0, -3.5], [8.5, -3.5], [0.2, 1.4], 2000..2400, SCANNER);
+        assert_eq!(in_front(&input, &[facade, car]), [false, true]);
+    }
+
+    #[test]
+    fn a_plane_across_a_tree_before_the_facades_end_is_in_front_of_it() {
+        // Beams to it, carried on, mostly pass beyond the facade's end.
+        let (mut input, facade) = street();
+        face(&mut input, [13.5, -6.0], [13.5, -3.5], [0.0, 5.0], 300);
+        let tree = wall([13.5, -6.0], [13.5, -3.5], [0.0, 5.0], 2000..2300, SCANNER);
+        assert_eq!(in_front(&input, &[facade, tree]), [false, true]);
+    }
+
+    #[test]
+    fn inside_a_room_a_wall_before_a_farther_one_is_not_an_obstacle() {
+        // The scanner stands among four walls; the near one at y = 3 has
+        // the far one at y = 8 behind it, seen through a door.
+        let mut input = FitInput {
+            setups: vec![[5.0, 0.0, 1.6]],
+            ..FitInput::default()
+        };
+        let sides = [
+            ([0.0, -3.0], [10.0, -3.0]),
+            ([10.0, -3.0], [10.0, 3.0]),
+            ([0.0, 3.0], [0.0, -3.0]),
+            ([0.0, 8.0], [10.0, 8.0]),
+            ([2.0, 3.0], [4.0, 3.0]),
+        ];
+        let n = [2000, 1000, 1000, 1500, 300];
+        let mut walls = Vec::new();
+        for (&(a, b), &n) in sides.iter().zip(&n) {
+            let first = input.points.len() as u32;
+            face(&mut input, a, b, [0.0, 3.0], n);
+            let seen_from = input.setups[0];
+            walls.push(wall(a, b, [0.0, 3.0], first..first + n as u32, seen_from));
+        }
+        assert!(in_front(&input, &walls).iter().all(|out| !out));
+    }
 }

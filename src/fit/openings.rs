@@ -65,7 +65,7 @@ fn ray_hits(w: &Wall, s: [f64; 2], d: [f64; 2]) -> Option<f64> {
 /// A scanner stands inside when walls surround it over two thirds of the
 /// directions (doors, windows and unseen stretches leave the rest); one
 /// outside has a building in front of it, over half of them at most.
-fn enclosed(walls: &[Wall], s: [f64; 3]) -> bool {
+pub(super) fn enclosed(walls: &[Wall], s: [f64; 3]) -> bool {
     let surrounded = (0..ENCLOSURE_RAYS)
         .filter(|k| {
             let a = std::f64::consts::TAU * *k as f64 / ENCLOSURE_RAYS as f64;

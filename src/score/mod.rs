@@ -40,6 +40,10 @@ pub struct StoryScore {
     /// Detected walls per recalled face: 1 when every physical wall face
     /// comes out as one wall.
     pub fragmentation: Option<f64>,
+    /// Counted faces no plan wall matches: `[x0, y0, x1, y1]` and returns.
+    pub missed: Vec<([f64; 4], u64)>,
+    /// Plan walls that match no face of the truth, by id.
+    pub extra: Vec<u32>,
 }
 
 /// A story's floor against the truth.
@@ -160,6 +164,7 @@ fn score_walls(
     let counted: Vec<&&TruthWall> = truth.iter().filter(|t| t.returns >= MIN_RETURNS).collect();
     let (mut offsets, mut angles) = (Vec::new(), Vec::new());
     let (mut recalled, mut pieces) = (0, 0);
+    let mut missed = Vec::new();
     for t in &counted {
         let matched: Vec<(&&PlanWall, Match)> = walls
             .iter()
@@ -179,12 +184,17 @@ fn score_walls(
             pieces += matched.iter().filter(|m| facing(m.0)).count().max(1);
             offsets.push(o * 100.0);
             angles.push(a);
+        } else {
+            let (a, b) = (t.face.start, t.face.end);
+            missed.push(([a[0], a[1], b[0], b[1]], t.returns));
         }
     }
-    let precise = walls
+    let extra: Vec<u32> = walls
         .iter()
-        .filter(|w| truth.iter().any(|t| matches(&t.face, w).is_some()))
-        .count();
+        .filter(|w| !truth.iter().any(|t| matches(&t.face, w).is_some()))
+        .map(|w| w.id)
+        .collect();
+    let precise = walls.len() - extra.len();
     // Coverage: the union of matched overlaps over each seen face's length.
     let (mut covered, mut visible) = (0.0, 0.0);
     for t in truth.iter().filter(|t| t.seen) {
@@ -242,6 +252,8 @@ fn score_walls(
             a.intersection(&b).count() as f64 / union as f64
         },
         fragmentation: (recalled > 0).then(|| pieces as f64 / recalled as f64),
+        missed,
+        extra,
     }
 }
 
