@@ -148,6 +148,8 @@ mod tests {
         PlanStory {
             index,
             ceiling_z,
+            ceiling_source: FloorSource::Seen,
+            ceiling_range: None,
             floor_z: floor_z.unwrap_or((floor_range[0] + floor_range[1]) / 2.0),
             floor_source,
             floor_range,

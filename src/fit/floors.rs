@@ -40,6 +40,8 @@ pub struct Level {
 pub struct Evidence {
     /// Ceilings, lowest first.
     pub ceilings: Vec<f64>,
+    /// Where each ceiling is, when it was inferred, not seen.
+    pub ceiling_ranges: Vec<Option<[f64; 2]>>,
     /// Upward planes inside each story, lowest first.
     pub levels: Vec<Vec<Level>>,
     /// The lowest interior return of each story (robust), if any.
@@ -60,20 +62,35 @@ fn is_empty(r: [f64; 2]) -> bool {
     r[0] > r[1]
 }
 
+impl Evidence {
+    /// Where story `k`'s ceiling is: `[c, c]` when it was seen.
+    fn ceiling(&self, k: usize) -> [f64; 2] {
+        self.ceiling_ranges
+            .get(k)
+            .copied()
+            .flatten()
+            .unwrap_or([self.ceilings[k]; 2])
+    }
+}
+
 /// Priors on story `k`'s floor, most reliable first.
 fn priors(ev: &Evidence, k: usize) -> Vec<[f64; 2]> {
-    let c = ev.ceilings[k];
-    let mut out = vec![[c - ROOM_HEIGHT[1], c - ROOM_HEIGHT[0]]];
+    let c = ev.ceiling(k);
+    let mut out = vec![[c[0] - ROOM_HEIGHT[1], c[1] - ROOM_HEIGHT[0]]];
     if k > 0 {
-        let below = ev.ceilings[k - 1];
-        out.push([below + SLAB[0], below + SLAB[1]]);
+        let below = ev.ceiling(k - 1);
+        out.push([below[0] + SLAB[0], below[1] + SLAB[1]]);
     } else {
         if let Some(g) = ev.ground {
             out.push([g + PLINTH[0], g + PLINTH[1]]);
         }
-        if let Some(above) = ev.ceilings.get(1) {
+        if k + 1 < ev.ceilings.len() {
             // The room above is (above - c) less a slab tall.
-            out.push([c - (above - c - SLAB[0]), c - (above - c - SLAB[1])]);
+            let above = ev.ceiling(k + 1);
+            out.push([
+                2.0 * c[0] - above[1] + SLAB[0],
+                2.0 * c[1] - above[0] + SLAB[1],
+            ]);
         }
     }
     out
@@ -92,15 +109,22 @@ fn narrowed(ev: &Evidence, k: usize, hard: [f64; 2]) -> [f64; 2] {
 /// inside and a minimum room height under the ceiling.
 fn hard(ev: &Evidence, k: usize) -> [f64; 2] {
     let lo = if k > 0 {
-        ev.ceilings[k - 1] + ev.band
+        ev.ceiling(k - 1)[0] + ev.band
     } else {
         f64::NEG_INFINITY
     };
-    let mut hi = ev.ceilings[k] - ROOM_HEIGHT[0].min(2.0);
+    let mut hi = ev.ceiling(k)[1] - ROOM_HEIGHT[0].min(2.0);
     if let Some(z) = ev.lowest[k] {
         hi = hi.min(z + ev.band);
     }
     [lo, hi]
+}
+
+fn ceiling_source(ev: &Evidence, k: usize) -> FloorSource {
+    match ev.ceiling_ranges.get(k) {
+        Some(Some(_)) => FloorSource::Inferred,
+        _ => FloorSource::Seen,
+    }
 }
 
 /// The floor of every story.
@@ -121,6 +145,8 @@ pub fn assign(ev: &Evidence) -> Vec<PlanStory> {
                 return PlanStory {
                     index: k,
                     ceiling_z: c,
+                    ceiling_source: ceiling_source(ev, k),
+                    ceiling_range: ev.ceiling_ranges.get(k).copied().flatten(),
                     floor_z: l.z,
                     floor_source: FloorSource::Seen,
                     floor_range: [l.z - ev.band, l.z + ev.band],
@@ -129,7 +155,8 @@ pub fn assign(ev: &Evidence) -> Vec<PlanStory> {
             let mut range = allowed;
             // Without a lower bound, the tallest room the priors allow.
             if !range[0].is_finite() {
-                range[0] = range[1].min(c - ROOM_HEIGHT[0]) - (ROOM_HEIGHT[1] - ROOM_HEIGHT[0]);
+                let c = ev.ceiling(k);
+                range[0] = range[1].min(c[1] - ROOM_HEIGHT[0]) - (ROOM_HEIGHT[1] - ROOM_HEIGHT[0]);
             }
             if is_empty(range) {
                 range = [range[1], range[1]];
@@ -137,6 +164,8 @@ pub fn assign(ev: &Evidence) -> Vec<PlanStory> {
             PlanStory {
                 index: k,
                 ceiling_z: c,
+                ceiling_source: ceiling_source(ev, k),
+                ceiling_range: ev.ceiling_ranges.get(k).copied().flatten(),
                 floor_z: (range[0] + range[1]) / 2.0,
                 floor_source: FloorSource::Inferred,
                 floor_range: range,
@@ -150,6 +179,7 @@ impl Evidence {
     fn of_ceilings(ceilings: &[f64], band: f64) -> Evidence {
         Evidence {
             ceilings: ceilings.to_vec(),
+            ceiling_ranges: vec![None; ceilings.len()],
             levels: vec![Vec::new(); ceilings.len()],
             lowest: vec![None; ceilings.len()],
             ground: None,

@@ -12,6 +12,7 @@ mod face;
 mod floors;
 pub mod footprint;
 mod gaps;
+mod hidden_ceilings;
 pub mod hull;
 pub mod line;
 mod obstacles;
@@ -178,6 +179,7 @@ fn fit_bulk(input: &FitInput, params: &Params) -> Plan {
     let beams = openings::beams(input, params, &candidates, 0, None);
     let is_wall = wall_mask(&candidates, &beams);
     let mut horizontal = stories::find(input, params, &is_wall, &beams.interior);
+    hidden_ceilings::infer(input, &candidates, &beams, &mut horizontal);
     lap("ceilings");
     let kept = keep_structure(input, candidates, &horizontal, params);
     // The beams again, through structure only: a car's side is not a wall
@@ -282,7 +284,8 @@ fn floors(
         .map(|(p, &inside)| inside && hull.contains([p[0], p[1]]))
         .collect();
     let ceilings: Vec<f64> = h.stories.iter().map(|s| s.ceiling_z).collect();
-    let evidence = stories::floor_evidence(input, params, &is_wall, &interior, &ceilings);
+    let mut evidence = stories::floor_evidence(input, params, &is_wall, &interior, &ceilings);
+    evidence.ceiling_ranges = h.stories.iter().map(|s| s.ceiling_range).collect();
     h.stories = floors::assign(&evidence);
     // Points on the ground in front are explained too: as ground.
     h.planes.extend(evidence.ground_plane);

@@ -6,7 +6,15 @@ use serde::{Deserialize, Serialize};
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct PlanStory {
     pub index: usize,
+    /// The fitted ceiling when `ceiling_source` is `seen`, else the middle
+    /// of `ceiling_range`.
     pub ceiling_z: f64,
+    /// `inferred`: no beam reached this story's ceiling (protocol/plan.md).
+    #[serde(default = "seen")]
+    pub ceiling_source: FloorSource,
+    /// `[lo, hi]`, for an inferred ceiling: where the evidence puts it.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub ceiling_range: Option<[f64; 2]>,
     /// The fitted floor when `floor_source` is `seen`, else the middle of
     /// `floor_range`.
     pub floor_z: f64,
@@ -15,6 +23,18 @@ pub struct PlanStory {
     pub floor_range: [f64; 2],
 }
 
+fn seen() -> FloorSource {
+    FloorSource::Seen
+}
+
+impl PlanStory {
+    /// Where the ceiling is: `[z, z]` when it was seen.
+    pub fn ceiling_range(&self) -> [f64; 2] {
+        self.ceiling_range.unwrap_or([self.ceiling_z; 2])
+    }
+}
+
+/// Whether a floor or ceiling was fitted to points or inferred.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum FloorSource {

@@ -274,6 +274,7 @@ pub fn floor_evidence(
     tracing::debug!("floor evidence: ground {ground:?}");
     Evidence {
         ceilings: ceilings.to_vec(),
+        ceiling_ranges: vec![None; ceilings.len()],
         levels,
         lowest: lows.into_iter().map(robust_lowest).collect(),
         ground,

@@ -40,7 +40,9 @@ pub fn structural_mask(
     h: &Horizontal,
     params: &Params,
 ) -> Vec<Option<Vec<usize>>> {
-    let ceilings: Vec<f64> = h.stories.iter().map(|s| s.ceiling_z).collect();
+    // An inferred ceiling is reached at the lowest it can be: the highest
+    // return under it.
+    let ceilings: Vec<f64> = h.stories.iter().map(|s| s.ceiling_range()[0]).collect();
     if ceilings.is_empty() {
         return vec![Some(Vec::new()); walls.len()];
     }

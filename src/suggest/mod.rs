@@ -417,6 +417,8 @@ pub(crate) fn one_story_plan(
         stories: vec![PlanStory {
             index: 0,
             ceiling_z: 3.0,
+            ceiling_source: FloorSource::Seen,
+            ceiling_range: None,
             floor_z: 0.0,
             floor_source: FloorSource::Seen,
             floor_range: [0.0, 0.0],

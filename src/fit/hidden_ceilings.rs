@@ -1,0 +1,173 @@
+//! Stories whose ceiling no beam reached. From a tripod in the street a
+//! raised ground floor with deep lintels shows its walls through the
+//! windows but not its ceiling: the beam that would reach the ceiling is
+//! stopped by the facade above the window head. Its story still shows in
+//! what was seen inside: returns through the windows of one story never
+//! reach above its ceiling, nor those of the story above below its floor,
+//! so the slab between them is a height band with no interior return.
+//! Such a story gets an *inferred* ceiling: the range that band allows.
+
+use super::FitInput;
+use super::floors::{ROOM_HEIGHT, SLAB};
+use super::hull::Hull;
+use super::openings::Beams;
+use super::plan::{FloorSource, PlanStory};
+use super::stories::Horizontal;
+use super::walls::Wall;
+
+/// Fewer interior returns than this do not make a story (the score's
+/// threshold for a wall that was seen).
+const MIN_RETURNS: usize = 200;
+/// Height bins of the interior returns, metres.
+const BIN: f64 = 0.05;
+/// A bin holding at most this share of the returns is empty: ghosts and
+/// mixed pixels put a few returns anywhere.
+const STRAY: f64 = 0.0005;
+
+/// Adds a story with an inferred ceiling under the lowest seen ceiling
+/// (or the only one, when none was seen) for as long as the interior
+/// returns show one there.
+pub fn infer(input: &FitInput, walls: &[Wall], beams: &Beams, h: &mut Horizontal) {
+    let hull = Hull::of(
+        walls
+            .iter()
+            .flat_map(|w| [w.line.at(w.u[0]), w.line.at(w.u[1])]),
+    );
+    let mut zs: Vec<f64> = input
+        .points
+        .iter()
+        .enumerate()
+        .filter(|&(i, p)| beams.interior[i] && !beams.in_reveal[i] && hull.contains([p[0], p[1]]))
+        .map(|(_, p)| p[2])
+        .collect();
+    zs.sort_unstable_by(f64::total_cmp);
+    let top_of_walls = walls
+        .iter()
+        .filter_map(|w| w.runs.last().map(|r| r[1]))
+        .fold(f64::NEG_INFINITY, f64::max);
+    loop {
+        let lowest = h.stories.first().map(|s| s.ceiling_range()[0]);
+        let Some(range) = hidden_below(&zs, lowest, top_of_walls) else {
+            break;
+        };
+        tracing::debug!("a story with no ceiling in view: ceiling in {range:?}");
+        let story = PlanStory {
+            index: 0,
+            ceiling_z: (range[0] + range[1]) / 2.0,
+            ceiling_source: FloorSource::Inferred,
+            ceiling_range: Some(range),
+            // Provisional: the floors are assigned from the evidence later.
+            floor_z: range[0] - ROOM_HEIGHT[0],
+            floor_source: FloorSource::Inferred,
+            floor_range: [range[0] - ROOM_HEIGHT[1], range[1] - ROOM_HEIGHT[0]],
+        };
+        h.stories.insert(0, story);
+        for (k, s) in h.stories.iter_mut().enumerate() {
+            s.index = k;
+        }
+        for c in &mut h.ceilings {
+            c.story += 1;
+        }
+        zs.retain(|z| *z < range[0]);
+    }
+}
+
+/// The range of a hidden story's ceiling under the story whose ceiling is
+/// at least `above` (none: the roof, under `top_of_walls`), from the
+/// sorted interior heights `zs`.
+fn hidden_below(zs: &[f64], above: Option<f64>, top_of_walls: f64) -> Option<[f64; 2]> {
+    let first = *zs.first()?;
+    // The story above has its floor no lower than this: returns below it
+    // are another story's.
+    let (floor_above, ceiling_max) = match above {
+        Some(c) => (c - ROOM_HEIGHT[1], c - ROOM_HEIGHT[0] - SLAB[0]),
+        None => (f64::INFINITY, top_of_walls - SLAB[0]),
+    };
+    if zs.partition_point(|z| *z < floor_above - SLAB[0]) < MIN_RETURNS {
+        return None;
+    }
+    let Some(_) = above else {
+        // No ceiling seen at all: one story, up to what the roof allows.
+        let top = zs[zs.len() - 1 - (zs.len() / 1000).min(zs.len() - 1)];
+        return Some([top, ceiling_max.max(top)]);
+    };
+    // The widest empty band between the returns of the lower story and
+    // the floor of the one above: the hidden ceiling, then the slab.
+    let bins = ((ceiling_max + SLAB[0] - first) / BIN).ceil().max(0.0) as usize;
+    let mut counts = vec![0usize; bins];
+    for z in zs {
+        let b = ((z - first) / BIN) as usize;
+        if b < bins {
+            counts[b] += 1;
+        }
+    }
+    let stray = ((zs.len() as f64 * STRAY) as usize).max(2);
+    let (mut best, mut run_start) = (None::<(usize, usize)>, None);
+    for b in 0..=bins {
+        let empty = b < bins && counts[b] <= stray;
+        match (empty, run_start) {
+            (true, None) => run_start = Some(b),
+            (false, Some(s)) => {
+                if best.is_none_or(|(bs, be)| b - s > be - bs) {
+                    best = Some((s, b));
+                }
+                run_start = None;
+            }
+            _ => {}
+        }
+    }
+    let (s, e) = best?;
+    let below = zs.partition_point(|z| *z < first + s as f64 * BIN);
+    // The ceiling is no lower than the highest return under it.
+    let lo = zs[below.checked_sub(1)?];
+    let hi = first + e as f64 * BIN;
+    (hi - lo >= SLAB[0] && below >= MIN_RETURNS)
+        .then(|| [lo, (hi - SLAB[0]).min(ceiling_max).max(lo)])
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Heights spread evenly over `from..to`, `n` of them.
+    fn band(from: f64, to: f64, n: usize) -> Vec<f64> {
+        (0..n)
+            .map(|k| from + (to - from) * k as f64 / n as f64)
+            .collect()
+    }
+
+    #[test]
+    fn a_story_seen_only_below_its_ceiling_is_found_under_the_one_above() {
+        // Ground floor returns up to 2.7 m (its ceiling at 3.2 unseen), the
+        // upper story's from 4.2 m, its ceiling seen at 6.9 m.
+        let mut zs = band(0.6, 2.7, 3000);
+        zs.extend(band(4.2, 6.9, 3000));
+        let r = hidden_below(&zs, Some(6.9), 7.3).expect("a story below");
+        assert!(r[0] <= 3.2 && 3.2 <= r[1], "{r:?}");
+        assert!((r[0] - 2.7).abs() < 0.06, "{r:?}");
+    }
+
+    #[test]
+    fn returns_all_within_the_lowest_story_make_no_story_below() {
+        let zs = band(1.0, 6.8, 5000);
+        assert_eq!(hidden_below(&zs, Some(6.9), 7.3), None);
+    }
+
+    #[test]
+    fn without_a_ceiling_in_view_the_story_reaches_at_most_under_the_roof() {
+        let zs = band(0.8, 2.6, 2000);
+        let r = hidden_below(&zs, None, 4.0).expect("one story");
+        assert!(
+            (r[0] - 2.6).abs() < 0.01 && (r[1] - 3.8).abs() < 1e-9,
+            "{r:?}"
+        );
+    }
+
+    #[test]
+    fn a_few_stray_returns_make_no_story() {
+        let mut zs = band(0.5, 2.0, 150);
+        zs.extend(band(4.2, 6.9, 3000));
+        zs.sort_unstable_by(f64::total_cmp);
+        assert_eq!(hidden_below(&zs, Some(6.9), 7.3), None);
+    }
+}
