@@ -103,9 +103,9 @@ fn hidden_below(zs: &[f64], above: Option<f64>, top_of_walls: f64) -> Option<[f6
     }
     let stray = ((zs.len() as f64 * STRAY) as usize).max(2);
     let (mut best, mut run_start) = (None::<(usize, usize)>, None);
-    for b in 0..=bins {
-        let empty = b < bins && counts[b] <= stray;
-        match (empty, run_start) {
+    // A full bin past the end closes the last empty run.
+    for (b, &count) in counts.iter().chain([&usize::MAX]).enumerate() {
+        match (count <= stray, run_start) {
             (true, None) => run_start = Some(b),
             (false, Some(s)) => {
                 if best.is_none_or(|(bs, be)| b - s > be - bs) {
