@@ -286,7 +286,11 @@ fn floors(
     // A wall seen directly (the facade) is not inside, not even where the
     // beams to it crossed something standing in front.
     for w in kept {
-        let through = w.inliers.iter().filter(|&&i| beams.interior[i as usize]).count();
+        let through = w
+            .inliers
+            .iter()
+            .filter(|&&i| beams.interior[i as usize])
+            .count();
         if 2 * through < w.inliers.len() {
             for &i in &w.inliers {
                 interior[i as usize] = false;

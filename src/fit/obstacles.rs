@@ -90,19 +90,27 @@ pub fn in_front(input: &FitInput, walls: &[Wall]) -> Vec<bool> {
 /// Clear of a wall's face: a return that meets it stands off it by less.
 const CLEAR: f64 = 0.5;
 
-/// `k` stands wholly in front of `j`, within `j`'s length, on the side
-/// every scanner that saw `k` stood: from outside, nothing of the building
-/// stands there but what is built onto the facade, and that touches it.
+/// `k` stands wholly in front of `j`, mostly within `j`'s length, on the
+/// side every scanner that saw `k` stood: from outside, nothing of the
+/// building stands there but what is built onto the facade, and that
+/// touches it.
 fn stands_before(seen_from: &[([f64; 3], [f64; 3])], k: &Wall, j: &Wall) -> bool {
     let ends = [k.line.at(k.u[0]), k.line.at(k.u[1])];
     let scanners_before = seen_from
         .iter()
         .all(|(s, _)| j.line.dist([s[0], s[1]]) > CLEAR);
-    scanners_before
-        && ends.iter().all(|&e| {
-            let u = j.line.u(e);
-            j.line.dist(e) > CLEAR && u >= j.u[0] && u <= j.u[1]
-        })
+    let (a, b) = {
+        let (ua, ub) = (j.line.u(ends[0]), j.line.u(ends[1]));
+        (ua.min(ub), ua.max(ub))
+    };
+    let within = j.u[1].min(b) - j.u[0].max(a);
+    // Across `j` (a plane through a crown), its foot's middle must be.
+    let mostly_within = if b - a < 2.0 * CLEAR {
+        (a + b) / 2.0 >= j.u[0] && (a + b) / 2.0 <= j.u[1]
+    } else {
+        2.0 * within >= b - a
+    };
+    scanners_before && mostly_within && ends.iter().all(|&e| j.line.dist(e) > CLEAR)
 }
 
 /// The beam from `s` to `p` passed through one of `w`'s height runs.
@@ -208,6 +216,14 @@ mod tests {
         face(&mut input, [13.5, -6.0], [13.5, -3.5], [0.0, 5.0], 300);
         let tree = wall([13.5, -6.0], [13.5, -3.5], [0.0, 5.0], 2000..2300, SCANNER);
         assert_eq!(in_front(&input, &[facade, tree]), [false, true]);
+    }
+
+    #[test]
+    fn a_row_of_cars_and_crowns_reaching_past_the_facades_end_is_in_front_of_it() {
+        let (mut input, facade) = street();
+        face(&mut input, [-3.0, -4.0], [6.0, -4.0], [0.0, 5.0], 600);
+        let row = wall([-3.0, -4.0], [6.0, -4.0], [0.0, 5.0], 2000..2600, SCANNER);
+        assert_eq!(in_front(&input, &[facade, row]), [false, true]);
     }
 
     #[test]
