@@ -33,11 +33,12 @@ pub fn infer(input: &FitInput, walls: &[Wall], beams: &Beams, h: &mut Horizontal
             .iter()
             .flat_map(|w| [w.line.at(w.u[0]), w.line.at(w.u[1])]),
     );
+    let inside = beams.inside_but_direct(walls);
     let mut zs: Vec<f64> = input
         .points
         .iter()
         .enumerate()
-        .filter(|&(i, p)| beams.interior[i] && !beams.in_reveal[i] && hull.contains([p[0], p[1]]))
+        .filter(|&(i, p)| inside[i] && !beams.in_reveal[i] && hull.contains([p[0], p[1]]))
         .map(|(_, p)| p[2])
         .collect();
     zs.sort_unstable_by(f64::total_cmp);

@@ -277,26 +277,12 @@ fn floors(
         kept.iter()
             .flat_map(|w| [w.line.at(w.u[0]), w.line.at(w.u[1])]),
     );
-    let mut interior: Vec<bool> = input
+    let interior: Vec<bool> = input
         .points
         .iter()
-        .zip(&beams.interior)
-        .map(|(p, &inside)| inside && hull.contains([p[0], p[1]]))
+        .zip(beams.inside_but_direct(kept))
+        .map(|(p, inside)| inside && hull.contains([p[0], p[1]]))
         .collect();
-    // A wall seen directly (the facade) is not inside, not even where the
-    // beams to it crossed something standing in front.
-    for w in kept {
-        let through = w
-            .inliers
-            .iter()
-            .filter(|&&i| beams.interior[i as usize])
-            .count();
-        if 2 * through < w.inliers.len() {
-            for &i in &w.inliers {
-                interior[i as usize] = false;
-            }
-        }
-    }
     let ceilings: Vec<f64> = h.stories.iter().map(|s| s.ceiling_z).collect();
     let mut evidence = stories::floor_evidence(input, params, &is_wall, &interior, &ceilings);
     evidence.ceiling_ranges = h.stories.iter().map(|s| s.ceiling_range).collect();

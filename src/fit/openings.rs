@@ -48,6 +48,23 @@ impl Beams {
         }
         out
     }
+
+    /// `interior`, less the points of walls seen directly (most of their
+    /// points' beams crossed no wall): a facade is not inside, not even
+    /// where the beams to it crossed something in front or grazed past
+    /// the end of another wall's line.
+    pub fn inside_but_direct(&self, walls: &[Wall]) -> Vec<bool> {
+        let mut inside = self.interior.clone();
+        for w in walls {
+            let through = w.inliers.iter().filter(|&&i| self.interior[i as usize]).count();
+            if 2 * through < w.inliers.len() {
+                for &i in &w.inliers {
+                    inside[i as usize] = false;
+                }
+            }
+        }
+        inside
+    }
 }
 
 /// A wall's segment crossed by the 2D ray from `s` along `d` (unit):
