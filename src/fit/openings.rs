@@ -56,7 +56,11 @@ impl Beams {
     pub fn inside_but_direct(&self, walls: &[Wall]) -> Vec<bool> {
         let mut inside = self.interior.clone();
         for w in walls {
-            let through = w.inliers.iter().filter(|&&i| self.interior[i as usize]).count();
+            let through = w
+                .inliers
+                .iter()
+                .filter(|&&i| self.interior[i as usize])
+                .count();
             if 2 * through < w.inliers.len() {
                 for &i in &w.inliers {
                     inside[i as usize] = false;

@@ -199,18 +199,23 @@ fn widen_band(input: &FitInput, grid: &Grid, params: &Params, w: Wall) -> (Wall,
 /// a line is, put a third there with an RMS of √3 sigma.
 fn concentrated(input: &FitInput, w: &Wall, band: f64) -> bool {
     let inner = band / 3.0;
-    if w.rms > 1.25 * inner {
-        return false;
-    }
-    let near = w
+    // Over the band only: panes set back in the reveals, blinds and the
+    // jambs beside a face are inliers of a wider refit but not the face.
+    let dists: Vec<f64> = w
         .inliers
         .iter()
-        .filter(|&&i| {
+        .map(|&i| {
             let p = input.points[i as usize];
-            w.line.dist([p[0], p[1]]).abs() <= inner
+            w.line.dist([p[0], p[1]])
         })
-        .count();
-    2 * near >= w.inliers.len()
+        .filter(|d| d.abs() <= band)
+        .collect();
+    if dists.is_empty() {
+        return false;
+    }
+    let rms = (dists.iter().map(|d| d * d).sum::<f64>() / dists.len() as f64).sqrt();
+    let near = dists.iter().filter(|d| d.abs() <= inner).count();
+    rms <= 1.25 * inner && 2 * near >= dists.len()
 }
 
 /// The offset within `±band` where the most distances gather: bins of one
@@ -616,4 +621,65 @@ fn is_planar(input: &FitInput, grid: &Grid, params: &Params, w: &Wall, band: f64
         w.inliers.len()
     );
     in_front <= w.inliers.len()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A face along y = 0 with Gaussian-like noise of `sigma`, and `panes`
+    /// points 12 cm behind it, all inliers.
+    fn face_with_panes(sigma: f64, panes: usize) -> (FitInput, Wall) {
+        let mut input = FitInput::default();
+        input.setups.push([0.0, -10.0, 1.5]);
+        // Offsets of a unit normal's quantiles, scaled: a plane's points.
+        let offsets = [-1.6, -1.0, -0.6, -0.3, 0.0, 0.0, 0.3, 0.6, 1.0, 1.6];
+        for k in 0..2000 {
+            let y = -offsets[k % offsets.len()] * sigma;
+            input.points.push([k as f64 * 0.005, y, 1.0]);
+        }
+        for k in 0..panes {
+            input.points.push([k as f64 * 0.01, 0.12, 1.0]);
+        }
+        input.setup_of = vec![0; input.points.len()];
+        // The RMS a refit reports: over every inlier.
+        let rms = (input.points.iter().map(|p| p[1] * p[1]).sum::<f64>()
+            / input.points.len() as f64)
+            .sqrt();
+        let wall = Wall {
+            line: Line {
+                n: [0.0, -1.0],
+                d: 0.0,
+            },
+            u: [-10.0, 0.0],
+            runs: vec![[0.0, 3.0]],
+            inliers: (0..input.points.len() as u32).collect(),
+            rms,
+            stories: Vec::new(),
+            openings: Vec::new(),
+            unseen: Vec::new(),
+        };
+        (input, wall)
+    }
+
+    #[test]
+    fn a_face_with_panes_set_back_in_its_reveals_is_concentrated() {
+        let (input, wall) = face_with_panes(0.01, 100);
+        assert!(concentrated(&input, &wall, 0.06));
+    }
+
+    #[test]
+    fn points_spread_evenly_over_the_band_are_not() {
+        let mut input = FitInput::default();
+        input.setups.push([0.0, -10.0, 1.5]);
+        for k in 0..2000 {
+            input
+                .points
+                .push([k as f64 * 0.005, -0.06 + 0.12 * (k % 97) as f64 / 96.0, 1.0]);
+        }
+        input.setup_of = vec![0; input.points.len()];
+        let (_, mut wall) = face_with_panes(0.01, 0);
+        wall.inliers = (0..2000).collect();
+        assert!(!concentrated(&input, &wall, 0.06));
+    }
 }
