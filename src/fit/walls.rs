@@ -585,42 +585,78 @@ pub fn candidates(input: &FitInput, params: &Params) -> (Vec<Wall>, Params) {
         keep
     });
     lap("merged and filtered");
-    let planar: Vec<bool> = walls
-        .par_iter()
-        .map(|(w, band)| {
-            let planar = is_planar(input, &grid, params, w, *band);
-            if !planar {
-                tracing::debug!("not planar: {w}");
-            }
-            planar
-        })
+    let walls: Vec<Wall> = walls
+        .into_par_iter()
+        .flat_map_iter(|(w, band)| planar_parts(input, &grid, params, w, band))
         .collect();
-    let mut planar = planar.into_iter();
-    walls.retain(|_| planar.next().unwrap_or(false));
     lap("free space");
-    (walls.into_iter().map(|(w, _)| w).collect(), params.clone())
+    (walls, params.clone())
 }
 
-/// A wall has (nearly) nothing just in front of it: of the points within
-/// `FLANK` on the observed side, most lie in the inlier band. Foliage
-/// tangent to a plane has as much in front as on it.
-fn is_planar(input: &FitInput, grid: &Grid, params: &Params, w: &Wall, band: f64) -> bool {
+/// Stretches of the planarity test, metres along the wall.
+const PLANAR_BIN: f64 = 0.5;
+
+/// The parts of a candidate that have (nearly) nothing just in front of
+/// them: of the points within `FLANK` on the observed side, most lie in
+/// the inlier band. Foliage tangent to a plane has as much in front as on
+/// it. A partition's line carried on out through the facade meets the
+/// crowns in front: the whole is not planar, its part inside is.
+fn planar_parts(input: &FitInput, grid: &Grid, params: &Params, w: Wall, band: f64) -> Vec<Wall> {
     let pts = &input.points;
-    let in_front = grid
-        .near_line(pts, &w.line, w.u, FLANK, params.cell)
-        .into_iter()
-        .filter(|&i| {
-            let d = w.line.dist([pts[i as usize][0], pts[i as usize][1]]);
-            d > band && d <= FLANK
-        })
-        .count();
-    tracing::trace!(
-        "in front of n {:?} d {:.3}: {in_front} of {}",
-        w.line.n,
-        w.line.d,
-        w.inliers.len()
-    );
-    in_front <= w.inliers.len()
+    let u_of = |i: u32| w.line.u([pts[i as usize][0], pts[i as usize][1]]);
+    let bins = ((w.u[1] - w.u[0]) / PLANAR_BIN).ceil().max(1.0) as usize;
+    let bin = |u: f64| (((u - w.u[0]) / PLANAR_BIN) as usize).min(bins - 1);
+    let mut on = vec![0usize; bins];
+    for &i in &w.inliers {
+        on[bin(u_of(i))] += 1;
+    }
+    let mut in_front = vec![0usize; bins];
+    for i in grid.near_line(pts, &w.line, w.u, FLANK, params.cell) {
+        let d = w.line.dist([pts[i as usize][0], pts[i as usize][1]]);
+        if d > band && d <= FLANK {
+            in_front[bin(u_of(i))] += 1;
+        }
+    }
+    if in_front.iter().sum::<usize>() <= w.inliers.len() {
+        return vec![w];
+    }
+    tracing::debug!("not planar: {w}");
+    // Runs of bins with more on the plane than in front of it.
+    let planar: Vec<bool> = on.iter().zip(&in_front).map(|(o, f)| o > f).collect();
+    let mut parts = Vec::new();
+    let mut k = 0;
+    while k < bins {
+        if !planar[k] {
+            k += 1;
+            continue;
+        }
+        let start = k;
+        while k < bins && planar[k] {
+            k += 1;
+        }
+        let (lo, hi) = (start, k);
+        let members: Vec<u32> = w
+            .inliers
+            .iter()
+            .copied()
+            .filter(|&i| (lo..hi).contains(&bin(u_of(i))))
+            .collect();
+        for mut part in pieces(input, w.line, members, w.rms, f64::INFINITY, 0.0) {
+            let keep = part.length() >= params.min_wall_length
+                && part
+                    .runs
+                    .iter()
+                    .any(|r| r[1] - r[0] >= params.min_wall_height)
+                && part.inliers.len() >= MIN_INLIERS
+                && concentrated(input, &part, band);
+            if keep {
+                part.face_observers(input);
+                tracing::debug!("its planar part: {part}");
+                parts.push(part);
+            }
+        }
+    }
+    parts
 }
 
 #[cfg(test)]
