@@ -217,6 +217,25 @@ fn with_realism_and_turned_every_fixture_keeps_its_walls_floors_and_openings() {
     assert!(unseen > 0);
 }
 
+/// Buildings drawn at random (`fenestra generate`), which nothing was
+/// tuned to: raised floors whose ceilings no beam reaches, trees, hedges
+/// and cars at the kerb, L footprints, one to three setups.
+#[test]
+fn generated_buildings_keep_their_stories_and_walls() {
+    let mut pooled = Pooled::default();
+    for seed in 1..=6 {
+        let (input, truth) = small_scan(Building::generated(seed), 1);
+        let s = score(&fit(&input, Method::Default), &truth);
+        eprintln!(
+            "generated {seed}: recall {:.3}, precision {:.3}",
+            s.overall.recall, s.overall.precision
+        );
+        assert_eq!(s.plan_stories, s.truth_stories, "generated {seed}: stories");
+        pooled.add(&s);
+    }
+    pooled.at_least(0.93, 0.95);
+}
+
 /// The failure class of the second real room scan: from inside a room
 /// with an opening, the wall with the opening is the room's side, not the
 /// parallel wall behind it in the next room.

@@ -343,3 +343,29 @@ fn realism_out_of_range_names_the_field() {
         "{err}"
     );
 }
+
+#[test]
+fn a_generated_building_file_reads_back_as_the_same_building_and_simulates() {
+    let dir = tempfile::tempdir().unwrap();
+    let (model, ptx) = (dir.path().join("g.toml"), dir.path().join("g.ptx"));
+    let out = fenestra(&["generate", "--seed", "5", "--out", path_str(&model)]);
+    assert!(out.status.success(), "{}", stderr(&out));
+    let text = std::fs::read_to_string(&model).unwrap();
+    assert!(text.starts_with("# generated 5"), "{text}");
+    let read = Building::load(&model).unwrap();
+    let again = Building::generated(5);
+    assert_eq!(read.footprint, again.footprint);
+    assert_eq!(read.setups.len(), again.setups.len());
+    let out = fenestra(&[
+        "simulate",
+        path_str(&model),
+        "--out",
+        path_str(&ptx),
+        "--points",
+        "20000",
+    ]);
+    assert!(out.status.success(), "{}", stderr(&out));
+    let (scan, _) = io::read_scan(&ptx, None).unwrap();
+    assert_eq!(scan.setups.len(), again.setups.len());
+    assert!(scan.point_count() > 5_000, "{} points", scan.point_count());
+}
