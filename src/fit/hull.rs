@@ -48,6 +48,12 @@ impl Hull {
     /// everything: with fewer than three wall ends there is nothing to
     /// decide with.
     pub fn contains(&self, p: [f64; 2]) -> bool {
+        self.holds(p, -0.05)
+    }
+
+    /// At least `margin` metres inside (a negative margin: at most that
+    /// far outside); a hull without area holds everything.
+    pub fn holds(&self, p: [f64; 2], margin: f64) -> bool {
         let v = &self.0;
         if v.len() < 3 {
             return true;
@@ -55,7 +61,7 @@ impl Hull {
         (0..v.len()).all(|i| {
             let (a, b) = (v[i], v[(i + 1) % v.len()]);
             let len = (b[0] - a[0]).hypot(b[1] - a[1]);
-            cross(a, b, p) >= -0.05 * len
+            cross(a, b, p) >= margin * len
         })
     }
 }
@@ -71,5 +77,6 @@ mod tests {
         assert!(h.contains([4.02, 1.0]));
         assert!(!h.contains([2.0, 3.5]));
         assert!(!h.contains([-1.0, 1.0]));
+        assert!(h.holds([0.2, 1.0], 0.15) && !h.holds([0.1, 1.0], 0.15));
     }
 }

@@ -262,6 +262,11 @@ fn keep_structure(
         .collect()
 }
 
+/// Inside the walls' hull by this much, metres: the outer faces are not
+/// inside, even where a beam grazed past a corner (every exterior wall is
+/// thicker).
+const OUTER_FACE: f64 = 0.15;
+
 /// Every story's floor, seen or inferred, from the beams through structure.
 fn floors(
     input: &FitInput,
@@ -281,7 +286,7 @@ fn floors(
         .points
         .iter()
         .zip(beams.inside_but_direct(kept))
-        .map(|(p, inside)| inside && hull.contains([p[0], p[1]]))
+        .map(|(p, inside)| inside && hull.holds([p[0], p[1]], OUTER_FACE))
         .collect();
     let ceilings: Vec<f64> = h.stories.iter().map(|s| s.ceiling_z).collect();
     let mut evidence = stories::floor_evidence(input, params, &is_wall, &interior, &ceilings);
