@@ -24,6 +24,10 @@ pub const ROOM_HEIGHT: [f64; 2] = [2.3, 4.0];
 pub const SLAB: [f64; 2] = [0.2, 0.8];
 /// The lowest floor above the ground in front of the facade.
 pub const PLINTH: [f64; 2] = [-0.1, 1.0];
+/// How much taller or lower a ground floor's rooms are than the story
+/// above's, metres: stories repeat, but ground floors are often a little
+/// taller (shops, entrance halls) or lower (a raised ground floor).
+pub const STORY_REPEAT: f64 = 0.3;
 /// A seen floor is an upward plane of at least this area, m².
 pub const MIN_FLOOR_AREA: f64 = 1.0;
 
@@ -85,11 +89,12 @@ fn priors(ev: &Evidence, k: usize) -> Vec<[f64; 2]> {
             out.push([g + PLINTH[0], g + PLINTH[1]]);
         }
         if k + 1 < ev.ceilings.len() {
-            // The room above is (above - c) less a slab tall.
+            // The room above is (above - c) less a slab tall, and this one
+            // as tall within `STORY_REPEAT`.
             let above = ev.ceiling(k + 1);
             out.push([
-                2.0 * c[0] - above[1] + SLAB[0],
-                2.0 * c[1] - above[0] + SLAB[1],
+                2.0 * c[0] - above[1] + SLAB[0] - STORY_REPEAT,
+                2.0 * c[1] - above[0] + SLAB[1] + STORY_REPEAT,
             ]);
         }
     }
