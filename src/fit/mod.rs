@@ -178,7 +178,7 @@ fn fit_bulk(input: &FitInput, params: &Params) -> Plan {
     // that reach a ceiling are structure.
     let beams = openings::beams(input, params, &candidates, 0, None);
     let is_wall = wall_mask(&candidates, &beams);
-    let mut horizontal = stories::find(input, params, &is_wall, &beams.interior);
+    let mut horizontal = stories::find(input, params, &candidates, &is_wall, &beams.interior);
     hidden_ceilings::infer(input, &candidates, &beams, &mut horizontal);
     lap("ceilings");
     let kept = keep_structure(input, candidates, &horizontal, params);

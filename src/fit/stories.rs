@@ -9,6 +9,7 @@
 
 use super::floors::{Evidence, Level, ROOM_HEIGHT};
 use super::plan::{PlanCeiling, PlanStory};
+use super::walls::Wall;
 use super::{FitInput, Params};
 
 const Z_BIN: f64 = 0.02;
@@ -141,13 +142,26 @@ fn looked_at(
 /// `interior[i]`: its beam passed through a wall (or its scanner stood
 /// inside walls). Stories come with provisional floors; [`floor_evidence`]
 /// and [`super::floors::assign`] give the real ones.
-pub fn find(input: &FitInput, params: &Params, is_wall: &[bool], interior: &[bool]) -> Horizontal {
+pub fn find(
+    input: &FitInput,
+    params: &Params,
+    walls: &[Wall],
+    is_wall: &[bool],
+    interior: &[bool],
+) -> Horizontal {
     let (up, _) = looked_at(input, is_wall, interior);
     let min_cells = (params.min_ceiling_area / (AREA_CELL * AREA_CELL)).ceil() as usize;
     let band = 3.0 * params.noise;
     let mut ceilings: Vec<(f64, Vec<[f64; 3]>)> = peaks(&up, min_cells, params.min_story_height)
         .into_iter()
         .map(|z| refine(&up, z, band.max(Z_BIN)))
+        .filter(|(z, near)| {
+            let ceiling = is_patch(near) || behind_a_head(near, walls);
+            if !ceiling {
+                tracing::debug!("not a ceiling, a line: {z:.3}");
+            }
+            ceiling
+        })
         .collect();
     ceilings.sort_by(|a, b| a.0.total_cmp(&b.0));
     tracing::debug!(
@@ -177,6 +191,59 @@ pub fn find(input: &FitInput, params: &Params, is_wall: &[bool], interior: &[boo
         h.planes.push(*z);
     }
     h
+}
+
+/// Narrower than this (the standard deviation across the points' main
+/// direction), a level is a line, not a patch of ceiling: one scan row
+/// across the top of a wall seen through a window.
+const MIN_PATCH_SPREAD: f64 = 0.15;
+/// A strip of ceiling seen over the window heads runs along the facade,
+/// this near its line (the wall's thickness and a little more).
+const HEAD_REACH: f64 = 1.5;
+
+/// The points' mean and the covariance terms in the plan.
+fn spread(points: &[[f64; 3]]) -> ([f64; 2], [f64; 3]) {
+    let n = points.len() as f64;
+    let (mx, my) = points
+        .iter()
+        .fold((0.0, 0.0), |(x, y), p| (x + p[0] / n, y + p[1] / n));
+    let (mut sxx, mut syy, mut sxy) = (0.0, 0.0, 0.0);
+    for p in points {
+        let (dx, dy) = (p[0] - mx, p[1] - my);
+        sxx += dx * dx / n;
+        syy += dy * dy / n;
+        sxy += dx * dy / n;
+    }
+    ([mx, my], [sxx, syy, sxy])
+}
+
+/// A line of returns along a wall, close behind it: the strip of ceiling
+/// seen over its window heads, not a wall top seen across a room.
+fn behind_a_head(points: &[[f64; 3]], walls: &[Wall]) -> bool {
+    if points.len() < 3 {
+        return false;
+    }
+    let (mid, [sxx, syy, sxy]) = spread(points);
+    let along = 0.5 * (2.0 * sxy).atan2(sxx - syy);
+    walls.iter().any(|w| {
+        let d = w.line.dir();
+        let angle = (d[1].atan2(d[0]) - along).rem_euclid(std::f64::consts::PI);
+        let parallel = angle.min(std::f64::consts::PI - angle) < 10f64.to_radians();
+        let u = w.line.u(mid);
+        parallel && w.line.dist(mid).abs() <= HEAD_REACH && u >= w.u[0] && u <= w.u[1]
+    })
+}
+
+/// The points spread both ways in the plan (the smaller eigenvalue of
+/// their covariance).
+fn is_patch(points: &[[f64; 3]]) -> bool {
+    if points.len() < 3 {
+        return false;
+    }
+    let (_, [sxx, syy, sxy]) = spread(points);
+    let half = (sxx + syy) / 2.0;
+    let minor = half - (((sxx - syy) / 2.0).powi(2) + sxy * sxy).sqrt();
+    minor.max(0.0).sqrt() >= MIN_PATCH_SPREAD
 }
 
 /// The k-th lowest height, robust to a few stray returns below the rest.
@@ -280,5 +347,45 @@ pub fn floor_evidence(
         ground,
         ground_plane,
         band,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_row_of_returns_along_a_wall_top_is_a_line_a_patch_is_not() {
+        let row: Vec<[f64; 3]> = (0..40)
+            .map(|k| [0.1 * k as f64, 0.05 * k as f64, 2.4])
+            .collect();
+        assert!(!is_patch(&row));
+        let patch: Vec<[f64; 3]> = (0..40)
+            .map(|k| [0.25 * (k % 8) as f64, 0.25 * (k / 8) as f64, 3.0])
+            .collect();
+        assert!(is_patch(&patch));
+    }
+
+    #[test]
+    fn a_strip_of_ceiling_just_behind_a_facade_is_seen_over_its_heads() {
+        // The facade along y = 0 from x 0 to 10; a row of returns 0.6 m
+        // behind it counts, one across the room, along x = 5, does not.
+        let facade = Wall {
+            line: super::super::line::Line {
+                n: [0.0, -1.0],
+                d: 0.0,
+            },
+            u: [0.0, 10.0],
+            runs: vec![[0.0, 6.0]],
+            inliers: Vec::new(),
+            rms: 0.0,
+            stories: Vec::new(),
+            openings: Vec::new(),
+            unseen: Vec::new(),
+        };
+        let strip: Vec<[f64; 3]> = (0..40).map(|k| [0.2 * k as f64, 0.6, 3.0]).collect();
+        assert!(behind_a_head(&strip, std::slice::from_ref(&facade)));
+        let across: Vec<[f64; 3]> = (0..40).map(|k| [5.0, 1.0 + 0.2 * k as f64, 2.4]).collect();
+        assert!(!behind_a_head(&across, &[facade]));
     }
 }
