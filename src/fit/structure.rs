@@ -18,6 +18,11 @@ use super::{FitInput, Params};
 /// structure elsewhere into that story too (a stacked wall seen only just
 /// under the ceiling through the windows above).
 const STACKED_RUN: f64 = 0.2;
+/// A run this tall within a story puts a wall that is structure
+/// elsewhere into that story too, though it stops short of the ceiling:
+/// the same wall seen through a lower window, its top hidden by a
+/// lintel that is not its own.
+const TALL_RUN: f64 = 1.2;
 /// Occupancy cells of the walls' faces, metres: fine enough that a beam
 /// past a window's jamb is not taken for one stopped by it.
 const CELL: f64 = 0.1;
@@ -84,9 +89,17 @@ pub fn structural_mask(
             if !strong(&r) && top_hidden(input, walls, i, &solid) {
                 r = reach(w, true);
             }
+            // Within a story, the tallest part of a run.
+            let tall = |k: usize| {
+                w.runs
+                    .iter()
+                    .map(|r| r[1].min(ceilings[k]) - r[0].max(below(k)))
+                    .fold(0.0, f64::max)
+                    >= TALL_RUN
+            };
             strong(&r).then(|| {
                 (0..ceilings.len())
-                    .filter(|&k| r[k] >= STACKED_RUN)
+                    .filter(|&k| r[k] >= STACKED_RUN || tall(k))
                     .collect()
             })
         })
@@ -161,4 +174,49 @@ fn top_hidden(input: &FitInput, walls: &[Wall], i: usize, solid: &Solid) -> bool
         hidden += usize::from(blocked);
     }
     tried > 0 && 3 * hidden >= 2 * tried
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::fit::line::Line;
+    use crate::fit::plan::{FloorSource, PlanStory};
+
+    fn story(index: usize, ceiling_z: f64) -> PlanStory {
+        PlanStory {
+            index,
+            ceiling_z,
+            ceiling_source: FloorSource::Seen,
+            ceiling_range: None,
+            floor_z: ceiling_z - 3.0,
+            floor_source: FloorSource::Inferred,
+            floor_range: [ceiling_z - 3.3, ceiling_z - 2.7],
+        }
+    }
+
+    #[test]
+    fn a_wall_reaching_the_upper_ceilings_is_in_the_story_below_where_it_stands_tall() {
+        // Seen to the ceiling in stories 1 and 2, and 2.5 m of it in
+        // story 0 through a window whose lintel hides its top.
+        let wall = Wall {
+            line: Line {
+                n: [0.0, 1.0],
+                d: 5.0,
+            },
+            u: [0.0, 6.0],
+            runs: vec![[0.8, 3.3], [4.6, 7.2], [8.0, 10.5]],
+            inliers: Vec::new(),
+            rms: 0.0,
+            stories: Vec::new(),
+            openings: Vec::new(),
+            unseen: Vec::new(),
+        };
+        let h = Horizontal {
+            stories: vec![story(0, 4.2), story(1, 7.2), story(2, 10.5)],
+            ..Horizontal::default()
+        };
+        let params = Params::default();
+        let mask = structural_mask(&FitInput::default(), &[wall], &h, &params);
+        assert_eq!(mask, vec![Some(vec![0, 1, 2])]);
+    }
 }

@@ -297,6 +297,27 @@ pub fn score(plan: &Plan, truth: &Truth) -> Score {
         (p + s.fragmentation.unwrap_or(0.0) * rec, r + rec)
     });
     overall.fragmentation = (recalled > 0.0).then(|| pieces / recalled);
+    // Recall and precision within each story, pooled: a face is recalled
+    // by a wall of its own story only.
+    let (counted, detected) = stories.iter().fold((0.0, 0.0), |(c, d), s| {
+        (c + s.truth_walls as f64, d + s.detected_walls as f64)
+    });
+    let precise: f64 = stories
+        .iter()
+        .map(|s| s.precision * s.detected_walls as f64)
+        .sum();
+    overall.recall = if counted > 0.0 {
+        recalled / counted
+    } else {
+        1.0
+    };
+    overall.precision = if detected > 0.0 {
+        precise / detected
+    } else {
+        1.0
+    };
+    overall.truth_walls = counted as usize;
+    overall.detected_walls = detected as usize;
     overall.ceiling_error = stories
         .iter()
         .filter_map(|s| s.ceiling_error.map(f64::abs))
