@@ -116,6 +116,10 @@ fn story_rooms(
     });
     let story = &plan.stories[k];
     let z = [story.floor_z - 0.1, story.ceiling_z + 0.1];
+    let building_z = [
+        plan.stories.first().map_or(z[0], |s| s.floor_z - 0.1),
+        plan.stories.last().map_or(z[1], |s| s.ceiling_z + 0.1),
+    ];
     let axis = {
         let (a, b) = (footprint[0], footprint[1]);
         let len = (b[0] - a[0]).hypot(b[1] - a[1]).max(1e-9);
@@ -144,7 +148,7 @@ fn story_rooms(
         .into_iter()
         .filter(|p| p.unsigned_area() >= MIN_AREA && !outside.iter().any(|c| p.contains(c)))
         .filter_map(|p| {
-            let (points, seen) = seen_part(&p, input, z, axis)?;
+            let (points, seen) = seen_part(&p, input, z, building_z, axis)?;
             // What the returns show may be a sliver of the piece.
             (points >= MIN_RETURNS && seen.unsigned_area() >= MIN_AREA)
                 .then(|| room(plan, k, seen, points, bands))
@@ -157,18 +161,30 @@ fn story_rooms(
 /// unit), where more of `p` lies past the returns' extent than within
 /// it, it is cut [`BEYOND_SEEN`] past them, since what lies past what
 /// any return shows is not known to be this room (an unseen partition
-/// may close it first).
-fn seen_part(p: &Polygon, input: &FitInput, z: [f64; 2], axis: [f64; 2]) -> Option<(u64, Polygon)> {
+/// may close it first). The extent counts the returns of every story
+/// (`building_z`) over `p`: stories stack, and the story below often
+/// shows how deep the room above runs, where its walls stand.
+fn seen_part(
+    p: &Polygon,
+    input: &FitInput,
+    z: [f64; 2],
+    building_z: [f64; 2],
+    axis: [f64; 2],
+) -> Option<(u64, Polygon)> {
     let catchment = shape::Catchment::new(p, z);
+    let stacked = shape::Catchment::new(p, building_z);
     let to_uv = |q: [f64; 2]| {
         [
             q[0] * axis[0] + q[1] * axis[1],
             -q[0] * axis[1] + q[1] * axis[0],
         ]
     };
-    let mut n = 0;
-    let returns = input.points.iter().filter(|q| catchment.holds(**q));
-    let seen = extent(returns.inspect(|_| n += 1).map(|q| to_uv([q[0], q[1]])))?;
+    let n = input.points.iter().filter(|q| catchment.holds(**q)).count() as u64;
+    if n == 0 {
+        return None;
+    }
+    let returns = input.points.iter().filter(|q| stacked.holds(**q));
+    let seen = extent(returns.map(|q| to_uv([q[0], q[1]])))?;
     let room = extent(p.exterior().0.iter().map(|c| to_uv([c.x, c.y])))?;
     // Cut only where more of the room lies past the returns than within
     // them: a little past them is most often the wall they did not reach.
@@ -397,6 +413,46 @@ mod tests {
                 .sum();
             assert!(twice > 0.0, "counter-clockwise");
         }
+    }
+
+    #[test]
+    fn a_room_above_runs_as_deep_as_the_room_below_shows() {
+        // Two stories of the two-room building; the upper story's returns
+        // reach only 2 m in (beams rise through its windows), the lower
+        // story's the whole depth.
+        let (mut plan, mut input) = two_rooms();
+        let mut upper = plan.stories[0].clone();
+        upper.index = 1;
+        upper.floor_z = 3.4;
+        upper.floor_range = [3.4, 3.4];
+        upper.ceiling_z = 6.4;
+        plan.stories.push(upper);
+        for w in &mut plan.walls {
+            w.stories = vec![0, 1];
+        }
+        let above: Vec<[f64; 3]> = input
+            .points
+            .iter()
+            .filter(|p| p[1] < 2.0)
+            .flat_map(|p| [[p[0], p[1], 6.4], [p[0] + 0.1, p[1], 6.4]])
+            .collect();
+        input.setup_of.extend(vec![0; above.len()]);
+        input.points.extend(above);
+        let (rooms, _) = of(&plan, &input);
+        let area = |story: usize| -> f64 {
+            rooms
+                .iter()
+                .filter(|r| r.story == story)
+                .map(|r| r.area)
+                .sum()
+        };
+        assert_eq!(rooms.iter().filter(|r| r.story == 1).count(), 2);
+        assert!(
+            (area(1) - area(0)).abs() < 0.05,
+            "{} vs {}",
+            area(1),
+            area(0)
+        );
     }
 
     #[test]
