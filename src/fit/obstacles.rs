@@ -162,14 +162,8 @@ mod tests {
         }
         let (ua, ub) = (line.u(a), line.u(b));
         Wall {
-            line,
-            u: [ua.min(ub), ua.max(ub)],
-            runs: vec![runs],
             inliers: inliers.collect(),
-            rms: 0.0,
-            stories: Vec::new(),
-            openings: Vec::new(),
-            unseen: Vec::new(),
+            ..Wall::bare(line, [ua.min(ub), ua.max(ub)], vec![runs])
         }
     }
 

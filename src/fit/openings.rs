@@ -411,16 +411,7 @@ mod tests {
             .unwrap()
             .0;
         let (ua, ub) = (line.u(a), line.u(b));
-        Wall {
-            line,
-            u: [ua.min(ub), ua.max(ub)],
-            runs: vec![[0.0, 3.0]],
-            inliers: Vec::new(),
-            rms: 0.0,
-            stories: Vec::new(),
-            openings: Vec::new(),
-            unseen: Vec::new(),
-        }
+        Wall::bare(line, [ua.min(ub), ua.max(ub)], vec![[0.0, 3.0]])
     }
 
     #[test]

@@ -370,19 +370,14 @@ mod tests {
     fn a_strip_of_ceiling_just_behind_a_facade_is_seen_over_its_heads() {
         // The facade along y = 0 from x 0 to 10; a row of returns 0.6 m
         // behind it counts, one across the room, along x = 5, does not.
-        let facade = Wall {
-            line: super::super::line::Line {
+        let facade = Wall::bare(
+            super::super::line::Line {
                 n: [0.0, -1.0],
                 d: 0.0,
             },
-            u: [0.0, 10.0],
-            runs: vec![[0.0, 6.0]],
-            inliers: Vec::new(),
-            rms: 0.0,
-            stories: Vec::new(),
-            openings: Vec::new(),
-            unseen: Vec::new(),
-        };
+            [0.0, 10.0],
+            vec![[0.0, 6.0]],
+        );
         let strip: Vec<[f64; 3]> = (0..40).map(|k| [0.2 * k as f64, 0.6, 3.0]).collect();
         assert!(behind_a_head(&strip, std::slice::from_ref(&facade)));
         let across: Vec<[f64; 3]> = (0..40).map(|k| [5.0, 1.0 + 0.2 * k as f64, 2.4]).collect();

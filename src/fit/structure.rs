@@ -198,19 +198,14 @@ mod tests {
     fn a_wall_reaching_the_upper_ceilings_is_in_the_story_below_where_it_stands_tall() {
         // Seen to the ceiling in stories 1 and 2, and 2.5 m of it in
         // story 0 through a window whose lintel hides its top.
-        let wall = Wall {
-            line: Line {
+        let wall = Wall::bare(
+            Line {
                 n: [0.0, 1.0],
                 d: 5.0,
             },
-            u: [0.0, 6.0],
-            runs: vec![[0.8, 3.3], [4.6, 7.2], [8.0, 10.5]],
-            inliers: Vec::new(),
-            rms: 0.0,
-            stories: Vec::new(),
-            openings: Vec::new(),
-            unseen: Vec::new(),
-        };
+            [0.0, 6.0],
+            vec![[0.8, 3.3], [4.6, 7.2], [8.0, 10.5]],
+        );
         let h = Horizontal {
             stories: vec![story(0, 4.2), story(1, 7.2), story(2, 10.5)],
             ..Horizontal::default()

@@ -53,6 +53,23 @@ impl std::fmt::Display for Wall {
     }
 }
 
+#[cfg(test)]
+impl Wall {
+    /// A wall on `line` over `u` with height `runs` and no points yet.
+    pub(crate) fn bare(line: Line, u: [f64; 2], runs: Vec<[f64; 2]>) -> Wall {
+        Wall {
+            line,
+            u,
+            runs,
+            inliers: Vec::new(),
+            rms: 0.0,
+            stories: Vec::new(),
+            openings: Vec::new(),
+            unseen: Vec::new(),
+        }
+    }
+}
+
 impl Wall {
     pub fn z_min(&self) -> f64 {
         self.runs.first().map_or(0.0, |r| r[0])
