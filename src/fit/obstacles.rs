@@ -1,8 +1,9 @@
 //! Things that stand in front of the building: tree crowns, hedges, cars,
 //! fences. A plane that stands in front of a plane the scanner saw
-//! directly, shadowing it, is an obstacle outside, not a wall of the
-//! building: from outside, no facade stands in front of another, and what
-//! is seen through windows stands behind the facade.
+//! directly, shadowing it, or wholly before it within its length, is an
+//! obstacle outside, not a wall of the building: from outside, no facade
+//! stands in front of another, and what is seen through windows stands
+//! behind the facade.
 //!
 //! "Seen directly" asks only about larger planes: a beam to the facade
 //! may pass through the gaps of a crown, which does not make the facade
