@@ -233,14 +233,12 @@ pub fn attach(input: &FitInput, walls: &mut [Wall], beams: &Beams, h: &Horizonta
                     let bottom_seen = seen
                         .as_ref()
                         .is_some_and(|s| s.share_seen([ua, ub], [e[2] - 0.25, e[2] - 0.01]) >= 0.5);
+                    // And just over it: `z_max` is its head.
+                    let head_seen = seen
+                        .as_ref()
+                        .is_some_and(|s| s.share_seen([ua, ub], [e[3] + 0.01, e[3] + 0.25]) >= 0.5);
                     Opening {
-                        kind: match (bottom_seen, facade) {
-                            (true, _) => kind_of(e[2], e[3], h, THRESHOLD),
-                            // Hidden by a car or a hedge: what was seen of it
-                            // reaches below any sill, or it is a window.
-                            (false, true) => kind_of(e[2], e[3], h, MIN_SILL),
-                            (false, false) => OpeningKind::Door,
-                        },
+                        kind: kind(e[2], e[3], [bottom_seen, head_seen], facade, h),
                         bottom_seen,
                         u_start: ua - w.u[0],
                         u_end: ub - w.u[0],
@@ -313,9 +311,28 @@ fn same_hole(a: &Wall, oa: &Opening, ob: &Opening) -> bool {
 
 /// A door's threshold stands at most this high over the floor.
 const THRESHOLD: f64 = 0.15;
+/// Doors are at least this tall, metres: building codes ask about 2 m
+/// (the US IRC R311.2, 6 ft 8 in; the UK's Approved Document M), less
+/// the 10 cm of the openings' grid.
+const MIN_DOOR_HEIGHT: f64 = 1.9;
 /// Window sills stand at least this high over the floor (French windows
 /// aside, which are doors to a plan).
 const MIN_SILL: f64 = 0.6;
+
+/// What an opening from `z_min` to `z_max` is, with its bottom and head
+/// `seen` (the wall just under and over it), in a facade or a wall seen
+/// through others.
+fn kind(z_min: f64, z_max: f64, seen: [bool; 2], facade: bool, h: &Horizontal) -> OpeningKind {
+    match (seen, facade) {
+        // Too low to walk through: a window, wherever the floor is.
+        ([true, true], _) if z_max - z_min < MIN_DOOR_HEIGHT => OpeningKind::Window,
+        ([true, _], _) => kind_of(z_min, z_max, h, THRESHOLD),
+        // Hidden by a car or a hedge: what was seen of it reaches below
+        // any sill, or it is a window.
+        ([false, _], true) => kind_of(z_min, z_max, h, MIN_SILL),
+        ([false, _], false) => OpeningKind::Door,
+    }
+}
 
 /// A window's bottom stands clear of its story's floor: above the highest
 /// floor the evidence allows, by more than `clear`.
@@ -412,6 +429,30 @@ mod tests {
             .0;
         let (ua, ub) = (line.u(a), line.u(b));
         Wall::bare(line, [ua.min(ub), ua.max(ub)], vec![[0.0, 3.0]])
+    }
+
+    #[test]
+    fn under_a_floor_known_only_roughly_an_opening_too_low_for_a_door_is_a_window() {
+        use crate::fit::plan::{FloorSource, PlanStory};
+        // The floor lies somewhere from 3.4 to 4.5 m; the opening's bottom,
+        // 4.4 m, could be a threshold, but 1.8 m is no door's height.
+        let h = Horizontal {
+            stories: vec![PlanStory {
+                index: 0,
+                ceiling_z: 6.9,
+                ceiling_source: FloorSource::Seen,
+                ceiling_range: None,
+                floor_z: 3.95,
+                floor_source: FloorSource::Inferred,
+                floor_range: [3.4, 4.5],
+            }],
+            ..Horizontal::default()
+        };
+        assert_eq!(kind(4.4, 6.2, [true, true], true, &h), OpeningKind::Window);
+        // Its head not seen, it may be taller: the floor decides.
+        assert_eq!(kind(4.4, 6.2, [true, false], true, &h), OpeningKind::Door);
+        assert_eq!(kind(4.4, 6.5, [true, true], true, &h), OpeningKind::Door);
+        assert_eq!(kind(4.8, 6.2, [true, true], true, &h), OpeningKind::Window);
     }
 
     #[test]
