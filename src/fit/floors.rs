@@ -125,18 +125,16 @@ fn hard(ev: &Evidence, k: usize) -> [f64; 2] {
     [lo, hi]
 }
 
-fn ceiling_source(ev: &Evidence, k: usize) -> FloorSource {
-    match ev.ceiling_ranges.get(k) {
-        Some(Some(_)) => FloorSource::Inferred,
-        _ => FloorSource::Seen,
-    }
-}
-
 /// The floor of every story.
 pub fn assign(ev: &Evidence) -> Vec<PlanStory> {
     (0..ev.ceilings.len())
         .map(|k| {
             let c = ev.ceilings[k];
+            let ceiling_range = ev.ceiling_ranges.get(k).copied().flatten();
+            let ceiling_source = match ceiling_range {
+                Some(_) => FloorSource::Inferred,
+                None => FloorSource::Seen,
+            };
             let hard = hard(ev, k);
             let allowed = narrowed(ev, k, hard);
             // Seen: the lowest upward plane that the priors allow and below
@@ -150,8 +148,8 @@ pub fn assign(ev: &Evidence) -> Vec<PlanStory> {
                 return PlanStory {
                     index: k,
                     ceiling_z: c,
-                    ceiling_source: ceiling_source(ev, k),
-                    ceiling_range: ev.ceiling_ranges.get(k).copied().flatten(),
+                    ceiling_source,
+                    ceiling_range,
                     floor_z: l.z,
                     floor_source: FloorSource::Seen,
                     floor_range: [l.z - ev.band, l.z + ev.band],
@@ -169,8 +167,8 @@ pub fn assign(ev: &Evidence) -> Vec<PlanStory> {
             PlanStory {
                 index: k,
                 ceiling_z: c,
-                ceiling_source: ceiling_source(ev, k),
-                ceiling_range: ev.ceiling_ranges.get(k).copied().flatten(),
+                ceiling_source,
+                ceiling_range,
                 floor_z: (range[0] + range[1]) / 2.0,
                 floor_source: FloorSource::Inferred,
                 floor_range: range,

@@ -28,11 +28,7 @@ const STRAY: f64 = 0.0005;
 /// (or the only one, when none was seen) for as long as the interior
 /// returns show one there.
 pub fn infer(input: &FitInput, walls: &[Wall], beams: &Beams, h: &mut Horizontal) {
-    let hull = Hull::of(
-        walls
-            .iter()
-            .flat_map(|w| [w.line.at(w.u[0]), w.line.at(w.u[1])]),
-    );
+    let hull = Hull::of_walls(walls);
     let inside = beams.inside_but_direct(walls);
     let mut zs: Vec<f64> = input
         .points

@@ -39,6 +39,15 @@ impl Hull {
         Hull(out)
     }
 
+    /// The hull of the walls' ends: inside the building.
+    pub(super) fn of_walls(walls: &[super::walls::Wall]) -> Hull {
+        Hull::of(
+            walls
+                .iter()
+                .flat_map(|w| [w.line.at(w.u[0]), w.line.at(w.u[1])]),
+        )
+    }
+
     /// The vertices, counter-clockwise.
     pub fn vertices(&self) -> &[[f64; 2]] {
         &self.0

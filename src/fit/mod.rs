@@ -278,10 +278,7 @@ fn floors(
     let is_wall = wall_mask(kept, beams);
     // Inside the walls' hull: a beam through a window front and back ends
     // on the ground behind the building, which is not inside.
-    let hull = hull::Hull::of(
-        kept.iter()
-            .flat_map(|w| [w.line.at(w.u[0]), w.line.at(w.u[1])]),
-    );
+    let hull = hull::Hull::of_walls(kept);
     let interior: Vec<bool> = input
         .points
         .iter()

@@ -61,6 +61,24 @@ pub struct Opening {
     pub bottom_seen: bool,
 }
 
+#[cfg(test)]
+impl Opening {
+    /// A window seen whole, over `u` and `z`, in a wall that runs from the
+    /// origin along +x.
+    pub(crate) fn window_along_x(u: [f64; 2], z: [f64; 2]) -> Opening {
+        Opening {
+            kind: OpeningKind::Window,
+            u_start: u[0],
+            u_end: u[1],
+            start: [u[0], 0.0],
+            end: [u[1], 0.0],
+            z_min: z[0],
+            z_max: z[1],
+            bottom_seen: true,
+        }
+    }
+}
+
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum OpeningKind {

@@ -8,6 +8,7 @@
 //! wins, so window heads and furniture tops do not become stories).
 
 use super::floors::{Evidence, Level, ROOM_HEIGHT};
+use super::line::Line;
 use super::plan::{PlanCeiling, PlanStory};
 use super::walls::Wall;
 use super::{FitInput, Params};
@@ -201,49 +202,39 @@ const MIN_PATCH_SPREAD: f64 = 0.15;
 /// this near its line (the wall's thickness and a little more).
 const HEAD_REACH: f64 = 1.5;
 
-/// The points' mean and the covariance terms in the plan.
-fn spread(points: &[[f64; 3]]) -> ([f64; 2], [f64; 3]) {
-    let n = points.len() as f64;
-    let (mx, my) = points
-        .iter()
-        .fold((0.0, 0.0), |(x, y), p| (x + p[0] / n, y + p[1] / n));
-    let (mut sxx, mut syy, mut sxy) = (0.0, 0.0, 0.0);
-    for p in points {
-        let (dx, dy) = (p[0] - mx, p[1] - my);
-        sxx += dx * dx / n;
-        syy += dy * dy / n;
-        sxy += dx * dy / n;
+/// The total least squares line through the points in the plan and the
+/// RMS across it (how wide they spread).
+fn plan_line(points: &[[f64; 3]]) -> Option<(Line, f64)> {
+    if points.len() < 3 {
+        return None;
     }
-    ([mx, my], [sxx, syy, sxy])
+    Line::fit(
+        points.iter().map(|p| [p[0], p[1]]),
+        &Line::from_angle(0.0, 0.0),
+    )
 }
 
 /// A line of returns along a wall, close behind it: the strip of ceiling
 /// seen over its window heads, not a wall top seen across a room.
 fn behind_a_head(points: &[[f64; 3]], walls: &[Wall]) -> bool {
-    if points.len() < 3 {
+    let Some((line, _)) = plan_line(points) else {
         return false;
-    }
-    let (mid, [sxx, syy, sxy]) = spread(points);
-    let along = 0.5 * (2.0 * sxy).atan2(sxx - syy);
+    };
+    let n = points.len() as f64;
+    let mid = points
+        .iter()
+        .fold([0.0, 0.0], |m, p| [m[0] + p[0] / n, m[1] + p[1] / n]);
     walls.iter().any(|w| {
-        let d = w.line.dir();
-        let angle = (d[1].atan2(d[0]) - along).rem_euclid(std::f64::consts::PI);
-        let parallel = angle.min(std::f64::consts::PI - angle) < 10f64.to_radians();
+        let parallel =
+            (w.line.n[0] * line.n[1] - w.line.n[1] * line.n[0]).abs() < 10f64.to_radians().sin();
         let u = w.line.u(mid);
         parallel && w.line.dist(mid).abs() <= HEAD_REACH && u >= w.u[0] && u <= w.u[1]
     })
 }
 
-/// The points spread both ways in the plan (the smaller eigenvalue of
-/// their covariance).
+/// The points spread both ways in the plan, not along a line only.
 fn is_patch(points: &[[f64; 3]]) -> bool {
-    if points.len() < 3 {
-        return false;
-    }
-    let (_, [sxx, syy, sxy]) = spread(points);
-    let half = (sxx + syy) / 2.0;
-    let minor = half - (((sxx - syy) / 2.0).powi(2) + sxy * sxy).sqrt();
-    minor.max(0.0).sqrt() >= MIN_PATCH_SPREAD
+    plan_line(points).is_some_and(|(_, across)| across >= MIN_PATCH_SPREAD)
 }
 
 /// The k-th lowest height, robust to a few stray returns below the rest.

@@ -210,6 +210,15 @@ fn widen_band(input: &FitInput, grid: &Grid, params: &Params, w: Wall) -> (Wall,
     (w, band)
 }
 
+/// Long and tall enough, with enough points to fit a plane to, gathered
+/// at the plane as a wall's are.
+fn is_wall_like(input: &FitInput, params: &Params, w: &Wall, band: f64) -> bool {
+    w.length() >= params.min_wall_length
+        && w.runs.iter().any(|r| r[1] - r[0] >= params.min_wall_height)
+        && w.inliers.len() >= MIN_INLIERS
+        && concentrated(input, w, band)
+}
+
 /// A plane's points gather at its middle: over half lie in the inner
 /// third of the band (68 % for Gaussian noise), and their RMS is at most
 /// 1.25 of its sigma; points spread evenly over it, as foliage tangent to
@@ -591,11 +600,7 @@ pub fn candidates(input: &FitInput, params: &Params) -> (Vec<Wall>, Params) {
         .map(|w| widen_band(input, &grid, params, w))
         .collect();
     walls.retain(|(w, band)| {
-        let keep = w.length() >= params.min_wall_length
-            && w.runs.iter().any(|r| r[1] - r[0] >= params.min_wall_height)
-            // Enough evidence to fit a plane to.
-            && w.inliers.len() >= MIN_INLIERS
-            && concentrated(input, w, *band);
+        let keep = is_wall_like(input, params, w, *band);
         if !keep && w.inliers.len() >= MIN_INLIERS {
             tracing::debug!("not a wall: {w}");
         }
@@ -659,14 +664,7 @@ fn planar_parts(input: &FitInput, grid: &Grid, params: &Params, w: Wall, band: f
             .filter(|&i| (lo..hi).contains(&bin(u_of(i))))
             .collect();
         for mut part in pieces(input, w.line, members, w.rms, f64::INFINITY, 0.0) {
-            let keep = part.length() >= params.min_wall_length
-                && part
-                    .runs
-                    .iter()
-                    .any(|r| r[1] - r[0] >= params.min_wall_height)
-                && part.inliers.len() >= MIN_INLIERS
-                && concentrated(input, &part, band);
-            if keep {
+            if is_wall_like(input, params, &part, band) {
                 part.face_observers(input);
                 tracing::debug!("its planar part: {part}");
                 parts.push(part);

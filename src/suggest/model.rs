@@ -416,22 +416,13 @@ fn wall_rects(w: &crate::fit::plan::PlanWall, surface: u32, out: &mut Vec<Primit
 mod tests {
     use super::*;
     use crate::fit::footprint::footprint;
-    use crate::fit::plan::{Opening, OpeningKind, PlanCeiling, PlanWall};
+    use crate::fit::plan::{Opening, PlanCeiling, PlanWall};
 
     /// A facade y = 0 seen from the south with a window at x 4..6, z 1..2,
     /// and a ceiling seen 8 m deep behind it.
     fn facade() -> (Plan, FitInput) {
         let wall = PlanWall {
-            openings: vec![Opening {
-                kind: OpeningKind::Window,
-                u_start: 4.0,
-                u_end: 6.0,
-                start: [4.0, 0.0],
-                end: [6.0, 0.0],
-                z_min: 1.0,
-                z_max: 2.0,
-                bottom_seen: true,
-            }],
+            openings: vec![Opening::window_along_x([4.0, 6.0], [1.0, 2.0])],
             ..PlanWall::plain(0, [0.0, 0.0], [10.0, 0.0], [0.0, -1.0])
         };
         let ceiling = PlanCeiling {

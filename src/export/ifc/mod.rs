@@ -464,18 +464,9 @@ mod tests {
 
     #[test]
     fn a_story_with_a_wall_an_opening_and_a_room_is_a_storey_holding_them() {
-        use crate::fit::{Opening, OpeningKind, PlanRoom, PlanWall, RoomEdge};
+        use crate::fit::{Opening, PlanRoom, PlanWall, RoomEdge};
         let wall = PlanWall {
-            openings: vec![Opening {
-                kind: OpeningKind::Window,
-                u_start: 1.0,
-                u_end: 2.0,
-                start: [1.0, 0.0],
-                end: [2.0, 0.0],
-                z_min: 0.9,
-                z_max: 2.1,
-                bottom_seen: true,
-            }],
+            openings: vec![Opening::window_along_x([1.0, 2.0], [0.9, 2.1])],
             ..PlanWall::plain(7, [0.0, 0.0], [5.0, 0.0], [0.0, -1.0])
         };
         let mut plan = crate::suggest::one_story_plan(vec![wall], Vec::new());
