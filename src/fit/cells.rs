@@ -1,14 +1,15 @@
 //! The plan-view grid every default-method stage shares: points bucketed
-//! into small xy cells (sorted once, no per-cell allocation), which cells
-//! hold vertical evidence (points stacked over a height), a kiddo tree over
-//! cell centroids for neighbourhood queries, and the Hough transform that
-//! proposes wall lines from the vertical cells.
+//! into small xy cells (the points sorted by cell once, each cell a range
+//! of them), which cells hold vertical evidence (points stacked over a
+//! height), a kiddo tree over cell centroids for neighbourhood queries,
+//! and the Hough transform that proposes wall lines from the vertical
+//! cells.
 
 use kiddo::{ImmutableKdTree, SquaredEuclidean};
 use rayon::prelude::*;
 
-use super::Params;
 use super::line::Line;
+use super::{FitInput, Params};
 
 /// Height bins for the vertical test.
 const Z_BIN: f64 = 0.25;
@@ -24,9 +25,8 @@ pub struct Cell {
     pub vertical: bool,
 }
 
+/// Cells of points in cell order: each cell is a range of them.
 pub struct Grid {
-    /// Point indices, grouped by cell.
-    pub order: Vec<u32>,
     pub cells: Vec<Cell>,
     tree: Option<ImmutableKdTree<f64, 2>>,
 }
@@ -40,28 +40,99 @@ fn longest_run(bits: u128) -> u32 {
     best
 }
 
+/// The cell of a plan position, as grid coordinates (saturating: the
+/// fitted points lie within 1e8 m, 2e9 cells of 5 cm).
+fn cell_of(p: &[f64; 3], cell: f64) -> (i32, i32) {
+    (floor(p[0] / cell), floor(p[1] / cell))
+}
+
+/// `v.floor() as i32` without a call into libm (the baseline x86-64 has
+/// no rounding instruction), for the sort's millions of points.
+fn floor(v: f64) -> i32 {
+    let t = v as i32;
+    if f64::from(t) > v { t - 1 } else { t }
+}
+
+/// Columns of cells are bucketed into at most this many stripes.
+const STRIPES: usize = 1 << 16;
+
+/// `input`'s points in plan-cell order: cells by x, then y, and within a
+/// cell in input order. Every stage then reads a cell's points, and a
+/// wall's, from one stretch of memory instead of all over the scan.
+pub fn in_cell_order(input: &FitInput, cell: f64) -> FitInput {
+    let keys: Vec<(i32, i32, u32)> = input
+        .points
+        .par_iter()
+        .enumerate()
+        .map(|(i, p)| {
+            let (x, y) = cell_of(p, cell);
+            (x, y, i as u32)
+        })
+        .collect();
+    let (lo, hi) = keys.iter().fold((i32::MAX, i32::MIN), |(lo, hi), k| {
+        (lo.min(k.0), hi.max(k.0))
+    });
+    // Stripes of whole columns, a few thousand points each, sorted apart
+    // on every core.
+    let mut shift = 0;
+    while (i64::from(hi) - i64::from(lo)) >> shift >= STRIPES as i64 {
+        shift += 1;
+    }
+    let stripe = |k: &(i32, i32, u32)| ((i64::from(k.0) - i64::from(lo)) >> shift) as usize;
+    let mut starts = vec![0usize; STRIPES + 1];
+    for k in &keys {
+        starts[stripe(k) + 1] += 1;
+    }
+    for s in 1..starts.len() {
+        starts[s] += starts[s - 1];
+    }
+    let mut next = starts.clone();
+    let mut sorted = vec![(0, 0, 0); keys.len()];
+    for k in &keys {
+        let s = stripe(k);
+        sorted[next[s]] = *k;
+        next[s] += 1;
+    }
+    drop(keys);
+    let mut stripes = Vec::new();
+    let mut rest = sorted.as_mut_slice();
+    for s in 0..STRIPES {
+        let (head, tail) = rest.split_at_mut(starts[s + 1] - starts[s]);
+        if !head.is_empty() {
+            stripes.push(head);
+        }
+        rest = tail;
+    }
+    // Stable: a stripe is in input order, and a column's points come in
+    // runs (scan lines), which a merge sort takes whole.
+    stripes
+        .par_iter_mut()
+        .for_each(|s| s.sort_by_key(|k| (k.0, k.1)));
+    FitInput {
+        points: sorted
+            .par_iter()
+            .map(|k| input.points[k.2 as usize])
+            .collect(),
+        setup_of: sorted
+            .par_iter()
+            .map(|k| input.setup_of[k.2 as usize])
+            .collect(),
+        setups: input.setups.clone(),
+    }
+}
+
 impl Grid {
+    /// The grid of points in cell order ([`in_cell_order`]).
     pub fn build(points: &[[f64; 3]], cell: f64) -> Grid {
         let z0 = points.iter().map(|p| p[2]).fold(f64::INFINITY, f64::min);
-        let key = |p: &[f64; 3]| -> u64 {
-            let ix = (p[0] / cell).floor() as i64 + (1 << 31);
-            let iy = (p[1] / cell).floor() as i64 + (1 << 31);
-            ((ix as u64) << 32) | (iy as u64 & 0xffff_ffff)
-        };
-        let mut keyed: Vec<(u64, u32)> = points
-            .par_iter()
-            .enumerate()
-            .map(|(i, p)| (key(p), i as u32))
-            .collect();
-        keyed.par_sort_unstable();
         let mut cells = Vec::new();
         let mut start = 0;
-        while start < keyed.len() {
-            let k = keyed[start].0;
+        while start < points.len() {
+            let k = cell_of(&points[start], cell);
             let mut end = start;
             let (mut sx, mut sy, mut bits) = (0.0, 0.0, 0u128);
-            while end < keyed.len() && keyed[end].0 == k {
-                let p = points[keyed[end].1 as usize];
+            while end < points.len() && cell_of(&points[end], cell) == k {
+                let p = points[end];
                 sx += p[0];
                 sy += p[1];
                 let b = (((p[2] - z0) / Z_BIN) as i64).clamp(0, 127);
@@ -79,15 +150,11 @@ impl Grid {
         }
         let centroids: Vec<[f64; 2]> = cells.iter().map(|c| c.centroid).collect();
         let tree = ImmutableKdTree::new_from_slice(&centroids).ok();
-        Grid {
-            order: keyed.into_iter().map(|(_, i)| i).collect(),
-            cells,
-            tree,
-        }
+        Grid { cells, tree }
     }
 
-    pub fn points_of(&self, cell: &Cell) -> &[u32] {
-        &self.order[cell.start as usize..(cell.start + cell.len) as usize]
+    pub fn points_of(&self, cell: &Cell) -> std::ops::Range<u32> {
+        cell.start..cell.start + cell.len
     }
 
     /// Points within `band` of `line` whose position along it lies in `u`,
@@ -106,6 +173,9 @@ impl Grid {
         const STATION: f64 = 1.0;
         let reach = band + cell;
         let radius2 = (STATION / 2.0).powi(2) + reach * reach;
+        // Every point of a cell lies within its diagonal of the centroid:
+        // cells farther than that from the band hold none of its points.
+        let spread = cell * std::f64::consts::SQRT_2;
         let mut out = Vec::new();
         let mut s = u[0] - reach;
         while s < u[1] + reach {
@@ -122,7 +192,13 @@ impl Grid {
                 if cu < s || cu >= s + STATION {
                     continue;
                 }
-                for &i in self.points_of(c) {
+                if line.dist(c.centroid).abs() > band + spread
+                    || cu < u[0] - spread
+                    || cu > u[1] + spread
+                {
+                    continue;
+                }
+                for i in self.points_of(c) {
                     let p = points[i as usize];
                     let xy = [p[0], p[1]];
                     let pu = line.u(xy);
@@ -242,5 +318,56 @@ impl Grid {
             }
         }
         out
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn input(points: &[[f64; 3]]) -> FitInput {
+        FitInput {
+            points: points.to_vec(),
+            setup_of: (0..points.len() as u32).collect(),
+            setups: vec![[0.0; 3]],
+        }
+    }
+
+    #[test]
+    fn cell_order_is_by_x_then_y_and_keeps_input_order_within_a_cell() {
+        let points = [
+            [0.12, 0.01, 1.0],
+            [-0.01, 0.30, 2.0],
+            [0.11, 0.02, 3.0],
+            [-0.02, -0.30, 4.0],
+            [0.13, -0.01, 5.0],
+        ];
+        let ordered = in_cell_order(&input(&points), 0.05);
+        // Columns -1 (y -0.30, then 0.30), then column 2 (y -0.01, then
+        // the two points of cell (2, 0) in their input order).
+        assert_eq!(ordered.setup_of, vec![3, 1, 4, 0, 2]);
+        let same: Vec<[f64; 3]> = ordered
+            .setup_of
+            .iter()
+            .map(|&i| points[i as usize])
+            .collect();
+        assert_eq!(ordered.points, same, "each point keeps its setup");
+        let grid = Grid::build(&ordered.points, 0.05);
+        let lens: Vec<u32> = grid.cells.iter().map(|c| c.len).collect();
+        assert_eq!(lens, vec![1, 1, 1, 2]);
+    }
+
+    #[test]
+    fn cell_order_holds_across_kilometres() {
+        // More columns than stripes: several columns share a stripe.
+        let points = [
+            [3000.0, 2.0, 0.0],
+            [-3000.0, 1.0, 0.0],
+            [3000.01, 1.0, 0.0],
+            [0.0, 0.0, 0.0],
+            [-3000.0, 0.5, 0.0],
+        ];
+        let ordered = in_cell_order(&input(&points), 0.05);
+        assert_eq!(ordered.setup_of, vec![4, 1, 3, 2, 0]);
     }
 }

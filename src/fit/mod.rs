@@ -146,7 +146,12 @@ pub fn plan_setups(positions: &[[f64; 3]]) -> Vec<PlanSetup> {
 const OPENING_SAMPLES: usize = 400_000;
 
 pub fn fit_default(input: &FitInput, params: &Params) -> Plan {
-    with_outliers(input, |bulk| fit_bulk(bulk, params))
+    with_outliers(input, |bulk| {
+        let clock = std::time::Instant::now();
+        let ordered = cells::in_cell_order(bulk, params.cell);
+        tracing::debug!("cell order: {:.3} s", clock.elapsed().as_secs_f64());
+        fit_bulk(&ordered, params)
+    })
 }
 
 /// `fit` of the points within the scan's robust extent, with the rooms its
