@@ -15,7 +15,7 @@ use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant, SystemTime};
 
-use crossbeam_channel::{Receiver, select};
+use crossbeam_channel::{Receiver, Sender, select};
 use tokio::sync::watch;
 
 use super::arrival::Arrival;
@@ -26,7 +26,9 @@ use super::stages::{Stage as Step, StageClock};
 use super::store::Store;
 use super::tracker::Tracker;
 use crate::cloud::Batch;
-use crate::fit::{Params, Plan, PointCounts, fit_default, plan_setups};
+use crate::fit::{
+    Params, Plan, PointCounts, fit_default, fit_default_unless_halted, plan_setups,
+};
 
 /// The first refit waits for this many stored points, or...
 const FIRST_REFIT: usize = 5_000;
@@ -88,8 +90,15 @@ impl SuggestChannel {
     }
 }
 
-/// What a refit thread sends back.
-type Refitted = (Plan, usize, Duration);
+/// What a refit thread sends back: its plan (none if it was halted), the
+/// points it covered and what it took.
+type Refitted = (Option<Plan>, usize, Duration);
+
+/// A refit running on its own thread.
+struct InFlight {
+    covered: usize,
+    halt: Arc<AtomicBool>,
+}
 
 /// One published plan. Immutable: shared by every client.
 #[derive(Debug)]
@@ -428,7 +437,7 @@ impl Stage {
     pub fn run(mut self, journal: Vec<Batch>, batches: Receiver<Arrival>, stop: Arc<AtomicBool>) {
         self.restore(journal);
         let (done_tx, done_rx) = crossbeam_channel::bounded::<Refitted>(1);
-        let mut refitting = false;
+        let mut refitting: Option<InFlight> = None;
         let mut open = true;
         // The source has nothing more waiting (a folder between files):
         // refit over everything and publish it as complete.
@@ -479,8 +488,10 @@ impl Stage {
                 done_rx.recv_timeout(tick).ok()
             };
             if let Some((plan, covered, took)) = refit {
-                refitting = false;
-                self.adopt(plan, covered, took);
+                refitting = None;
+                if let Some(plan) = plan {
+                    self.adopt(plan, covered, took);
+                }
             }
             let now = Instant::now();
             if now - last_flush >= FLUSH_EVERY {
@@ -491,41 +502,21 @@ impl Stage {
             // has ended, refit once more over everything.
             let everything = (!open || settle) && self.covered < self.store.len();
             let asked = self.suggest.asked.load(Ordering::Relaxed) && !self.store.is_empty();
-            if !refitting && (self.wants_refit() || everything || asked) {
-                refitting = true;
+            if let Some(f) = &refitting
+                && everything
+                && f.covered < self.store.len()
+            {
+                // Moot: the refit over everything is what is waited for.
+                f.halt.store(true, Ordering::Relaxed);
+            }
+            if refitting.is_none() && (self.wants_refit() || everything || asked) {
                 // With the last refit of a setup or of the scan, or asked.
                 let with_suggestions = asked || self.suggest_due || !open || settle;
                 if with_suggestions {
                     self.suggest.asked.store(false, Ordering::Relaxed);
                     self.suggest_due = false;
                 }
-                let frozen = self.store.freeze();
-                let covered = frozen.len();
-                let tx = done_tx.clone();
-                let suggest = with_suggestions.then(|| self.suggest.clone());
-                let counters = self.counters.clone();
-                std::thread::spawn(move || {
-                    lower_priority();
-                    let clock = Instant::now();
-                    let stages = &counters.stages;
-                    let input = stages.time(Step::RefitCopy, || frozen.to_fit_input());
-                    let plan = stages.time(Step::Refit, || fit_default(&input, &Params::default()));
-                    let kept = suggest.is_some().then(|| plan.clone());
-                    let _ = tx.send((plan, covered, clock.elapsed()));
-                    // After the plan, which never waits for these; only
-                    // when a setup or the scan ends, or a client asks, so
-                    // a long scan's ingest keeps its cores.
-                    if let (Some(s), Some(kept)) = (suggest, kept) {
-                        stages.time(Step::Suggest, || {
-                            let coverage =
-                                crate::suggest::coverage::interior_coverage(&kept, &input);
-                            if let Ok(mut slot) = counters.interior.lock() {
-                                *slot = coverage;
-                            }
-                            s.make(&kept, &input);
-                        });
-                    }
-                });
+                refitting = Some(self.start_refit(done_tx.clone(), with_suggestions));
             }
             if let Some(every) = watchdog
                 && now - last_watchdog >= every
@@ -534,7 +525,7 @@ impl Stage {
                 notify("WATCHDOG=1");
                 last_watchdog = now;
             }
-            let finished = !open && !refitting && self.covered == self.store.len();
+            let finished = !open && refitting.is_none() && self.covered == self.store.len();
             if finished {
                 self.flush(true);
                 self.publish(true);
@@ -548,7 +539,7 @@ impl Stage {
                 idle(watchdog, &stop);
                 return;
             }
-            if settle && open && !refitting && self.covered == self.store.len() {
+            if settle && open && refitting.is_none() && self.covered == self.store.len() {
                 settle = false;
                 self.flush(false);
                 self.publish(true);
@@ -560,6 +551,43 @@ impl Stage {
                 last_publish = now;
             }
         }
+    }
+}
+
+impl Stage {
+    /// A refit of the store as it stands, on its own thread, and after its
+    /// plan the suggestions if asked for.
+    fn start_refit(&self, done: Sender<Refitted>, with_suggestions: bool) -> InFlight {
+        let frozen = self.store.freeze();
+        let covered = frozen.len();
+        let halt = Arc::new(AtomicBool::new(false));
+        let suggest = with_suggestions.then(|| self.suggest.clone());
+        let counters = self.counters.clone();
+        let halted = halt.clone();
+        std::thread::spawn(move || {
+            lower_priority();
+            let clock = Instant::now();
+            let stages = &counters.stages;
+            let input = stages.time(Step::RefitCopy, || frozen.to_fit_input());
+            let plan = stages.time(Step::Refit, || {
+                fit_default_unless_halted(&input, &Params::default(), &halted)
+            });
+            let kept = suggest.is_some().then(|| plan.clone()).flatten();
+            let _ = done.send((plan, covered, clock.elapsed()));
+            // After the plan, which never waits for these; only when a
+            // setup or the scan ends, or a client asks, so a long scan's
+            // ingest keeps its cores.
+            if let (Some(s), Some(kept)) = (suggest, kept) {
+                stages.time(Step::Suggest, || {
+                    let coverage = crate::suggest::coverage::interior_coverage(&kept, &input);
+                    if let Ok(mut slot) = counters.interior.lock() {
+                        *slot = coverage;
+                    }
+                    s.make(&kept, &input);
+                });
+            }
+        });
+        InFlight { covered, halt }
     }
 }
 

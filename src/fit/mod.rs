@@ -14,6 +14,7 @@ pub mod footprint;
 mod gaps;
 mod hidden_ceilings;
 pub mod hull;
+mod laps;
 pub mod line;
 mod obstacles;
 mod openings;
@@ -29,6 +30,9 @@ pub use plan::{
     PointCounts, Reach, RoomEdge, Thickness, ThicknessSource,
 };
 
+use std::sync::atomic::AtomicBool;
+
+use laps::Laps;
 use serde::Serialize;
 
 /// The points to fit: project frame, each with the setup that saw it.
@@ -106,10 +110,14 @@ impl Default for Params {
 pub use paper::PaperParams;
 
 pub fn fit(input: &FitInput, method: Method) -> Plan {
-    match method {
-        Method::Default => fit_default(input, &Params::default()),
-        Method::Paper => with_outliers(input, |bulk| paper::fit(bulk, &PaperParams::default())),
-    }
+    let never = AtomicBool::new(false);
+    let plan = match method {
+        Method::Default => fit_default_unless_halted(input, &Params::default(), &never),
+        Method::Paper => with_outliers(input, &never, |bulk| {
+            Some(paper::fit(bulk, &PaperParams::default()))
+        }),
+    };
+    plan.unwrap_or_else(|| unreachable!("a fit nobody can halt was halted"))
 }
 
 fn extent_of(input: &FitInput) -> [f64; 4] {
@@ -146,20 +154,37 @@ pub fn plan_setups(positions: &[[f64; 3]]) -> Vec<PlanSetup> {
 const OPENING_SAMPLES: usize = 400_000;
 
 pub fn fit_default(input: &FitInput, params: &Params) -> Plan {
-    with_outliers(input, |bulk| {
-        let clock = std::time::Instant::now();
+    fit_default_unless_halted(input, params, &AtomicBool::new(false))
+        .unwrap_or_else(|| unreachable!("a fit nobody can halt was halted"))
+}
+
+/// [`fit_default`], or `None` once `halt` is set (checked as each stage
+/// ends).
+pub fn fit_default_unless_halted(
+    input: &FitInput,
+    params: &Params,
+    halt: &AtomicBool,
+) -> Option<Plan> {
+    with_outliers(input, halt, |bulk| {
+        let laps = Laps::new(halt);
         let ordered = cells::in_cell_order(bulk, params.cell);
-        tracing::debug!("cell order: {:.3} s", clock.elapsed().as_secs_f64());
-        fit_bulk(&ordered, params)
+        laps.done("cell order")?;
+        fit_bulk(&ordered, params, &laps)
     })
 }
 
 /// `fit` of the points within the scan's robust extent, with the rooms its
 /// walls close; the plan counts every point, and the rest as outliers.
-fn with_outliers(input: &FitInput, fit: impl FnOnce(&FitInput) -> Plan) -> Plan {
+fn with_outliers(
+    input: &FitInput,
+    halt: &AtomicBool,
+    fit: impl FnOnce(&FitInput) -> Option<Plan>,
+) -> Option<Plan> {
     let (bulk, outliers) = outliers::without_outliers(input);
-    let mut plan = fit(&bulk);
+    let mut plan = fit(&bulk)?;
+    let laps = Laps::new(halt);
     let (rooms, closure) = crate::rooms::of(&plan, &bulk);
+    laps.done("rooms")?;
     plan.rooms = rooms;
     for (w, c) in plan.walls.iter_mut().zip(closure) {
         w.thickness = c.thickness;
@@ -167,14 +192,11 @@ fn with_outliers(input: &FitInput, fit: impl FnOnce(&FitInput) -> Plan) -> Plan 
     }
     plan.points.total = input.points.len() as u64;
     plan.points.outliers = outliers;
-    plan
+    Some(plan)
 }
 
-fn fit_bulk(input: &FitInput, params: &Params) -> Plan {
-    let clock = std::time::Instant::now();
-    let lap = |stage: &str| tracing::debug!("{stage}: {:.3} s", clock.elapsed().as_secs_f64());
-    let (candidates, measured) = walls::candidates(input, params);
-    lap("wall candidates");
+fn fit_bulk(input: &FitInput, params: &Params, laps: &Laps) -> Option<Plan> {
+    let (candidates, measured) = walls::candidates(input, params, laps)?;
     let params = &measured;
     // Obstacles in front of the building go first: the ground behind a
     // hedge is not inside.
@@ -185,7 +207,7 @@ fn fit_bulk(input: &FitInput, params: &Params) -> Plan {
     let is_wall = wall_mask(&candidates, &beams);
     let mut horizontal = stories::find(input, params, &candidates, &is_wall, &beams.interior);
     hidden_ceilings::infer(input, &candidates, &beams, &mut horizontal);
-    lap("ceilings");
+    laps.done("ceilings")?;
     let kept = keep_structure(input, candidates, &horizontal, params);
     // The beams again, through structure only: a car's side is not a wall
     // the ground behind it is inside of.
@@ -198,15 +220,15 @@ fn fit_bulk(input: &FitInput, params: &Params) -> Plan {
         .collect();
     let beams = openings::beams(input, params, &kept, OPENING_SAMPLES, Some(&crossed));
     let (mut kept, beams) = gaps::split_open(input, params, kept, beams, &horizontal);
-    lap("beams");
+    laps.done("beams")?;
     floors(input, params, &kept, &beams, &mut horizontal);
-    lap("floors");
+    laps.done("floors")?;
     openings::attach(input, &mut kept, &beams, &horizontal);
     openings::one_per_hole(&mut kept);
     gaps::mark_unseen(input, &mut kept, &beams);
     let explained = openings::explained(input, params, &kept, &horizontal);
-    lap("openings and explained points");
-    Plan {
+    laps.done("openings and explained points")?;
+    Some(Plan {
         method: "default".into(),
         parameters: serde_json::to_value(params).unwrap_or_default(),
         stories: horizontal.stories.clone(),
@@ -220,7 +242,7 @@ fn fit_bulk(input: &FitInput, params: &Params) -> Plan {
         setups: plan_setups(&input.setups),
         extent: extent_of(input),
         rooms: Vec::new(),
-    }
+    })
 }
 
 /// The candidates that are not obstacles in front of the building.

@@ -6,6 +6,7 @@
 use rayon::prelude::*;
 
 use super::cells::Grid;
+use super::laps::Laps;
 use super::line::Line;
 use super::plan::{Opening, PlanWall};
 use super::{FitInput, Params};
@@ -543,17 +544,15 @@ fn collinear(a: &Wall, b: &Wall, m: [&Moments; 2], params: &Params) -> bool {
 
 /// Wall candidates, and the parameters with `noise` raised to what the
 /// scan measures.
-pub fn candidates(input: &FitInput, params: &Params) -> (Vec<Wall>, Params) {
-    let clock = std::time::Instant::now();
-    let lap = |stage: &str| tracing::debug!("{stage}: {:.3} s", clock.elapsed().as_secs_f64());
+pub fn candidates(input: &FitInput, params: &Params, laps: &Laps) -> Option<(Vec<Wall>, Params)> {
     let grid = Grid::build(&input.points, params.cell);
-    lap("grid");
+    laps.done("grid")?;
     let proposals: Vec<(Line, [f64; 2])> = grid
         .hough(params)
         .into_iter()
         .map(|(line, u)| (line, [u[0] - 2.0 * params.cell, u[1] + 2.0 * params.cell]))
         .collect();
-    lap("hough");
+    laps.done("hough")?;
     for (line, u) in &proposals {
         tracing::trace!("proposal n {:?} d {:.3} u {:?}", line.n, line.d, u);
     }
@@ -561,7 +560,7 @@ pub fn candidates(input: &FitInput, params: &Params) -> (Vec<Wall>, Params) {
         noise: measured_noise(input, &grid, params, &proposals),
         ..params.clone()
     };
-    lap("noise");
+    laps.done("noise")?;
     // Each proposal on its own core; the walls come back in proposal order.
     let mut walls: Vec<Wall> = proposals
         .into_par_iter()
@@ -587,7 +586,7 @@ pub fn candidates(input: &FitInput, params: &Params) -> (Vec<Wall>, Params) {
             pieces(input, line, inliers, rms, params.max_gap, MIN_PIECE)
         })
         .collect();
-    lap("refined pieces");
+    laps.done("refined pieces")?;
     for w in &mut walls {
         w.face_observers(input);
     }
@@ -606,13 +605,13 @@ pub fn candidates(input: &FitInput, params: &Params) -> (Vec<Wall>, Params) {
         }
         keep
     });
-    lap("merged and filtered");
+    laps.done("merged and filtered")?;
     let walls: Vec<Wall> = walls
         .into_par_iter()
         .flat_map_iter(|(w, band)| planar_parts(input, &grid, params, w, band))
         .collect();
-    lap("free space");
-    (walls, params.clone())
+    laps.done("free space")?;
+    Some((walls, params.clone()))
 }
 
 /// Stretches of the planarity test, metres along the wall.
