@@ -26,9 +26,7 @@ use super::stages::{Stage as Step, StageClock};
 use super::store::Store;
 use super::tracker::Tracker;
 use crate::cloud::Batch;
-use crate::fit::{
-    Params, Plan, PointCounts, fit_default, fit_default_unless_halted, plan_setups,
-};
+use crate::fit::{Params, Plan, PointCounts, fit_default, fit_default_unless_halted, plan_setups};
 
 /// The first refit waits for this many stored points, or...
 const FIRST_REFIT: usize = 5_000;
@@ -267,7 +265,10 @@ impl Stage {
             .stored
             .store(self.store.len() as u64, Ordering::Relaxed);
         let clock = Instant::now();
-        let plan = fit_default(&self.store.freeze().to_fit_input(), &Params::default());
+        let plan = fit_default(
+            &self.store.freeze().to_fit_input(Params::default().cell),
+            &Params::default(),
+        );
         self.adopt(plan, self.store.len(), clock.elapsed());
         self.publish(false);
     }
@@ -568,7 +569,9 @@ impl Stage {
             lower_priority();
             let clock = Instant::now();
             let stages = &counters.stages;
-            let input = stages.time(Step::RefitCopy, || frozen.to_fit_input());
+            let input = stages.time(Step::RefitCopy, || {
+                frozen.to_fit_input(Params::default().cell)
+            });
             let plan = stages.time(Step::Refit, || {
                 fit_default_unless_halted(&input, &Params::default(), &halted)
             });

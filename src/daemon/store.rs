@@ -61,19 +61,26 @@ impl Frozen {
         self.len() == 0
     }
 
-    /// The points in the form the fitting takes (a copy: run it off the
-    /// fitting stage's thread).
-    pub fn to_fit_input(&self) -> FitInput {
-        let mut input = FitInput {
-            points: Vec::with_capacity(self.len()),
-            setup_of: Vec::with_capacity(self.len()),
-            setups: self.positions.clone(),
+    /// The points in the form the fitting takes, in its plan-cell order
+    /// (a copy: run it off the fitting stage's thread).
+    pub fn to_fit_input(&self, cell: f64) -> FitInput {
+        let at = |i: usize| match self.chunks.get(i / CHUNK) {
+            Some(c) => (&**c, i % CHUNK),
+            None => (&self.tail, i - self.chunks.len() * CHUNK),
         };
-        for c in self.chunks.iter().map(|c| &**c).chain([&self.tail]) {
-            input.points.extend_from_slice(&c.points);
-            input.setup_of.extend_from_slice(&c.setup_of);
-        }
-        input
+        crate::fit::cells::gather_in_cell_order(
+            self.len(),
+            |i| {
+                let (c, k) = at(i);
+                c.points[k]
+            },
+            |i| {
+                let (c, k) = at(i);
+                c.setup_of[k]
+            },
+            self.positions.clone(),
+            cell,
+        )
     }
 }
 
@@ -212,7 +219,7 @@ mod tests {
         assert_eq!(kept, vec![1]);
         assert_eq!((store.len(), store.received), (2, 4));
         assert_eq!(store.setups.len(), 2);
-        assert_eq!(store.freeze().to_fit_input().setup_of, vec![0, 1]);
+        assert_eq!(store.freeze().to_fit_input(0.05).setup_of, vec![0, 1]);
         assert_eq!(store.extent, [0.001, 0.0, 0.5, 0.0]);
     }
 
@@ -233,7 +240,7 @@ mod tests {
         store.insert(&batch(0, &[[0.0, 5.0, 0.0]]));
         assert_eq!(frozen.len(), n);
         assert_eq!(
-            frozen.to_fit_input().points,
+            frozen.to_fit_input(0.05).points,
             pts,
             "a snapshot does not move"
         );

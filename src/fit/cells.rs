@@ -5,6 +5,8 @@
 //! and the Hough transform that proposes wall lines from the vertical
 //! cells.
 
+use std::borrow::Cow;
+
 use kiddo::{ImmutableKdTree, SquaredEuclidean};
 use rayon::prelude::*;
 
@@ -59,13 +61,37 @@ const STRIPES: usize = 1 << 16;
 /// `input`'s points in plan-cell order: cells by x, then y, and within a
 /// cell in input order. Every stage then reads a cell's points, and a
 /// wall's, from one stretch of memory instead of all over the scan.
-pub fn in_cell_order(input: &FitInput, cell: f64) -> FitInput {
-    let keys: Vec<(i32, i32, u32)> = input
+/// Borrowed when they are in that order already.
+pub fn in_cell_order(input: &FitInput, cell: f64) -> Cow<'_, FitInput> {
+    let ordered = input
         .points
-        .par_iter()
-        .enumerate()
-        .map(|(i, p)| {
-            let (x, y) = cell_of(p, cell);
+        .par_windows(2)
+        .all(|w| cell_of(&w[0], cell) <= cell_of(&w[1], cell));
+    if ordered {
+        return Cow::Borrowed(input);
+    }
+    Cow::Owned(gather_in_cell_order(
+        input.points.len(),
+        |i| input.points[i],
+        |i| input.setup_of[i],
+        input.setups.clone(),
+        cell,
+    ))
+}
+
+/// The `n` points that `point` and `setup_of` give by index, in plan-cell
+/// order ([`in_cell_order`]), as one input.
+pub fn gather_in_cell_order(
+    n: usize,
+    point: impl Fn(usize) -> [f64; 3] + Sync,
+    setup_of: impl Fn(usize) -> u32 + Sync,
+    setups: Vec<[f64; 3]>,
+    cell: f64,
+) -> FitInput {
+    let keys: Vec<(i32, i32, u32)> = (0..n)
+        .into_par_iter()
+        .map(|i| {
+            let (x, y) = cell_of(&point(i), cell);
             (x, y, i as u32)
         })
         .collect();
@@ -109,15 +135,9 @@ pub fn in_cell_order(input: &FitInput, cell: f64) -> FitInput {
         .par_iter_mut()
         .for_each(|s| s.sort_by_key(|k| (k.0, k.1)));
     FitInput {
-        points: sorted
-            .par_iter()
-            .map(|k| input.points[k.2 as usize])
-            .collect(),
-        setup_of: sorted
-            .par_iter()
-            .map(|k| input.setup_of[k.2 as usize])
-            .collect(),
-        setups: input.setups.clone(),
+        points: sorted.par_iter().map(|k| point(k.2 as usize)).collect(),
+        setup_of: sorted.par_iter().map(|k| setup_of(k.2 as usize)).collect(),
+        setups,
     }
 }
 
@@ -342,7 +362,7 @@ mod tests {
             [-0.02, -0.30, 4.0],
             [0.13, -0.01, 5.0],
         ];
-        let ordered = in_cell_order(&input(&points), 0.05);
+        let ordered = in_cell_order(&input(&points), 0.05).into_owned();
         // Columns -1 (y -0.30, then 0.30), then column 2 (y -0.01, then
         // the two points of cell (2, 0) in their input order).
         assert_eq!(ordered.setup_of, vec![3, 1, 4, 0, 2]);
@@ -367,7 +387,11 @@ mod tests {
             [0.0, 0.0, 0.0],
             [-3000.0, 0.5, 0.0],
         ];
-        let ordered = in_cell_order(&input(&points), 0.05);
+        let ordered = in_cell_order(&input(&points), 0.05).into_owned();
         assert_eq!(ordered.setup_of, vec![4, 1, 3, 2, 0]);
+        assert!(
+            matches!(in_cell_order(&ordered, 0.05), Cow::Borrowed(_)),
+            "points in order are not copied again"
+        );
     }
 }

@@ -7,7 +7,7 @@
 //! answers each way the paper breaks on exterior scans; ARCHITECTURE.md
 //! says how.
 
-mod cells;
+pub mod cells;
 mod face;
 mod floors;
 pub mod footprint;
@@ -47,6 +47,9 @@ pub struct FitInput {
 
 impl FitInput {
     pub fn push_scan(&mut self, scan: &crate::cloud::Scan) {
+        let n: usize = scan.setups.iter().map(|s| s.points.len()).sum();
+        self.points.reserve_exact(n);
+        self.setup_of.reserve_exact(n);
         for s in &scan.setups {
             let t = s.setup.pose.translation;
             let id = self.setups.len() as u32;

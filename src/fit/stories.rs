@@ -301,7 +301,11 @@ pub fn floor_evidence(
         })
         .collect();
     let mut lows: Vec<Vec<f64>> = vec![Vec::new(); ceilings.len()];
-    let (mut outside, mut facade) = (Vec::new(), Vec::new());
+    let mut facade = Vec::new();
+    let is_outside = |i: usize| {
+        let s = input.setups[input.setup_of[i] as usize];
+        !interior[i] && !is_wall[i] && input.points[i][2] < s[2] - LOOK_MARGIN
+    };
     for (i, p) in input.points.iter().enumerate() {
         if interior[i] {
             if let Some(k) = story_of(p[2]) {
@@ -309,17 +313,18 @@ pub fn floor_evidence(
             }
         } else if is_wall[i] {
             facade.push(p[2]);
-        } else {
-            let s = input.setups[input.setup_of[i] as usize];
-            if p[2] < s[2] - LOOK_MARGIN {
-                outside.push(*p);
-            }
         }
     }
-    // The ground is the largest plane of a street scan: a sample finds it.
+    // The ground is the largest plane of a street scan: a sample finds it
+    // (taken without holding every ground point).
     const GROUND_SAMPLE: usize = 200_000;
-    let step = outside.len().div_ceil(GROUND_SAMPLE).max(1);
-    let outside: Vec<[f64; 3]> = outside.into_iter().step_by(step).collect();
+    let below = (0..input.points.len()).filter(|&i| is_outside(i)).count();
+    let step = below.div_ceil(GROUND_SAMPLE).max(1);
+    let outside: Vec<[f64; 3]> = (0..input.points.len())
+        .filter(|&i| is_outside(i))
+        .step_by(step)
+        .map(|i| input.points[i])
+        .collect();
     let min_ground =
         ((4.0 * params.min_ceiling_area / (AREA_CELL * AREA_CELL)) / step as f64).ceil() as usize;
     // The ground: the strongest upward plane outside, below the lowest ceiling.

@@ -14,7 +14,7 @@
 use std::fs::{File, OpenOptions};
 use std::io::{Seek, SeekFrom, Write};
 use std::path::PathBuf;
-use std::time::Duration;
+use std::time::{Duration, Instant};
 
 use crossbeam_channel::{Receiver, RecvTimeoutError, Sender};
 
@@ -40,6 +40,9 @@ pub enum Event {
 /// More kept in memory than this while the disk fails, and further
 /// records are dropped (and never counted as stored).
 const MAX_KEPT: usize = 512 << 20;
+/// Memory kept for the records between two syncs once they are synced
+/// (a tenth of a second at the fastest scanner's pace).
+const KEPT_CAPACITY: usize = 8 << 20;
 
 pub struct Writer {
     path: PathBuf,
@@ -72,21 +75,27 @@ impl Writer {
         }
     }
 
-    /// Runs until the fitting thread's sender goes, syncing every `every`.
+    /// Runs until the fitting thread's sender goes, syncing every `every`
+    /// whether or not records keep coming (a fast scanner never pauses).
     pub fn run(mut self, messages: Receiver<Message>, every: Duration, report: impl Fn(Event)) {
+        let mut last_sync = Instant::now();
         loop {
-            match messages.recv_timeout(every) {
+            let wait = every.saturating_sub(last_sync.elapsed());
+            match messages.recv_timeout(wait) {
                 Ok(Message::Records { bytes, points }) => self.take(bytes, points, &report),
                 Ok(Message::Sync(reply)) => {
                     let _ = reply.send(self.sync(&report));
+                    last_sync = Instant::now();
                 }
-                Err(RecvTimeoutError::Timeout) => {
-                    let _ = self.sync(&report);
-                }
+                Err(RecvTimeoutError::Timeout) => {}
                 Err(RecvTimeoutError::Disconnected) => {
                     let _ = self.sync(&report);
                     return;
                 }
+            }
+            if last_sync.elapsed() >= every {
+                let _ = self.sync(&report);
+                last_sync = Instant::now();
             }
         }
     }
@@ -139,8 +148,7 @@ impl Writer {
         match file.sync_data() {
             Ok(()) => {
                 self.durable_len += self.kept.len() as u64;
-                self.kept.clear();
-                self.written = 0;
+                self.forget_kept();
                 report(Event::Durable(self.points));
                 Ok(())
             }
@@ -150,6 +158,14 @@ impl Writer {
                 Err(why)
             }
         }
+    }
+
+    /// What was kept is on the disk: let it go, and the memory a long
+    /// outage grew too.
+    fn forget_kept(&mut self) {
+        self.kept.clear();
+        self.kept.shrink_to(KEPT_CAPACITY);
+        self.written = 0;
     }
 
     /// Rolls the file back to the last sync's end and stops counting.
@@ -180,8 +196,7 @@ impl Writer {
                 tracing::info!("journal {}: recovered", self.path.display());
                 self.file = Some(file);
                 self.durable_len += self.kept.len() as u64;
-                self.kept.clear();
-                self.written = 0;
+                self.forget_kept();
                 self.failed = None;
                 report(Event::Recovered);
                 report(Event::Durable(self.points));
@@ -229,5 +244,43 @@ mod tests {
         assert!(matches!(&events[0], Event::Failed(why) if why.contains("write")));
         assert_eq!(events[1..], [Event::Recovered, Event::Durable(7)]);
         assert_eq!(std::fs::read(&path).unwrap(), b"HEADone record");
+    }
+
+    #[test]
+    fn records_that_never_pause_are_still_synced_at_the_writers_pace() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("journal.fnj");
+        let file = OpenOptions::new()
+            .create(true)
+            .append(true)
+            .open(&path)
+            .unwrap();
+        let (events_tx, events) = crossbeam_channel::unbounded();
+        let report = move |e: Event| events_tx.send(e).unwrap();
+        // A bounded channel, as the daemon's: the sender waits on the writer.
+        let (tx, rx) = crossbeam_channel::bounded(1);
+        let writer = Writer::new(path.clone(), file, 0, 0);
+        let every = Duration::from_millis(20);
+        let thread = std::thread::spawn(move || writer.run(rx, every, report));
+        let mut sent = 0;
+        // Records every millisecond, far more often than the syncs, until
+        // one is reported durable (at most 30 s, so the test always ends).
+        let durable = loop {
+            sent += 1;
+            tx.send(Message::Records {
+                bytes: vec![1; 16],
+                points: sent,
+            })
+            .unwrap();
+            if let Ok(Event::Durable(n)) = events.try_recv() {
+                break n;
+            }
+            assert!(sent < 30_000, "no sync while records kept coming");
+            std::thread::sleep(Duration::from_millis(1));
+        };
+        assert!(durable >= 1 && durable <= sent);
+        drop(tx);
+        thread.join().unwrap();
+        assert_eq!(std::fs::read(&path).unwrap().len() as u64, 16 * sent);
     }
 }
