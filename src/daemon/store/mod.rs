@@ -3,35 +3,41 @@
 //! still counts every point received. Points of all setups meet in the
 //! project frame; each remembers its setup (for beams through windows).
 //!
-//! Points live in fixed-size chunks shared by `Arc`, so a refit's snapshot
-//! costs the fitting stage a list of pointers and a copy of one partial
-//! chunk; the refit thread does the rest.
+//! About 15 bytes per stored point: offsets from the store's origin as
+//! `f32` (within 0.03 mm at a kilometre, 0.25 mm at 4 km: far below the
+//! voxel),
+//! setups as runs (points come setup by setup), and the compact voxel set
+//! of `voxels.rs`. Points live in fixed-size chunks shared by `Arc`, so a
+//! refit's snapshot costs the fitting stage a list of pointers and a copy
+//! of one partial chunk; the refit thread does the rest.
+
+mod voxels;
 
 use std::sync::Arc;
 
-use rustc_hash::{FxHashMap, FxHashSet};
+use rustc_hash::FxHashMap;
 
 use super::coverage;
 use crate::cloud::{Batch, Setup};
 use crate::fit::FitInput;
+use voxels::Voxels;
 
 const CHUNK: usize = 1 << 16;
-/// The voxel set is split so that no single rehash (which moves every
-/// entry of a set) stalls the fitting stage for long: each is 1/64th.
-const SHARDS: usize = 64;
 
-#[derive(Debug, Default, Clone)]
-pub struct Chunk {
-    pub points: Vec<[f64; 3]>,
-    /// Index into the store's setups, per point.
-    pub setup_of: Vec<u32>,
-}
+/// Stored points as offsets from the store's origin.
+type Chunk = Vec<[f32; 3]>;
+
+/// Where the points of one setup begin: `(first index, setup)`.
+type Run = (usize, u32);
 
 pub struct Store {
     voxel: f64,
-    occupied: Vec<FxHashSet<(i32, i32, i32)>>,
+    occupied: Voxels,
+    /// The first point's whole metres: offsets stay small.
+    origin: [f64; 3],
     full: Vec<Arc<Chunk>>,
     tail: Chunk,
+    runs: Vec<Run>,
     len: usize,
     pub setups: Vec<Arc<Setup>>,
     /// Scanner positions, per setup.
@@ -47,14 +53,30 @@ pub struct Store {
 
 /// The store as it stood at one moment, for a refit on another thread.
 pub struct Frozen {
+    origin: [f64; 3],
     chunks: Vec<Arc<Chunk>>,
     tail: Chunk,
+    runs: Vec<Run>,
     positions: Vec<[f64; 3]>,
+}
+
+fn restored(origin: &[f64; 3], p: &[f32; 3]) -> [f64; 3] {
+    [
+        origin[0] + f64::from(p[0]),
+        origin[1] + f64::from(p[1]),
+        origin[2] + f64::from(p[2]),
+    ]
+}
+
+/// The setup of point `i`.
+fn setup_at(runs: &[Run], i: usize) -> u32 {
+    let k = runs.partition_point(|r| r.0 <= i);
+    runs[k.saturating_sub(1)].1
 }
 
 impl Frozen {
     pub fn len(&self) -> usize {
-        self.chunks.len() * CHUNK + self.tail.points.len()
+        self.chunks.len() * CHUNK + self.tail.len()
     }
 
     pub fn is_empty(&self) -> bool {
@@ -64,20 +86,17 @@ impl Frozen {
     /// The points in the form the fitting takes, in its plan-cell order
     /// (a copy: run it off the fitting stage's thread).
     pub fn to_fit_input(&self, cell: f64) -> FitInput {
-        let at = |i: usize| match self.chunks.get(i / CHUNK) {
-            Some(c) => (&**c, i % CHUNK),
-            None => (&self.tail, i - self.chunks.len() * CHUNK),
+        let point = |i: usize| {
+            let p = match self.chunks.get(i / CHUNK) {
+                Some(c) => &c[i % CHUNK],
+                None => &self.tail[i - self.chunks.len() * CHUNK],
+            };
+            restored(&self.origin, p)
         };
         crate::fit::cells::gather_in_cell_order(
             self.len(),
-            |i| {
-                let (c, k) = at(i);
-                c.points[k]
-            },
-            |i| {
-                let (c, k) = at(i);
-                c.setup_of[k]
-            },
+            point,
+            |i| setup_at(&self.runs, i),
             self.positions.clone(),
             cell,
         )
@@ -88,9 +107,11 @@ impl Store {
     pub fn new(voxel: f64) -> Store {
         Store {
             voxel,
-            occupied: vec![FxHashSet::default(); SHARDS],
+            occupied: Voxels::default(),
+            origin: [0.0; 3],
             full: Vec::new(),
-            tail: Chunk::default(),
+            tail: Chunk::new(),
+            runs: Vec::new(),
             len: 0,
             setups: Vec::new(),
             positions: Vec::new(),
@@ -137,6 +158,9 @@ impl Store {
     pub fn insert(&mut self, batch: &Batch) -> Vec<usize> {
         let setup = self.setup(&batch.setup);
         self.received += batch.points.len() as u64;
+        if self.runs.last().is_none_or(|r| r.1 != setup) {
+            self.runs.push((self.len, setup));
+        }
         let inv = 1.0 / self.voxel;
         let mut kept = Vec::new();
         for (k, p) in batch.points.iter().enumerate() {
@@ -144,20 +168,27 @@ impl Store {
                 continue;
             }
             // Saturating casts: ±21 000 km at 1 cm, far beyond any survey.
-            let key = (
+            let key = [
                 (p.x * inv).floor() as i32,
                 (p.y * inv).floor() as i32,
                 (p.z * inv).floor() as i32,
-            );
-            let shard = (key.0 ^ key.1.rotate_left(11) ^ key.2.rotate_left(22)) as usize % SHARDS;
-            if !self.occupied[shard].insert(key) {
+            ];
+            if !self.occupied.insert(key) {
                 continue;
             }
-            if self.tail.points.len() == CHUNK {
-                self.full.push(Arc::new(std::mem::take(&mut self.tail)));
+            if self.len == 0 {
+                self.origin = [p.x.trunc(), p.y.trunc(), p.z.trunc()];
             }
-            self.tail.points.push(p.xyz());
-            self.tail.setup_of.push(setup);
+            if self.tail.len() == CHUNK {
+                self.full.push(Arc::new(std::mem::take(&mut self.tail)));
+                self.tail.reserve_exact(CHUNK);
+            }
+            let o = &self.origin;
+            self.tail.push([
+                (p.x - o[0]) as f32,
+                (p.y - o[1]) as f32,
+                (p.z - o[2]) as f32,
+            ]);
             self.len += 1;
             let e = &mut self.extent;
             *e = [e[0].min(p.x), e[1].min(p.y), e[2].max(p.x), e[3].max(p.y)];
@@ -175,23 +206,24 @@ impl Store {
         chunks
             .skip(c)
             .enumerate()
-            .flat_map(move |(k, chunk)| chunk.points[if k == 0 { i } else { 0 }..].iter().copied())
+            .flat_map(move |(k, chunk)| chunk[if k == 0 { i } else { 0 }..].iter())
+            .map(|p| restored(&self.origin, p))
     }
 
     pub fn freeze(&self) -> Frozen {
         Frozen {
+            origin: self.origin,
             chunks: self.full.clone(),
             tail: self.tail.clone(),
+            runs: self.runs.clone(),
             positions: self.positions.clone(),
         }
     }
 
     /// Bytes held per stored point, roughly (for the benchmark).
     pub fn bytes_per_point(&self) -> f64 {
-        let slots: usize = self.occupied.iter().map(|s| s.capacity()).sum();
-        let hash = slots * (std::mem::size_of::<(i32, i32, i32)>() + 1);
-        let points = (self.full.len() + 1) * CHUNK * (std::mem::size_of::<[f64; 3]>() + 4);
-        (hash + points) as f64 / self.len().max(1) as f64
+        let points = (self.full.len() + 1) * CHUNK * std::mem::size_of::<[f32; 3]>();
+        (self.occupied.bytes() + points) as f64 / self.len().max(1) as f64
     }
 }
 
@@ -234,20 +266,40 @@ mod tests {
     fn snapshots_and_suffixes_cross_chunk_boundaries() {
         let mut store = Store::new(0.01);
         let n = CHUNK * 2 + 10;
-        let pts: Vec<[f64; 3]> = (0..n).map(|i| [i as f64 * 0.02, 0.0, 0.0]).collect();
+        let pts: Vec<[f64; 3]> = (0..n).map(|i| [i as f64 * 0.011, 0.0, 0.0]).collect();
         store.insert(&batch(0, &pts));
         let frozen = store.freeze();
         store.insert(&batch(0, &[[0.0, 5.0, 0.0]]));
         assert_eq!(frozen.len(), n);
-        assert_eq!(
-            frozen.to_fit_input(0.05).points,
-            pts,
-            "a snapshot does not move"
-        );
+        let snapshot = frozen.to_fit_input(0.05).points;
+        assert_eq!(snapshot.len(), n, "a snapshot does not move");
+        assert!(snapshot.iter().zip(&pts).all(|(a, b)| near(*a, *b)));
         let from = CHUNK - 3;
         let rest: Vec<[f64; 3]> = store.points_from(from).collect();
         assert_eq!(rest.len(), n + 1 - from);
-        assert_eq!(rest[0], pts[from]);
-        assert_eq!(*rest.last().unwrap(), [0.0, 5.0, 0.0]);
+        assert!(near(rest[0], pts[from]));
+        assert!(near(*rest.last().unwrap(), [0.0, 5.0, 0.0]));
+    }
+
+    /// Within a tenth of a millimetre.
+    fn near(a: [f64; 3], b: [f64; 3]) -> bool {
+        (0..3).all(|k| (a[k] - b[k]).abs() < 1e-4)
+    }
+
+    #[test]
+    fn projected_coordinates_keep_a_tenth_of_a_millimetre_and_setups_their_runs() {
+        let mut store = Store::new(0.01);
+        // UTM-sized coordinates, a kilometre apart, setups 7, 8, then 7 again.
+        let a = [512_345.6789, 5_401_234.5678, 312.3456];
+        let b = [a[0] + 1000.0, a[1] - 750.0, a[2] + 20.0];
+        let c = [a[0] + 3.0, a[1], a[2]];
+        store.insert(&batch(7, &[a]));
+        store.insert(&batch(8, &[b]));
+        store.insert(&batch(7, &[c]));
+        let input = store.freeze().to_fit_input(0.05);
+        assert_eq!(input.points.len(), 3);
+        // In cell order: a, c, b.
+        assert!(near(input.points[0], a) && near(input.points[1], c) && near(input.points[2], b));
+        assert_eq!(input.setup_of, vec![0, 0, 1]);
     }
 }
