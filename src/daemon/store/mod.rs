@@ -290,7 +290,7 @@ mod tests {
     fn projected_coordinates_keep_a_tenth_of_a_millimetre_and_setups_their_runs() {
         let mut store = Store::new(0.01);
         // UTM-sized coordinates, a kilometre apart, setups 7, 8, then 7 again.
-        let a = [512_345.6789, 5_401_234.5678, 312.3456];
+        let a = [512_345.678_9, 5_401_234.567_8, 312.345_6];
         let b = [a[0] + 1000.0, a[1] - 750.0, a[2] + 20.0];
         let c = [a[0] + 3.0, a[1], a[2]];
         store.insert(&batch(7, &[a]));
