@@ -109,6 +109,7 @@ pub fn run(global: &Global, args: ServeArgs) -> Result<(), Failure> {
         error: args.located(e),
         code: 2,
     })?;
+    give_back_large_allocations();
     let runtime = tokio::runtime::Runtime::new().map_err(Failure::runtime)?;
     runtime.block_on(async move {
         // A file-size limit (ulimit -f) makes a journal write fail, which
@@ -187,4 +188,23 @@ pub async fn shutdown_signal() {
         }
     }
     tracing::info!("shutting down");
+}
+
+/// Allocations of this size or more are mapped on their own, and handed
+/// back to the system when freed.
+const OWN_MAPPING: libc::c_int = 4 << 20;
+
+/// A refit's copies are freed by the thread that made them; glibc would
+/// keep that memory in the thread's arena, and raise its mapping
+/// threshold after each large free until nothing is given back. A fixed
+/// threshold keeps the daemon's peak at what it holds at once (issue 14:
+/// 81 to 65 bytes per stored point at 5 million points).
+fn give_back_large_allocations() {
+    #[cfg(target_env = "gnu")]
+    // SAFETY: sets a malloc parameter before any thread is started.
+    unsafe {
+        if libc::mallopt(libc::M_MMAP_THRESHOLD, OWN_MAPPING) == 0 {
+            tracing::debug!("mallopt(M_MMAP_THRESHOLD) refused");
+        }
+    }
 }
