@@ -195,7 +195,7 @@ impl Default for StoreConfig {
 impl Default for FitConfig {
     fn default() -> Self {
         FitConfig {
-            publish_interval_ms: 200,
+            publish_interval_ms: 50,
             refit_growth: 0.25,
             refit_unexplained: 0.05,
             refit_interval_ms: 10_000,
