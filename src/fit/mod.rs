@@ -116,9 +116,7 @@ pub fn fit(input: &FitInput, method: Method) -> Plan {
     let never = AtomicBool::new(false);
     let plan = match method {
         Method::Default => fit_default_unless_halted(input, &Params::default(), &never),
-        Method::Paper => with_outliers(input, &never, |bulk| {
-            Some(paper::fit(bulk, &PaperParams::default()))
-        }),
+        Method::Paper => with_outliers(input, |bulk| Some(paper::fit(bulk, &PaperParams::default()))),
     };
     plan.unwrap_or_else(|| unreachable!("a fit nobody can halt was halted"))
 }
@@ -168,7 +166,7 @@ pub fn fit_default_unless_halted(
     params: &Params,
     halt: &AtomicBool,
 ) -> Option<Plan> {
-    with_outliers(input, halt, |bulk| {
+    with_outliers(input, |bulk| {
         let laps = Laps::new(halt);
         let ordered = cells::in_cell_order(bulk, params.cell);
         laps.done("cell order")?;
@@ -180,14 +178,11 @@ pub fn fit_default_unless_halted(
 /// walls close; the plan counts every point, and the rest as outliers.
 fn with_outliers(
     input: &FitInput,
-    halt: &AtomicBool,
     fit: impl FnOnce(&FitInput) -> Option<Plan>,
 ) -> Option<Plan> {
     let (bulk, outliers) = outliers::without_outliers(input);
     let mut plan = fit(&bulk)?;
-    let laps = Laps::new(halt);
     let (rooms, closure) = crate::rooms::of(&plan, &bulk);
-    laps.done("rooms")?;
     plan.rooms = rooms;
     for (w, c) in plan.walls.iter_mut().zip(closure) {
         w.thickness = c.thickness;
