@@ -141,33 +141,57 @@ pub fn gather_in_cell_order(
     }
 }
 
-impl Grid {
-    /// The grid of points in cell order ([`in_cell_order`]).
-    pub fn build(points: &[[f64; 3]], cell: f64) -> Grid {
-        let z0 = points.iter().map(|p| p[2]).fold(f64::INFINITY, f64::min);
-        let mut cells = Vec::new();
-        let mut start = 0;
-        while start < points.len() {
-            let k = cell_of(&points[start], cell);
-            let mut end = start;
-            let (mut sx, mut sy, mut bits) = (0.0, 0.0, 0u128);
-            while end < points.len() && cell_of(&points[end], cell) == k {
-                let p = points[end];
-                sx += p[0];
-                sy += p[1];
-                let b = (((p[2] - z0) / Z_BIN) as i64).clamp(0, 127);
-                bits |= 1u128 << b;
-                end += 1;
-            }
-            let n = (end - start) as f64;
-            cells.push(Cell {
-                start: start as u32,
-                len: (end - start) as u32,
-                centroid: [sx / n, sy / n],
-                vertical: longest_run(bits) >= VERTICAL_RUN,
-            });
-            start = end;
+/// The cells of `points[range]`, which begins at a cell's first point.
+fn cells_of(points: &[[f64; 3]], range: std::ops::Range<usize>, z0: f64, cell: f64) -> Vec<Cell> {
+    let mut cells = Vec::new();
+    let mut start = range.start;
+    while start < range.end {
+        let k = cell_of(&points[start], cell);
+        let mut end = start;
+        let (mut sx, mut sy, mut bits) = (0.0, 0.0, 0u128);
+        while end < range.end && cell_of(&points[end], cell) == k {
+            let p = points[end];
+            sx += p[0];
+            sy += p[1];
+            let b = (((p[2] - z0) / Z_BIN) as i64).clamp(0, 127);
+            bits |= 1u128 << b;
+            end += 1;
         }
+        let n = (end - start) as f64;
+        cells.push(Cell {
+            start: start as u32,
+            len: (end - start) as u32,
+            centroid: [sx / n, sy / n],
+            vertical: longest_run(bits) >= VERTICAL_RUN,
+        });
+        start = end;
+    }
+    cells
+}
+
+impl Grid {
+    /// The grid of points in cell order ([`in_cell_order`]), its cells
+    /// gathered on every core in stretches that begin at a cell's start.
+    pub fn build(points: &[[f64; 3]], cell: f64) -> Grid {
+        let z0 = points
+            .par_iter()
+            .map(|p| p[2])
+            .reduce(|| f64::INFINITY, f64::min);
+        let parts = 4 * rayon::current_num_threads();
+        let mut bounds: Vec<usize> = (0..=parts).map(|i| i * points.len() / parts).collect();
+        for b in bounds.iter_mut().skip(1) {
+            while *b < points.len()
+                && *b > 0
+                && cell_of(&points[*b], cell) == cell_of(&points[*b - 1], cell)
+            {
+                *b += 1;
+            }
+        }
+        bounds.dedup();
+        let cells: Vec<Cell> = bounds
+            .par_windows(2)
+            .flat_map_iter(|w| cells_of(points, w[0]..w[1], z0, cell))
+            .collect();
         let centroids: Vec<[f64; 2]> = cells.iter().map(|c| c.centroid).collect();
         let tree = ImmutableKdTree::new_from_slice(&centroids).ok();
         Grid { cells, tree }

@@ -116,7 +116,9 @@ pub fn fit(input: &FitInput, method: Method) -> Plan {
     let never = AtomicBool::new(false);
     let plan = match method {
         Method::Default => fit_default_unless_halted(input, &Params::default(), &never),
-        Method::Paper => with_outliers(input, |bulk| Some(paper::fit(bulk, &PaperParams::default()))),
+        Method::Paper => with_outliers(input, |bulk| {
+            Some(paper::fit(bulk, &PaperParams::default()))
+        }),
     };
     plan.unwrap_or_else(|| unreachable!("a fit nobody can halt was halted"))
 }
@@ -176,10 +178,7 @@ pub fn fit_default_unless_halted(
 
 /// `fit` of the points within the scan's robust extent, with the rooms its
 /// walls close; the plan counts every point, and the rest as outliers.
-fn with_outliers(
-    input: &FitInput,
-    fit: impl FnOnce(&FitInput) -> Option<Plan>,
-) -> Option<Plan> {
+fn with_outliers(input: &FitInput, fit: impl FnOnce(&FitInput) -> Option<Plan>) -> Option<Plan> {
     let (bulk, outliers) = outliers::without_outliers(input);
     let mut plan = fit(&bulk)?;
     let (rooms, closure) = crate::rooms::of(&plan, &bulk);
