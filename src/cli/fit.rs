@@ -86,10 +86,11 @@ pub fn read_input(
 pub fn run(global: &Global, args: FitArgs) -> Result<(), Failure> {
     let input = read_input(global, &args.scans, args.format, args.scanner)?;
     let started = std::time::Instant::now();
-    let plan = fit::fit(&input, args.method);
+    let points = input.points.len();
+    let plan = fit::fit_owned(input, args.method);
     tracing::info!(
         "{} points: {} stories, {} walls in {:.2} s",
-        input.points.len(),
+        points,
         plan.stories.len(),
         plan.walls.len(),
         started.elapsed().as_secs_f64()

@@ -63,11 +63,7 @@ const STRIPES: usize = 1 << 16;
 /// wall's, from one stretch of memory instead of all over the scan.
 /// Borrowed when they are in that order already.
 pub fn in_cell_order(input: &FitInput, cell: f64) -> Cow<'_, FitInput> {
-    let ordered = input
-        .points
-        .par_windows(2)
-        .all(|w| cell_of(&w[0], cell) <= cell_of(&w[1], cell));
-    if ordered {
+    if is_in_cell_order(&input.points, cell) {
         return Cow::Borrowed(input);
     }
     Cow::Owned(gather_in_cell_order(
@@ -79,6 +75,32 @@ pub fn in_cell_order(input: &FitInput, cell: f64) -> Cow<'_, FitInput> {
     ))
 }
 
+/// [`in_cell_order`] of an input the caller is done with: its points are
+/// let go as soon as the ordered ones are made, not held beside them.
+pub fn into_cell_order(input: FitInput, cell: f64) -> FitInput {
+    if is_in_cell_order(&input.points, cell) {
+        return input;
+    }
+    let order = cell_order(input.points.len(), |i| input.points[i], cell);
+    let FitInput {
+        points,
+        setup_of,
+        setups,
+    } = input;
+    let points = order.par_iter().map(|k| points[k.2 as usize]).collect();
+    FitInput {
+        points,
+        setup_of: order.par_iter().map(|k| setup_of[k.2 as usize]).collect(),
+        setups,
+    }
+}
+
+fn is_in_cell_order(points: &[[f64; 3]], cell: f64) -> bool {
+    points
+        .par_windows(2)
+        .all(|w| cell_of(&w[0], cell) <= cell_of(&w[1], cell))
+}
+
 /// The `n` points that `point` and `setup_of` give by index, in plan-cell
 /// order ([`in_cell_order`]), as one input.
 pub fn gather_in_cell_order(
@@ -88,6 +110,21 @@ pub fn gather_in_cell_order(
     setups: Vec<[f64; 3]>,
     cell: f64,
 ) -> FitInput {
+    let order = cell_order(n, &point, cell);
+    FitInput {
+        points: order.par_iter().map(|k| point(k.2 as usize)).collect(),
+        setup_of: order.par_iter().map(|k| setup_of(k.2 as usize)).collect(),
+        setups,
+    }
+}
+
+/// The cell and index of each of the `n` points that `point` gives, in
+/// plan-cell order.
+fn cell_order(
+    n: usize,
+    point: impl Fn(usize) -> [f64; 3] + Sync,
+    cell: f64,
+) -> Vec<(i32, i32, u32)> {
     let keys: Vec<(i32, i32, u32)> = (0..n)
         .into_par_iter()
         .map(|i| {
@@ -134,11 +171,7 @@ pub fn gather_in_cell_order(
     stripes
         .par_iter_mut()
         .for_each(|s| s.sort_by_key(|k| (k.0, k.1)));
-    FitInput {
-        points: sorted.par_iter().map(|k| point(k.2 as usize)).collect(),
-        setup_of: sorted.par_iter().map(|k| setup_of(k.2 as usize)).collect(),
-        setups,
-    }
+    sorted
 }
 
 /// The cells of `points[range]`, which begins at a cell's first point.
@@ -396,6 +429,11 @@ mod tests {
             .map(|&i| points[i as usize])
             .collect();
         assert_eq!(ordered.points, same, "each point keeps its setup");
+        let owned = into_cell_order(input(&points), 0.05);
+        assert_eq!(
+            (owned.points, owned.setup_of),
+            (ordered.points.clone(), ordered.setup_of.clone())
+        );
         let grid = Grid::build(&ordered.points, 0.05);
         let lens: Vec<u32> = grid.cells.iter().map(|c| c.len).collect();
         assert_eq!(lens, vec![1, 1, 1, 2]);

@@ -156,6 +156,19 @@ pub fn plan_setups(positions: &[[f64; 3]]) -> Vec<PlanSetup> {
 /// Beams sampled for openings: enough to outline every window.
 const OPENING_SAMPLES: usize = 400_000;
 
+/// [`fit`] of an input the caller is done with: the default method puts
+/// the points in its cell order in their place, not beside them, so a
+/// batch fit holds them once.
+pub fn fit_owned(input: FitInput, method: Method) -> Plan {
+    match method {
+        Method::Default => fit(
+            &cells::into_cell_order(input, Params::default().cell),
+            method,
+        ),
+        Method::Paper => fit(&input, method),
+    }
+}
+
 pub fn fit_default(input: &FitInput, params: &Params) -> Plan {
     fit_default_unless_halted(input, params, &AtomicBool::new(false))
         .unwrap_or_else(|| unreachable!("a fit nobody can halt was halted"))

@@ -211,7 +211,7 @@ fn fit_one(file: PathBuf, method: Method) -> Result<(), Failure> {
     drop(scan);
     let (_, loaded) = memory_mb();
     let start = Instant::now();
-    let plan = fit::fit(&input, method);
+    let plan = fit::fit_owned(input, method);
     let seconds = start.elapsed().as_secs_f64();
     let (peak, _) = memory_mb();
     println!(
