@@ -1,20 +1,47 @@
 //! Free space: the beams of one story, from the scanner to each return,
 //! in plan. Where beams crossed, no wall stands.
 
+use rayon::prelude::*;
+
 use crate::fit::FitInput;
 
 /// A beam must go on this far past a line to have crossed it, metres: a
 /// return on a wall lies within a few noise sigmas of it.
 const PAST: f64 = 0.1;
 
-/// The beams of one story: indices of its returns in the input (4 bytes
-/// a beam, where the beam itself would be 48: a fit of millions of
-/// points holds them for every story at once).
+/// The beams of one story: indices of their returns in the input (4 bytes
+/// a beam, where the beam itself would be 48: a fit of millions of points
+/// holds them for every story at once), setup by setup and bucketed by
+/// azimuth from the scanner, so that a segment's crossings are sought
+/// among the beams aimed at it only.
 pub struct Beams<'a> {
     input: &'a FitInput,
     returns: Vec<u32>,
+    /// Per setup with returns: where each azimuth bin's returns begin
+    /// (`BINS + 1` offsets into `returns`).
+    setups: Vec<(usize, Vec<usize>)>,
     /// The story's heights where a crossing counts.
     z: [f64; 2],
+}
+
+/// Azimuth bins per setup: a tenth of a degree each, on average.
+const BINS: usize = 3600;
+
+/// The direction of `(dx, dy)` as a number in `[0, 4)` that grows with
+/// its angle counterclockwise from +x (a quarter turn per unit): cheaper
+/// than `atan2` over millions of returns, and in the same order.
+fn pseudo_angle(dx: f64, dy: f64) -> f64 {
+    let r = dy / (dx.abs() + dy.abs());
+    if dx >= 0.0 {
+        if dy >= 0.0 { r } else { 4.0 + r }
+    } else {
+        2.0 - r
+    }
+}
+
+/// The bin of a pseudo-angle (a return at its scanner: bin 0).
+fn bin(p: f64) -> usize {
+    ((p / 4.0 * BINS as f64) as usize).min(BINS - 1)
 }
 
 impl<'a> Beams<'a> {
@@ -22,64 +49,164 @@ impl<'a> Beams<'a> {
     /// building stays in the story it ends in), crossing where they are
     /// between the two.
     pub fn of_story(input: &'a FitInput, floor: f64, ceiling: f64) -> Beams<'a> {
-        let returns = input
+        let keyed: Vec<(u32, u32)> = input
             .points
-            .iter()
+            .par_iter()
             .zip(&input.setup_of)
             .enumerate()
             .filter(|(_, (p, s))| {
                 (floor..=ceiling + 0.1).contains(&p[2]) && (**s as usize) < input.setups.len()
             })
-            .map(|(k, _)| k as u32)
+            .map(|(k, (p, &s))| {
+                let f = input.setups[s as usize];
+                let b = bin(pseudo_angle(p[0] - f[0], p[1] - f[1]));
+                (s * BINS as u32 + b as u32, k as u32)
+            })
+            .collect();
+        // A counting sort by setup and bin, each bin in input order.
+        let mut starts = vec![0usize; input.setups.len() * BINS + 1];
+        for k in &keyed {
+            starts[k.0 as usize + 1] += 1;
+        }
+        for i in 1..starts.len() {
+            starts[i] += starts[i - 1];
+        }
+        let mut next = starts.clone();
+        let mut returns = vec![0u32; keyed.len()];
+        for k in &keyed {
+            returns[next[k.0 as usize]] = k.1;
+            next[k.0 as usize] += 1;
+        }
+        let setups = (0..input.setups.len())
+            .map(|s| (s, starts[s * BINS..=(s + 1) * BINS].to_vec()))
+            .filter(|(_, starts)| starts[0] < starts[BINS])
             .collect();
         Beams {
             input,
             returns,
+            setups,
             z: [floor, ceiling],
         }
+    }
+
+    /// The returns whose beams are aimed within the angle that `a`-`b`
+    /// spans from each scanner (and the bins at its edges).
+    fn aimed_at(&self, a: [f64; 2], b: [f64; 2]) -> impl Iterator<Item = u32> + '_ {
+        self.setups.iter().flat_map(move |(s, starts)| {
+            let f = self.input.setups[*s];
+            let (fa, fb) = ([a[0] - f[0], a[1] - f[1]], [b[0] - f[0], b[1] - f[1]]);
+            let cross = fa[0] * fb[1] - fa[1] * fb[0];
+            let dot = fa[0] * fb[0] + fa[1] * fb[1];
+            let (pa, pb) = (pseudo_angle(fa[0], fa[1]), pseudo_angle(fb[0], fb[1]));
+            // Less than half a turn, counterclockwise from `from` to `to`.
+            let (from, to) = if cross >= 0.0 { (pa, pb) } else { (pb, pa) };
+            let (i, j) = (bin(from), bin(to));
+            let all = [starts[0]..starts[BINS], 0..0];
+            let half_turn =
+                dot < 0.0 && cross.abs() <= 1e-6 * fa[0].hypot(fa[1]) * fb[0].hypot(fb[1]);
+            let stretches = if half_turn || (j + BINS - i) % BINS + 3 >= BINS {
+                // The scanner (nearly) on the segment: every beam.
+                all
+            } else {
+                // One bin more each side, around the turn if need be.
+                let (start, end) = ((i + BINS - 1) % BINS, (j + 1) % BINS);
+                if start <= end {
+                    [starts[start]..starts[end + 1], 0..0]
+                } else {
+                    [starts[start]..starts[BINS], starts[0]..starts[end + 1]]
+                }
+            };
+            stretches.into_iter().flatten().map(|i| self.returns[i])
+        })
     }
 
     /// Where beams cross the segment `a`-`b` at the story's heights:
     /// fractions along it, 0 at `a`.
     pub fn crossings(&self, a: [f64; 2], b: [f64; 2]) -> Vec<f64> {
-        let (lo, hi) = (
-            [a[0].min(b[0]), a[1].min(b[1])],
-            [a[0].max(b[0]), a[1].max(b[1])],
+        self.aimed_at(a, b)
+            .filter_map(|k| self.crossing(k as usize, a, b))
+            .collect()
+    }
+
+    /// Where the beam to return `k` crosses `a`-`b`, if it does so at
+    /// the story's heights.
+    fn crossing(&self, k: usize, a: [f64; 2], b: [f64; 2]) -> Option<f64> {
+        let (f, t) = (
+            self.input.setups[self.input.setup_of[k] as usize],
+            self.input.points[k],
         );
+        if f[0].max(t[0]) < a[0].min(b[0])
+            || f[0].min(t[0]) > a[0].max(b[0])
+            || f[1].max(t[1]) < a[1].min(b[1])
+            || f[1].min(t[1]) > a[1].max(b[1])
+        {
+            return None;
+        }
         let e = [b[0] - a[0], b[1] - a[1]];
-        let mut out = Vec::new();
-        for &k in &self.returns {
-            let k = k as usize;
-            let (f, t) = (
-                self.input.setups[self.input.setup_of[k] as usize],
-                self.input.points[k],
-            );
-            if f[0].max(t[0]) < lo[0]
-                || f[0].min(t[0]) > hi[0]
-                || f[1].max(t[1]) < lo[1]
-                || f[1].min(t[1]) > hi[1]
-            {
-                continue;
-            }
-            let d = [t[0] - f[0], t[1] - f[1]];
-            let denom = d[0] * e[1] - d[1] * e[0];
-            if denom.abs() < 1e-12 {
-                continue;
-            }
-            let w = [a[0] - f[0], a[1] - f[1]];
-            // Along the beam (s) and along the segment (u).
-            let s = (w[0] * e[1] - w[1] * e[0]) / denom;
-            let u = (w[0] * d[1] - w[1] * d[0]) / denom;
-            // A beam ending on the wall (within noise) did not cross it.
-            let beyond = (1.0 - s) * d[0].hypot(d[1]);
-            if s < 0.0 || beyond < PAST || !(0.0..=1.0).contains(&u) {
-                continue;
-            }
-            let z = f[2] + s * (t[2] - f[2]);
-            if (self.z[0]..=self.z[1]).contains(&z) {
-                out.push(u);
+        let d = [t[0] - f[0], t[1] - f[1]];
+        let denom = d[0] * e[1] - d[1] * e[0];
+        if denom.abs() < 1e-12 {
+            return None;
+        }
+        let w = [a[0] - f[0], a[1] - f[1]];
+        // Along the beam (s) and along the segment (u).
+        let s = (w[0] * e[1] - w[1] * e[0]) / denom;
+        let u = (w[0] * d[1] - w[1] * d[0]) / denom;
+        // A beam ending on the wall (within noise) did not cross it.
+        let beyond = (1.0 - s) * d[0].hypot(d[1]);
+        if s < 0.0 || beyond < PAST || !(0.0..=1.0).contains(&u) {
+            return None;
+        }
+        let z = f[2] + s * (t[2] - f[2]);
+        (self.z[0]..=self.z[1]).contains(&z).then_some(u)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use proptest::prelude::*;
+
+    #[test]
+    fn pseudo_angles_grow_with_the_angle() {
+        let angles: Vec<f64> = (0..720)
+            .map(|k| f64::from(k) * 0.5f64.to_radians())
+            .collect();
+        let p: Vec<f64> = angles
+            .iter()
+            .map(|t| pseudo_angle(t.cos(), t.sin()))
+            .collect();
+        assert!(p.windows(2).all(|w| w[0] < w[1]), "{p:?}");
+        assert!(p[0] == 0.0 && p[719] < 4.0);
+    }
+
+    proptest! {
+        #[test]
+        fn the_azimuth_index_finds_the_crossings_of_every_beam(
+            scanners in prop::collection::vec((-20.0..20.0f64, -20.0..20.0f64), 1..4),
+            returns in prop::collection::vec(
+                (-15.0..15.0f64, -15.0..15.0f64, 0.0..3.0f64, 0..4usize), 1..300),
+            segments in prop::collection::vec(
+                (-12.0..12.0f64, -12.0..12.0f64, -12.0..12.0f64, -12.0..12.0f64), 1..20),
+        ) {
+            let input = FitInput {
+                setups: scanners.iter().map(|s| [s.0, s.1, 1.5]).collect(),
+                points: returns.iter().map(|r| [r.0, r.1, r.2]).collect(),
+                setup_of: returns.iter().map(|r| (r.3 % scanners.len()) as u32).collect(),
+            };
+            let beams = Beams::of_story(&input, 0.0, 3.0);
+            for (ax, ay, bx, by) in segments {
+                let (a, b) = ([ax, ay], [bx, by]);
+                let mut found = beams.crossings(a, b);
+                found.sort_by(f64::total_cmp);
+                let mut every: Vec<f64> = beams
+                    .returns
+                    .iter()
+                    .filter_map(|&k| beams.crossing(k as usize, a, b))
+                    .collect();
+                every.sort_by(f64::total_cmp);
+                prop_assert_eq!(found, every);
             }
         }
-        out
     }
 }
