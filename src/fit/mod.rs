@@ -113,13 +113,16 @@ impl Default for Params {
 pub use paper::PaperParams;
 
 pub fn fit(input: &FitInput, method: Method) -> Plan {
-    let never = AtomicBool::new(false);
-    let plan = match method {
-        Method::Default => fit_default_unless_halted(input, &Params::default(), &never),
-        Method::Paper => with_outliers(input, |bulk| {
+    match method {
+        Method::Default => fit_default(input, &Params::default()),
+        Method::Paper => unhalted(with_outliers(input, |bulk| {
             Some(paper::fit(bulk, &PaperParams::default()))
-        }),
-    };
+        })),
+    }
+}
+
+/// The plan of a fit that nothing can halt.
+fn unhalted(plan: Option<Plan>) -> Plan {
     plan.unwrap_or_else(|| unreachable!("a fit nobody can halt was halted"))
 }
 
@@ -170,8 +173,11 @@ pub fn fit_owned(input: FitInput, method: Method) -> Plan {
 }
 
 pub fn fit_default(input: &FitInput, params: &Params) -> Plan {
-    fit_default_unless_halted(input, params, &AtomicBool::new(false))
-        .unwrap_or_else(|| unreachable!("a fit nobody can halt was halted"))
+    unhalted(fit_default_unless_halted(
+        input,
+        params,
+        &AtomicBool::new(false),
+    ))
 }
 
 /// [`fit_default`], or `None` once `halt` is set (checked as each stage
