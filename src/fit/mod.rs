@@ -222,6 +222,7 @@ fn fit_bulk(input: &FitInput, params: &Params, laps: &Laps) -> Option<Plan> {
     let beams = openings::beams(input, params, &candidates, 0, None);
     let is_wall = wall_mask(&candidates, &beams);
     let mut horizontal = stories::find(input, params, &candidates, &is_wall, &beams.interior);
+    drop(is_wall);
     hidden_ceilings::infer(input, &candidates, &beams, &mut horizontal);
     laps.done("ceilings")?;
     let kept = keep_structure(input, candidates, &horizontal, params);
@@ -234,7 +235,11 @@ fn fit_bulk(input: &FitInput, params: &Params, laps: &Laps) -> Option<Plan> {
         .zip(&beams.in_reveal)
         .map(|(a, b)| *a || *b)
         .collect();
+    // The first beams' flags go before the second's are made (a byte a
+    // point each: the daemon's peak is during its refits).
+    drop(beams);
     let beams = openings::beams(input, params, &kept, OPENING_SAMPLES, Some(&crossed));
+    drop(crossed);
     let (mut kept, beams) = gaps::split_open(input, params, kept, beams, &horizontal);
     laps.done("beams")?;
     floors(input, params, &kept, &beams, &mut horizontal);

@@ -237,14 +237,52 @@ fn is_patch(points: &[[f64; 3]]) -> bool {
     plan_line(points).is_some_and(|(_, across)| across >= MIN_PATCH_SPREAD)
 }
 
-/// The k-th lowest height, robust to a few stray returns below the rest.
-fn robust_lowest(mut zs: Vec<f64>) -> Option<f64> {
-    if zs.is_empty() {
-        return None;
+/// The k-th lowest of `n` heights, robust to a few stray returns below
+/// the rest: fed one by one, holding only the k + 1 lowest (millions of
+/// facade returns otherwise).
+struct RobustLowest {
+    k: usize,
+    lowest: std::collections::BinaryHeap<OrderedHeight>,
+}
+
+#[derive(PartialEq)]
+struct OrderedHeight(f64);
+
+impl Eq for OrderedHeight {}
+
+impl PartialOrd for OrderedHeight {
+    fn partial_cmp(&self, other: &Self) -> Option<std::cmp::Ordering> {
+        Some(self.cmp(other))
     }
-    let k = (zs.len() / 2000).max(5).min(zs.len() - 1);
-    let (_, z, _) = zs.select_nth_unstable_by(k, f64::total_cmp);
-    Some(*z)
+}
+
+impl Ord for OrderedHeight {
+    fn cmp(&self, other: &Self) -> std::cmp::Ordering {
+        self.0.total_cmp(&other.0)
+    }
+}
+
+impl RobustLowest {
+    fn of(n: usize) -> RobustLowest {
+        RobustLowest {
+            k: (n / 2000).max(5).min(n.saturating_sub(1)),
+            lowest: std::collections::BinaryHeap::new(),
+        }
+    }
+
+    fn push(&mut self, z: f64) {
+        if self.lowest.len() <= self.k {
+            self.lowest.push(OrderedHeight(z));
+        } else if self.lowest.peek().is_some_and(|top| z < top.0) {
+            self.lowest.pop();
+            self.lowest.push(OrderedHeight(z));
+        }
+    }
+
+    /// The k-th lowest, once all `n` are in.
+    fn get(&self) -> Option<f64> {
+        self.lowest.peek().map(|z| z.0)
+    }
 }
 
 /// What the scan says about each story's floor (see [`super::floors`]):
@@ -300,12 +338,18 @@ pub fn floor_evidence(
             ls
         })
         .collect();
-    let mut lows: Vec<Vec<f64>> = vec![Vec::new(); ceilings.len()];
-    let mut facade = Vec::new();
-    let is_outside = |i: usize| {
-        let s = input.setups[input.setup_of[i] as usize];
-        !interior[i] && !is_wall[i] && input.points[i][2] < s[2] - LOOK_MARGIN
-    };
+    let (mut inside, mut on_facade) = (vec![0; ceilings.len()], 0);
+    for (i, p) in input.points.iter().enumerate() {
+        if interior[i] {
+            if let Some(k) = story_of(p[2]) {
+                inside[k] += 1;
+            }
+        } else if is_wall[i] {
+            on_facade += 1;
+        }
+    }
+    let mut lows: Vec<RobustLowest> = inside.into_iter().map(RobustLowest::of).collect();
+    let mut facade = RobustLowest::of(on_facade);
     for (i, p) in input.points.iter().enumerate() {
         if interior[i] {
             if let Some(k) = story_of(p[2]) {
@@ -315,6 +359,10 @@ pub fn floor_evidence(
             facade.push(p[2]);
         }
     }
+    let is_outside = |i: usize| {
+        let s = input.setups[input.setup_of[i] as usize];
+        !interior[i] && !is_wall[i] && input.points[i][2] < s[2] - LOOK_MARGIN
+    };
     // The ground is the largest plane of a street scan: a sample finds it
     // (taken without holding every ground point).
     const GROUND_SAMPLE: usize = 200_000;
@@ -333,13 +381,13 @@ pub fn floor_evidence(
         .find(|z| ceilings.first().is_some_and(|c| *z < c - ROOM_HEIGHT[0]))
         .map(|z| refine(&outside, z, band).0);
     // Without ground in view, the facade's foot stands on it.
-    let ground = ground_plane.or_else(|| robust_lowest(facade));
+    let ground = ground_plane.or_else(|| facade.get());
     tracing::debug!("floor evidence: ground {ground:?}");
     Evidence {
         ceilings: ceilings.to_vec(),
         ceiling_ranges: vec![None; ceilings.len()],
         levels,
-        lowest: lows.into_iter().map(robust_lowest).collect(),
+        lowest: lows.iter().map(RobustLowest::get).collect(),
         ground,
         ground_plane,
         band,
@@ -349,6 +397,24 @@ pub fn floor_evidence(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_robust_lowest_is_the_kth_lowest_however_the_heights_come() {
+        for n in [0usize, 1, 3, 6, 7, 5000, 12_345] {
+            // A fixed shuffle of heights with a few strays far below.
+            let zs: Vec<f64> = (0..n)
+                .map(|i| {
+                    ((i * 7919) % n.max(1)) as f64 * 0.001 - if i % 997 == 0 { 50.0 } else { 0.0 }
+                })
+                .collect();
+            let mut lowest = RobustLowest::of(n);
+            zs.iter().for_each(|&z| lowest.push(z));
+            let mut sorted = zs.clone();
+            sorted.sort_by(f64::total_cmp);
+            let k = (n / 2000).max(5).min(n.saturating_sub(1));
+            assert_eq!(lowest.get(), sorted.get(k).copied(), "n = {n}");
+        }
+    }
 
     #[test]
     fn a_row_of_returns_along_a_wall_top_is_a_line_a_patch_is_not() {
