@@ -3,7 +3,8 @@
 //! still counts every point received. Points of all setups meet in the
 //! project frame; each remembers its setup (for beams through windows).
 //!
-//! About 15 bytes per stored point: offsets from the store's origin as
+//! About 15 bytes per stored point: offsets from the store's origin (the
+//! first batch's median) as
 //! `f32` (within 0.03 mm at a kilometre, 0.25 mm at 4 km: far below the
 //! voxel),
 //! setups as runs (points come setup by setup), and the compact voxel set
@@ -33,7 +34,7 @@ type Run = (usize, u32);
 pub struct Store {
     voxel: f64,
     occupied: Voxels,
-    /// The first point's whole metres: offsets stay small.
+    /// The whole metres of the first batch's median: offsets stay small.
     origin: [f64; 3],
     full: Vec<Arc<Chunk>>,
     tail: Chunk,
@@ -66,6 +67,27 @@ fn restored(origin: &[f64; 3], p: &[f32; 3]) -> [f64; 3] {
         origin[1] + f64::from(p[1]),
         origin[2] + f64::from(p[2]),
     ]
+}
+
+/// The whole metres of the median of `points` per axis: a stray return
+/// among the first cannot put the origin, and with it every offset's
+/// precision, kilometres away.
+fn middle_of(points: &[crate::cloud::Point]) -> Option<[f64; 3]> {
+    let finite: Vec<[f64; 3]> = points
+        .iter()
+        .filter(|p| p.is_finite())
+        .map(|p| p.xyz())
+        .collect();
+    if finite.is_empty() {
+        return None;
+    }
+    let mut middle = [0.0; 3];
+    for (k, m) in middle.iter_mut().enumerate() {
+        let mut v: Vec<f64> = finite.iter().map(|p| p[k]).collect();
+        let half = v.len() / 2;
+        *m = v.select_nth_unstable_by(half, f64::total_cmp).1.trunc();
+    }
+    Some(middle)
 }
 
 /// The setup of point `i`.
@@ -161,6 +183,11 @@ impl Store {
         if self.runs.last().is_none_or(|r| r.1 != setup) {
             self.runs.push((self.len, setup));
         }
+        if self.len == 0
+            && let Some(origin) = middle_of(&batch.points)
+        {
+            self.origin = origin;
+        }
         let inv = 1.0 / self.voxel;
         let mut kept = Vec::new();
         for (k, p) in batch.points.iter().enumerate() {
@@ -175,9 +202,6 @@ impl Store {
             ];
             if !self.occupied.insert(key) {
                 continue;
-            }
-            if self.len == 0 {
-                self.origin = [p.x.trunc(), p.y.trunc(), p.z.trunc()];
             }
             if self.tail.len() == CHUNK {
                 self.full.push(Arc::new(std::mem::take(&mut self.tail)));
@@ -284,6 +308,18 @@ mod tests {
     /// Within a tenth of a millimetre.
     fn near(a: [f64; 3], b: [f64; 3]) -> bool {
         (0..3).all(|k| (a[k] - b[k]).abs() < 1e-4)
+    }
+
+    #[test]
+    fn a_stray_first_return_does_not_cost_the_others_their_precision() {
+        let mut store = Store::new(0.01);
+        let good = [
+            [512_345.678_9, 5_401_234.567_8, 312.345_6],
+            [512_346.0, 5_401_235.0, 313.0],
+        ];
+        store.insert(&batch(0, &[[1e12, -1e12, 1e9], good[0], good[1]]));
+        let input = store.freeze().to_fit_input(0.05);
+        assert!(near(input.points[0], good[0]) && near(input.points[1], good[1]));
     }
 
     #[test]
