@@ -95,7 +95,42 @@ pub fn into_cell_order(input: FitInput, cell: f64) -> FitInput {
     }
 }
 
-fn is_in_cell_order(points: &[[f64; 3]], cell: f64) -> bool {
+/// Where points in cell order lie whose x is within `[x0, x1]`: one
+/// stretch of them, and a few beside it in the same columns.
+pub fn columns_within(points: &[[f64; 3]], x0: f64, x1: f64, cell: f64) -> std::ops::Range<usize> {
+    let (c0, c1) = (floor(x0 / cell), floor(x1 / cell));
+    let start = points.partition_point(|p| floor(p[0] / cell) < c0);
+    let end = points.partition_point(|p| floor(p[0] / cell) <= c1);
+    start..end.max(start)
+}
+
+/// Where points in cell order lie in the plan box `[lo, hi]`: a stretch
+/// of each column under it, and a few points beside it in the same cells.
+pub fn within_box(
+    points: &[[f64; 3]],
+    lo: [f64; 2],
+    hi: [f64; 2],
+    cell: f64,
+) -> Vec<std::ops::Range<usize>> {
+    let columns = columns_within(points, lo[0], hi[0], cell);
+    let (r0, r1) = (floor(lo[1] / cell), floor(hi[1] / cell));
+    let mut out = Vec::new();
+    let mut at = columns.start;
+    while at < columns.end {
+        let c = floor(points[at][0] / cell);
+        let rest = &points[at..columns.end];
+        let column = &rest[..rest.partition_point(|p| floor(p[0] / cell) == c)];
+        let a = column.partition_point(|p| floor(p[1] / cell) < r0);
+        let b = column.partition_point(|p| floor(p[1] / cell) <= r1);
+        if b > a {
+            out.push(at + a..at + b);
+        }
+        at += column.len();
+    }
+    out
+}
+
+pub fn is_in_cell_order(points: &[[f64; 3]], cell: f64) -> bool {
     points
         .par_windows(2)
         .all(|w| cell_of(&w[0], cell) <= cell_of(&w[1], cell))
@@ -429,6 +464,26 @@ mod tests {
             .map(|&i| points[i as usize])
             .collect();
         assert_eq!(ordered.points, same, "each point keeps its setup");
+        assert_eq!(
+            columns_within(&ordered.points, -0.06, 0.0, 0.05),
+            0..2,
+            "column -1"
+        );
+        assert_eq!(
+            columns_within(&ordered.points, 0.1, 0.149, 0.05),
+            2..5,
+            "column 2"
+        );
+        assert_eq!(
+            columns_within(&ordered.points, 0.3, 0.4, 0.05),
+            5..5,
+            "none"
+        );
+        // Column -1 holds y -0.30 and 0.30, column 2 y -0.01 and 0.01.
+        assert_eq!(
+            within_box(&ordered.points, [-0.1, 0.0], [0.2, 0.4], 0.05),
+            vec![1..2, 3..5]
+        );
         let owned = into_cell_order(input(&points), 0.05);
         assert_eq!(
             (owned.points, owned.setup_of),

@@ -115,7 +115,7 @@ pub use paper::PaperParams;
 pub fn fit(input: &FitInput, method: Method) -> Plan {
     match method {
         Method::Default => fit_default(input, &Params::default()),
-        Method::Paper => unhalted(with_outliers(input, |bulk| {
+        Method::Paper => unhalted(with_outliers(input, None, |bulk| {
             Some(paper::fit(bulk, &PaperParams::default()))
         })),
     }
@@ -187,18 +187,26 @@ pub fn fit_default_unless_halted(
     params: &Params,
     halt: &AtomicBool,
 ) -> Option<Plan> {
-    with_outliers(input, |bulk| {
+    with_outliers(input, Some(params.cell), |ordered| {
         let laps = Laps::new(halt);
-        let ordered = cells::in_cell_order(bulk, params.cell);
-        laps.done("cell order")?;
-        fit_bulk(&ordered, params, &laps)
+        fit_bulk(ordered, params, &laps)
     })
 }
 
 /// `fit` of the points within the scan's robust extent, with the rooms its
 /// walls close; the plan counts every point, and the rest as outliers.
-fn with_outliers(input: &FitInput, fit: impl FnOnce(&FitInput) -> Option<Plan>) -> Option<Plan> {
+/// With `cell_order`, the fit and the rooms take the points in that
+/// plan-cell order ([`cells::in_cell_order`]).
+fn with_outliers(
+    input: &FitInput,
+    cell_order: Option<f64>,
+    fit: impl FnOnce(&FitInput) -> Option<Plan>,
+) -> Option<Plan> {
     let (bulk, outliers) = outliers::without_outliers(input);
+    let bulk = match cell_order {
+        Some(cell) => cells::in_cell_order(&bulk, cell),
+        None => std::borrow::Cow::Borrowed(&*bulk),
+    };
     let mut plan = fit(&bulk)?;
     let (rooms, closure) = crate::rooms::of(&plan, &bulk);
     plan.rooms = rooms;

@@ -14,6 +14,7 @@ use geo::algorithm::buffer::{BufferStyle, LineJoin};
 use rayon::prelude::*;
 
 use crate::cloud::Range;
+use crate::fit::cells::{is_in_cell_order, within_box};
 use crate::fit::{FitInput, Plan, PlanRoom, Reach, RoomEdge, Thickness};
 use bands::Band;
 use free_space::Beams;
@@ -54,6 +55,10 @@ pub fn of(plan: &Plan, input: &FitInput) -> (Vec<PlanRoom>, Vec<Closure>) {
     let Some(footprint) = crate::fit::footprint::footprint(plan, input) else {
         return (Vec::new(), closure);
     };
+    // The default fit's points come in its plan-cell order (any others
+    // are read whole).
+    let cell = crate::fit::Params::default().cell;
+    let in_cell_order = is_in_cell_order(&input.points, cell).then_some(cell);
     let stories: Vec<(Vec<PlanRoom>, Vec<Band>)> = plan
         .stories
         .par_iter()
@@ -61,7 +66,8 @@ pub fn of(plan: &Plan, input: &FitInput) -> (Vec<PlanRoom>, Vec<Closure>) {
         .map(|(k, s)| {
             let beams = Beams::of_story(input, s.floor_z, s.ceiling_z);
             let bands = bands::of_story(&plan.walls, k, &input.setups, &beams, &footprint);
-            (story_rooms(plan, input, k, &footprint, &bands), bands)
+            let rooms = story_rooms(plan, input, in_cell_order, k, &footprint, &bands);
+            (rooms, bands)
         })
         .collect();
     let mut rooms = Vec::new();
@@ -106,6 +112,7 @@ pub fn of(plan: &Plan, input: &FitInput) -> (Vec<PlanRoom>, Vec<Closure>) {
 fn story_rooms(
     plan: &Plan,
     input: &FitInput,
+    in_cell_order: Option<f64>,
     k: usize,
     footprint: &[[f64; 2]],
     bands: &[Band],
@@ -148,7 +155,7 @@ fn story_rooms(
         .into_iter()
         .filter(|p| p.unsigned_area() >= MIN_AREA && !outside.iter().any(|c| p.contains(c)))
         .filter_map(|p| {
-            let (points, seen) = seen_part(&p, input, z, building_z, axis)?;
+            let (points, seen) = seen_part(&p, input, in_cell_order, z, building_z, axis)?;
             // What the returns show may be a sliver of the piece.
             (points >= MIN_RETURNS && seen.unsigned_area() >= MIN_AREA)
                 .then(|| room(plan, k, seen, points, bands))
@@ -167,23 +174,31 @@ fn story_rooms(
 fn seen_part(
     p: &Polygon,
     input: &FitInput,
+    in_cell_order: Option<f64>,
     z: [f64; 2],
     building_z: [f64; 2],
     axis: [f64; 2],
 ) -> Option<(u64, Polygon)> {
     let catchment = shape::Catchment::new(p, z);
     let stacked = shape::Catchment::new(p, building_z);
+    // Points in cell order: only the cells under the room.
+    let (lo, hi) = stacked.bounds();
+    let stretches = match in_cell_order {
+        Some(cell) => within_box(&input.points, lo, hi, cell),
+        None => std::iter::once(0..input.points.len()).collect(),
+    };
+    let points = || stretches.iter().flat_map(|r| &input.points[r.clone()]);
     let to_uv = |q: [f64; 2]| {
         [
             q[0] * axis[0] + q[1] * axis[1],
             -q[0] * axis[1] + q[1] * axis[0],
         ]
     };
-    let n = input.points.iter().filter(|q| catchment.holds(**q)).count() as u64;
+    let n = points().filter(|q| catchment.holds(**q)).count() as u64;
     if n == 0 {
         return None;
     }
-    let returns = input.points.iter().filter(|q| stacked.holds(**q));
+    let returns = points().filter(|q| stacked.holds(**q));
     let seen = extent(returns.map(|q| to_uv([q[0], q[1]])))?;
     let room = extent(p.exterior().0.iter().map(|c| to_uv([c.x, c.y])))?;
     // Cut only where more of the room lies past the returns than within

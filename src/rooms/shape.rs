@@ -42,6 +42,11 @@ impl Catchment {
         Catchment { grown, lo, hi, z }
     }
 
+    /// Its plan box, `(lo, hi)`.
+    pub fn bounds(&self) -> ([f64; 2], [f64; 2]) {
+        (self.lo, self.hi)
+    }
+
     pub fn holds(&self, q: [f64; 3]) -> bool {
         (self.z[0]..=self.z[1]).contains(&q[2])
             && (self.lo[0]..=self.hi[0]).contains(&q[0])
