@@ -87,9 +87,10 @@ pub fn into_cell_order(input: FitInput, cell: f64) -> FitInput {
         setup_of,
         setups,
     } = input;
-    let points = order.par_iter().map(|k| points[k.2 as usize]).collect();
+    let ordered = order.par_iter().map(|k| points[k.2 as usize]).collect();
+    drop(points);
     FitInput {
-        points,
+        points: ordered,
         setup_of: order.par_iter().map(|k| setup_of[k.2 as usize]).collect(),
         setups,
     }
@@ -97,7 +98,7 @@ pub fn into_cell_order(input: FitInput, cell: f64) -> FitInput {
 
 /// Where points in cell order lie whose x is within `[x0, x1]`: one
 /// stretch of them, and a few beside it in the same columns.
-pub fn columns_within(points: &[[f64; 3]], x0: f64, x1: f64, cell: f64) -> std::ops::Range<usize> {
+fn columns_within(points: &[[f64; 3]], x0: f64, x1: f64, cell: f64) -> std::ops::Range<usize> {
     let (c0, c1) = (floor(x0 / cell), floor(x1 / cell));
     let start = points.partition_point(|p| floor(p[0] / cell) < c0);
     let end = points.partition_point(|p| floor(p[0] / cell) <= c1);
@@ -130,7 +131,7 @@ pub fn within_box(
     out
 }
 
-pub fn is_in_cell_order(points: &[[f64; 3]], cell: f64) -> bool {
+fn is_in_cell_order(points: &[[f64; 3]], cell: f64) -> bool {
     points
         .par_windows(2)
         .all(|w| cell_of(&w[0], cell) <= cell_of(&w[1], cell))
@@ -177,20 +178,7 @@ fn cell_order(
         shift += 1;
     }
     let stripe = |k: &(i32, i32, u32)| ((i64::from(k.0) - i64::from(lo)) >> shift) as usize;
-    let mut starts = vec![0usize; STRIPES + 1];
-    for k in &keys {
-        starts[stripe(k) + 1] += 1;
-    }
-    for s in 1..starts.len() {
-        starts[s] += starts[s - 1];
-    }
-    let mut next = starts.clone();
-    let mut sorted = vec![(0, 0, 0); keys.len()];
-    for k in &keys {
-        let s = stripe(k);
-        sorted[next[s]] = *k;
-        next[s] += 1;
-    }
+    let (starts, mut sorted) = by_bucket(&keys, STRIPES, stripe, |k| *k);
     drop(keys);
     let mut stripes = Vec::new();
     let mut rest = sorted.as_mut_slice();
@@ -207,6 +195,32 @@ fn cell_order(
         .par_iter_mut()
         .for_each(|s| s.sort_by_key(|k| (k.0, k.1)));
     sorted
+}
+
+/// A stable counting sort: the `value` of each of `items` by its bucket
+/// (below `buckets`), and where each bucket begins (`buckets + 1`
+/// offsets).
+pub fn by_bucket<T, V: Copy + Default>(
+    items: &[T],
+    buckets: usize,
+    bucket: impl Fn(&T) -> usize,
+    value: impl Fn(&T) -> V,
+) -> (Vec<usize>, Vec<V>) {
+    let mut starts = vec![0usize; buckets + 1];
+    for t in items {
+        starts[bucket(t) + 1] += 1;
+    }
+    for b in 1..starts.len() {
+        starts[b] += starts[b - 1];
+    }
+    let mut next = starts.clone();
+    let mut out = vec![V::default(); items.len()];
+    for t in items {
+        let b = bucket(t);
+        out[next[b]] = value(t);
+        next[b] += 1;
+    }
+    (starts, out)
 }
 
 /// The cells of `points[range]`, which begins at a cell's first point.

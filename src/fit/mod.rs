@@ -208,7 +208,7 @@ fn with_outliers(
         None => std::borrow::Cow::Borrowed(&*bulk),
     };
     let mut plan = fit(&bulk)?;
-    let (rooms, closure) = crate::rooms::of(&plan, &bulk);
+    let (rooms, closure) = crate::rooms::of(&plan, &bulk, cell_order);
     plan.rooms = rooms;
     for (w, c) in plan.walls.iter_mut().zip(closure) {
         w.thickness = c.thickness;

@@ -4,6 +4,7 @@
 use rayon::prelude::*;
 
 use crate::fit::FitInput;
+use crate::fit::cells::by_bucket;
 
 /// A beam must go on this far past a line to have crossed it, metres: a
 /// return on a wall lies within a few noise sigmas of it.
@@ -63,20 +64,9 @@ impl<'a> Beams<'a> {
                 (s * BINS as u32 + b as u32, k as u32)
             })
             .collect();
-        // A counting sort by setup and bin, each bin in input order.
-        let mut starts = vec![0usize; input.setups.len() * BINS + 1];
-        for k in &keyed {
-            starts[k.0 as usize + 1] += 1;
-        }
-        for i in 1..starts.len() {
-            starts[i] += starts[i - 1];
-        }
-        let mut next = starts.clone();
-        let mut returns = vec![0u32; keyed.len()];
-        for k in &keyed {
-            returns[next[k.0 as usize]] = k.1;
-            next[k.0 as usize] += 1;
-        }
+        // By setup and bin, each bin in input order.
+        let (starts, returns) =
+            by_bucket(&keyed, input.setups.len() * BINS, |k| k.0 as usize, |k| k.1);
         let setups = (0..input.setups.len())
             .map(|s| (s, starts[s * BINS..=(s + 1) * BINS].to_vec()))
             .filter(|(_, starts)| starts[0] < starts[BINS])

@@ -14,7 +14,7 @@ use geo::algorithm::buffer::{BufferStyle, LineJoin};
 use rayon::prelude::*;
 
 use crate::cloud::Range;
-use crate::fit::cells::{is_in_cell_order, within_box};
+use crate::fit::cells::within_box;
 use crate::fit::{FitInput, Plan, PlanRoom, Reach, RoomEdge, Thickness};
 use bands::Band;
 use free_space::Beams;
@@ -48,17 +48,16 @@ pub struct Closure {
 }
 
 /// The rooms of `plan`, fitted to the points of `input`, and what they
-/// take each wall to be (by index into `plan.walls`).
-pub fn of(plan: &Plan, input: &FitInput) -> (Vec<PlanRoom>, Vec<Closure>) {
+/// take each wall to be (by index into `plan.walls`). `cell_order`: the
+/// plan cell by which `input`'s points are sorted, if they are
+/// ([`crate::fit::cells::in_cell_order`]); a room then reads only the
+/// points under it.
+pub fn of(plan: &Plan, input: &FitInput, cell_order: Option<f64>) -> (Vec<PlanRoom>, Vec<Closure>) {
     let clock = std::time::Instant::now();
     let mut closure = vec![Closure::default(); plan.walls.len()];
     let Some(footprint) = crate::fit::footprint::footprint(plan, input) else {
         return (Vec::new(), closure);
     };
-    // The default fit's points come in its plan-cell order (any others
-    // are read whole).
-    let cell = crate::fit::Params::default().cell;
-    let in_cell_order = is_in_cell_order(&input.points, cell).then_some(cell);
     let stories: Vec<(Vec<PlanRoom>, Vec<Band>)> = plan
         .stories
         .par_iter()
@@ -66,7 +65,7 @@ pub fn of(plan: &Plan, input: &FitInput) -> (Vec<PlanRoom>, Vec<Closure>) {
         .map(|(k, s)| {
             let beams = Beams::of_story(input, s.floor_z, s.ceiling_z);
             let bands = bands::of_story(&plan.walls, k, &input.setups, &beams, &footprint);
-            let rooms = story_rooms(plan, input, in_cell_order, k, &footprint, &bands);
+            let rooms = story_rooms(plan, input, cell_order, k, &footprint, &bands);
             (rooms, bands)
         })
         .collect();
@@ -376,7 +375,7 @@ mod tests {
     #[test]
     fn a_partition_seen_in_part_closes_two_rooms_on_the_walls_it_lines_up_with() {
         let (plan, input) = two_rooms();
-        let (rooms, closure) = of(&plan, &input);
+        let (rooms, closure) = of(&plan, &input, None);
         let thickness: Vec<_> = closure.iter().map(|c| c.thickness).collect();
         assert_eq!(rooms.len(), 2, "{rooms:?}");
         // The facade's body is assumed 30 cm thick, the partition's 15 cm.
@@ -453,7 +452,7 @@ mod tests {
             .collect();
         input.setup_of.extend(vec![0; above.len()]);
         input.points.extend(above);
-        let (rooms, _) = of(&plan, &input);
+        let (rooms, _) = of(&plan, &input, None);
         let area = |story: usize| -> f64 {
             rooms
                 .iter()
@@ -475,7 +474,7 @@ mod tests {
         let (mut plan, input) = two_rooms();
         plan.walls
             .push(wall(5, [5.12, 0.3], [5.12, 3.5], [1.0, 0.0]));
-        let (rooms, closure) = of(&plan, &input);
+        let (rooms, closure) = of(&plan, &input, None);
         let thickness: Vec<_> = closure.iter().map(|c| c.thickness).collect();
         assert_eq!(rooms.len(), 2, "{rooms:?}");
         let t = thickness[4].unwrap();
@@ -497,7 +496,7 @@ mod tests {
             input.points.push([2.0, 3.0 + k as f64 * 0.07, 2.0]);
             input.setup_of.push(1);
         }
-        let (rooms, _) = of(&plan, &input);
+        let (rooms, _) = of(&plan, &input, None);
         assert_eq!(rooms.len(), 1, "{rooms:?}");
     }
 
@@ -518,7 +517,7 @@ mod tests {
                 input.setup_of.push(1);
             }
         }
-        let (rooms, _) = of(&plan, &input);
+        let (rooms, _) = of(&plan, &input, None);
         assert_eq!(rooms.len(), 2, "{rooms:?}");
     }
 
@@ -544,7 +543,7 @@ mod tests {
             points,
             setups: vec![[4.5, -10.0, 1.5]],
         };
-        of(&plan, &input).0
+        of(&plan, &input, None).0
     }
 
     #[test]
@@ -576,7 +575,7 @@ mod tests {
         let mut k = keep.iter();
         input.points.retain(|_| *k.next().unwrap_or(&false));
         input.setup_of.truncate(input.points.len());
-        let (rooms, _) = of(&plan, &input);
+        let (rooms, _) = of(&plan, &input, None);
         assert_eq!(rooms.len(), 1, "{rooms:?}");
         assert!(rooms[0].polygon.iter().all(|p| p[0] <= 5.0));
     }
