@@ -29,6 +29,11 @@ const END_MARGIN: f64 = 0.2;
 /// Beams through an extension spread over no more than this are a door
 /// (rooms are closed across doors).
 const DOOR: f64 = 1.2;
+/// How far past a face's end beams are sought that pass on along its
+/// line, metres: more than a door and its margins.
+const OPEN_END: f64 = 2.0;
+/// A wall on another's line within this is the same wall, metres.
+const ON_LINE: f64 = 0.1;
 /// Crossings narrower than this in plan pass one vertical edge, metres:
 /// a mixed pixel's lateral spread is a beam's footprint, millimetres to
 /// centimetres at field ranges.
@@ -40,8 +45,9 @@ const APART: f64 = 0.4;
 /// One wall's band.
 #[derive(Debug, Clone)]
 pub struct Band {
-    /// Index into the plan's walls.
-    pub wall: usize,
+    /// Index into the plan's walls; None for a wall inferred at the open
+    /// end of another ([`at_open_ends`]).
+    pub wall: Option<usize>,
     pub origin: [f64; 2],
     /// Unit, along the wall from its start.
     pub dir: [f64; 2],
@@ -68,7 +74,7 @@ impl Band {
             return None;
         }
         Some(Band {
-            wall: i,
+            wall: Some(i),
             origin: w.start,
             dir: [dx / length, dy / length],
             normal: w.normal,
@@ -186,7 +192,11 @@ pub fn of_story(
         .collect();
     mark_outer(&mut bands, &outside);
     pair_faces(&mut bands);
-    stretch(&mut bands, beams, region);
+    stretch(&mut bands, beams, region, |_| true);
+    let fitted = bands.len();
+    let inferred = at_open_ends(&bands, beams);
+    bands.extend(inferred);
+    stretch(&mut bands, beams, region, |i| i >= fitted);
     bands
 }
 
@@ -236,7 +246,7 @@ fn pair_faces(bands: &mut [Band]) {
                     let overlap = u0.max(u1).min(a.length) - u0.min(u1).max(0.0);
                     ((0.02..=MAX_THICKNESS).contains(&behind)
                         && overlap > 0.3 * a.length.min(b.length))
-                    .then_some((behind, b.wall))
+                    .then_some((behind, b.wall?))
                 })
                 .min_by(|x, y| x.0.total_cmp(&y.0))
         })
@@ -254,8 +264,9 @@ fn pair_faces(bands: &mut [Band]) {
 /// stops for good on a wall whose band covers the meeting point (a
 /// corner, or a T); across a line where the other wall was not seen it
 /// may go on to the next. `region` bounds it all.
-fn stretch(bands: &mut [Band], beams: &Beams, region: &[[f64; 2]]) {
-    let mut open = vec![[true; 2]; bands.len()];
+/// Only the bands that `open` picks move.
+fn stretch(bands: &mut [Band], beams: &Beams, region: &[[f64; 2]], open: impl Fn(usize) -> bool) {
+    let mut open: Vec<[bool; 2]> = (0..bands.len()).map(|i| [open(i); 2]).collect();
     for _ in 0..MAX_LINES_CROSSED {
         let steps: Vec<[Option<(f64, bool)>; 2]> = (0..bands.len())
             .map(|i| {
@@ -324,9 +335,96 @@ fn leaves(b: &Band, from: f64, sign: f64, region: &[[f64; 2]]) -> Option<f64> {
     ray_span(region, b.at(from), d).map(|(_, _, t1, _)| t1)
 }
 
+/// A face seen up to its end, where beams then pass on along its line
+/// over more than a door's width, ends on a wall the scan did not see:
+/// walls end on walls (the corners of rectilinear plans, the Manhattan
+/// prior of floor-plan reconstruction). That wall is inferred
+/// perpendicular to the face, its body past the end, as thick as a
+/// partition; [`stretch`] then runs it as far as the beams allow, so a
+/// face that ends free in a room (beams pass round its end) gets none.
+fn at_open_ends(bands: &[Band], beams: &Beams) -> Vec<Band> {
+    let mut out = Vec::new();
+    for b in bands.iter().filter(|b| !b.outer && b.wall.is_some()) {
+        let (Some(first), Some(last)) = (b.seen.first(), b.seen.last()) else {
+            continue;
+        };
+        for (end, sign) in [(0usize, -1.0), (1, 1.0)] {
+            let u = if end == 0 { 0.0 } else { b.length };
+            let seen_to_end = if end == 0 {
+                first[0] <= 0.0
+            } else {
+                last[1] >= b.length
+            };
+            // Stretched: it met a wall, or runs on across free space.
+            if !seen_to_end || (b.span[end] - u).abs() > 1e-9 {
+                continue;
+            }
+            let from = b.at(u);
+            let on = b.at(u + sign * OPEN_END);
+            let at = crossed(beams, from, on);
+            let open = match (at.first(), at.last()) {
+                (Some(lo), Some(hi)) => {
+                    at.len() >= 3 && *lo <= CORNER + END_MARGIN && hi - lo > DOOR
+                }
+                _ => false,
+            };
+            if open {
+                // Facing back along the ended face, which it meets.
+                let normal = [-sign * b.dir[0], -sign * b.dir[1]];
+                out.push(Band {
+                    wall: None,
+                    origin: from,
+                    dir: [-normal[1], normal[0]],
+                    normal,
+                    length: 0.0,
+                    seen: Vec::new(),
+                    span: [0.0, 0.0],
+                    thickness: PARTITION,
+                    other_face: None,
+                    outer: false,
+                });
+            }
+        }
+    }
+    out
+}
+
+/// Of the walls inferred on the story above or below (`inferred`), those
+/// that stand here too: the beams of this story (`beams`) allow them
+/// along their span, and this story (`own`) has none on their line.
+pub fn stacked<'b>(
+    inferred: impl Iterator<Item = &'b Band>,
+    own: &[Band],
+    beams: &Beams,
+) -> Vec<Band> {
+    let mut out: Vec<Band> = Vec::new();
+    for b in inferred {
+        let on_line = |o: &Band| {
+            o.normal[0] * b.normal[0] + o.normal[1] * b.normal[1] > 0.99
+                && o.local(b.at(b.span[0])).1.abs() < ON_LINE
+                && o.local(b.at(b.span[1])).1.abs() < ON_LINE
+        };
+        if !own.iter().chain(&out).any(on_line) && allowed(beams, b.at(b.span[0]), b.at(b.span[1]))
+        {
+            out.push(b.clone());
+        }
+    }
+    out
+}
+
 /// Whether a wall may run from `a` to `z`: no beams crossed it, but at
 /// its ends or through one door's width.
 fn allowed(beams: &Beams, a: [f64; 2], z: [f64; 2]) -> bool {
+    let at = crossed(beams, a, z);
+    match (at.first(), at.last()) {
+        (Some(lo), Some(hi)) => at.len() < 3 || hi - lo <= DOOR,
+        _ => true,
+    }
+}
+
+/// Where beams cross `a`-`z`, from `a` (metres, sorted): not within
+/// [`END_MARGIN`] of its ends, nor at lone edges.
+fn crossed(beams: &Beams, a: [f64; 2], z: [f64; 2]) -> Vec<f64> {
     let len = (z[0] - a[0]).hypot(z[1] - a[1]);
     let mut at: Vec<f64> = beams
         .crossings(a, z)
@@ -335,11 +433,7 @@ fn allowed(beams: &Beams, a: [f64; 2], z: [f64; 2]) -> bool {
         .filter(|u| (END_MARGIN..=len - END_MARGIN).contains(u))
         .collect();
     at.sort_by(f64::total_cmp);
-    let at = without_lone_edges(at);
-    match (at.first(), at.last()) {
-        (Some(lo), Some(hi)) => at.len() < 3 || hi - lo <= DOOR,
-        _ => true,
-    }
+    without_lone_edges(at)
 }
 
 /// Crossings (sorted) less the lone edges: groups of crossings with no

@@ -58,26 +58,42 @@ pub fn of(plan: &Plan, input: &FitInput, cell_order: Option<f64>) -> (Vec<PlanRo
     let Some(footprint) = crate::fit::footprint::footprint(plan, input) else {
         return (Vec::new(), closure);
     };
-    let stories: Vec<(Vec<PlanRoom>, Vec<Band>)> = plan
+    let beams: Vec<Beams> = plan
         .stories
         .par_iter()
+        .map(|s| Beams::of_story(input, s.floor_z, s.ceiling_z))
+        .collect();
+    let fitted: Vec<Vec<Band>> = beams
+        .par_iter()
         .enumerate()
-        .map(|(k, s)| {
-            let beams = Beams::of_story(input, s.floor_z, s.ceiling_z);
-            let bands = bands::of_story(&plan.walls, k, &input.setups, &beams, &footprint);
+        .map(|(k, beams)| bands::of_story(&plan.walls, k, &input.setups, beams, &footprint))
+        .collect();
+    let stories: Vec<(Vec<PlanRoom>, Vec<Band>)> = fitted
+        .par_iter()
+        .enumerate()
+        .map(|(k, own)| {
+            let mut bands = own.clone();
+            // Inferred walls stack as partitions do.
+            let around = [k.wrapping_sub(1), k + 1]
+                .into_iter()
+                .filter_map(|j| fitted.get(j));
+            let inferred = around.flatten().filter(|b| b.wall.is_none());
+            bands.extend(bands::stacked(inferred, own, &beams[k]));
             let rooms = story_rooms(plan, input, cell_order, k, &footprint, &bands);
             (rooms, bands)
         })
         .collect();
+    drop(beams);
     let mut rooms = Vec::new();
     for (k, (story, bands)) in stories.into_iter().enumerate() {
         rooms.extend(story);
         for b in bands {
+            let Some(wall) = b.wall else { continue };
             let t = b.thickness(&plan.walls);
-            let c = &mut closure[b.wall];
+            let c = &mut closure[wall];
             c.thickness = Some(c.thickness.map_or(t, |kept| bands::preferred(kept, t)));
             // Walls borrowed from the story above or below are not on it.
-            if plan.walls[b.wall].stories.contains(&plan.stories[k].index) {
+            if plan.walls[wall].stories.contains(&plan.stories[k].index) {
                 c.reach.push(Reach {
                     story: plan.stories[k].index,
                     start: b.at(b.span[0]),
@@ -320,14 +336,14 @@ fn side(plan: &Plan, a: [f64; 2], b: [f64; 2], bands: &[Band]) -> (RoomEdge, f64
             .map(|s| (s[1].min(u1) - s[0].max(u0)).max(0.0))
             .sum();
         let edge = RoomEdge {
-            wall: Some(plan.walls[band.wall].id),
+            wall: band.wall.map(|w| plan.walls[w].id),
             seen: seen >= 0.5 * len,
         };
         return (edge, seen);
     }
     let back = bands.iter().find(|band| on(band, -band.thickness));
     let edge = RoomEdge {
-        wall: back.map(|band| plan.walls[band.wall].id),
+        wall: back.and_then(|band| band.wall).map(|w| plan.walls[w].id),
         seen: false,
     };
     (edge, 0.0)
@@ -484,6 +500,74 @@ mod tests {
         );
         assert!((t.value - 0.12).abs() < 1e-9, "{}", t.value);
         assert_eq!(thickness[5].unwrap().other_face, Some(4));
+    }
+
+    #[test]
+    fn a_face_ending_where_beams_pass_on_along_its_line_ends_on_an_inferred_wall() {
+        // The partition stands in line with the scanner, which never sees
+        // it; a face across the west room, seen up to x 4.93, shows where
+        // it stands: past that end, beams pass on into the east room.
+        let (mut plan, input) = two_rooms();
+        plan.walls.pop();
+        plan.walls
+            .push(wall(4, [0.3, 4.0], [4.93, 4.0], [0.0, -1.0]));
+        let (rooms, _) = of(&plan, &input, None);
+        // The west room south of the face, and the east room; the strip
+        // north of the face has too few returns to be a room seen.
+        assert_eq!(rooms.len(), 2, "{rooms:?}");
+        assert!(
+            (rooms[0].area - 4.63 * 3.7).abs() < 0.05,
+            "{}",
+            rooms[0].area
+        );
+        let east = rooms
+            .iter()
+            .find(|r| r.polygon.iter().all(|p| p[0] > 4.9))
+            .expect("an east room");
+        assert!((east.area - 4.62 * 5.7).abs() < 0.05, "{}", east.area);
+        // Its west side was inferred: no plan wall, not seen.
+        let west_side = east
+            .edges
+            .iter()
+            .zip(&east.polygon)
+            .zip(east.polygon.iter().cycle().skip(1))
+            .find(|((_, a), b)| (a[0] - b[0]).abs() < 1e-6 && a[0] < 5.2)
+            .map(|((e, _), _)| *e);
+        assert_eq!(
+            west_side,
+            Some(RoomEdge {
+                wall: None,
+                seen: false
+            })
+        );
+    }
+
+    #[test]
+    fn a_wall_inferred_on_one_story_stands_on_the_next_where_its_beams_allow() {
+        let (mut plan, mut input) = two_rooms();
+        plan.walls.pop();
+        plan.walls
+            .push(wall(4, [0.3, 4.0], [4.93, 4.0], [0.0, -1.0]));
+        let mut upper = plan.stories[0].clone();
+        upper.index = 1;
+        upper.floor_z = 3.4;
+        upper.floor_range = [3.4, 3.4];
+        upper.ceiling_z = 6.4;
+        plan.stories.push(upper);
+        for w in &mut plan.walls {
+            w.stories = vec![0, 1];
+        }
+        // Upstairs, the face across the west room is not there.
+        plan.walls[4].stories = vec![0];
+        let above: Vec<[f64; 3]> = input.points.iter().map(|p| [p[0], p[1], 6.4]).collect();
+        input.setup_of.extend(vec![0; above.len()]);
+        input.points.extend(above);
+        let (rooms, _) = of(&plan, &input, None);
+        assert_eq!(
+            rooms.iter().filter(|r| r.story == 1).count(),
+            2,
+            "{rooms:?}"
+        );
     }
 
     #[test]
