@@ -23,7 +23,7 @@ const CORNER: f64 = 0.5;
 /// Lines closer to parallel than this (sine of the angle) never meet.
 const MIN_SINE: f64 = 0.34;
 /// An end goes across at most this many lines of walls not seen there.
-const MAX_LINES_CROSSED: usize = 4;
+const MAX_LINES_CROSSED: usize = 8;
 /// Beams crossing an extension within this of its ends do not count.
 const END_MARGIN: f64 = 0.2;
 /// Beams through an extension spread over no more than this are a door
@@ -272,7 +272,7 @@ fn stretch(bands: &mut [Band], beams: &Beams, region: &[[f64; 2]], open: impl Fn
             .map(|i| {
                 [0, 1].map(|end| {
                     open[i][end]
-                        .then(|| next_stop(bands, i, end, region))
+                        .then(|| next_stop(bands, i, end, beams, region))
                         .flatten()
                 })
             })
@@ -303,9 +303,16 @@ fn stretch(bands: &mut [Band], beams: &Beams, region: &[[f64; 2]], open: impl Fn
 
 /// Along band `i`, beyond its `end` (0: start, 1: end), the next wall
 /// line it meets (through that wall's body, so the corner is closed) and
-/// whether that wall is there (its band covers the point), else where it
-/// leaves `region` (a last stop too).
-fn next_stop(bands: &[Band], i: usize, end: usize, region: &[[f64; 2]]) -> Option<(f64, bool)> {
+/// whether that wall is there (its band covers the point, or the two
+/// meet at a reflex corner, [`reflex_corner`]), else where it leaves
+/// `region` (a last stop too).
+fn next_stop(
+    bands: &[Band],
+    i: usize,
+    end: usize,
+    beams: &Beams,
+    region: &[[f64; 2]],
+) -> Option<(f64, bool)> {
     let b = &bands[i];
     let from = b.span[end];
     let sign = if end == 0 { -1.0 } else { 1.0 };
@@ -317,15 +324,42 @@ fn next_stop(bands: &[Band], i: usize, end: usize, region: &[[f64; 2]]) -> Optio
         .filter_map(|(_, o)| {
             let (u, v) = b.meets(o)?;
             let beyond = (u - from) * sign;
+            if beyond <= 1e-6 {
+                return None;
+            }
             let reach = CORNER + o.thickness;
-            let there = (o.span[0] - reach..=o.span[1] + reach).contains(&v);
-            (beyond > 1e-6).then_some((beyond + o.thickness, there))
+            if (o.span[0] - reach..=o.span[1] + reach).contains(&v) {
+                return Some((beyond + o.thickness, true));
+            }
+            if reflex_corner(b, sign, o, v, beams) {
+                return Some((beyond, true));
+            }
+            Some((beyond + o.thickness, false))
         })
         .min_by(|a, b| a.0.total_cmp(&b.0));
     match line {
         Some((d, there)) if d < edge => Some((from + sign * d, there)),
         _ => (edge > 1e-6).then_some((from + sign * edge, true)),
     }
+}
+
+/// Whether band `b`, running on in direction `sign`, meets band `o` at
+/// `v` along `o` (past one of its ends) at a reflex corner: each wall
+/// lies behind the other's face, the corner of a wall's solid seen from
+/// inside an L-shaped room, and the beams let `o` run there too. Either
+/// wall running on past that corner would cut through the room both
+/// faces were seen from, so both stop there.
+fn reflex_corner(b: &Band, sign: f64, o: &Band, v: f64, beams: &Beams) -> bool {
+    let dot = |p: [f64; 2], q: [f64; 2]| p[0] * q[0] + p[1] * q[1];
+    let (o_end, o_body) = if v > o.span[1] {
+        (o.span[1], [-o.dir[0], -o.dir[1]])
+    } else {
+        (o.span[0], o.dir)
+    };
+    let b_body = [-sign * b.dir[0], -sign * b.dir[1]];
+    dot(b.normal, o_body) < 0.0
+        && dot(o.normal, b_body) < 0.0
+        && allowed(beams, o.at(o_end), o.at(v))
 }
 
 /// How far band `b` may run from `from` in direction `sign` before it

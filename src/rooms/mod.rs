@@ -571,6 +571,47 @@ mod tests {
     }
 
     #[test]
+    fn faces_meeting_at_the_inner_corner_of_an_l_shaped_room_stop_there() {
+        // A 10 x 10 m building less its north-east quarter. The notch's
+        // two faces are seen from inside, far from the corner they meet
+        // at (5, 5); no beam crosses where either would run on past it.
+        let walls = vec![
+            wall(0, [0.0, 0.0], [10.0, 0.0], [0.0, -1.0]),
+            wall(1, [0.3, 0.3], [0.3, 9.7], [1.0, 0.0]),
+            wall(2, [9.7, 0.3], [9.7, 5.0], [-1.0, 0.0]),
+            wall(3, [0.3, 9.7], [5.0, 9.7], [0.0, -1.0]),
+            wall(4, [7.0, 5.0], [9.7, 5.0], [0.0, -1.0]),
+            wall(5, [5.0, 7.0], [5.0, 9.7], [-1.0, 0.0]),
+        ];
+        let plan = crate::suggest::one_story_plan(walls, Vec::new());
+        // Ceiling returns over the L: the south from a scanner to the
+        // south, the north-west from one to the west.
+        let (mut points, mut setup_of) = (Vec::new(), Vec::new());
+        for i in 0..37 {
+            for j in 0..37 {
+                let (x, y) = (0.45 + i as f64 * 0.25, 0.45 + j as f64 * 0.25);
+                if y < 4.9 || x < 4.9 {
+                    points.push([x, y, 3.0]);
+                    setup_of.push(u32::from(y >= 4.9));
+                }
+            }
+        }
+        let input = FitInput {
+            points,
+            setup_of,
+            setups: vec![[5.0, -10.0, 1.5], [-10.0, 7.5, 1.5]],
+        };
+        let (rooms, _) = of(&plan, &input, None);
+        assert_eq!(rooms.len(), 1, "{rooms:?}");
+        assert!(
+            (rooms[0].area - (9.4 * 4.7 + 4.7 * 4.7)).abs() < 0.1,
+            "{}",
+            rooms[0].area
+        );
+        assert_eq!(rooms[0].polygon.len(), 6, "{:?}", rooms[0].polygon);
+    }
+
+    #[test]
     fn beams_through_where_the_partition_would_run_leave_one_room() {
         let (plan, mut input) = two_rooms();
         // A second scanner inside the east room whose beams cross x = 5
