@@ -25,7 +25,8 @@ const MIN_AREA: f64 = 1.0;
 /// A room the scan saw has this many returns inside (as the score counts
 /// a truth room seen).
 pub const MIN_RETURNS: u64 = 200;
-/// A room reaches at most this far past the returns that show it, metres.
+/// A room reaches at least this far past the returns that show it (to
+/// the wall they did not reach), metres.
 const BEYOND_SEEN: f64 = 0.25;
 /// Pieces narrower than this are corridors, which run on to the walls
 /// that end them, metres: corridors are 1.2 to 2.4 m wide (building
@@ -180,10 +181,9 @@ fn story_rooms(
 
 /// The returns between heights `z` inside `p` or on its walls' faces,
 /// and the part of `p` they show: along the building's axes (`axis`,
-/// unit), where more of `p` lies past the returns' extent than within
-/// it, it is cut [`BEYOND_SEEN`] past them, since what lies past what
-/// any return shows is not known to be this room (an unseen partition
-/// may close it first). The extent counts the returns of every story
+/// unit), `p` is cut past the returns' extent by as much again (at least
+/// [`BEYOND_SEEN`]), since what lies far past what any return shows is
+/// not known to be this room (an unseen partition may close it first). The extent counts the returns of every story
 /// (`building_z`) over `p`: stories stack, and the story below often
 /// shows how deep the room above runs, where its walls stand.
 fn seen_part(
@@ -216,28 +216,21 @@ fn seen_part(
     let returns = points().filter(|q| stacked.holds(**q));
     let seen = extent(returns.map(|q| to_uv([q[0], q[1]])))?;
     let room = extent(p.exterior().0.iter().map(|c| to_uv([c.x, c.y])))?;
-    // Cut only where more of the room lies past the returns than within
-    // them: a little past them is most often the wall they did not reach.
+    // A room runs on past its returns at most as far again as they span
+    // (the seen part is, at the median, half of what it belongs to: Gott's
+    // delta-t argument), and at least to the wall they did not reach.
     let kept = |k: usize| {
         let (s, r) = (seen[k], room[k]);
         // A corridor runs on to its end: narrow pieces are not cut along.
         let across = room[1 - k].max - room[1 - k].min;
-        let within = if across < CORRIDOR {
+        let on = if across < CORRIDOR {
             f64::INFINITY
         } else {
-            s.max - s.min
+            (s.max - s.min).max(BEYOND_SEEN)
         };
         Range {
-            min: if s.min - r.min > within {
-                s.min - BEYOND_SEEN
-            } else {
-                r.min - 1.0
-            },
-            max: if r.max - s.max > within {
-                s.max + BEYOND_SEEN
-            } else {
-                r.max + 1.0
-            },
+            min: (s.min - on).max(r.min - 1.0),
+            max: (s.max + on).min(r.max + 1.0),
         }
     };
     let (u, v) = (kept(0), kept(1));
@@ -677,8 +670,12 @@ mod tests {
         // lies far past its returns is not taken to be it.
         let room = seen_through_a_door(5.7);
         assert_eq!(room.len(), 1, "{room:?}");
-        // The returns span x 4 to 4.95; 25 cm more each side.
-        assert!((room[0].area - 1.45 * 5.7).abs() < 0.1, "{}", room[0].area);
+        // The returns span x 4 to 4.95; as much again each side.
+        assert!(
+            (room[0].area - 3.0 * 0.95 * 5.7).abs() < 0.1,
+            "{}",
+            room[0].area
+        );
         assert!(
             room[0].edges.iter().any(|e| e.wall.is_none()),
             "the cuts are inferred"
