@@ -335,6 +335,22 @@ fn the_truth_counts_the_beams_through_each_opening() {
 }
 
 #[test]
+fn a_room_counts_the_returns_that_show_it_and_not_its_windows_reveals() {
+    let sim = box_sim(1);
+    let truth = Truth::of(&sim, &sim.run());
+    let r = &truth.returns;
+    assert!(r["reveal"] > 0, "{r:?}");
+    // One room: everything inside the walls, blinds included; the jambs,
+    // sills and heads its beams passed show the windows, not the room.
+    assert_eq!(truth.rooms.len(), 1);
+    assert_eq!(
+        truth.rooms[0].returns,
+        r["exterior_inner"] + r["ceiling"] + r["floor"] + r["clutter"],
+        "{r:?}"
+    );
+}
+
+#[test]
 fn realism_out_of_range_names_the_field() {
     let text = format!("{BOX}\n[realism]\nmixed_pixels = 2.0\n");
     let err = Building::parse(&text, "box.toml").unwrap_err().to_string();

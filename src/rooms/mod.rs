@@ -169,12 +169,24 @@ fn story_rooms(
         .buffer_with_style(style)
         .0
         .into_iter()
-        .filter(|p| p.unsigned_area() >= MIN_AREA && !outside.iter().any(|c| p.contains(c)))
+        .filter(|p| p.unsigned_area() >= MIN_AREA)
         .filter_map(|p| {
+            let at = p.exterior().0.first().map(|c| (c.x, c.y));
+            if outside.iter().any(|c| p.contains(c)) {
+                tracing::trace!("story {k}: piece at {at:?} is outside");
+                return None;
+            }
             let (points, seen) = seen_part(&p, input, in_cell_order, z, building_z, axis)?;
             // What the returns show may be a sliver of the piece.
-            (points >= MIN_RETURNS && seen.unsigned_area() >= MIN_AREA)
-                .then(|| room(plan, k, seen, points, bands))
+            let room = (points >= MIN_RETURNS && seen.unsigned_area() >= MIN_AREA)
+                .then(|| room(plan, k, seen, points, bands));
+            if room.is_none() {
+                tracing::trace!(
+                    "story {k}: piece at {at:?} of {:.1} m² has {points} returns",
+                    p.unsigned_area()
+                );
+            }
+            room
         })
         .collect()
 }

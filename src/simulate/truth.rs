@@ -116,19 +116,26 @@ impl Truth {
                 for (o, b) in openings.iter().zip(beams.iter_mut()) {
                     *b += u64::from(crosses(o, origin, hit));
                 }
-                for (c, n) in catchments.iter().zip(in_room.iter_mut()) {
-                    *n += u64::from(c.holds(hit));
-                }
                 let class = match r.label {
-                    Label::Outlier => "outlier",
+                    Label::Outlier => None,
                     Label::Surface(s) => {
                         let info = sim.geometry.surfaces[s as usize];
                         if let Some(f) = info.face {
                             per_face[f as usize] += 1;
                         }
-                        info.class.name()
+                        Some(info.class)
                     }
                 };
+                // The jambs and panes of a room's windows, in its wall's
+                // thickness, show the opening, not the room behind it.
+                let shows_room = !matches!(
+                    class,
+                    Some(SurfaceClass::Reveal | SurfaceClass::Glass | SurfaceClass::Facade)
+                );
+                for (c, n) in catchments.iter().zip(in_room.iter_mut()) {
+                    *n += u64::from(shows_room && c.holds(hit));
+                }
+                let class = class.map_or("outlier", |c| c.name());
                 *returns.entry(class.to_string()).or_default() += 1;
             }
             points += count;
