@@ -27,6 +27,8 @@ pub struct Crossing {
     pub wall: u32,
     pub u: f64,
     pub z: f64,
+    /// How far behind the wall the beam's return lies.
+    pub depth: f32,
 }
 
 pub struct Beams {
@@ -37,6 +39,8 @@ pub struct Beams {
     pub in_reveal: Vec<bool>,
     /// Where beams crossed walls (sampled for large scans).
     pub crossings: Vec<Crossing>,
+    /// A return this far behind a wall is past it (3 sigma of the noise).
+    pub band: f64,
 }
 
 impl Beams {
@@ -158,6 +162,7 @@ pub fn beams(
                             wall: k as u32,
                             u,
                             z,
+                            depth: depth as f32,
                         });
                     }
                 }
@@ -169,6 +174,7 @@ pub fn beams(
         interior,
         in_reveal,
         crossings,
+        band,
     }
 }
 
@@ -208,10 +214,12 @@ pub fn attach(input: &FitInput, walls: &mut [Wall], beams: &Beams, h: &Horizonta
                 ];
                 count
             ];
+            let mut depths: Vec<Vec<f32>> = vec![Vec::new(); count];
             for c in &crossings {
                 if let Some(l) = label[cell(c)] {
                     let e = &mut ext[l];
                     *e = [e[0].min(c.u), e[1].max(c.u), e[2].min(c.z), e[3].max(c.z)];
+                    depths[l].push(c.depth);
                 }
             }
             let seen = (!ext.is_empty()).then(|| FaceGrid::of(input, w, GRID));
@@ -225,6 +233,8 @@ pub fn attach(input: &FitInput, walls: &mut [Wall], beams: &Beams, h: &Horizonta
             let facade = 2 * outside > w.inliers.len();
             let openings = ext
                 .into_iter()
+                .zip(depths)
+                .filter_map(|(e, mut d)| past_the_noise(&mut d, beams.band).then_some(e))
                 .filter(|e| e[1] - e[0] >= MIN_OPENING && e[3] - e[2] >= MIN_OPENING)
                 .map(|e| {
                     let (ua, ub) = (e[0].max(w.u[0]), e[1].min(w.u[1]));
@@ -251,6 +261,21 @@ pub fn attach(input: &FitInput, walls: &mut [Wall], beams: &Beams, h: &Horizonta
                 .collect();
             w.openings = openings;
         });
+}
+
+/// Whether the beams through a patch of a wall, whose returns lie
+/// `depths` behind it, passed through an opening: the median lies past
+/// twice `band`. The wall's own returns spread behind it by noise and
+/// registration error, and on a large face seen densely that tail
+/// clusters into patches just past `band`; the beams through an opening
+/// end well behind (on a pane set back in its reveal, blinds, the room).
+fn past_the_noise(depths: &mut [f32], band: f64) -> bool {
+    if depths.is_empty() {
+        return false;
+    }
+    let mid = depths.len() / 2;
+    let (_, median, _) = depths.select_nth_unstable_by(mid, f32::total_cmp);
+    f64::from(*median) > 2.0 * band
 }
 
 /// One opening per hole: a window seen on a wall's outer face and again on
@@ -453,6 +478,44 @@ mod tests {
         assert_eq!(kind(4.4, 6.2, [true, false], true, &h), OpeningKind::Door);
         assert_eq!(kind(4.4, 6.5, [true, true], true, &h), OpeningKind::Door);
         assert_eq!(kind(4.8, 6.2, [true, true], true, &h), OpeningKind::Window);
+    }
+
+    #[test]
+    fn a_patch_of_returns_just_behind_a_wall_is_its_noise_not_an_opening() {
+        let mut walls = [wall([0.0, 0.0], [10.0, 0.0])];
+        let u0 = walls[0].u[0];
+        // Two 1 x 1 m patches of beams past the wall: at u 2 to 3 their
+        // returns lie 3.5 cm behind it (just past the 3 cm band: the tail
+        // of the face's own noise); at u 6 to 7, 3 m behind (the room).
+        let patch = |from: f64, depth: f32| {
+            (0..100).map(move |k| Crossing {
+                wall: 0,
+                u: u0 + from + 0.05 + 0.1 * (k % 10) as f64,
+                z: 1.05 + 0.1 * (k / 10) as f64,
+                depth,
+            })
+        };
+        let beams = Beams {
+            interior: Vec::new(),
+            in_reveal: Vec::new(),
+            crossings: patch(2.0, 0.035).chain(patch(6.0, 3.0)).collect(),
+            band: 0.03,
+        };
+        let input = FitInput {
+            points: Vec::new(),
+            setup_of: Vec::new(),
+            setups: Vec::new(),
+        };
+        attach(&input, &mut walls, &beams, &Horizontal::default());
+        let found: Vec<[f64; 2]> = walls[0]
+            .openings
+            .iter()
+            .map(|o| [o.u_start, o.u_end])
+            .collect();
+        assert!(
+            matches!(found.as_slice(), [[a, b]] if (a - 6.05).abs() < 1e-6 && (b - 6.95).abs() < 1e-6),
+            "{found:?}"
+        );
     }
 
     #[test]
