@@ -102,7 +102,7 @@ pub fn render(s: &Score) -> String {
     }
     let o = &s.openings;
     out += &format!(
-        "openings: recall {:.3} ({}/{}), facade precision {:.3} ({}/{}), windows as window {}/{}, doors as door {}/{}, sill cm median {} max {}, head cm median {} max {}\n",
+        "openings: recall {:.3} ({}/{}), facade precision {:.3} ({}/{}), windows as window {}/{}, doors as door {}/{}, sill cm median {} max {} (seen {}), head cm median {} max {} (seen {})\n",
         o.recall,
         o.recalled,
         o.truth,
@@ -115,8 +115,10 @@ pub fn render(s: &Score) -> String {
         o.doors_matched,
         opt(o.median_sill_cm, 1),
         opt(o.max_sill_cm, 1),
+        opt(o.max_seen_sill_cm, 1),
         opt(o.median_head_cm, 1),
-        opt(o.max_head_cm, 1)
+        opt(o.max_head_cm, 1),
+        opt(o.max_seen_head_cm, 1)
     );
     out
 }

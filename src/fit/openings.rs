@@ -250,6 +250,7 @@ pub fn attach(input: &FitInput, walls: &mut [Wall], beams: &Beams, h: &Horizonta
                     Opening {
                         kind: kind(e[2], e[3], [bottom_seen, head_seen], facade, h),
                         bottom_seen,
+                        head_seen,
                         u_start: ua - w.u[0],
                         u_end: ub - w.u[0],
                         start: w.line.at(ua),

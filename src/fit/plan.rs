@@ -59,6 +59,10 @@ pub struct Opening {
     /// the opening may reach lower.
     #[serde(default)]
     pub bottom_seen: bool,
+    /// The wall was seen just over it, so `z_max` is its head; otherwise
+    /// `z_max` is where the view through it ended and it may reach higher.
+    #[serde(default)]
+    pub head_seen: bool,
 }
 
 #[cfg(test)]
@@ -75,6 +79,7 @@ impl Opening {
             z_min: z[0],
             z_max: z[1],
             bottom_seen: true,
+            head_seen: true,
         }
     }
 }

@@ -81,6 +81,10 @@ pub struct OpeningScore {
     pub max_sill_cm: Option<f64>,
     pub median_head_cm: Option<f64>,
     pub max_head_cm: Option<f64>,
+    /// The same maxima over the sills (heads) the plan says it saw
+    /// (`bottom_seen`, `head_seen`); the others are where the view ended.
+    pub max_seen_sill_cm: Option<f64>,
+    pub max_seen_head_cm: Option<f64>,
 }
 
 #[derive(Debug, Clone, Serialize)]
@@ -402,6 +406,7 @@ fn score_openings(plan: &Plan, truth: &Truth) -> OpeningScore {
         ..OpeningScore::default()
     };
     let (mut sills, mut heads) = (Vec::new(), Vec::new());
+    let (mut seen_sills, mut seen_heads) = (Vec::new(), Vec::new());
     for t in &counted {
         let Some(o) = all.iter().find(|o| opening_matches(t, o)) else {
             continue;
@@ -411,14 +416,22 @@ fn score_openings(plan: &Plan, truth: &Truth) -> OpeningScore {
             OpeningClass::Window => {
                 s.windows_matched += 1;
                 s.windows_as_window += usize::from(o.kind == OpeningKind::Window);
-                sills.push((o.z_min - t.z_min).abs() * 100.0);
+                let e = (o.z_min - t.z_min).abs() * 100.0;
+                sills.push(e);
+                if o.bottom_seen {
+                    seen_sills.push(e);
+                }
             }
             OpeningClass::Door => {
                 s.doors_matched += 1;
                 s.doors_as_door += usize::from(o.kind == OpeningKind::Door);
             }
         }
-        heads.push((o.z_max - t.z_max).abs() * 100.0);
+        let e = (o.z_max - t.z_max).abs() * 100.0;
+        heads.push(e);
+        if o.head_seen {
+            seen_heads.push(e);
+        }
     }
     let facade_faces: Vec<&TruthFace> = truth
         .walls
@@ -457,5 +470,7 @@ fn score_openings(plan: &Plan, truth: &Truth) -> OpeningScore {
     s.max_sill_cm = percentile(&mut sills, 1.0);
     s.median_head_cm = percentile(&mut heads.clone(), 0.5);
     s.max_head_cm = percentile(&mut heads, 1.0);
+    s.max_seen_sill_cm = percentile(&mut seen_sills, 1.0);
+    s.max_seen_head_cm = percentile(&mut seen_heads, 1.0);
     s
 }

@@ -31,6 +31,16 @@ pub struct AccuracyArgs {
     first: u64,
 }
 
+/// A maximum error, and in brackets the maximum over what the plan says
+/// it saw.
+fn max_cm(all: Option<f64>, seen: Option<f64>) -> String {
+    let cm = |v: Option<f64>| v.map_or("-".into(), |v| format!("{v:.1}"));
+    match all {
+        Some(_) => format!("{} ({})", cm(all), cm(seen)),
+        None => "-".into(),
+    }
+}
+
 /// Simulates `building` at its small variant and scores `method` on it.
 fn run_one(building: Building, seed: u64, method: Method) -> Score {
     let (input, truth) = small_scan(building, seed);
@@ -75,8 +85,8 @@ fn row(name: &str, scan: &str, s: &Score) -> String {
         kinds(op.doors_as_door, op.doors_matched),
         op.recall,
         op.facade_precision,
-        op.max_sill_cm.map_or("-".into(), |v| format!("{v:.1}")),
-        op.max_head_cm.map_or("-".into(), |v| format!("{v:.1}")),
+        max_cm(op.max_sill_cm, op.max_seen_sill_cm),
+        max_cm(op.max_head_cm, op.max_seen_head_cm),
     )
 }
 
@@ -102,7 +112,7 @@ pub fn run(args: AccuracyArgs) -> Result<(), Failure> {
         None => super::buildings(&args.buildings)?,
     };
     println!(
-        "| fixture | scan | stories | recall | precision | walls per face | floors | windows as window | doors as door | opening recall | facade opening precision | max sill cm | max head cm |"
+        "| fixture | scan | stories | recall | precision | walls per face | floors | windows as window | doors as door | opening recall | facade opening precision | max sill cm (seen) | max head cm (seen) |"
     );
     println!("|---|---|---|---|---|---|---|---|---|---|---|---|---|");
     let (mut recalled, mut counted, mut precise, mut detected) = (0.0, 0.0, 0.0, 0.0);
