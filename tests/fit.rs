@@ -291,6 +291,63 @@ fn inside_a_room_the_near_wall_is_found_not_the_one_seen_through_its_opening() {
     }
 }
 
+/// A raised ground floor behind a street facade, a partition at x = 4.06
+/// seen through the windows, and a car at the kerb whose end stands in
+/// line with the partition.
+const CAR_IN_LINE: &str = r#"
+name = "car end in line with a partition"
+footprint = [[0.0, 0.0], [12.0, 0.0], [12.0, 8.0], [0.0, 8.0]]
+exterior_thickness = 0.3
+[variants]
+small = 300000
+[[stories]]
+floor = 0.5
+ceiling = 3.3
+[ground]
+z = 0.0
+margin = 20.0
+[[windows]]
+wall = 0
+stories = [0]
+from = 1.0
+to = 3.0
+sill = 0.9
+head = 2.3
+kind = "glass"
+repeat = { count = 4, spacing = 2.9 }
+[[interior_walls]]
+stories = [0]
+start = [4.06, 0.3]
+end = [4.06, 7.7]
+[[cars]]
+position = [1.81, -3.0]
+[[setups]]
+position = [7.0, -12.0, 1.6]
+heading = 90.0
+h_fov = [-60.0, 60.0]
+v_fov = [-25.0, 55.0]
+"#;
+
+#[test]
+fn a_cars_end_in_line_with_a_partition_is_neither_wall_nor_floor() {
+    let b = Building::parse(CAR_IN_LINE, "car").unwrap();
+    let (input, truth) = small_scan(b, 1);
+    let plan = fit(&input, Method::Default);
+    // The partition ends at the facade; nothing runs out in front of it.
+    for w in &plan.walls {
+        assert!(w.start[1].min(w.end[1]) > -0.1, "{w:?}");
+    }
+    let s = score(&plan, &truth);
+    assert_eq!(s.overall.precision, 1.0);
+    // The ground between the car and the facade is not a floor.
+    let st = &plan.stories[0];
+    assert!(
+        st.floor_range[0] <= 0.5 && st.floor_range[1] >= 0.5,
+        "{:?}",
+        st.floor_range
+    );
+}
+
 #[test]
 fn the_default_method_beats_the_paper_as_written() {
     for name in ["a_office", "c_four_sides", "f_raw_street"] {

@@ -248,7 +248,8 @@ fn fit_bulk(input: &FitInput, params: &Params, laps: &Laps) -> Option<Plan> {
     drop(beams);
     let beams = openings::beams(input, params, &kept, OPENING_SAMPLES, Some(&crossed));
     drop(crossed);
-    let (mut kept, beams) = gaps::split_open(input, params, kept, beams, &horizontal);
+    let (kept, beams) = gaps::split_open(input, params, kept, beams, &horizontal);
+    let (mut kept, beams) = without_pieces_in_front(input, params, kept, beams);
     laps.done("beams")?;
     floors(input, params, &kept, &beams, &mut horizontal);
     laps.done("floors")?;
@@ -276,6 +277,7 @@ fn fit_bulk(input: &FitInput, params: &Params, laps: &Laps) -> Option<Plan> {
 
 /// The candidates that are not obstacles in front of the building.
 fn without_obstacles(input: &FitInput, candidates: Vec<walls::Wall>) -> Vec<walls::Wall> {
+    let candidates = obstacles::cut_at_facades(input, candidates);
     let outside = obstacles::in_front(input, &candidates);
     candidates
         .into_iter()
@@ -287,6 +289,31 @@ fn without_obstacles(input: &FitInput, candidates: Vec<walls::Wall>) -> Vec<wall
             (!out).then_some(w)
         })
         .collect()
+}
+
+/// `kept` less the pieces that [`gaps::split_open`] cut out of a wall and
+/// that stand in front of the building (a car's end on the line of a
+/// partition behind the facade), with the beams through what is left.
+fn without_pieces_in_front(
+    input: &FitInput,
+    params: &Params,
+    kept: Vec<walls::Wall>,
+    beams: openings::Beams,
+) -> (Vec<walls::Wall>, openings::Beams) {
+    let before = kept.len();
+    let kept = without_obstacles(input, kept);
+    if kept.len() == before {
+        return (kept, beams);
+    }
+    let crossed: Vec<bool> = beams
+        .interior
+        .iter()
+        .zip(&beams.in_reveal)
+        .map(|(a, b)| *a || *b)
+        .collect();
+    drop(beams);
+    let beams = openings::beams(input, params, &kept, OPENING_SAMPLES, Some(&crossed));
+    (kept, beams)
 }
 
 /// Wall inliers and reveal points.

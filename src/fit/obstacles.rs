@@ -17,10 +17,9 @@ const SAMPLES: usize = 200;
 /// Beyond a point, a wall this far behind still counts as shadowed.
 const REACH: f64 = 40.0;
 
-/// Whether each wall stands in front of a directly seen wall for most of
-/// its points.
-pub fn in_front(input: &FitInput, walls: &[Wall]) -> Vec<bool> {
-    let samples: Vec<Vec<([f64; 3], [f64; 3])>> = walls
+/// Up to [`SAMPLES`] of each wall's inliers, as (scanner, point).
+fn samples(input: &FitInput, walls: &[Wall]) -> Vec<Vec<([f64; 3], [f64; 3])>> {
+    walls
         .iter()
         .map(|w| {
             let step = w.inliers.len().div_ceil(SAMPLES).max(1);
@@ -33,20 +32,92 @@ pub fn in_front(input: &FitInput, walls: &[Wall]) -> Vec<bool> {
                 })
                 .collect()
         })
-        .collect();
-    let larger = |j: usize, k: usize| walls[j].inliers.len() > walls[k].inliers.len();
-    // Most of its beams crossed no larger wall on the way.
-    let direct: Vec<bool> = (0..walls.len())
+        .collect()
+}
+
+fn larger(walls: &[Wall], j: usize, k: usize) -> bool {
+    walls[j].inliers.len() > walls[k].inliers.len()
+}
+
+/// Whether each wall was seen directly: most of its beams crossed no
+/// larger wall on the way.
+fn direct(walls: &[Wall], samples: &[Vec<([f64; 3], [f64; 3])>]) -> Vec<bool> {
+    (0..walls.len())
         .map(|k| {
             let crossed = samples[k]
                 .iter()
                 .filter(|(s, p)| {
-                    (0..walls.len()).any(|j| larger(j, k) && crosses(*s, *p, &walls[j]))
+                    (0..walls.len()).any(|j| larger(walls, j, k) && crosses(*s, *p, &walls[j]))
                 })
                 .count();
             2 * crossed < samples[k].len()
         })
+        .collect()
+}
+
+/// Walls that run out through a directly seen larger wall, less their
+/// part in front of it: a partition's line carried on out through the
+/// facade meets a car's end or a hedge in front, and nothing of the
+/// building runs on in front of its facade.
+pub fn cut_at_facades(input: &FitInput, walls: Vec<Wall>) -> Vec<Wall> {
+    let samples = samples(input, &walls);
+    let direct = direct(&walls, &samples);
+    let cut_by: Vec<Option<usize>> = (0..walls.len())
+        .map(|k| {
+            (0..walls.len()).find(|&j| {
+                j != k
+                    && direct[j]
+                    && larger(&walls, j, k)
+                    && runs_out_through(&walls[k], &walls[j])
+            })
+        })
         .collect();
+    walls
+        .iter()
+        .zip(cut_by)
+        .filter_map(|(w, by)| {
+            let Some(j) = by else {
+                return Some(w.clone());
+            };
+            let facade = &walls[j].line;
+            let behind: Vec<u32> = w
+                .inliers
+                .iter()
+                .copied()
+                .filter(|&i| {
+                    let p = input.points[i as usize];
+                    facade.dist([p[0], p[1]]) <= 0.0
+                })
+                .collect();
+            tracing::debug!("cut at a facade: {w}");
+            super::walls::pieces(input, w.line, behind, w.rms, f64::INFINITY, 0.0)
+                .into_iter()
+                .next()
+        })
+        .collect()
+}
+
+/// `k` crosses `j`'s line within both walls, well clear of `k`'s ends,
+/// at more than 30° to it.
+fn runs_out_through(k: &Wall, j: &Wall) -> bool {
+    let (a, b) = (k.line.at(k.u[0]), k.line.at(k.u[1]));
+    let (da, db) = (j.line.dist(a), j.line.dist(b));
+    let cos = (k.line.n[0] * j.line.n[0] + k.line.n[1] * j.line.n[1]).abs();
+    if cos > 0.5 || da.min(db) > -CLEAR || da.max(db) < CLEAR {
+        return false;
+    }
+    let t = da / (da - db);
+    let at = [a[0] + t * (b[0] - a[0]), a[1] + t * (b[1] - a[1])];
+    let u = j.line.u(at);
+    u >= j.u[0] && u <= j.u[1]
+}
+
+/// Whether each wall stands in front of a directly seen wall for most of
+/// its points.
+pub fn in_front(input: &FitInput, walls: &[Wall]) -> Vec<bool> {
+    let samples = samples(input, walls);
+    let larger = |j: usize, k: usize| larger(walls, j, k);
+    let direct = direct(walls, &samples);
     // From a setup among walls (a room scanned inside), walls stand on
     // every side of the scanner.
     let outside: Vec<bool> = input
@@ -219,6 +290,31 @@ mod tests {
         face(&mut input, [-3.0, -4.0], [6.0, -4.0], [0.0, 5.0], 600);
         let row = wall([-3.0, -4.0], [6.0, -4.0], [0.0, 5.0], 2000..2600, SCANNER);
         assert_eq!(in_front(&input, &[facade, row]), [false, true]);
+    }
+
+    #[test]
+    fn a_partitions_line_run_out_through_the_facade_to_a_cars_end_is_cut_at_the_facade() {
+        // One plane at x = 4: a partition seen through windows (y 0.3 to
+        // 6) and, in line with it, the end of a car parked along the kerb
+        // (y -3.9 to -2.1).
+        let (mut input, facade) = street();
+        face(&mut input, [4.0, -3.9], [4.0, -2.1], [0.2, 1.4], 200);
+        face(&mut input, [4.0, 0.3], [4.0, 6.0], [0.5, 3.0], 600);
+        let line = wall([4.0, -3.9], [4.0, 6.0], [0.2, 3.0], 2000..2800, SCANNER);
+        let cut = cut_at_facades(&input, vec![facade, line]);
+        assert_eq!(cut.len(), 2);
+        assert_eq!(cut[0].inliers.len(), 2000, "the facade stays whole");
+        let partition = &cut[1];
+        assert_eq!(partition.inliers.len(), 600);
+        let ends = [
+            partition.line.at(partition.u[0]),
+            partition.line.at(partition.u[1]),
+        ];
+        let (lo, hi) = (ends[0][1].min(ends[1][1]), ends[0][1].max(ends[1][1]));
+        assert!(
+            (lo - 0.3).abs() < 0.01 && (hi - 6.0).abs() < 0.01,
+            "{ends:?}"
+        );
     }
 
     #[test]
