@@ -236,18 +236,7 @@ fn fit_bulk(input: &FitInput, params: &Params, laps: &Laps) -> Option<Plan> {
     let kept = keep_structure(input, candidates, &horizontal, params);
     // The beams again, through structure only: a car's side is not a wall
     // the ground behind it is inside of.
-    // Only what crossed a candidate can cross one of the walls kept.
-    let crossed: Vec<bool> = beams
-        .interior
-        .iter()
-        .zip(&beams.in_reveal)
-        .map(|(a, b)| *a || *b)
-        .collect();
-    // The first beams' flags go before the second's are made (a byte a
-    // point each: the daemon's peak is during its refits).
-    drop(beams);
-    let beams = openings::beams(input, params, &kept, OPENING_SAMPLES, Some(&crossed));
-    drop(crossed);
+    let beams = beams_again(input, params, &kept, beams);
     let (kept, beams) = gaps::split_open(input, params, kept, beams, &horizontal);
     let (mut kept, beams) = without_pieces_in_front(input, params, kept, beams);
     laps.done("beams")?;
@@ -305,15 +294,28 @@ fn without_pieces_in_front(
     if kept.len() == before {
         return (kept, beams);
     }
-    let crossed: Vec<bool> = beams
+    let beams = beams_again(input, params, &kept, beams);
+    (kept, beams)
+}
+
+/// The beams through `walls`, a subset of the walls `before` was made
+/// for: only what crossed one of those can cross one of these.
+fn beams_again(
+    input: &FitInput,
+    params: &Params,
+    walls: &[walls::Wall],
+    before: openings::Beams,
+) -> openings::Beams {
+    let crossed: Vec<bool> = before
         .interior
         .iter()
-        .zip(&beams.in_reveal)
+        .zip(&before.in_reveal)
         .map(|(a, b)| *a || *b)
         .collect();
-    drop(beams);
-    let beams = openings::beams(input, params, &kept, OPENING_SAMPLES, Some(&crossed));
-    (kept, beams)
+    // The first beams' flags go before the second's are made (a byte a
+    // point each: the daemon's peak is during its refits).
+    drop(before);
+    openings::beams(input, params, walls, OPENING_SAMPLES, Some(&crossed))
 }
 
 /// Wall inliers and reveal points.

@@ -393,6 +393,19 @@ mod tests {
         (plan, input)
     }
 
+    /// A second story over the first, 3.4 to 6.4 m, every wall on both.
+    fn with_a_story_above(plan: &mut Plan) {
+        let mut upper = plan.stories[0].clone();
+        upper.index = 1;
+        upper.floor_z = 3.4;
+        upper.floor_range = [3.4, 3.4];
+        upper.ceiling_z = 6.4;
+        plan.stories.push(upper);
+        for w in &mut plan.walls {
+            w.stories = vec![0, 1];
+        }
+    }
+
     #[test]
     fn a_partition_seen_in_part_closes_two_rooms_on_the_walls_it_lines_up_with() {
         let (plan, input) = two_rooms();
@@ -456,15 +469,7 @@ mod tests {
         // reach only 2 m in (beams rise through its windows), the lower
         // story's the whole depth.
         let (mut plan, mut input) = two_rooms();
-        let mut upper = plan.stories[0].clone();
-        upper.index = 1;
-        upper.floor_z = 3.4;
-        upper.floor_range = [3.4, 3.4];
-        upper.ceiling_z = 6.4;
-        plan.stories.push(upper);
-        for w in &mut plan.walls {
-            w.stories = vec![0, 1];
-        }
+        with_a_story_above(&mut plan);
         let above: Vec<[f64; 3]> = input
             .points
             .iter()
@@ -553,15 +558,7 @@ mod tests {
         plan.walls.pop();
         plan.walls
             .push(wall(4, [0.3, 4.0], [4.93, 4.0], [0.0, -1.0]));
-        let mut upper = plan.stories[0].clone();
-        upper.index = 1;
-        upper.floor_z = 3.4;
-        upper.floor_range = [3.4, 3.4];
-        upper.ceiling_z = 6.4;
-        plan.stories.push(upper);
-        for w in &mut plan.walls {
-            w.stories = vec![0, 1];
-        }
+        with_a_story_above(&mut plan);
         // Upstairs, the face across the west room is not there.
         plan.walls[4].stories = vec![0];
         let above: Vec<[f64; 3]> = input.points.iter().map(|p| [p[0], p[1], 6.4]).collect();
