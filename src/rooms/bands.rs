@@ -33,7 +33,7 @@ const DOOR: f64 = 1.2;
 /// line, metres: more than a door and its margins.
 const OPEN_END: f64 = 2.0;
 /// A wall on another's line within this is the same wall, metres.
-const ON_LINE: f64 = 0.1;
+const SAME_LINE: f64 = 0.1;
 /// Crossings narrower than this in plan pass one vertical edge, metres:
 /// a mixed pixel's lateral spread is a beam's footprint, millimetres to
 /// centimetres at field ranges.
@@ -435,8 +435,8 @@ pub fn stacked<'b>(
     for b in inferred {
         let on_line = |o: &Band| {
             o.normal[0] * b.normal[0] + o.normal[1] * b.normal[1] > 0.99
-                && o.local(b.at(b.span[0])).1.abs() < ON_LINE
-                && o.local(b.at(b.span[1])).1.abs() < ON_LINE
+                && o.local(b.at(b.span[0])).1.abs() < SAME_LINE
+                && o.local(b.at(b.span[1])).1.abs() < SAME_LINE
         };
         if !own.iter().chain(&out).any(on_line) && allowed(beams, b.at(b.span[0]), b.at(b.span[1]))
         {
