@@ -195,9 +195,10 @@ fn story_rooms(
 /// and the part of `p` they show: along the building's axes (`axis`,
 /// unit), `p` is cut past the returns' extent by as much again (at least
 /// [`BEYOND_SEEN`]), since what lies far past what any return shows is
-/// not known to be this room (an unseen partition may close it first). The extent counts the returns of every story
-/// (`building_z`) over `p`: stories stack, and the story below often
-/// shows how deep the room above runs, where its walls stand.
+/// not known to be this room (an unseen partition may close it first).
+/// The extent counts the returns of every story (`building_z`) over `p`:
+/// stories stack, and the story below often shows how deep the room
+/// above runs, where its walls stand.
 fn seen_part(
     p: &Polygon,
     input: &FitInput,
