@@ -10,6 +10,7 @@
 //! something seen through a window.
 
 use super::FitInput;
+use super::line::Line;
 use super::walls::Wall;
 
 /// Points of a wall tried against the others.
@@ -62,24 +63,27 @@ fn direct(walls: &[Wall], samples: &[Vec<([f64; 3], [f64; 3])>]) -> Vec<bool> {
 pub fn cut_at_facades(input: &FitInput, walls: Vec<Wall>) -> Vec<Wall> {
     let samples = samples(input, &walls);
     let direct = direct(&walls, &samples);
-    let cut_by: Vec<Option<usize>> = (0..walls.len())
+    // The line of the facade each wall runs out through, if any.
+    let facades: Vec<Option<Line>> = (0..walls.len())
         .map(|k| {
-            (0..walls.len()).find(|&j| {
-                j != k
-                    && direct[j]
-                    && larger(&walls, j, k)
-                    && runs_out_through(&walls[k], &walls[j])
-            })
+            (0..walls.len())
+                .find(|&j| {
+                    j != k
+                        && direct[j]
+                        && larger(&walls, j, k)
+                        && runs_out_through(&walls[k], &walls[j])
+                })
+                .map(|j| walls[j].line)
         })
         .collect();
     walls
-        .iter()
-        .zip(cut_by)
-        .filter_map(|(w, by)| {
-            let Some(j) = by else {
-                return Some(w.clone());
+        .into_iter()
+        .zip(facades)
+        .filter_map(|(w, facade)| {
+            let Some(facade) = facade else {
+                return Some(w);
             };
-            let facade = &walls[j].line;
+            tracing::debug!("cut at a facade: {w}");
             let behind: Vec<u32> = w
                 .inliers
                 .iter()
@@ -89,7 +93,6 @@ pub fn cut_at_facades(input: &FitInput, walls: Vec<Wall>) -> Vec<Wall> {
                     facade.dist([p[0], p[1]]) <= 0.0
                 })
                 .collect();
-            tracing::debug!("cut at a facade: {w}");
             super::walls::pieces(input, w.line, behind, w.rms, f64::INFINITY, 0.0)
                 .into_iter()
                 .next()
@@ -215,7 +218,6 @@ fn shadows(s: [f64; 3], p: [f64; 3], w: &Wall, larger: bool) -> bool {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::fit::line::Line;
 
     /// A wall from `a` to `b` with `runs` and `inliers`, facing `seen_from`
     /// as fitted walls face their scanner.
