@@ -132,8 +132,10 @@ impl Truth {
                     class,
                     Some(SurfaceClass::Reveal | SurfaceClass::Glass | SurfaceClass::Facade)
                 );
-                for (c, n) in catchments.iter().zip(in_room.iter_mut()) {
-                    *n += u64::from(shows_room && c.holds(hit));
+                if shows_room {
+                    for (c, n) in catchments.iter().zip(in_room.iter_mut()) {
+                        *n += u64::from(c.holds(hit));
+                    }
                 }
                 let class = class.map_or("outlier", |c| c.name());
                 *returns.entry(class.to_string()).or_default() += 1;

@@ -34,10 +34,10 @@ pub struct AccuracyArgs {
 /// A maximum error, and in brackets the maximum over what the plan says
 /// it saw.
 fn max_cm(all: Option<f64>, seen: Option<f64>) -> String {
-    let cm = |v: Option<f64>| v.map_or("-".into(), |v| format!("{v:.1}"));
-    match all {
-        Some(_) => format!("{} ({})", cm(all), cm(seen)),
-        None => "-".into(),
+    match (all, seen) {
+        (Some(a), Some(s)) => format!("{a:.1} ({s:.1})"),
+        (Some(a), None) => format!("{a:.1} (-)"),
+        (None, _) => "-".into(),
     }
 }
 
