@@ -395,14 +395,13 @@ fn at_open_ends(bands: &[Band], beams: &Beams) -> Vec<Band> {
             }
             let from = b.at(u);
             let on = b.at(u + sign * OPEN_END);
-            let at = crossed(beams, from, on);
-            let open = match (at.first(), at.last()) {
+            let open = |at: &[f64]| match (at.first(), at.last()) {
                 (Some(lo), Some(hi)) => {
                     at.len() >= 3 && *lo <= CORNER + END_MARGIN && hi - lo > DOOR
                 }
                 _ => false,
             };
-            if open {
+            if open(&crossed_until(beams, from, on, open)) {
                 // Facing back along the ended face, which it meets.
                 let normal = [-sign * b.dir[0], -sign * b.dir[1]];
                 out.push(Band {
@@ -449,25 +448,34 @@ pub fn stacked<'b>(
 /// Whether a wall may run from `a` to `z`: no beams crossed it, but at
 /// its ends or through one door's width.
 fn allowed(beams: &Beams, a: [f64; 2], z: [f64; 2]) -> bool {
-    let at = crossed(beams, a, z);
-    match (at.first(), at.last()) {
-        (Some(lo), Some(hi)) => at.len() < 3 || hi - lo <= DOOR,
-        _ => true,
-    }
+    let blocked = |at: &[f64]| match (at.first(), at.last()) {
+        (Some(lo), Some(hi)) => at.len() >= 3 && hi - lo > DOOR,
+        _ => false,
+    };
+    !blocked(&crossed_until(beams, a, z, blocked))
 }
 
 /// Where beams cross `a`-`z`, from `a` (metres, sorted): not within
-/// [`END_MARGIN`] of its ends, nor at lone edges.
-fn crossed(beams: &Beams, a: [f64; 2], z: [f64; 2]) -> Vec<f64> {
+/// [`END_MARGIN`] of its ends, nor at lone edges; or some of them, once
+/// they are `decided` (which must stay true as crossings are added: the
+/// crossings kept only grow with more, as lone edges gain neighbours).
+fn crossed_until(
+    beams: &Beams,
+    a: [f64; 2],
+    z: [f64; 2],
+    decided: impl Fn(&[f64]) -> bool,
+) -> Vec<f64> {
     let len = (z[0] - a[0]).hypot(z[1] - a[1]);
-    let mut at: Vec<f64> = beams
-        .crossings(a, z)
-        .into_iter()
-        .map(|t| t * len)
-        .filter(|u| (END_MARGIN..=len - END_MARGIN).contains(u))
-        .collect();
-    at.sort_by(f64::total_cmp);
-    without_lone_edges(at)
+    let kept = |raw: &[f64]| {
+        let mut at: Vec<f64> = raw
+            .iter()
+            .map(|t| t * len)
+            .filter(|u| (END_MARGIN..=len - END_MARGIN).contains(u))
+            .collect();
+        at.sort_by(f64::total_cmp);
+        without_lone_edges(at)
+    };
+    kept(&beams.crossings_until(a, z, |raw| decided(&kept(raw))))
 }
 
 /// Crossings (sorted) less the lone edges: groups of crossings with no

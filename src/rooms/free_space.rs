@@ -113,9 +113,35 @@ impl<'a> Beams<'a> {
     /// Where beams cross the segment `a`-`b` at the story's heights:
     /// fractions along it, 0 at `a`.
     pub fn crossings(&self, a: [f64; 2], b: [f64; 2]) -> Vec<f64> {
-        self.aimed_at(a, b)
-            .filter_map(|k| self.crossing(k as usize, a, b))
-            .collect()
+        self.crossings_until(a, b, |_| false)
+    }
+
+    /// [`Beams::crossings`], or some of them once `decided` says they
+    /// settle the question (asked at 16, 32, 64, ... crossings): a
+    /// segment through open street is crossed by millions of beams, and
+    /// a few show it is open. `decided` must stay true as crossings are
+    /// added.
+    pub fn crossings_until(
+        &self,
+        a: [f64; 2],
+        b: [f64; 2],
+        mut decided: impl FnMut(&[f64]) -> bool,
+    ) -> Vec<f64> {
+        let mut found = Vec::new();
+        let mut ask_at = 16;
+        for k in self.aimed_at(a, b) {
+            let Some(u) = self.crossing(k as usize, a, b) else {
+                continue;
+            };
+            found.push(u);
+            if found.len() == ask_at {
+                if decided(&found) {
+                    break;
+                }
+                ask_at *= 2;
+            }
+        }
+        found
     }
 
     /// Where the beam to return `k` crosses `a`-`b`, if it does so at

@@ -6,6 +6,7 @@
 
 pub mod bands;
 pub mod free_space;
+mod raster;
 pub mod shape;
 
 use geo::{Area, BooleanOps, Buffer, Contains, Coord, MultiPolygon, Polygon};
@@ -207,8 +208,7 @@ fn seen_part(
     building_z: [f64; 2],
     axis: [f64; 2],
 ) -> Option<(u64, Polygon)> {
-    let catchment = shape::Catchment::new(p, z);
-    let stacked = shape::Catchment::new(p, building_z);
+    let stacked = shape::Catchment::new(p, [building_z[0].min(z[0]), building_z[1].max(z[1])]);
     // Points in cell order: only the cells under the room.
     let (lo, hi) = stacked.bounds();
     let stretches = match in_cell_order {
@@ -222,12 +222,17 @@ fn seen_part(
             -q[0] * axis[1] + q[1] * axis[0],
         ]
     };
-    let n = points().filter(|q| catchment.holds(**q)).count() as u64;
+    // One pass: the story's returns are counted, and the extent taken
+    // over every story's.
+    let mut n = 0;
+    let returns = points()
+        .filter(|q| stacked.holds(**q))
+        .inspect(|q| n += u64::from((z[0]..=z[1]).contains(&q[2])));
+    let seen = extent(returns.map(|q| to_uv([q[0], q[1]])));
     if n == 0 {
         return None;
     }
-    let returns = points().filter(|q| stacked.holds(**q));
-    let seen = extent(returns.map(|q| to_uv([q[0], q[1]])))?;
+    let seen = seen?;
     let room = extent(p.exterior().0.iter().map(|c| to_uv([c.x, c.y])))?;
     // A room runs on past its returns at most as far again as they span
     // (the seen part is, at the median, half of what it belongs to: Gott's

@@ -5,6 +5,8 @@ use geo::{
     orient::Direction,
 };
 
+use super::raster::{Cell, Raster};
+
 /// The polygon of the ring `ring` (closed or not).
 pub fn polygon(ring: &[[f64; 2]]) -> Polygon {
     Polygon::new(
@@ -25,6 +27,7 @@ pub fn ring(p: &Polygon) -> Vec<[f64; 2]> {
 /// returns in it.
 pub struct Catchment {
     grown: MultiPolygon,
+    raster: Raster,
     lo: [f64; 2],
     hi: [f64; 2],
     /// Heights counted.
@@ -39,7 +42,14 @@ impl Catchment {
             Some(r) => ([r.min().x, r.min().y], [r.max().x, r.max().y]),
             None => ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]),
         };
-        Catchment { grown, lo, hi, z }
+        let raster = Raster::new(&grown, lo, hi);
+        Catchment {
+            grown,
+            raster,
+            lo,
+            hi,
+            z,
+        }
     }
 
     /// Its plan box, `(lo, hi)`.
@@ -51,6 +61,10 @@ impl Catchment {
         (self.z[0]..=self.z[1]).contains(&q[2])
             && (self.lo[0]..=self.hi[0]).contains(&q[0])
             && (self.lo[1]..=self.hi[1]).contains(&q[1])
-            && self.grown.contains(&Coord { x: q[0], y: q[1] })
+            && match self.raster.at([q[0], q[1]]) {
+                Cell::Inside => true,
+                Cell::Outside => false,
+                Cell::Boundary => self.grown.contains(&Coord { x: q[0], y: q[1] }),
+            }
     }
 }
