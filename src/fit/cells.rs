@@ -178,7 +178,7 @@ fn cell_order(
         shift += 1;
     }
     let stripe = |k: &(i32, i32, u32)| ((i64::from(k.0) - i64::from(lo)) >> shift) as usize;
-    let (starts, mut sorted) = by_bucket(&keys, STRIPES, stripe, |k| *k);
+    let (starts, mut sorted) = by_bucket(keys.iter(), STRIPES, stripe, |k| *k);
     drop(keys);
     let mut stripes = Vec::new();
     let mut rest = sorted.as_mut_slice();
@@ -200,21 +200,21 @@ fn cell_order(
 /// A stable counting sort: the `value` of each of `items` by its bucket
 /// (below `buckets`), and where each bucket begins (`buckets + 1`
 /// offsets).
-pub fn by_bucket<T, V: Copy + Default>(
-    items: &[T],
+pub fn by_bucket<'t, T: 't, V: Copy + Default>(
+    items: impl Iterator<Item = &'t T> + Clone,
     buckets: usize,
     bucket: impl Fn(&T) -> usize,
     value: impl Fn(&T) -> V,
 ) -> (Vec<usize>, Vec<V>) {
     let mut starts = vec![0usize; buckets + 1];
-    for t in items {
+    for t in items.clone() {
         starts[bucket(t) + 1] += 1;
     }
     for b in 1..starts.len() {
         starts[b] += starts[b - 1];
     }
     let mut next = starts.clone();
-    let mut out = vec![V::default(); items.len()];
+    let mut out = vec![V::default(); starts[buckets]];
     for t in items {
         let b = bucket(t);
         out[next[b]] = value(t);

@@ -46,37 +46,63 @@ fn bin(p: f64) -> usize {
 }
 
 impl<'a> Beams<'a> {
-    /// The beams ending within story `[floor, ceiling]` (a beam inside a
+    /// The beams of each of `stories` (`[floor, ceiling]`), in one pass
+    /// over the points: those ending within the story (a beam inside a
     /// building stays in the story it ends in), crossing where they are
-    /// between the two.
-    pub fn of_story(input: &'a FitInput, floor: f64, ceiling: f64) -> Beams<'a> {
-        let keyed: Vec<(u32, u32)> = input
+    /// between its floor and ceiling.
+    pub fn of_stories(input: &'a FitInput, stories: &[[f64; 2]]) -> Vec<Beams<'a>> {
+        const CHUNK: usize = 1 << 16;
+        // Per chunk of points (on every core) and story: `(setup and
+        // bin, return)` in input order.
+        let keyed: Vec<Vec<Vec<(u32, u32)>>> = input
             .points
-            .par_iter()
-            .zip(&input.setup_of)
+            .par_chunks(CHUNK)
+            .zip(input.setup_of.par_chunks(CHUNK))
             .enumerate()
-            .filter(|(_, (p, s))| {
-                (floor..=ceiling + 0.1).contains(&p[2]) && (**s as usize) < input.setups.len()
-            })
-            .map(|(k, (p, &s))| {
-                let f = input.setups[s as usize];
-                let b = bin(pseudo_angle(p[0] - f[0], p[1] - f[1]));
-                (s * BINS as u32 + b as u32, k as u32)
+            .map(|(c, (points, setup_of))| {
+                let mut keyed = vec![Vec::new(); stories.len()];
+                for (j, (p, &s)) in points.iter().zip(setup_of).enumerate() {
+                    let Some(f) = input.setups.get(s as usize) else {
+                        continue;
+                    };
+                    let mut key = None;
+                    for (z, out) in stories.iter().zip(keyed.iter_mut()) {
+                        if (z[0]..=z[1] + 0.1).contains(&p[2]) {
+                            let key = *key.get_or_insert_with(|| {
+                                let b = bin(pseudo_angle(p[0] - f[0], p[1] - f[1]));
+                                s * BINS as u32 + b as u32
+                            });
+                            out.push((key, (c * CHUNK + j) as u32));
+                        }
+                    }
+                }
+                keyed
             })
             .collect();
-        // By setup and bin, each bin in input order.
-        let (starts, returns) =
-            by_bucket(&keyed, input.setups.len() * BINS, |k| k.0 as usize, |k| k.1);
-        let setups = (0..input.setups.len())
-            .map(|s| (s, starts[s * BINS..=(s + 1) * BINS].to_vec()))
-            .filter(|(_, starts)| starts[0] < starts[BINS])
-            .collect();
-        Beams {
-            input,
-            returns,
-            setups,
-            z: [floor, ceiling],
-        }
+        stories
+            .par_iter()
+            .enumerate()
+            .map(|(k, z)| {
+                // By setup and bin, each bin in input order.
+                let of_story = keyed.iter().flat_map(|chunk| &chunk[k]);
+                let (starts, returns) = by_bucket(
+                    of_story,
+                    input.setups.len() * BINS,
+                    |k| k.0 as usize,
+                    |k| k.1,
+                );
+                let setups = (0..input.setups.len())
+                    .map(|s| (s, starts[s * BINS..=(s + 1) * BINS].to_vec()))
+                    .filter(|(_, starts)| starts[0] < starts[BINS])
+                    .collect();
+                Beams {
+                    input,
+                    returns,
+                    setups,
+                    z: *z,
+                }
+            })
+            .collect()
     }
 
     /// The returns whose beams are aimed within the angle that `a`-`b`
@@ -210,7 +236,7 @@ mod tests {
                 points: returns.iter().map(|r| [r.0, r.1, r.2]).collect(),
                 setup_of: returns.iter().map(|r| (r.3 % scanners.len()) as u32).collect(),
             };
-            let beams = Beams::of_story(&input, 0.0, 3.0);
+            let beams = Beams::of_stories(&input, &[[0.0, 3.0]]).remove(0);
             for (ax, ay, bx, by) in segments {
                 let (a, b) = ([ax, ay], [bx, by]);
                 let mut found = beams.crossings(a, b);

@@ -60,11 +60,12 @@ pub fn of(plan: &Plan, input: &FitInput, cell_order: Option<f64>) -> (Vec<PlanRo
     let Some(footprint) = crate::fit::footprint::footprint(plan, input) else {
         return (Vec::new(), closure);
     };
-    let beams: Vec<Beams> = plan
+    let heights: Vec<[f64; 2]> = plan
         .stories
-        .par_iter()
-        .map(|s| Beams::of_story(input, s.floor_z, s.ceiling_z))
+        .iter()
+        .map(|s| [s.floor_z, s.ceiling_z])
         .collect();
+    let beams = Beams::of_stories(input, &heights);
     let fitted: Vec<Vec<Band>> = beams
         .par_iter()
         .enumerate()
