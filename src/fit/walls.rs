@@ -400,9 +400,9 @@ pub(super) fn height_runs(zs: impl Iterator<Item = f64>) -> Vec<[f64; 2]> {
 /// Pieces of one face on one line become one wall, whatever lies
 /// between them (windows, doors, stretches no beam reached): groups of
 /// pairwise-collinear pieces seen from the same side are refitted once on
-/// the union of their points. Gaps that beams show to be open are cut
-/// again later ([`super::gaps::split_open`]).
-fn join_collinear(input: &FitInput, params: &Params, walls: Vec<Wall>) -> Vec<Wall> {
+/// the union of their points, each with the pieces it joined. Gaps that
+/// beams show to be open are cut again later ([`super::gaps::split_open`]).
+fn join_collinear(input: &FitInput, params: &Params, walls: Vec<Wall>) -> Vec<(Wall, Vec<Wall>)> {
     let mut group: Vec<usize> = (0..walls.len()).collect();
     fn root(group: &mut [usize], mut i: usize) -> usize {
         while group[i] != i {
@@ -434,11 +434,11 @@ fn join_collinear(input: &FitInput, params: &Params, walls: Vec<Wall>) -> Vec<Wa
     let mut out = Vec::new();
     for mut set in members.into_iter().filter(|m| !m.is_empty()) {
         if set.len() == 1 {
-            out.append(&mut set);
+            out.extend(set.pop().map(|w| (w, Vec::new())));
             continue;
         }
         let like = set[0].line;
-        let mut inliers: Vec<u32> = set.into_iter().flat_map(|w| w.inliers).collect();
+        let mut inliers: Vec<u32> = set.iter().flat_map(|w| w.inliers.iter().copied()).collect();
         inliers.sort_unstable();
         inliers.dedup();
         if let Some((line, rms)) = Line::fit(
@@ -447,7 +447,9 @@ fn join_collinear(input: &FitInput, params: &Params, walls: Vec<Wall>) -> Vec<Wa
                 .map(|&k| [pts[k as usize][0], pts[k as usize][1]]),
             &like,
         ) {
-            out.extend(pieces(input, line, inliers, rms, f64::INFINITY, 0.0));
+            // One piece (no gap is too long), which keeps its parts.
+            let joined = pieces(input, line, inliers, rms, f64::INFINITY, 0.0);
+            out.extend(joined.into_iter().next().map(|w| (w, set)));
         }
     }
     out
@@ -542,6 +544,33 @@ fn collinear(a: &Wall, b: &Wall, m: [&Moments; 2], params: &Params) -> bool {
         .all(|(w, m)| (m.msd(&joint) - m.msd(&w.line)).max(0.0).sqrt() <= tolerance)
 }
 
+/// The walls among joined pieces (each with the pieces it joined), with
+/// their bands. A join that is no wall may have joined a wall to what is
+/// none (foliage on its line out past the facade): its pieces are judged
+/// alone.
+fn judged(
+    input: &FitInput,
+    grid: &Grid,
+    params: &Params,
+    joined: Vec<(Wall, Vec<Wall>)>,
+) -> Vec<(Wall, f64)> {
+    let judge = |w: Wall| {
+        let (w, band) = widen_band(input, grid, params, w);
+        let keep = is_wall_like(input, params, &w, band);
+        if !keep && w.inliers.len() >= MIN_INLIERS {
+            tracing::debug!("not a wall: {w}");
+        }
+        keep.then_some((w, band))
+    };
+    joined
+        .into_par_iter()
+        .flat_map_iter(|(w, parts)| match judge(w) {
+            Some(kept) => vec![kept],
+            None => parts.into_iter().filter_map(judge).collect(),
+        })
+        .collect()
+}
+
 /// Wall candidates, and the parameters with `noise` raised to what the
 /// scan measures.
 pub fn candidates(input: &FitInput, params: &Params, laps: &Laps) -> Option<(Vec<Wall>, Params)> {
@@ -590,21 +619,11 @@ pub fn candidates(input: &FitInput, params: &Params, laps: &Laps) -> Option<(Vec
     for w in &mut walls {
         w.face_observers(input);
     }
-    walls = join_collinear(input, params, walls);
-    for w in &walls {
+    let joined = join_collinear(input, params, walls);
+    for (w, _) in &joined {
         tracing::trace!("piece {w}");
     }
-    let mut walls: Vec<(Wall, f64)> = walls
-        .into_par_iter()
-        .map(|w| widen_band(input, &grid, params, w))
-        .collect();
-    walls.retain(|(w, band)| {
-        let keep = is_wall_like(input, params, w, *band);
-        if !keep && w.inliers.len() >= MIN_INLIERS {
-            tracing::debug!("not a wall: {w}");
-        }
-        keep
-    });
+    let walls = judged(input, &grid, params, joined);
     laps.done("merged and filtered")?;
     let walls: Vec<Wall> = walls
         .into_par_iter()
@@ -710,6 +729,69 @@ mod tests {
             unseen: Vec::new(),
         };
         (input, wall)
+    }
+
+    /// A face along y = 0 over x in [0, 5], and foliage on its line out
+    /// past x = 7.5 (a crown that a partition's line runs into, past the
+    /// facade): many more points, spread evenly across the band. Both as
+    /// pieces, and the points in cell order.
+    fn face_and_foliage_in_line() -> (FitInput, Vec<Wall>) {
+        let mut input = FitInput::default();
+        input.setups.push([2.5, -10.0, 1.5]);
+        let offsets = [-1.6, -1.0, -0.6, -0.3, 0.0, 0.0, 0.3, 0.6, 1.0, 1.6];
+        for i in 0..500 {
+            for k in 0..10 {
+                let y = offsets[(i + k) % offsets.len()] * 0.005;
+                input
+                    .points
+                    .push([i as f64 * 0.01, y, 0.5 + k as f64 * 0.25]);
+            }
+        }
+        for i in 0..500 {
+            for k in 0..80 {
+                let spread = ((i * 7 + k * 13) % 97) as f64 / 96.0;
+                input.points.push([
+                    7.5 + i as f64 * 0.005,
+                    -0.06 + 0.12 * spread,
+                    k as f64 * 0.0625,
+                ]);
+            }
+        }
+        input.setup_of = vec![0; input.points.len()];
+        let input = super::super::cells::into_cell_order(input, Params::default().cell);
+        let line = Line {
+            n: [0.0, -1.0],
+            d: 0.0,
+        };
+        let piece = |of: fn(f64) -> bool| {
+            let inliers = (0..input.points.len() as u32)
+                .filter(|&i| of(input.points[i as usize][0]))
+                .collect();
+            pieces(&input, line, inliers, 0.01, f64::INFINITY, 0.0).remove(0)
+        };
+        let walls = vec![piece(|x| x < 6.0), piece(|x| x > 6.0)];
+        (input, walls)
+    }
+
+    #[test]
+    fn a_face_joined_to_foliage_on_its_line_is_judged_on_its_own() {
+        let (input, walls) = face_and_foliage_in_line();
+        let params = Params::default();
+        let joined = join_collinear(&input, &params, walls);
+        assert_eq!(joined.len(), 1, "one line, one join");
+        assert_eq!(joined[0].1.len(), 2);
+        let grid = Grid::build(&input.points, params.cell);
+        let kept = judged(&input, &grid, &params, joined);
+        // The face, and not the foliage.
+        assert_eq!(kept.len(), 1, "{kept:?}");
+        let (a, b) = (
+            kept[0].0.line.at(kept[0].0.u[0]),
+            kept[0].0.line.at(kept[0].0.u[1]),
+        );
+        assert!(
+            a[0].min(b[0]) < 0.1 && a[0].max(b[0]) > 4.9 && a[0].max(b[0]) < 5.1,
+            "{a:?} {b:?}"
+        );
     }
 
     #[test]
