@@ -18,6 +18,9 @@ use super::{FitInput, Params};
 const GRID: f64 = 0.1;
 /// Openings smaller than this (either way) are noise.
 const MIN_OPENING: f64 = 0.3;
+/// Stripes of crossings this far apart along a wall, or less, are one
+/// opening crossed by a few scanner columns ([`stripes_joined`]).
+const STRIPE_GAP: f64 = 0.35;
 /// Reveals reach this deep behind a wall's face.
 const REVEAL_DEPTH: f64 = 0.6;
 /// Directions tried when asking whether a scanner stands inside walls.
@@ -222,7 +225,8 @@ pub fn attach(input: &FitInput, walls: &mut [Wall], beams: &Beams, h: &Horizonta
                     depths[l].push(c.depth);
                 }
             }
-            let seen = (!ext.is_empty()).then(|| FaceGrid::of(input, w, GRID));
+            let patches = stripes_joined(ext, depths);
+            let seen = (!patches.is_empty()).then(|| FaceGrid::of(input, w, GRID));
             // A facade, seen from outside: an opening's hidden bottom there is
             // a car or a hedge in front, not the view through a window.
             let outside = w
@@ -231,22 +235,33 @@ pub fn attach(input: &FitInput, walls: &mut [Wall], beams: &Beams, h: &Horizonta
                 .filter(|&&i| !beams.interior[i as usize])
                 .count();
             let facade = 2 * outside > w.inliers.len();
-            let openings = ext
+            let openings = patches
                 .into_iter()
-                .zip(depths)
-                .filter_map(|(e, mut d)| past_the_noise(&mut d, beams.band).then_some(e))
-                .filter(|e| e[1] - e[0] >= MIN_OPENING && e[3] - e[2] >= MIN_OPENING)
-                .map(|e| {
+                .filter_map(|mut p| past_the_noise(&mut p.depths, beams.band).then_some(p))
+                .filter(|p| {
+                    let e = p.extent;
+                    e[1] - e[0] >= MIN_OPENING && e[3] - e[2] >= MIN_OPENING
+                })
+                // Stripes at a wall's end are beams grazing past its corner.
+                .filter(|p| {
+                    !p.stripes() || (p.extent[0] - w.u[0] > GRID && w.u[1] - p.extent[1] > GRID)
+                })
+                .map(|p| {
+                    let e = p.extent;
                     let (ua, ub) = (e[0].max(w.u[0]), e[1].min(w.u[1]));
                     // The wall was seen just under it (within 25 cm) over most of
                     // its width: a sill or threshold, not the edge of the view.
-                    let bottom_seen = seen
-                        .as_ref()
-                        .is_some_and(|s| s.share_seen([ua, ub], [e[2] - 0.25, e[2] - 0.01]) >= 0.5);
+                    // Between stripes no beam came, so there nothing is
+                    // known to have been seen.
+                    let seen_over = |z: [f64; 2]| {
+                        !p.stripes()
+                            && seen
+                                .as_ref()
+                                .is_some_and(|s| s.share_seen([ua, ub], z) >= 0.5)
+                    };
+                    let bottom_seen = seen_over([e[2] - 0.25, e[2] - 0.01]);
                     // And just over it: `z_max` is its head.
-                    let head_seen = seen
-                        .as_ref()
-                        .is_some_and(|s| s.share_seen([ua, ub], [e[3] + 0.01, e[3] + 0.25]) >= 0.5);
+                    let head_seen = seen_over([e[3] + 0.01, e[3] + 0.25]);
                     Opening {
                         kind: kind(e[2], e[3], [bottom_seen, head_seen], facade, h),
                         bottom_seen,
@@ -262,6 +277,73 @@ pub fn attach(input: &FitInput, walls: &mut [Wall], beams: &Beams, h: &Horizonta
                 .collect();
             w.openings = openings;
         });
+}
+
+/// Stripes of crossings joined: a door in a partition seen slantwise
+/// through a window is crossed by a few scanner columns, each a stripe a
+/// beam's width wide with 20 to 30 cm between them, not one patch. A
+/// component narrower than an opening joins its neighbour along the wall
+/// when no more than [`STRIPE_GAP`] lies between them and they share
+/// most of their heights. Wide patches (windows seen face on) never join
+/// one another: the pier between two windows stays.
+fn stripes_joined(ext: Vec<[f64; 4]>, depths: Vec<Vec<f32>>) -> Vec<Patch> {
+    let mut parts: Vec<Patch> = ext
+        .into_iter()
+        .zip(depths)
+        .map(|(extent, depths)| Patch {
+            wide: extent[1] - extent[0] >= MIN_OPENING,
+            extent,
+            depths,
+            parts: 1,
+        })
+        .collect();
+    parts.sort_by(|a, b| a.extent[0].total_cmp(&b.extent[0]));
+    let narrow = |e: &[f64; 4]| e[1] - e[0] < MIN_OPENING;
+    let mut out: Vec<Patch> = Vec::new();
+    for p in parts {
+        let e = p.extent;
+        let joins = out.iter().rposition(|o| {
+            let o = o.extent;
+            let shared = o[3].min(e[3]) - o[2].max(e[2]);
+            (narrow(&o) || narrow(&e))
+                && e[0] - o[1] <= STRIPE_GAP
+                && shared >= 0.5 * (o[3] - o[2]).min(e[3] - e[2])
+        });
+        match joins {
+            Some(k) => {
+                let o = &mut out[k];
+                let x = o.extent;
+                o.extent = [
+                    x[0].min(e[0]),
+                    x[1].max(e[1]),
+                    x[2].min(e[2]),
+                    x[3].max(e[3]),
+                ];
+                o.depths.extend(p.depths);
+                o.parts += 1;
+                o.wide |= p.wide;
+            }
+            None => out.push(p),
+        }
+    }
+    out
+}
+
+/// Crossings of one opening: `[u_min, u_max, z_min, z_max]`, how far
+/// behind the wall their beams ended, of how many components it was
+/// joined ([`stripes_joined`]) and whether one was as wide as an opening.
+struct Patch {
+    extent: [f64; 4],
+    depths: Vec<f32>,
+    parts: u32,
+    wide: bool,
+}
+
+impl Patch {
+    /// Joined of stripes only: crossed by a few scanner columns.
+    fn stripes(&self) -> bool {
+        self.parts > 1 && !self.wide
+    }
 }
 
 /// Whether the beams through a patch of a wall, whose returns lie
@@ -479,6 +561,41 @@ mod tests {
         assert_eq!(kind(4.4, 6.2, [true, false], true, &h), OpeningKind::Door);
         assert_eq!(kind(4.4, 6.5, [true, true], true, &h), OpeningKind::Door);
         assert_eq!(kind(4.8, 6.2, [true, true], true, &h), OpeningKind::Window);
+    }
+
+    /// Components of crossings, `[u_min, u_max, z_min, z_max]`, each with
+    /// its beams ending 2 m behind the wall.
+    fn joined(ext: &[[f64; 4]]) -> Vec<Patch> {
+        let depths = ext.iter().map(|_| vec![2.0f32; 10]).collect();
+        stripes_joined(ext.to_vec(), depths)
+    }
+
+    #[test]
+    fn a_door_crossed_by_a_few_scanner_columns_is_one_opening() {
+        // Four columns 23 cm apart through a 0.9 m door seen slantwise.
+        let stripes: Vec<[f64; 4]> = (0..4)
+            .map(|k| {
+                let u = 4.47 + 0.23 * k as f64;
+                [u, u, 0.78 + 0.01 * k as f64, 2.06]
+            })
+            .collect();
+        let p = joined(&stripes);
+        assert_eq!(p.len(), 1);
+        assert!((p[0].extent[1] - p[0].extent[0] - 0.69).abs() < 1e-9);
+        assert!(p[0].stripes() && p[0].depths.len() == 40);
+    }
+
+    #[test]
+    fn two_windows_seen_face_on_keep_the_pier_between_them() {
+        let p = joined(&[[1.0, 2.0, 0.9, 2.2], [2.3, 3.3, 0.9, 2.2]]);
+        assert_eq!(p.len(), 2);
+        // A fragment beside a window joins it; the window is no stripes.
+        let p = joined(&[[1.0, 2.0, 0.9, 2.2], [2.1, 2.12, 1.0, 2.1]]);
+        assert_eq!(p.len(), 1);
+        assert!(!p[0].stripes());
+        // Stripes at other heights (a sill's edge, a head's) stay apart.
+        let p = joined(&[[1.0, 1.0, 0.9, 2.2], [1.2, 1.2, 2.5, 2.9]]);
+        assert_eq!(p.len(), 2);
     }
 
     #[test]
