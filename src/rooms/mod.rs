@@ -7,6 +7,7 @@
 pub mod bands;
 pub mod free_space;
 mod raster;
+mod seen;
 pub mod shape;
 
 use geo::{Area, BooleanOps, Buffer, Contains, Coord, MultiPolygon, Polygon};
@@ -14,8 +15,6 @@ use geo::{Area, BooleanOps, Buffer, Contains, Coord, MultiPolygon, Polygon};
 use geo::algorithm::buffer::{BufferStyle, LineJoin};
 use rayon::prelude::*;
 
-use crate::cloud::Range;
-use crate::fit::cells::within_box;
 use crate::fit::{FitInput, Plan, PlanRoom, Reach, RoomEdge, Thickness};
 use bands::Band;
 use free_space::Beams;
@@ -26,13 +25,6 @@ const MIN_AREA: f64 = 1.0;
 /// A room the scan saw has this many returns inside (as the score counts
 /// a truth room seen).
 pub const MIN_RETURNS: u64 = 200;
-/// A room reaches at least this far past the returns that show it (to
-/// the wall they did not reach), metres.
-const BEYOND_SEEN: f64 = 0.25;
-/// Pieces narrower than this are corridors, which run on to the walls
-/// that end them, metres: corridors are 1.2 to 2.4 m wide (building
-/// codes' minimum widths to common office corridors); rooms are wider.
-const CORRIDOR: f64 = 2.5;
 /// Half the narrowest a room can be, metres.
 const NARROW: f64 = 0.2;
 /// Corners with an interior angle above this (radians) stay sharp when
@@ -167,24 +159,33 @@ fn story_rooms(
     let style = BufferStyle::new(-NARROW).line_join(LineJoin::Miter(SHARP));
     let opened = region.difference(&walls).buffer_with_style(style.clone());
     let style = BufferStyle::new(NARROW).line_join(LineJoin::Miter(SHARP));
-    opened
+    let pieces = opened
         .buffer_with_style(style)
         .0
         .into_iter()
         .filter(|p| p.unsigned_area() >= MIN_AREA)
         .filter_map(|p| {
-            let at = p.exterior().0.first().map(|c| (c.x, c.y));
             if outside.iter().any(|c| p.contains(c)) {
-                tracing::trace!("story {k}: piece at {at:?} is outside");
+                tracing::trace!("story {k}: piece at {:?} is outside", first_corner(&p));
                 return None;
             }
-            let (points, seen) = seen_part(&p, input, in_cell_order, z, building_z, axis)?;
+            let returns = seen::Returns::over(&p, input, in_cell_order, z, building_z, axis)?;
+            Some((p, returns))
+        })
+        .collect::<Vec<_>>();
+    pieces
+        .iter()
+        .enumerate()
+        .filter_map(|(i, (p, returns))| {
+            let points = returns.points;
+            let shown = seen::shown(p, returns, axis, seen::beside(&pieces, i))?;
             // What the returns show may be a sliver of the piece.
-            let room = (points >= MIN_RETURNS && seen.unsigned_area() >= MIN_AREA)
-                .then(|| room(plan, k, seen, points, bands));
+            let room = (points >= MIN_RETURNS && shown.unsigned_area() >= MIN_AREA)
+                .then(|| room(plan, k, shown, points, bands));
             if room.is_none() {
                 tracing::trace!(
-                    "story {k}: piece at {at:?} of {:.1} m² has {points} returns",
+                    "story {k}: piece at {:?} of {:.1} m² has {points} returns",
+                    first_corner(p),
                     p.unsigned_area()
                 );
             }
@@ -193,89 +194,8 @@ fn story_rooms(
         .collect()
 }
 
-/// The returns between heights `z` inside `p` or on its walls' faces,
-/// and the part of `p` they show: along the building's axes (`axis`,
-/// unit), `p` is cut past the returns' extent by as much again (at least
-/// [`BEYOND_SEEN`]), since what lies far past what any return shows is
-/// not known to be this room (an unseen partition may close it first).
-/// The extent counts the returns of every story (`building_z`) over `p`:
-/// stories stack, and the story below often shows how deep the room
-/// above runs, where its walls stand.
-fn seen_part(
-    p: &Polygon,
-    input: &FitInput,
-    in_cell_order: Option<f64>,
-    z: [f64; 2],
-    building_z: [f64; 2],
-    axis: [f64; 2],
-) -> Option<(u64, Polygon)> {
-    let stacked = shape::Catchment::new(p, [building_z[0].min(z[0]), building_z[1].max(z[1])]);
-    // Points in cell order: only the cells under the room.
-    let (lo, hi) = stacked.bounds();
-    let stretches = match in_cell_order {
-        Some(cell) => within_box(&input.points, lo, hi, cell),
-        None => std::iter::once(0..input.points.len()).collect(),
-    };
-    let points = || stretches.iter().flat_map(|r| &input.points[r.clone()]);
-    let to_uv = |q: [f64; 2]| {
-        [
-            q[0] * axis[0] + q[1] * axis[1],
-            -q[0] * axis[1] + q[1] * axis[0],
-        ]
-    };
-    // One pass: the story's returns are counted, and the extent taken
-    // over every story's.
-    let mut n = 0;
-    let returns = points()
-        .filter(|q| stacked.holds(**q))
-        .inspect(|q| n += u64::from((z[0]..=z[1]).contains(&q[2])));
-    let seen = extent(returns.map(|q| to_uv([q[0], q[1]])));
-    if n == 0 {
-        return None;
-    }
-    let seen = seen?;
-    let room = extent(p.exterior().0.iter().map(|c| to_uv([c.x, c.y])))?;
-    // A room runs on past its returns at most as far again as they span
-    // (the seen part is, at the median, half of what it belongs to: Gott's
-    // delta-t argument), and at least to the wall they did not reach.
-    let kept = |k: usize| {
-        let (s, r) = (seen[k], room[k]);
-        // A corridor runs on to its end: narrow pieces are not cut along.
-        let across = room[1 - k].max - room[1 - k].min;
-        let on = if across < CORRIDOR {
-            f64::INFINITY
-        } else {
-            (s.max - s.min).max(BEYOND_SEEN)
-        };
-        Range {
-            min: (s.min - on).max(r.min - 1.0),
-            max: (s.max + on).min(r.max + 1.0),
-        }
-    };
-    let (u, v) = (kept(0), kept(1));
-    let back = |u: f64, v: f64| [u * axis[0] - v * axis[1], u * axis[1] + v * axis[0]];
-    let cut = polygon(&[
-        back(u.min, v.min),
-        back(u.max, v.min),
-        back(u.max, v.max),
-        back(u.min, v.max),
-    ]);
-    let largest = p
-        .intersection(&cut)
-        .0
-        .into_iter()
-        .max_by(|a, b| a.unsigned_area().total_cmp(&b.unsigned_area()))?;
-    Some((n, largest))
-}
-
-/// The range of `points` along each axis; None without any.
-fn extent(points: impl Iterator<Item = [f64; 2]>) -> Option<[Range; 2]> {
-    let mut r: [Option<Range>; 2] = [None, None];
-    for q in points {
-        Range::extend(&mut r[0], q[0]);
-        Range::extend(&mut r[1], q[1]);
-    }
-    Some([r[0]?, r[1]?])
+fn first_corner(p: &Polygon) -> Option<(f64, f64)> {
+    p.exterior().0.first().map(|c| (c.x, c.y))
 }
 
 /// A room of story `k` from its piece `p`: counter-clockwise, its sides

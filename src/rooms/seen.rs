@@ -1,0 +1,209 @@
+//! What the scan shows of a piece of a story: the returns over it, and
+//! the part of it they show. Along the building's axes a piece is cut
+//! past its returns' extent by as much again, since what lies far past
+//! what any return shows is not known to be this room (an unseen
+//! partition may close it first), unless the pieces beside it were seen
+//! that far: rooms side by side along a facade run as deep as one
+//! another (the regularity of floor plans).
+
+use geo::{Area, BooleanOps, Polygon};
+
+use super::shape::{self, polygon};
+use crate::cloud::Range;
+use crate::fit::FitInput;
+use crate::fit::cells::within_box;
+
+/// A room reaches at least this far past the returns that show it (to
+/// the wall they did not reach), metres.
+const BEYOND_SEEN: f64 = 0.25;
+/// Pieces narrower than this are corridors, which run on to the walls
+/// that end them, metres: corridors are 1.2 to 2.4 m wide (building
+/// codes' minimum widths to common office corridors); rooms are wider.
+const CORRIDOR: f64 = 2.5;
+/// Pieces side by side have at most a wall this thick between them,
+/// metres (as `bands`' thickest wall).
+const BETWEEN: f64 = 0.6;
+
+/// The returns over a piece, in the building's axes (`u` along its first
+/// footprint edge, `v` across).
+pub struct Returns {
+    /// The story's returns inside the piece or on its walls' faces.
+    pub points: u64,
+    /// Their extent, with every story's: `[u, v]`.
+    seen: [Range; 2],
+    /// The piece's extent: `[u, v]`.
+    piece: [Range; 2],
+}
+
+impl Returns {
+    /// The returns between heights `z` inside `p` or on its walls' faces;
+    /// their extent counts the returns of every story (`building_z`) over
+    /// `p`: stories stack, and the story below often shows how deep the
+    /// room above runs, where its walls stand. None without any.
+    pub fn over(
+        p: &Polygon,
+        input: &FitInput,
+        in_cell_order: Option<f64>,
+        z: [f64; 2],
+        building_z: [f64; 2],
+        axis: [f64; 2],
+    ) -> Option<Returns> {
+        let all_z = [building_z[0].min(z[0]), building_z[1].max(z[1])];
+        let stacked = shape::Catchment::new(p, all_z);
+        // Points in cell order: only the cells under the room.
+        let (lo, hi) = stacked.bounds();
+        let stretches = match in_cell_order {
+            Some(cell) => within_box(&input.points, lo, hi, cell),
+            None => std::iter::once(0..input.points.len()).collect(),
+        };
+        // One pass: the story's returns are counted, and the extent taken
+        // over every story's.
+        let mut points = 0;
+        let returns = stretches
+            .iter()
+            .flat_map(|r| &input.points[r.clone()])
+            .filter(|q| stacked.holds(**q))
+            .inspect(|q| points += u64::from((z[0]..=z[1]).contains(&q[2])));
+        let seen = extent(returns.map(|q| to_uv(axis, [q[0], q[1]])));
+        if points == 0 {
+            return None;
+        }
+        Some(Returns {
+            points,
+            seen: seen?,
+            piece: extent(p.exterior().0.iter().map(|c| to_uv(axis, [c.x, c.y])))?,
+        })
+    }
+}
+
+/// How far the pieces beside piece `i` were seen along each axis: those
+/// next to it across the other axis (a wall's thickness apart at most)
+/// that share at least half of the shorter's extent along this one, and
+/// are no corridors.
+pub fn beside<P>(pieces: &[(P, Returns)], i: usize) -> [Option<Range>; 2] {
+    let me = &pieces[i].1;
+    [0, 1].map(|k| {
+        let across = 1 - k;
+        let mut reach: Option<Range> = None;
+        for (j, (_, other)) in pieces.iter().enumerate() {
+            let (a, b) = (me.piece, other.piece);
+            let gap = a[across].min.max(b[across].min) - a[across].max.min(b[across].max);
+            let shared = a[k].max.min(b[k].max) - a[k].min.max(b[k].min);
+            let shorter = (a[k].max - a[k].min).min(b[k].max - b[k].min);
+            // A corridor's length says nothing of the rooms along it.
+            let corridor = b[across].max - b[across].min < CORRIDOR;
+            if j != i && !corridor && (-0.05..=BETWEEN).contains(&gap) && shared >= 0.5 * shorter {
+                Range::extend(&mut reach, other.seen[k].min);
+                Range::extend(&mut reach, other.seen[k].max);
+            }
+        }
+        reach
+    })
+}
+
+/// The part of piece `p` that its returns show: along each axis, as far
+/// again past their extent as they span (at least [`BEYOND_SEEN`]; the
+/// seen part is, at the median, half of what it belongs to: Gott's
+/// delta-t argument), and as far as the pieces beside it were seen
+/// (`beside`). A corridor runs on to its end. The largest part left.
+pub fn shown(
+    p: &Polygon,
+    r: &Returns,
+    axis: [f64; 2],
+    beside: [Option<Range>; 2],
+) -> Option<Polygon> {
+    let kept = |k: usize| {
+        let (s, piece) = (r.seen[k], r.piece[k]);
+        let across = r.piece[1 - k].max - r.piece[1 - k].min;
+        let on = if across < CORRIDOR {
+            f64::INFINITY
+        } else {
+            (s.max - s.min).max(BEYOND_SEEN)
+        };
+        let (lo, hi) = beside[k].map_or((s.min, s.max), |b| (b.min, b.max));
+        Range {
+            min: (s.min - on).min(lo).max(piece.min - 1.0),
+            max: (s.max + on).max(hi).min(piece.max + 1.0),
+        }
+    };
+    let (u, v) = (kept(0), kept(1));
+    let back = |u: f64, v: f64| [u * axis[0] - v * axis[1], u * axis[1] + v * axis[0]];
+    let cut = polygon(&[
+        back(u.min, v.min),
+        back(u.max, v.min),
+        back(u.max, v.max),
+        back(u.min, v.max),
+    ]);
+    p.intersection(&cut)
+        .0
+        .into_iter()
+        .max_by(|a, b| a.unsigned_area().total_cmp(&b.unsigned_area()))
+}
+
+fn to_uv(axis: [f64; 2], q: [f64; 2]) -> [f64; 2] {
+    [
+        q[0] * axis[0] + q[1] * axis[1],
+        -q[0] * axis[1] + q[1] * axis[0],
+    ]
+}
+
+/// The range of `points` along each axis; None without any.
+fn extent(points: impl Iterator<Item = [f64; 2]>) -> Option<[Range; 2]> {
+    let mut r: [Option<Range>; 2] = [None, None];
+    for q in points {
+        Range::extend(&mut r[0], q[0]);
+        Range::extend(&mut r[1], q[1]);
+    }
+    Some([r[0]?, r[1]?])
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn range(r: [f64; 2]) -> Range {
+        Range {
+            min: r[0],
+            max: r[1],
+        }
+    }
+
+    /// A piece over `u` by `v` whose returns were seen over `seen`.
+    fn piece(u: [f64; 2], v: [f64; 2], seen: [[f64; 2]; 2]) -> (Polygon, Returns) {
+        let p = polygon(&[[u[0], v[0]], [u[1], v[0]], [u[1], v[1]], [u[0], v[1]]]);
+        let r = Returns {
+            points: 1000,
+            seen: seen.map(range),
+            piece: [range(u), range(v)],
+        };
+        (p, r)
+    }
+
+    #[test]
+    fn a_room_seen_near_its_window_runs_as_deep_as_the_rooms_beside_it() {
+        // Three rooms 4 m wide and 8 m deep along a facade at v = 0, with
+        // 12 cm partitions; the middle one seen only 1.5 m in.
+        let pieces = [
+            piece([0.0, 4.0], [0.0, 8.0], [[0.0, 4.0], [0.0, 7.9]]),
+            piece([4.12, 8.12], [0.0, 8.0], [[4.12, 8.12], [0.0, 1.5]]),
+            piece([8.24, 12.24], [0.0, 8.0], [[8.24, 12.24], [0.0, 7.8]]),
+        ];
+        let (p, r) = &pieces[1];
+        let axis = [1.0, 0.0];
+        let alone = shown(p, r, axis, [None, None]).unwrap();
+        assert!((alone.unsigned_area() - 4.0 * 3.0).abs() < 1e-6);
+        let with = shown(p, r, axis, beside(&pieces, 1)).unwrap();
+        assert!((with.unsigned_area() - 4.0 * 7.9).abs() < 1e-6);
+    }
+
+    #[test]
+    fn a_corridor_beside_rooms_does_not_lengthen_them() {
+        // A 1.8 m corridor along u seen over its 20 m, and a room beside
+        // it seen over 2 m of its 10 m.
+        let pieces = [
+            piece([0.0, 20.0], [0.0, 1.8], [[0.0, 20.0], [0.0, 1.8]]),
+            piece([0.0, 10.0], [1.92, 6.0], [[0.0, 2.0], [1.92, 6.0]]),
+        ];
+        assert!(beside(&pieces, 1)[0].is_none());
+    }
+}
