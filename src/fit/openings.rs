@@ -276,7 +276,58 @@ pub fn attach(input: &FitInput, walls: &mut [Wall], beams: &Beams, h: &Horizonta
                 })
                 .collect();
             w.openings = openings;
+            sharpen(input, w);
         });
+}
+
+/// Seen sills and heads to half the beam spacing: a sill lies between
+/// the lowest crossing (`z_min`) and the highest return of the wall just
+/// under it, a head between the highest crossing and the lowest return
+/// just over it (within 25 cm, away from the jambs); each goes midway.
+fn sharpen(input: &FitInput, w: &mut Wall) {
+    const NEAR: f64 = 0.25;
+    /// Openings are looked up in bins this long along the wall, metres.
+    const BIN: f64 = 0.5;
+    if w.openings.is_empty() {
+        return;
+    }
+    let bins = ((w.length() / BIN).ceil() as usize).max(1);
+    let bin = |u: f64| ((u / BIN).max(0.0) as usize).min(bins - 1);
+    let mut by_bin: Vec<Vec<usize>> = vec![Vec::new(); bins];
+    for (k, o) in w.openings.iter().enumerate() {
+        for b in by_bin
+            .iter_mut()
+            .take(bin(o.u_end) + 1)
+            .skip(bin(o.u_start))
+        {
+            b.push(k);
+        }
+    }
+    let mut under = vec![f64::NEG_INFINITY; w.openings.len()];
+    let mut over = vec![f64::INFINITY; w.openings.len()];
+    for &i in &w.inliers {
+        let p = input.points[i as usize];
+        let u = w.line.u([p[0], p[1]]) - w.u[0];
+        for &k in &by_bin[bin(u)] {
+            let o = &w.openings[k];
+            if u < o.u_start + GRID / 2.0 || u > o.u_end - GRID / 2.0 {
+                continue;
+            }
+            if (o.z_min - NEAR..o.z_min).contains(&p[2]) {
+                under[k] = under[k].max(p[2]);
+            } else if p[2] > o.z_max && p[2] <= o.z_max + NEAR {
+                over[k] = over[k].min(p[2]);
+            }
+        }
+    }
+    for (k, o) in w.openings.iter_mut().enumerate() {
+        if o.bottom_seen && under[k].is_finite() {
+            o.z_min = (o.z_min + under[k]) / 2.0;
+        }
+        if o.head_seen && over[k].is_finite() {
+            o.z_max = (o.z_max + over[k]) / 2.0;
+        }
+    }
 }
 
 /// Stripes of crossings joined: a door in a partition seen slantwise
@@ -561,6 +612,44 @@ mod tests {
         assert_eq!(kind(4.4, 6.2, [true, false], true, &h), OpeningKind::Door);
         assert_eq!(kind(4.4, 6.5, [true, true], true, &h), OpeningKind::Door);
         assert_eq!(kind(4.8, 6.2, [true, true], true, &h), OpeningKind::Window);
+    }
+
+    #[test]
+    fn a_seen_sill_and_head_lie_midway_between_the_last_crossing_and_the_wall() {
+        // A face along y = 0 seen in rows 8 cm apart, and beams through a
+        // window from 0.86 to 2.18 m (its true sill 0.84, head 2.22).
+        let mut input = FitInput::default();
+        input.setups.push([2.0, -10.0, 1.5]);
+        for i in 0..40 {
+            for k in 0..40 {
+                let z = 0.02 + 0.08 * k as f64;
+                let u = 0.1 * i as f64;
+                let hole = (1.0..=2.0).contains(&u) && (0.84..=2.22).contains(&z);
+                if !hole {
+                    input.points.push([u, 0.0, z]);
+                }
+            }
+        }
+        input.setup_of = vec![0; input.points.len()];
+        let mut w = wall([0.0, 0.0], [4.0, 0.0]);
+        w.inliers = (0..input.points.len() as u32).collect();
+        let u0 = w.u[0];
+        w.openings = vec![Opening {
+            kind: OpeningKind::Window,
+            bottom_seen: true,
+            head_seen: true,
+            u_start: w.line.u([1.0, 0.0]).min(w.line.u([2.0, 0.0])) - u0,
+            u_end: w.line.u([1.0, 0.0]).max(w.line.u([2.0, 0.0])) - u0,
+            start: [1.0, 0.0],
+            end: [2.0, 0.0],
+            z_min: 0.86,
+            z_max: 2.18,
+        }];
+        sharpen(&input, &mut w);
+        let o = &w.openings[0];
+        // Midway between 0.86 and the row at 0.82; 2.18 and the row at 2.26.
+        assert!((o.z_min - 0.84).abs() < 1e-9, "{}", o.z_min);
+        assert!((o.z_max - 2.22).abs() < 1e-9, "{}", o.z_max);
     }
 
     /// Components of crossings, `[u_min, u_max, z_min, z_max]`, each with
