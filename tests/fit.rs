@@ -77,7 +77,14 @@ fn assert_complete_and_honest(name: &str, s: &Score) {
         }
     }
     let op = &s.openings;
-    assert!(op.recall >= 0.75, "{name}: opening recall {:.2}", op.recall);
+    assert!(op.recall >= 0.9, "{name}: opening recall {:.2}", op.recall);
+    // What the plan says it saw of sills and heads is within 5 cm.
+    for (what, cm) in [("sill", op.max_seen_sill_cm), ("head", op.max_seen_head_cm)] {
+        assert!(
+            cm.unwrap_or(0.0) <= 5.0,
+            "{name}: a seen {what} off by {cm:?} cm"
+        );
+    }
     assert!(
         op.facade_precision >= 0.9,
         "{name}: facade opening precision {:.2}",

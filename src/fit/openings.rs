@@ -21,6 +21,10 @@ const MIN_OPENING: f64 = 0.3;
 /// Stripes of crossings this far apart along a wall, or less, are one
 /// opening crossed by a few scanner columns ([`stripes_joined`]).
 const STRIPE_GAP: f64 = 0.35;
+/// A patch of crossings where the wall's face was seen over less than
+/// this share of its cells is a hole in it, however near behind the
+/// face its beams ended.
+const HOLE: f64 = 0.2;
 /// Reveals reach this deep behind a wall's face.
 const REVEAL_DEPTH: f64 = 0.6;
 /// Directions tried when asking whether a scanner stands inside walls.
@@ -237,7 +241,21 @@ pub fn attach(input: &FitInput, walls: &mut [Wall], beams: &Beams, h: &Horizonta
             let facade = 2 * outside > w.inliers.len();
             let openings = patches
                 .into_iter()
-                .filter_map(|mut p| past_the_noise(&mut p.depths, beams.band).then_some(p))
+                .filter_map(|mut p| {
+                    let e = p.extent;
+                    // Or a wall seen through windows shows a door-high
+                    // hole there: beams at a grazing angle through a door
+                    // end on its far jamb, a few centimetres behind the
+                    // face.
+                    let hole = || {
+                        !facade
+                            && e[3] - e[2] >= MIN_DOOR_HEIGHT - 2.0 * GRID
+                            && seen.as_ref().is_some_and(|s| {
+                                s.share_of_cells_seen([e[0], e[1]], [e[2], e[3]]) < HOLE
+                            })
+                    };
+                    (past_the_noise(&mut p.depths, beams.band) || hole()).then_some(p)
+                })
                 .filter(|p| {
                     let e = p.extent;
                     e[1] - e[0] >= MIN_OPENING && e[3] - e[2] >= MIN_OPENING
