@@ -198,38 +198,7 @@ pub fn attach(input: &FitInput, walls: &mut [Wall], beams: &Beams, h: &Horizonta
         .par_iter_mut()
         .zip(by_wall)
         .for_each(|(w, crossings)| {
-            let nu = ((w.length() / GRID).ceil() as usize).max(1);
-            let nz = (((w.z_max() - w.z_min()) / GRID).ceil() as usize).max(1);
-            let cell = |c: &Crossing| {
-                let iu = (((c.u - w.u[0]) / GRID).max(0.0) as usize).min(nu - 1);
-                let iz = (((c.z - w.z_min()) / GRID).max(0.0) as usize).min(nz - 1);
-                iz * nu + iu
-            };
-            let mut grid = vec![false; nu * nz];
-            for c in &crossings {
-                grid[cell(c)] = true;
-            }
-            let label = components(&grid, nu, nz);
-            let count = label.iter().flatten().max().map_or(0, |m| m + 1);
-            // Extremes per component: u_min, u_max, z_min, z_max.
-            let mut ext = vec![
-                [
-                    f64::INFINITY,
-                    f64::NEG_INFINITY,
-                    f64::INFINITY,
-                    f64::NEG_INFINITY
-                ];
-                count
-            ];
-            let mut depths: Vec<Vec<f32>> = vec![Vec::new(); count];
-            for c in &crossings {
-                if let Some(l) = label[cell(c)] {
-                    let e = &mut ext[l];
-                    *e = [e[0].min(c.u), e[1].max(c.u), e[2].min(c.z), e[3].max(c.z)];
-                    depths[l].push(c.depth);
-                }
-            }
-            let patches = stripes_joined(ext, depths);
+            let patches = patches(w, &crossings);
             let seen = (!patches.is_empty()).then(|| FaceGrid::of(input, w, GRID));
             // A facade, seen from outside: an opening's hidden bottom there is
             // a car or a hedge in front, not the view through a window.
@@ -239,63 +208,96 @@ pub fn attach(input: &FitInput, walls: &mut [Wall], beams: &Beams, h: &Horizonta
                 .filter(|&&i| !beams.interior[i as usize])
                 .count();
             let facade = 2 * outside > w.inliers.len();
-            let openings = patches
+            w.openings = patches
                 .into_iter()
                 .filter_map(|mut p| {
-                    let e = p.extent;
-                    // Or a wall seen through windows shows a door-high
-                    // hole there: beams at a grazing angle through a door
-                    // end on its far jamb, a few centimetres behind the
-                    // face.
-                    let hole = || {
-                        !facade
-                            && e[3] - e[2] >= MIN_DOOR_HEIGHT - 2.0 * GRID
-                            && seen.as_ref().is_some_and(|s| {
-                                s.share_of_cells_seen([e[0], e[1]], [e[2], e[3]]) < HOLE
-                            })
-                    };
-                    (past_the_noise(&mut p.depths, beams.band) || hole()).then_some(p)
+                    is_opening(&mut p, w, seen.as_ref(), facade, beams.band).then_some(p)
                 })
-                .filter(|p| {
-                    let e = p.extent;
-                    e[1] - e[0] >= MIN_OPENING && e[3] - e[2] >= MIN_OPENING
-                })
-                // Stripes at a wall's end are beams grazing past its corner.
-                .filter(|p| {
-                    !p.stripes() || (p.extent[0] - w.u[0] > GRID && w.u[1] - p.extent[1] > GRID)
-                })
-                .map(|p| {
-                    let e = p.extent;
-                    let (ua, ub) = (e[0].max(w.u[0]), e[1].min(w.u[1]));
-                    // The wall was seen just under it (within 25 cm) over most of
-                    // its width: a sill or threshold, not the edge of the view.
-                    // Between stripes no beam came, so there nothing is
-                    // known to have been seen.
-                    let seen_over = |z: [f64; 2]| {
-                        !p.stripes()
-                            && seen
-                                .as_ref()
-                                .is_some_and(|s| s.share_seen([ua, ub], z) >= 0.5)
-                    };
-                    let bottom_seen = seen_over([e[2] - 0.25, e[2] - 0.01]);
-                    // And just over it: `z_max` is its head.
-                    let head_seen = seen_over([e[3] + 0.01, e[3] + 0.25]);
-                    Opening {
-                        kind: kind(e[2], e[3], [bottom_seen, head_seen], facade, h),
-                        bottom_seen,
-                        head_seen,
-                        u_start: ua - w.u[0],
-                        u_end: ub - w.u[0],
-                        start: w.line.at(ua),
-                        end: w.line.at(ub),
-                        z_min: e[2],
-                        z_max: e[3],
-                    }
-                })
+                .map(|p| opening(&p, w, seen.as_ref(), facade, h))
                 .collect();
-            w.openings = openings;
             sharpen(input, w);
         });
+}
+
+/// The patches of crossings on wall `w`: connected cells of its (u, z)
+/// grid, bounded by the extreme crossings they hold, stripes joined.
+fn patches(w: &Wall, crossings: &[&Crossing]) -> Vec<Patch> {
+    let nu = ((w.length() / GRID).ceil() as usize).max(1);
+    let nz = (((w.z_max() - w.z_min()) / GRID).ceil() as usize).max(1);
+    let cell = |c: &Crossing| {
+        let iu = (((c.u - w.u[0]) / GRID).max(0.0) as usize).min(nu - 1);
+        let iz = (((c.z - w.z_min()) / GRID).max(0.0) as usize).min(nz - 1);
+        iz * nu + iu
+    };
+    let mut grid = vec![false; nu * nz];
+    for c in crossings {
+        grid[cell(c)] = true;
+    }
+    let label = components(&grid, nu, nz);
+    let count = label.iter().flatten().max().map_or(0, |m| m + 1);
+    // Extremes per component: u_min, u_max, z_min, z_max.
+    let none = [
+        f64::INFINITY,
+        f64::NEG_INFINITY,
+        f64::INFINITY,
+        f64::NEG_INFINITY,
+    ];
+    let mut ext = vec![none; count];
+    let mut depths: Vec<Vec<f32>> = vec![Vec::new(); count];
+    for c in crossings {
+        if let Some(l) = label[cell(c)] {
+            let e = &mut ext[l];
+            *e = [e[0].min(c.u), e[1].max(c.u), e[2].min(c.z), e[3].max(c.z)];
+            depths[l].push(c.depth);
+        }
+    }
+    stripes_joined(ext, depths)
+}
+
+/// Whether patch `p` of wall `w` is an opening: its beams ended past the
+/// wall's noise, or (on a wall seen through windows) it is a door-high
+/// hole in the face, at least [`MIN_OPENING`] each way, and not stripes
+/// at the wall's end (beams grazing past its corner).
+fn is_opening(p: &mut Patch, w: &Wall, seen: Option<&FaceGrid>, facade: bool, band: f64) -> bool {
+    let e = p.extent;
+    // Beams at a grazing angle through a door end on its far jamb, a few
+    // centimetres behind the face.
+    let hole = || {
+        !facade
+            && e[3] - e[2] >= MIN_DOOR_HEIGHT - 2.0 * GRID
+            && seen.is_some_and(|s| s.share_of_cells_seen([e[0], e[1]], [e[2], e[3]]) < HOLE)
+    };
+    let at_end = e[0] - w.u[0] <= GRID || w.u[1] - e[1] <= GRID;
+    (past_the_noise(&mut p.depths, band) || hole())
+        && e[1] - e[0] >= MIN_OPENING
+        && e[3] - e[2] >= MIN_OPENING
+        && !(p.stripes() && at_end)
+}
+
+/// The opening of patch `p` on wall `w`, with what was seen of its sill
+/// and head, and its kind.
+fn opening(p: &Patch, w: &Wall, seen: Option<&FaceGrid>, facade: bool, h: &Horizontal) -> Opening {
+    let e = p.extent;
+    let (ua, ub) = (e[0].max(w.u[0]), e[1].min(w.u[1]));
+    // The wall was seen just under it (within 25 cm) over most of its
+    // width: a sill or threshold, not the edge of the view. Between
+    // stripes no beam came, so there nothing is known to have been seen.
+    let seen_over =
+        |z: [f64; 2]| !p.stripes() && seen.is_some_and(|s| s.share_seen([ua, ub], z) >= 0.5);
+    let bottom_seen = seen_over([e[2] - 0.25, e[2] - 0.01]);
+    // And just over it: `z_max` is its head.
+    let head_seen = seen_over([e[3] + 0.01, e[3] + 0.25]);
+    Opening {
+        kind: kind(e[2], e[3], [bottom_seen, head_seen], facade, h),
+        bottom_seen,
+        head_seen,
+        u_start: ua - w.u[0],
+        u_end: ub - w.u[0],
+        start: w.line.at(ua),
+        end: w.line.at(ub),
+        z_min: e[2],
+        z_max: e[3],
+    }
 }
 
 /// Seen sills and heads to half the beam spacing: a sill lies between
