@@ -377,6 +377,31 @@ fn the_default_method_beats_the_paper_as_written() {
 }
 
 #[test]
+fn a_scan_in_projected_coordinates_fits_as_it_does_near_the_origin() {
+    // A UTM-like easting and northing: positions along a line are
+    // measured from the origin, so far from it every turn of a refit
+    // must keep to the same stretch of wall.
+    const AT: [f64; 3] = [500_000.0, 5_000_000.0, 0.0];
+    let (input, _) = simulate_small("d_rotated");
+    let moved = |p: &[f64; 3]| [p[0] + AT[0], p[1] + AT[1], p[2] + AT[2]];
+    let far = FitInput {
+        points: input.points.iter().map(moved).collect(),
+        setup_of: input.setup_of.clone(),
+        setups: input.setups.iter().map(moved).collect(),
+    };
+    let (near, far) = (fit(&input, Method::Default), fit(&far, Method::Default));
+    assert_eq!(near.stories.len(), far.stories.len());
+    assert_eq!(near.walls.len(), far.walls.len());
+    for (a, b) in near.walls.iter().zip(&far.walls) {
+        for (p, q) in [(a.start, b.start), (a.end, b.end)] {
+            let d = (q[0] - AT[0] - p[0]).hypot(q[1] - AT[1] - p[1]);
+            assert!(d < 0.01, "{:?} and {:?} {d} m apart", a.start, b.start);
+        }
+    }
+    assert_eq!(near.rooms.len(), far.rooms.len());
+}
+
+#[test]
 fn fitting_is_deterministic_and_independent_of_point_order() {
     let (input, _) = simulate_small("d_rotated");
     let a = fit(&input, Method::Default);

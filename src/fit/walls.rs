@@ -147,7 +147,7 @@ fn refine(
     bands: &[f64],
 ) -> Option<(Line, Vec<u32>, f64)> {
     let pts = &input.points;
-    let mut line = line;
+    let (mut line, mut u) = (line, u);
     let mut inliers = Vec::new();
     let mut rms = 0.0;
     let xy = |i: u32| [pts[i as usize][0], pts[i as usize][1]];
@@ -165,6 +165,12 @@ fn refine(
         // form an L, and their principal direction can swing towards the
         // perpendicular. Such a turn is not taken; the band narrows first.
         if l.n[0] * line.n[0] + l.n[1] * line.n[1] >= MAX_TURN.cos() {
+            // The same stretch of wall on the turned line: positions
+            // along a line are measured from the origin, and far from it
+            // (a site 100 m or 100 km off) a turn of a tenth of a degree
+            // moves them by metres.
+            let (a, b) = (l.u(line.at(u[0])), l.u(line.at(u[1])));
+            u = [a.min(b), a.max(b)];
             line = l;
         }
         rms = r;
