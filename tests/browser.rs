@@ -270,10 +270,14 @@ fn the_field_page_follows_the_scan_and_survives_a_restart() {
         number(&received),
         status["points_received"].as_u64().unwrap()
     );
-    assert_eq!(
-        browser.js("return document.getElementById('scanner').textContent"),
-        "finished"
+    // A status may carry the final counts while the link still says
+    // scanning; the scanner's end comes in a status soon after.
+    let scanner = browser.wait_for(
+        "const s = document.getElementById('scanner').textContent; return s === 'finished' && s",
+        "scanner finished",
+        Duration::from_secs(10),
     );
+    assert_eq!(scanner, "finished");
 
     // Another story, another drawing.
     let last = plan["plan"]["stories"].as_array().unwrap().last().unwrap()["index"]
