@@ -54,14 +54,20 @@ impl FaceGrid {
         inside && self.index(u, z).is_some_and(|k| self.cells[k])
     }
 
-    /// Of the cells over `u` by `z`, the share with points.
-    pub fn share_of_cells_seen(&self, u: [f64; 2], z: [f64; 2]) -> f64 {
+    /// The box `u` by `z` in whole cells: columns, rows, and whether the
+    /// face has points in cell (column, row).
+    fn in_box(&self, u: [f64; 2], z: [f64; 2]) -> (usize, usize, impl Fn(usize, usize) -> bool) {
         let steps = |a: f64, b: f64| (((b - a) / self.cell).ceil() as usize).max(1);
-        let (cols, rows) = (steps(u[0], u[1]), steps(z[0], z[1]));
-        let at = |c: usize, r: usize| {
+        let at = move |c: usize, r: usize| {
             let cu = u[0] + (c as f64 + 0.5) * self.cell;
             self.at(cu, z[0] + (r as f64 + 0.5) * self.cell)
         };
+        (steps(u[0], u[1]), steps(z[0], z[1]), at)
+    }
+
+    /// Of the cells over `u` by `z`, the share with points.
+    pub fn share_of_cells_seen(&self, u: [f64; 2], z: [f64; 2]) -> f64 {
+        let (cols, rows, at) = self.in_box(u, z);
         let seen = (0..cols)
             .flat_map(|c| (0..rows).map(move |r| (c, r)))
             .filter(|&(c, r)| at(c, r))
@@ -71,14 +77,8 @@ impl FaceGrid {
 
     /// Of the columns over `u`, the share with points somewhere in `z`.
     pub fn share_seen(&self, u: [f64; 2], z: [f64; 2]) -> f64 {
-        let steps = |a: f64, b: f64| (((b - a) / self.cell).ceil() as usize).max(1);
-        let (cols, rows) = (steps(u[0], u[1]), steps(z[0], z[1]));
-        let seen = (0..cols)
-            .filter(|c| {
-                let cu = u[0] + (*c as f64 + 0.5) * self.cell;
-                (0..rows).any(|r| self.at(cu, z[0] + (r as f64 + 0.5) * self.cell))
-            })
-            .count();
+        let (cols, rows, at) = self.in_box(u, z);
+        let seen = (0..cols).filter(|&c| (0..rows).any(|r| at(c, r))).count();
         seen as f64 / cols as f64
     }
 }

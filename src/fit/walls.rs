@@ -702,15 +702,17 @@ fn planar_parts(input: &FitInput, grid: &Grid, params: &Params, w: Wall, band: f
 mod tests {
     use super::*;
 
+    /// Offsets of a unit normal's quantiles, to be scaled: a plane's
+    /// points.
+    const OFFSETS: [f64; 10] = [-1.6, -1.0, -0.6, -0.3, 0.0, 0.0, 0.3, 0.6, 1.0, 1.6];
+
     /// A face along y = 0 with Gaussian-like noise of `sigma`, and `panes`
     /// points 12 cm behind it, all inliers.
     fn face_with_panes(sigma: f64, panes: usize) -> (FitInput, Wall) {
         let mut input = FitInput::default();
         input.setups.push([0.0, -10.0, 1.5]);
-        // Offsets of a unit normal's quantiles, scaled: a plane's points.
-        let offsets = [-1.6, -1.0, -0.6, -0.3, 0.0, 0.0, 0.3, 0.6, 1.0, 1.6];
         for k in 0..2000 {
-            let y = -offsets[k % offsets.len()] * sigma;
+            let y = -OFFSETS[k % OFFSETS.len()] * sigma;
             input.points.push([k as f64 * 0.005, y, 1.0]);
         }
         for k in 0..panes {
@@ -744,10 +746,9 @@ mod tests {
     fn face_and_foliage_in_line() -> (FitInput, Vec<Wall>) {
         let mut input = FitInput::default();
         input.setups.push([2.5, -10.0, 1.5]);
-        let offsets = [-1.6, -1.0, -0.6, -0.3, 0.0, 0.0, 0.3, 0.6, 1.0, 1.6];
         for i in 0..500 {
             for k in 0..10 {
-                let y = offsets[(i + k) % offsets.len()] * 0.005;
+                let y = OFFSETS[(i + k) % OFFSETS.len()] * 0.005;
                 input
                     .points
                     .push([i as f64 * 0.01, y, 0.5 + k as f64 * 0.25]);

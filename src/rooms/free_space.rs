@@ -138,6 +138,7 @@ impl<'a> Beams<'a> {
 
     /// Where beams cross the segment `a`-`b` at the story's heights:
     /// fractions along it, 0 at `a`.
+    #[cfg(test)]
     pub fn crossings(&self, a: [f64; 2], b: [f64; 2]) -> Vec<f64> {
         self.crossings_until(a, b, |_| false)
     }

@@ -134,8 +134,14 @@ fn story_rooms(
     let story = &plan.stories[k];
     let z = [story.floor_z - 0.1, story.ceiling_z + 0.1];
     let building_z = [
-        plan.stories.first().map_or(z[0], |s| s.floor_z - 0.1),
-        plan.stories.last().map_or(z[1], |s| s.ceiling_z + 0.1),
+        plan.stories
+            .first()
+            .map_or(z[0], |s| s.floor_z - 0.1)
+            .min(z[0]),
+        plan.stories
+            .last()
+            .map_or(z[1], |s| s.ceiling_z + 0.1)
+            .max(z[1]),
     ];
     let axis = {
         let (a, b) = (footprint[0], footprint[1]);

@@ -37,7 +37,8 @@ pub struct Returns {
 
 impl Returns {
     /// The returns between heights `z` inside `p` or on its walls' faces;
-    /// their extent counts the returns of every story (`building_z`) over
+    /// their extent counts the returns of every story (`building_z`, which
+    /// holds `z`) over
     /// `p`: stories stack, and the story below often shows how deep the
     /// room above runs, where its walls stand. None without any.
     pub fn over(
@@ -48,8 +49,7 @@ impl Returns {
         building_z: [f64; 2],
         axis: [f64; 2],
     ) -> Option<Returns> {
-        let all_z = [building_z[0].min(z[0]), building_z[1].max(z[1])];
-        let stacked = shape::Catchment::new(p, all_z);
+        let stacked = shape::Catchment::new(p, building_z);
         // Points in cell order: only the cells under the room.
         let (lo, hi) = stacked.bounds();
         let stretches = match in_cell_order {
