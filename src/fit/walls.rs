@@ -3,6 +3,7 @@
 //! runs at slabs, merged when collinear, and kept only when they behave
 //! like building structure.
 
+use fixedbitset::FixedBitSet;
 use rayon::prelude::*;
 
 use super::cells::Grid;
@@ -223,7 +224,40 @@ fn is_wall_like(input: &FitInput, params: &Params, w: &Wall, band: f64) -> bool 
     w.length() >= params.min_wall_length
         && w.runs.iter().any(|r| r[1] - r[0] >= params.min_wall_height)
         && w.inliers.len() >= MIN_INLIERS
+        && direction_measured(input, w)
         && concentrated(input, w, band)
+}
+
+/// Inliers closer than this along a wall belong to one station: a scanner
+/// column, spread along the wall by range noise at grazing incidence, or
+/// a stretch seen whole.
+const STATION_GAP: f64 = 0.05;
+
+/// Whether the points fix the wall's direction: a line can be put through
+/// any two narrow clusters (a column of a wall's end and one of the wall
+/// round the corner), so it takes three stations along it, or one at
+/// least [`MIN_PIECE`] long whose own spread sets the direction.
+fn direction_measured(input: &FitInput, w: &Wall) -> bool {
+    let mut us: Vec<f64> = w
+        .inliers
+        .iter()
+        .map(|&i| {
+            w.line
+                .u([input.points[i as usize][0], input.points[i as usize][1]])
+        })
+        .collect();
+    us.sort_unstable_by(f64::total_cmp);
+    let (mut stations, mut start) = (0, 0);
+    for k in 0..us.len() {
+        if k + 1 == us.len() || us[k + 1] - us[k] > STATION_GAP {
+            if us[k] - us[start] >= MIN_PIECE {
+                return true;
+            }
+            stations += 1;
+            start = k + 1;
+        }
+    }
+    stations >= 3
 }
 
 /// A plane's points gather at its middle: over half lie in the inner
@@ -577,6 +611,41 @@ fn judged(
         .collect()
 }
 
+/// The walls that stand on points no stronger wall has taken, strongest
+/// first: most of a wall's points are its own, and they alone are wall
+/// enough. A chord through a pane set back in its reveal and the facade
+/// beside it has the facade's points, and the pane alone is no wall.
+fn on_own_points(input: &FitInput, params: &Params, walls: Vec<(Wall, f64)>) -> Vec<(Wall, f64)> {
+    let mut order: Vec<usize> = (0..walls.len()).collect();
+    order.sort_by_key(|&k| std::cmp::Reverse(walls[k].0.inliers.len()));
+    let mut taken = FixedBitSet::with_capacity(input.points.len());
+    let mut stands = vec![false; walls.len()];
+    for k in order {
+        let (w, band) = &walls[k];
+        let own: Vec<u32> = w
+            .inliers
+            .iter()
+            .copied()
+            .filter(|&i| !taken.contains(i as usize))
+            .collect();
+        stands[k] = own.len() == w.inliers.len()
+            || (2 * own.len() > w.inliers.len()
+                && pieces(input, w.line, own, w.rms, f64::INFINITY, 0.0)
+                    .iter()
+                    .any(|p| is_wall_like(input, params, p, *band)));
+        if stands[k] {
+            taken.extend(w.inliers.iter().map(|&i| i as usize));
+        } else {
+            tracing::debug!("on a stronger wall's points: {w}");
+        }
+    }
+    walls
+        .into_iter()
+        .zip(stands)
+        .filter_map(|(w, s)| s.then_some(w))
+        .collect()
+}
+
 /// Wall candidates, and the parameters with `noise` raised to what the
 /// scan measures.
 pub fn candidates(input: &FitInput, params: &Params, laps: &Laps) -> Option<(Vec<Wall>, Params)> {
@@ -629,7 +698,7 @@ pub fn candidates(input: &FitInput, params: &Params, laps: &Laps) -> Option<(Vec
     for (w, _) in &joined {
         tracing::trace!("piece {w}");
     }
-    let walls = judged(input, &grid, params, joined);
+    let walls = on_own_points(input, params, judged(input, &grid, params, joined));
     laps.done("merged and filtered")?;
     let walls: Vec<Wall> = walls
         .into_par_iter()
@@ -799,6 +868,122 @@ mod tests {
             a[0].min(b[0]) < 0.1 && a[0].max(b[0]) > 4.9 && a[0].max(b[0]) < 5.1,
             "{a:?} {b:?}"
         );
+    }
+
+    /// Vertical columns of points (each 25 returns from the floor up) at
+    /// these plan positions, and the wall through all of them.
+    fn columns(at: &[[f64; 2]]) -> (FitInput, Wall) {
+        let mut input = FitInput::default();
+        input.setups.push([-4.0, 6.0, 1.4]);
+        for p in at {
+            for k in 0..25 {
+                input.points.push([p[0], p[1], 0.1 + k as f64 * 0.1]);
+            }
+        }
+        input.setup_of = vec![0; input.points.len()];
+        let inliers = (0..input.points.len() as u32).collect();
+        let xy = at.iter().copied();
+        let (line, rms) = Line::fit(
+            xy,
+            &Line {
+                n: [0.0, 1.0],
+                d: 5.0,
+            },
+        )
+        .unwrap();
+        let wall = pieces(&input, line, inliers, rms, f64::INFINITY, 0.0).remove(0);
+        (input, wall)
+    }
+
+    #[test]
+    fn two_columns_round_a_corner_do_not_fix_a_direction() {
+        // A column of a corridor wall and one of the end wall round the
+        // corner, seen down the corridor: any two clusters fit a line.
+        let (input, wall) = columns(&[[28.0, 5.0], [29.7, 5.07]]);
+        assert!(wall.length() > 1.6 && wall.inliers.len() >= MIN_INLIERS);
+        assert!(!direction_measured(&input, &wall));
+        assert!(!is_wall_like(&input, &Params::default(), &wall, 0.01));
+    }
+
+    #[test]
+    fn three_columns_on_a_line_do() {
+        let (input, wall) = columns(&[[28.0, 5.0], [28.6, 5.0], [29.7, 5.0]]);
+        assert!(direction_measured(&input, &wall));
+    }
+
+    #[test]
+    fn one_stretch_seen_whole_does() {
+        let stretch: Vec<[f64; 2]> = (0..10).map(|k| [28.0 + k as f64 * 0.03, 5.0]).collect();
+        let (input, wall) = columns(&stretch);
+        assert!(direction_measured(&input, &wall));
+    }
+
+    #[test]
+    fn a_chord_through_a_pane_and_the_facade_beside_it_is_no_wall() {
+        // A facade along y = 0 over x in [0, 10], and a pane 11 cm behind
+        // it in a window at x in [8.6, 9.4], with fewer returns. A line at
+        // 6 degrees through the pane's left end and the facade right of
+        // the window has both in its band, and a few returns from the
+        // sill's reveal between them.
+        let mut input = FitInput::default();
+        input.setups.push([5.0, -10.0, 1.5]);
+        let (mut facade, mut chord) = (Vec::new(), Vec::new());
+        let tan = 6f64.to_radians().tan();
+        let chord_y = |x: f64| -0.11 + (x - 8.7) * tan;
+        let mut column = |x: f64, y: f64, input: &mut FitInput| {
+            for (k, o) in OFFSETS.iter().enumerate() {
+                let i = input.points.len() as u32;
+                input.points.push([x, y + o * 0.002, 0.2 + k as f64 * 0.25]);
+                if y == 0.0 {
+                    facade.push(i);
+                }
+                if (y - chord_y(x)).abs() <= 0.01 {
+                    chord.push(i);
+                }
+            }
+        };
+        for k in 0..1000 {
+            let x = k as f64 * 0.01;
+            if !(8.6..9.4).contains(&x) {
+                column(x, 0.0, &mut input);
+            } else if k % 2 == 0 {
+                column(x, -0.11, &mut input);
+            }
+        }
+        for x in [9.0, 9.25, 9.5] {
+            column(x, chord_y(x), &mut input);
+        }
+        input.setup_of = vec![0; input.points.len()];
+        let line = |n: [f64; 2], at: [f64; 2]| Line {
+            n,
+            d: n[0] * at[0] + n[1] * at[1],
+        };
+        let facade = pieces(
+            &input,
+            line([0.0, -1.0], [0.0, 0.0]),
+            facade,
+            0.002,
+            2.0,
+            0.2,
+        )
+        .remove(0);
+        let n = [tan, -1.0];
+        let norm = (n[0] * n[0] + n[1] * n[1]).sqrt();
+        let chord = pieces(
+            &input,
+            line([n[0] / norm, n[1] / norm], [8.7, -0.11]),
+            chord,
+            0.003,
+            2.0,
+            0.2,
+        )
+        .remove(0);
+        let params = Params::default();
+        let alone = on_own_points(&input, &params, vec![(chord.clone(), 0.02)]);
+        assert_eq!(alone.len(), 1, "alone it stands");
+        let kept = on_own_points(&input, &params, vec![(chord, 0.02), (facade, 0.01)]);
+        assert_eq!(kept.len(), 1);
+        assert!(kept[0].0.inliers.len() > 9000, "the facade");
     }
 
     #[test]
