@@ -13,7 +13,10 @@
 //!   whose floor lies a [`SLAB`] over this ceiling;
 //! - what was seen inside: nothing stands below the floor, so the floor is
 //!   at most the lowest interior return of the story (wall feet, sills,
-//!   furniture and floor patches alike).
+//!   furniture and floor patches alike);
+//! - the sills seen in its walls (the least reliable, taken last and only
+//!   for an inferred floor): the median sill stands [`MIN_SILL`] to
+//!   [`MAX_SILL`] over the floor.
 
 use super::plan::{FloorSource, PlanStory};
 
@@ -28,6 +31,15 @@ pub const PLINTH: [f64; 2] = [-0.1, 1.0];
 /// above's, metres: stories repeat, but ground floors are often a little
 /// taller (shops, entrance halls) or lower (a raised ground floor).
 pub const STORY_REPEAT: f64 = 0.3;
+/// Window sills stand this high over their floor, metres (French windows
+/// aside, which are doors to a plan): guarding rules ask 0.6 m at least
+/// (the US IRC R312.2.1, 24 in) and most codes 0.8 to 0.9 m (the UK's
+/// Approved Document K, 800 mm; German state building codes, 0.8 m to
+/// 0.9 m); a sill over 1.2 m blocks a seated person's view out (eye
+/// height about 1.2 m), which habitable rooms are given: higher sills are
+/// kitchens', baths' and stairs' windows, the few.
+pub const MIN_SILL: f64 = 0.6;
+pub const MAX_SILL: f64 = 1.2;
 /// A seen floor is an upward plane of at least this area, m².
 pub const MIN_FLOOR_AREA: f64 = 1.0;
 
@@ -50,6 +62,9 @@ pub struct Evidence {
     pub levels: Vec<Vec<Level>>,
     /// The lowest interior return of each story (robust), if any.
     pub lowest: Vec<Option<f64>>,
+    /// The bottoms of the openings of each story whose wall was seen
+    /// under them: sills, and the odd raised threshold.
+    pub sills: Vec<Vec<f64>>,
     /// The ground in front of the building: its plane, or the facade's foot.
     pub ground: Option<f64>,
     /// The ground's plane, when seen.
@@ -101,10 +116,20 @@ fn priors(ev: &Evidence, k: usize) -> Vec<[f64; 2]> {
     out
 }
 
-/// The hard interval narrowed by each prior that agrees with it and with
-/// the priors before it; a prior that contradicts them is left out.
-fn narrowed(ev: &Evidence, k: usize, hard: [f64; 2]) -> [f64; 2] {
-    priors(ev, k).into_iter().fold(hard, |r, p| {
+/// Where the sills of story `k` put its floor: the upper median sill (a
+/// raised threshold among them is lower than any sill) stands
+/// [`MIN_SILL`] to [`MAX_SILL`] over it.
+fn sill_prior(ev: &Evidence, k: usize) -> Option<[f64; 2]> {
+    let mut sills = ev.sills.get(k)?.clone();
+    sills.sort_by(f64::total_cmp);
+    let m = *sills.get(sills.len() / 2)?;
+    Some([m - MAX_SILL, m - MIN_SILL])
+}
+
+/// `r` narrowed by each prior that agrees with it and with the priors
+/// before it; a prior that contradicts them is left out.
+fn narrowed(r: [f64; 2], priors: impl IntoIterator<Item = [f64; 2]>) -> [f64; 2] {
+    priors.into_iter().fold(r, |r, p| {
         let next = intersect(r, p);
         if is_empty(next) { r } else { next }
     })
@@ -135,8 +160,7 @@ pub fn assign(ev: &Evidence) -> Vec<PlanStory> {
                 Some(_) => FloorSource::Inferred,
                 None => FloorSource::Seen,
             };
-            let hard = hard(ev, k);
-            let allowed = narrowed(ev, k, hard);
+            let allowed = narrowed(hard(ev, k), priors(ev, k));
             // Seen: the lowest upward plane that the priors allow and below
             // which nothing was seen (a desk top has the floor, or wall feet,
             // under it; a sill has the wall under it).
@@ -155,7 +179,7 @@ pub fn assign(ev: &Evidence) -> Vec<PlanStory> {
                     floor_range: [l.z - ev.band, l.z + ev.band],
                 };
             }
-            let mut range = allowed;
+            let mut range = narrowed(allowed, sill_prior(ev, k));
             // Without a lower bound, the tallest room the priors allow.
             if !range[0].is_finite() {
                 let c = ev.ceiling(k);
@@ -185,6 +209,7 @@ impl Evidence {
             ceiling_ranges: vec![None; ceilings.len()],
             levels: vec![Vec::new(); ceilings.len()],
             lowest: vec![None; ceilings.len()],
+            sills: vec![Vec::new(); ceilings.len()],
             ground: None,
             ground_plane: None,
             band,
@@ -237,6 +262,46 @@ mod tests {
         let s = &assign(&ev)[0];
         assert_eq!(s.floor_source, FloorSource::Seen);
         assert!((s.floor_z - 0.3).abs() < 1e-9);
+    }
+
+    #[test]
+    fn the_sills_seen_put_an_inferred_floor_under_them() {
+        // A raised ground floor at 0.7 m under a 4 m ceiling, seen from the
+        // street: only the ground (0) and the facade's sills at 1.6 m.
+        let mut ev = evidence(&[4.0]);
+        ev.ground = Some(0.0);
+        let without = assign(&ev)[0].floor_range;
+        assert!(without[1] - without[0] > 0.9, "{without:?}");
+        ev.sills[0] = vec![1.6, 1.61, 1.59, 1.6];
+        let s = &assign(&ev)[0];
+        assert_eq!(s.floor_source, FloorSource::Inferred);
+        assert!((s.floor_range[0] - (1.6 - MAX_SILL)).abs() < 1e-9);
+        assert!((s.floor_range[1] - (1.6 - MIN_SILL)).abs() < 1e-9);
+        assert!(s.floor_range[0] <= 0.7 && 0.7 <= s.floor_range[1]);
+    }
+
+    #[test]
+    fn a_raised_threshold_among_the_sills_does_not_lower_the_floor() {
+        // The entrance door's threshold is the floor (0.7 m); the two
+        // windows' sills stand 0.9 m over it.
+        let mut ev = evidence(&[4.0]);
+        ev.ground = Some(0.0);
+        ev.sills[0] = vec![0.7, 1.6, 1.6];
+        let r = assign(&ev)[0].floor_range;
+        assert!(r[0] <= 0.7 && 0.7 <= r[1], "{r:?}");
+    }
+
+    #[test]
+    fn sills_do_not_hide_a_seen_floor() {
+        // Sills at 0.4 m, low for a window: the floor plane at 0 is seen
+        // all the same (sills are only a prior).
+        let mut ev = evidence(&[3.0]);
+        ev.ground = Some(0.0);
+        ev.levels[0] = vec![Level { z: 0.0, area: 5.0 }];
+        ev.lowest[0] = Some(0.0);
+        ev.sills[0] = vec![0.4, 0.4];
+        let s = &assign(&ev)[0];
+        assert_eq!(s.floor_source, FloorSource::Seen);
     }
 
     #[test]

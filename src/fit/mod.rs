@@ -240,10 +240,11 @@ fn fit_bulk(input: &FitInput, params: &Params, laps: &Laps) -> Option<Plan> {
     let (kept, beams) = gaps::split_open(input, params, kept, beams, &horizontal);
     let (mut kept, beams) = without_pieces_in_front(input, params, kept, beams);
     laps.done("beams")?;
+    openings::attach(input, &mut kept, &beams);
+    openings::one_per_hole(&mut kept);
     floors(input, params, &kept, &beams, &mut horizontal);
     laps.done("floors")?;
-    openings::attach(input, &mut kept, &beams, &horizontal);
-    openings::one_per_hole(&mut kept);
+    openings::classify(&mut kept, &beams, &horizontal);
     gaps::mark_unseen(input, &mut kept, &beams);
     let explained = openings::explained(input, params, &kept, &horizontal);
     laps.done("openings and explained points")?;
@@ -373,6 +374,7 @@ fn floors(
     let ceilings: Vec<f64> = h.stories.iter().map(|s| s.ceiling_z).collect();
     let mut evidence = stories::floor_evidence(input, params, &is_wall, &interior, &ceilings);
     evidence.ceiling_ranges = h.stories.iter().map(|s| s.ceiling_range).collect();
+    evidence.sills = sills(kept, &ceilings);
     h.stories = floors::assign(&evidence);
     // Points on the ground in front are explained too: as ground.
     h.planes.extend(evidence.ground_plane);
@@ -388,6 +390,19 @@ fn floors(
             h.planes.push(s.floor_z);
         }
     }
+}
+
+/// The bottoms of the openings under which the wall was seen, per story
+/// (between the ceiling below and its own).
+fn sills(walls: &[walls::Wall], ceilings: &[f64]) -> Vec<Vec<f64>> {
+    let mut sills = vec![Vec::new(); ceilings.len()];
+    let openings = walls.iter().flat_map(|w| &w.openings);
+    for o in openings.filter(|o| o.bottom_seen) {
+        if let Some(k) = ceilings.iter().position(|c| o.z_min < *c) {
+            sills[k].push(o.z_min);
+        }
+    }
+    sills
 }
 
 /// Ids in a canonical order (by direction, then position) so that the

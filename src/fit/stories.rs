@@ -388,6 +388,7 @@ pub fn floor_evidence(
         ceiling_ranges: vec![None; ceilings.len()],
         levels,
         lowest: lows.iter().map(RobustLowest::get).collect(),
+        sills: vec![Vec::new(); ceilings.len()],
         ground,
         ground_plane,
         band,

@@ -9,6 +9,7 @@ mod patches;
 use rayon::prelude::*;
 
 use super::face::FaceGrid;
+use super::floors::MIN_SILL;
 #[cfg(test)]
 use super::line::Line;
 use super::plan::{Opening, OpeningKind};
@@ -187,12 +188,9 @@ pub fn beams(
 
 /// Openings of each wall from the beams that crossed it: connected
 /// cells of its (u, z) grid, bounded by the extreme crossings they hold
-/// (sills and heads to the beam spacing, not the cell). An opening is a
-/// window when its bottom is clearly above the highest floor its story may
-/// have, else a door. Behind the facade, an opening whose bottom is where
-/// the view ended (a door seen through a window) may reach the floor, so
-/// it is a door unless the wall was seen under it.
-pub fn attach(input: &FitInput, walls: &mut [Wall], beams: &Beams, h: &Horizontal) {
+/// (sills and heads to the beam spacing, not the cell). Their kinds come
+/// later, from the floors ([`classify`]), which their sills inform.
+pub fn attach(input: &FitInput, walls: &mut [Wall], beams: &Beams) {
     let by_wall = beams.by_wall(walls.len());
     walls
         .par_iter_mut()
@@ -200,23 +198,42 @@ pub fn attach(input: &FitInput, walls: &mut [Wall], beams: &Beams, h: &Horizonta
         .for_each(|(w, crossings)| {
             let patches = patches(w, &crossings);
             let seen = (!patches.is_empty()).then(|| FaceGrid::of(input, w, GRID));
-            // A facade, seen from outside: an opening's hidden bottom there is
-            // a car or a hedge in front, not the view through a window.
-            let outside = w
-                .inliers
-                .iter()
-                .filter(|&&i| !beams.interior[i as usize])
-                .count();
-            let facade = 2 * outside > w.inliers.len();
+            let facade = is_facade(w, beams);
             w.openings = patches
                 .into_iter()
                 .filter_map(|mut p| {
                     is_opening(&mut p, w, seen.as_ref(), facade, beams.band).then_some(p)
                 })
-                .map(|p| opening(&p, w, seen.as_ref(), facade, h))
+                .map(|p| opening(&p, w, seen.as_ref()))
                 .collect();
             sharpen(input, w);
         });
+}
+
+/// A facade, seen from outside (most of its points are not interior): an
+/// opening's hidden bottom there is a car or a hedge in front, not the
+/// view through a window.
+fn is_facade(w: &Wall, beams: &Beams) -> bool {
+    let outside = w
+        .inliers
+        .iter()
+        .filter(|&&i| !beams.interior[i as usize])
+        .count();
+    2 * outside > w.inliers.len()
+}
+
+/// Each opening's kind: a window when its bottom is clearly above the
+/// highest floor its story may have, else a door. Behind the facade, an
+/// opening whose bottom is where the view ended (a door seen through a
+/// window) may reach the floor, so it is a door unless the wall was seen
+/// under it.
+pub fn classify(walls: &mut [Wall], beams: &Beams, h: &Horizontal) {
+    for w in walls {
+        let facade = is_facade(w, beams);
+        for o in &mut w.openings {
+            o.kind = kind(o.z_min, o.z_max, [o.bottom_seen, o.head_seen], facade, h);
+        }
+    }
 }
 
 /// Whether patch `p` of wall `w` is an opening: its beams ended past the
@@ -240,8 +257,8 @@ fn is_opening(p: &mut Patch, w: &Wall, seen: Option<&FaceGrid>, facade: bool, ba
 }
 
 /// The opening of patch `p` on wall `w`, with what was seen of its sill
-/// and head, and its kind.
-fn opening(p: &Patch, w: &Wall, seen: Option<&FaceGrid>, facade: bool, h: &Horizontal) -> Opening {
+/// and head; a window until [`classify`] says.
+fn opening(p: &Patch, w: &Wall, seen: Option<&FaceGrid>) -> Opening {
     let e = p.extent;
     let (ua, ub) = (e[0].max(w.u[0]), e[1].min(w.u[1]));
     // The wall was seen just under it (within 25 cm) over most of its
@@ -253,7 +270,7 @@ fn opening(p: &Patch, w: &Wall, seen: Option<&FaceGrid>, facade: bool, h: &Horiz
     // And just over it: `z_max` is its head.
     let head_seen = seen_over([e[3] + 0.01, e[3] + 0.25]);
     Opening {
-        kind: kind(e[2], e[3], [bottom_seen, head_seen], facade, h),
+        kind: OpeningKind::Window,
         bottom_seen,
         head_seen,
         u_start: ua - w.u[0],
@@ -392,9 +409,6 @@ const THRESHOLD: f64 = 0.15;
 /// (the US IRC R311.2, 6 ft 8 in; the UK's Approved Document M), less
 /// the 10 cm of the openings' grid.
 const MIN_DOOR_HEIGHT: f64 = 1.9;
-/// Window sills stand at least this high over the floor (French windows
-/// aside, which are doors to a plan).
-const MIN_SILL: f64 = 0.6;
 
 /// What an opening from `z_min` to `z_max` is, with its bottom and head
 /// `seen` (the wall just under and over it), in a facade or a wall seen
@@ -560,7 +574,7 @@ mod tests {
             setup_of: Vec::new(),
             setups: Vec::new(),
         };
-        attach(&input, &mut walls, &beams, &Horizontal::default());
+        attach(&input, &mut walls, &beams);
         let found: Vec<[f64; 2]> = walls[0]
             .openings
             .iter()
