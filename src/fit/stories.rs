@@ -15,6 +15,8 @@ use super::{FitInput, Params};
 
 const Z_BIN: f64 = 0.02;
 const AREA_CELL: f64 = 0.25;
+/// A ceiling holds this many returns per plan cell of its minimum area.
+const MIN_RETURNS_PER_CELL: usize = 2;
 /// Points this far above (below) their scanner can be ceilings (floors).
 const LOOK_MARGIN: f64 = 0.3;
 
@@ -156,13 +158,7 @@ pub fn find(
     let mut ceilings: Vec<(f64, Vec<[f64; 3]>)> = peaks(&up, min_cells, params.min_story_height)
         .into_iter()
         .map(|z| refine(&up, z, band.max(Z_BIN)))
-        .filter(|(z, near)| {
-            let ceiling = is_patch(near) || behind_a_head(near, walls);
-            if !ceiling {
-                tracing::debug!("not a ceiling, a line: {z:.3}");
-            }
-            ceiling
-        })
+        .filter(|(z, near)| is_ceiling(*z, near, walls, min_cells))
         .collect();
     ceilings.sort_by(|a, b| a.0.total_cmp(&b.0));
     tracing::debug!(
@@ -192,6 +188,23 @@ pub fn find(
         h.planes.push(*z);
     }
     h
+}
+
+/// Whether the returns `near` height `z`, over `min_cells` plan cells at
+/// least, are a ceiling: a patch, or a strip seen over window heads, of
+/// a surface the scanner sampled. Mixed pixels at window heads lie
+/// scattered along their beams, one to a cell, in a thin band at the
+/// heads' height; a surface has rows of returns across its cells.
+fn is_ceiling(z: f64, near: &[[f64; 3]], walls: &[Wall], min_cells: usize) -> bool {
+    if near.len() < MIN_RETURNS_PER_CELL * min_cells {
+        tracing::debug!("not a ceiling, scattered returns: {z:.3}");
+        return false;
+    }
+    let ceiling = is_patch(near) || behind_a_head(near, walls);
+    if !ceiling {
+        tracing::debug!("not a ceiling, a line: {z:.3}");
+    }
+    ceiling
 }
 
 /// Narrower than this (the standard deviation across the points' main
@@ -427,6 +440,22 @@ mod tests {
             .map(|k| [0.25 * (k % 8) as f64, 0.25 * (k / 8) as f64, 3.0])
             .collect();
         assert!(is_patch(&patch));
+    }
+
+    #[test]
+    fn returns_scattered_one_to_a_cell_at_one_height_are_no_ceiling() {
+        // Sixteen mixed pixels behind window heads, each in its own cell
+        // over 10 by 26 m: as many cells as a square metre of ceiling.
+        let scatter: Vec<[f64; 3]> = (0..16)
+            .map(|k| [0.7 * (k % 4) as f64 * 3.0, 1.7 * k as f64, 2.19])
+            .collect();
+        assert!(is_patch(&scatter), "spread like a patch");
+        assert!(!is_ceiling(2.19, &scatter, &[], 16));
+        // A square metre sampled by the scanner: rows of returns.
+        let patch: Vec<[f64; 3]> = (0..64)
+            .map(|k| [0.125 * (k % 8) as f64, 0.125 * (k / 8) as f64, 3.0])
+            .collect();
+        assert!(is_ceiling(3.0, &patch, &[], 16));
     }
 
     #[test]
