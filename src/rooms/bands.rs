@@ -64,6 +64,9 @@ pub struct Band {
     pub other_face: Option<usize>,
     /// The face was seen from outside the building.
     pub outer: bool,
+    /// At each end of `span`, beams passed on beyond it: the wall ends
+    /// there on this story.
+    pub free: [bool; 2],
 }
 
 impl Band {
@@ -84,6 +87,7 @@ impl Band {
             thickness: PARTITION,
             other_face: None,
             outer: false,
+            free: [false; 2],
         })
     }
 
@@ -292,6 +296,7 @@ fn stretch(bands: &mut [Band], beams: &Beams, region: &[[f64; 2]], open: impl Fn
                     moved = true;
                 } else {
                     open[i][end] = false;
+                    bands[i].free[end] = true;
                 }
             }
         }
@@ -415,11 +420,40 @@ fn at_open_ends(bands: &[Band], beams: &Beams) -> Vec<Band> {
                     thickness: PARTITION,
                     other_face: None,
                     outer: false,
+                    free: [false; 2],
                 });
             }
         }
     }
     out
+}
+
+/// A wall on several stories ends where one story's beams showed its end
+/// (partitions stack): on the others, whose beams did not reach there,
+/// it does not run on past that end. `stories`: each story's bands.
+pub fn stack_ends(stories: &mut [Vec<Band>]) {
+    let mut ends: rustc_hash::FxHashMap<usize, [Option<f64>; 2]> = Default::default();
+    for b in stories.iter().flatten() {
+        let Some(w) = b.wall else { continue };
+        let e = ends.entry(w).or_default();
+        if b.free[0] {
+            e[0] = Some(e[0].map_or(b.span[0], |u| u.max(b.span[0])));
+        }
+        if b.free[1] {
+            e[1] = Some(e[1].map_or(b.span[1], |u| u.min(b.span[1])));
+        }
+    }
+    for b in stories.iter_mut().flatten() {
+        let Some(e) = b.wall.and_then(|w| ends.get(&w)) else {
+            continue;
+        };
+        if let Some(u) = e[0].filter(|_| !b.free[0]) {
+            b.span[0] = b.span[0].max(u);
+        }
+        if let Some(u) = e[1].filter(|_| !b.free[1]) {
+            b.span[1] = b.span[1].min(u);
+        }
+    }
 }
 
 /// Of the walls inferred on the story above or below (`inferred`), those

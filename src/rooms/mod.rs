@@ -58,11 +58,12 @@ pub fn of(plan: &Plan, input: &FitInput, cell_order: Option<f64>) -> (Vec<PlanRo
         .map(|s| [s.floor_z, s.ceiling_z])
         .collect();
     let beams = Beams::of_stories(input, &heights);
-    let fitted: Vec<Vec<Band>> = beams
+    let mut fitted: Vec<Vec<Band>> = beams
         .par_iter()
         .enumerate()
         .map(|(k, beams)| bands::of_story(&plan.walls, k, &input.setups, beams, &footprint))
         .collect();
+    bands::stack_ends(&mut fitted);
     let stories: Vec<(Vec<PlanRoom>, Vec<Band>)> = fitted
         .par_iter()
         .enumerate()
@@ -425,6 +426,36 @@ mod tests {
             "{} vs {}",
             area(1),
             area(0)
+        );
+    }
+
+    #[test]
+    fn a_partition_ends_upstairs_where_the_beams_downstairs_showed_its_end() {
+        // Two stories of the two-room building. Downstairs, beams from a
+        // setup west of it pass the partition's end (y 4) on to the east
+        // wall; upstairs no beam goes there, and the partition would run
+        // on to the back wall, splitting the story's one room in two.
+        let (mut plan, mut input) = two_rooms();
+        with_a_story_above(&mut plan);
+        let above: Vec<[f64; 3]> = input.points.iter().map(|p| [p[0], p[1], 6.4]).collect();
+        input.setup_of.extend(vec![0; above.len()]);
+        input.points.extend(above);
+        input.setups.push([-10.0, 5.0, 1.5]);
+        for i in 0..17 {
+            for k in 0..7 {
+                input
+                    .points
+                    .push([9.6, 4.2 + 0.1 * i as f64, 1.0 + 0.25 * k as f64]);
+                input.setup_of.push(1);
+            }
+        }
+        let (rooms, closure) = of(&plan, &input, None);
+        let count = |story: usize| rooms.iter().filter(|r| r.story == story).count();
+        assert_eq!((count(0), count(1)), (1, 1), "{rooms:?}");
+        let ends: Vec<f64> = closure[4].reach.iter().map(|r| r.end[1]).collect();
+        assert!(
+            ends.iter().all(|y| (y - ends[0]).abs() < 1e-9 && *y < 4.6),
+            "{ends:?}"
         );
     }
 
