@@ -5,7 +5,6 @@
 use std::path::PathBuf;
 
 use clap::Args;
-use fenestra::cloud::Scan;
 use fenestra::export::{self, ExportError};
 use fenestra::fit::{self, FitInput, Method};
 use fenestra::io::{self, Format};
@@ -59,18 +58,32 @@ pub fn read_input(
     for path in scans {
         let format = io::resolve_format(path, format)?;
         let mut reader = io::open(path, Some(format))?;
-        let mut scan = Scan::default();
-        read_with_progress(global, path, reader.as_mut(), |b| scan.push(b))?;
-        // Fitting reasons about beams: it needs to know where they came from.
-        let unplaced =
-            !format.carries_setups() && scan.setups.iter().all(|s| s.setup.pose.is_identity());
-        if unplaced {
-            match scanner {
-                Some(p) => {
-                    for s in &mut scan.setups {
-                        s.setup.pose.translation = p.into();
-                    }
+        // Straight into the fit's arrays, batch by batch: a whole scan of
+        // points as read is never held beside them.
+        let first = input.setups.len();
+        let mut index_of: Vec<(u32, u32)> = Vec::new();
+        let mut placed = false;
+        read_with_progress(global, path, reader.as_mut(), |b| {
+            let k = match index_of.iter().find(|(id, _)| *id == b.setup.id) {
+                Some(&(_, k)) => k,
+                None => {
+                    let k = input.setups.len() as u32;
+                    let t = b.setup.pose.translation;
+                    input.setups.push([t.x, t.y, t.z]);
+                    placed |= !b.setup.pose.is_identity();
+                    index_of.push((b.setup.id, k));
+                    k
                 }
+            };
+            input.points.extend(b.points.iter().map(|p| p.xyz()));
+            input
+                .setup_of
+                .extend(std::iter::repeat_n(k, b.points.len()));
+        })?;
+        // Fitting reasons about beams: it needs to know where they came from.
+        if !format.carries_setups() && !placed {
+            match scanner {
+                Some(p) => input.setups[first..].fill(p),
                 None => tracing::warn!(
                     "{}: {} records no scanner position; assuming the origin (pass --scanner x,y,z)",
                     path.display(),
@@ -78,7 +91,6 @@ pub fn read_input(
                 ),
             }
         }
-        input.push_scan(&scan);
     }
     Ok(input)
 }
