@@ -405,6 +405,10 @@ fn same_hole(a: &Wall, oa: &Opening, ob: &Opening) -> bool {
 
 /// A door's threshold stands at most this high over the floor.
 const THRESHOLD: f64 = 0.15;
+/// A door's head stands at most this high over its floor, metres: door
+/// leaves are 2.0 to 2.1 m (DIN 18101, 2.01 and 2.135 m; the US 80 in),
+/// tall ones 2.4 m, and an entrance with a transom light rarely more.
+const MAX_DOOR_HEAD: f64 = 2.6;
 /// Doors are at least this tall, metres: building codes ask about 2 m
 /// (the US IRC R311.2, 6 ft 8 in; the UK's Approved Document M), less
 /// the 10 cm of the openings' grid.
@@ -414,9 +418,12 @@ const MIN_DOOR_HEIGHT: f64 = 1.9;
 /// `seen` (the wall just under and over it), in a facade or a wall seen
 /// through others.
 fn kind(z_min: f64, z_max: f64, seen: [bool; 2], facade: bool, h: &Horizontal) -> OpeningKind {
+    let floor = highest_floor(z_min, z_max, h);
     match (seen, facade) {
         // Too low to walk through: a window, wherever the floor is.
         ([true, true], _) if z_max - z_min < MIN_DOOR_HEIGHT => OpeningKind::Window,
+        // Its head higher over any floor it may have than a door's.
+        ([_, true], _) if floor.is_some_and(|f| z_max > f + MAX_DOOR_HEAD) => OpeningKind::Window,
         ([true, _], _) => kind_of(z_min, z_max, h, THRESHOLD),
         // Hidden by a car or a hedge: what was seen of it reaches below
         // any sill, or it is a window.
@@ -425,17 +432,23 @@ fn kind(z_min: f64, z_max: f64, seen: [bool; 2], facade: bool, h: &Horizontal) -
     }
 }
 
-/// A window's bottom stands clear of its story's floor: above the highest
-/// floor the evidence allows, by more than `clear`.
-fn kind_of(z_min: f64, z_max: f64, h: &Horizontal, clear: f64) -> OpeningKind {
+/// The highest floor the evidence allows the story of an opening from
+/// `z_min` to `z_max`, if there are stories.
+fn highest_floor(z_min: f64, z_max: f64, h: &Horizontal) -> Option<f64> {
     let mid = (z_min + z_max) / 2.0;
     let story = h
         .stories
         .iter()
         .find(|s| mid <= s.ceiling_z + 0.1)
         .or(h.stories.last());
-    match story {
-        Some(s) if z_min > s.floor_range[1] + clear => OpeningKind::Window,
+    story.map(|s| s.floor_range[1])
+}
+
+/// A window's bottom stands clear of its story's floor: above the highest
+/// floor the evidence allows, by more than `clear`.
+fn kind_of(z_min: f64, z_max: f64, h: &Horizontal, clear: f64) -> OpeningKind {
+    match highest_floor(z_min, z_max, h) {
+        Some(f) if z_min > f + clear => OpeningKind::Window,
         Some(_) => OpeningKind::Door,
         None => OpeningKind::Window,
     }
@@ -487,7 +500,7 @@ mod tests {
     }
 
     #[test]
-    fn under_a_floor_known_only_roughly_an_opening_too_low_for_a_door_is_a_window() {
+    fn under_a_floor_known_only_roughly_an_opening_too_low_or_too_tall_for_a_door_is_a_window() {
         use crate::fit::plan::{FloorSource, PlanStory};
         // The floor lies somewhere from 3.4 to 4.5 m; the opening's bottom,
         // 4.4 m, could be a threshold, but 1.8 m is no door's height.
@@ -508,6 +521,13 @@ mod tests {
         assert_eq!(kind(4.4, 6.2, [true, false], true, &h), OpeningKind::Door);
         assert_eq!(kind(4.4, 6.5, [true, true], true, &h), OpeningKind::Door);
         assert_eq!(kind(4.8, 6.2, [true, true], true, &h), OpeningKind::Window);
+        // Seen through a window, its bottom where the view ended: a door,
+        // unless its head stands higher over any floor than a door's.
+        assert_eq!(kind(5.0, 6.9, [false, true], false, &h), OpeningKind::Door);
+        assert_eq!(
+            kind(5.0, 7.2, [false, true], false, &h),
+            OpeningKind::Window
+        );
     }
 
     #[test]
