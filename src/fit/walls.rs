@@ -236,25 +236,28 @@ const STATION_GAP: f64 = 0.05;
 /// Whether the points fix the wall's direction: a line can be put through
 /// any two narrow clusters (a column of a wall's end and one of the wall
 /// round the corner), so it takes three stations along it, or one at
-/// least [`MIN_PIECE`] long whose own spread sets the direction.
+/// least [`MIN_PIECE`] long whose own spread sets the direction. Stations
+/// are runs of [`STATION_GAP`] bins along the wall that hold inliers.
 fn direction_measured(input: &FitInput, w: &Wall) -> bool {
-    let mut us: Vec<f64> = w
-        .inliers
-        .iter()
-        .map(|&i| {
-            w.line
-                .u([input.points[i as usize][0], input.points[i as usize][1]])
-        })
-        .collect();
-    us.sort_unstable_by(f64::total_cmp);
-    let (mut stations, mut start) = (0, 0);
-    for k in 0..us.len() {
-        if k + 1 == us.len() || us[k + 1] - us[k] > STATION_GAP {
-            if us[k] - us[start] >= MIN_PIECE {
+    let bins = ((w.u[1] - w.u[0]) / STATION_GAP).max(0.0) as usize + 1;
+    let mut held = vec![false; bins];
+    for &i in &w.inliers {
+        let u = w
+            .line
+            .u([input.points[i as usize][0], input.points[i as usize][1]]);
+        held[(((u - w.u[0]) / STATION_GAP).max(0.0) as usize).min(bins - 1)] = true;
+    }
+    let long = (MIN_PIECE / STATION_GAP).ceil() as usize + 1;
+    let (mut stations, mut run) = (0, 0);
+    for &h in held.iter().chain([&false]) {
+        if h {
+            run += 1;
+            if run >= long {
                 return true;
             }
+        } else if run > 0 {
             stations += 1;
-            start = k + 1;
+            run = 0;
         }
     }
     stations >= 3
