@@ -15,7 +15,7 @@
 //!   at most the lowest interior return of the story (wall feet, sills,
 //!   furniture and floor patches alike);
 //! - the sills seen in its walls (the least reliable, taken last and only
-//!   for an inferred floor): the median sill stands [`MIN_SILL`] to
+//!   for an inferred floor): the upper median sill stands [`MIN_SILL`] to
 //!   [`MAX_SILL`] over the floor.
 
 use super::plan::{FloorSource, PlanStory};
