@@ -157,11 +157,7 @@ fn split_wall(
     }
     parts
         .into_iter()
-        .filter_map(|inliers| {
-            super::walls::pieces(input, w.line, inliers, w.rms, f64::INFINITY, 0.0)
-                .into_iter()
-                .next()
-        })
+        .filter_map(|inliers| super::walls::whole(input, w.line, inliers, w.rms))
         .filter(|piece| {
             piece.length() >= params.min_wall_length
                 && piece
@@ -178,13 +174,13 @@ fn split_wall(
 
 /// Each wall's stretches with neither points nor beams through them,
 /// from its start.
-pub fn mark_unseen(input: &FitInput, walls: &mut [Wall], beams: &Beams) {
-    let by_wall = beams.by_wall(walls.len());
+/// `crossings`: each wall's ([`Beams::by_wall`]).
+pub fn mark_unseen(input: &FitInput, walls: &mut [Wall], crossings: &[Vec<&Crossing>]) {
     walls
         .par_iter_mut()
-        .zip(by_wall)
+        .zip(crossings)
         .for_each(|(w, crossings)| {
-            let cols = columns(input, w, crossings.into_iter(), &[], 0.0);
+            let cols = columns(input, w, crossings.iter().copied(), &[], 0.0);
             let count = cols.points.len();
             let length = w.length();
             w.unseen = runs(count, |i| !cols.points[i] && !cols.crossed[i])

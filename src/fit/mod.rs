@@ -240,12 +240,15 @@ fn fit_bulk(input: &FitInput, params: &Params, laps: &Laps) -> Option<Plan> {
     let (kept, beams) = gaps::split_open(input, params, kept, beams, &horizontal);
     let (mut kept, beams) = without_pieces_in_front(input, params, kept, beams);
     laps.done("beams")?;
-    openings::attach(input, &mut kept, &beams);
+    // One opening per hole changes no wall: the crossings, grouped by
+    // wall once, serve the openings and the unseen stretches.
+    let crossings = beams.by_wall(kept.len());
+    openings::attach(input, &mut kept, &beams, &crossings);
     openings::one_per_hole(&mut kept);
     floors(input, params, &kept, &beams, &mut horizontal);
     laps.done("floors")?;
     openings::classify(&mut kept, &beams, &horizontal);
-    gaps::mark_unseen(input, &mut kept, &beams);
+    gaps::mark_unseen(input, &mut kept, &crossings);
     let explained = openings::explained(input, params, &kept, &horizontal);
     laps.done("openings and explained points")?;
     Some(Plan {

@@ -93,9 +93,7 @@ pub fn cut_at_facades(input: &FitInput, walls: Vec<Wall>) -> Vec<Wall> {
                     facade.dist([p[0], p[1]]) <= 0.0
                 })
                 .collect();
-            super::walls::pieces(input, w.line, behind, w.rms, f64::INFINITY, 0.0)
-                .into_iter()
-                .next()
+            super::walls::whole(input, w.line, behind, w.rms)
         })
         .collect()
 }

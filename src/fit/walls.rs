@@ -206,10 +206,7 @@ fn widen_band(input: &FitInput, grid: &Grid, params: &Params, w: Wall) -> (Wall,
         let Some((line, inliers, rms)) = refine(input, grid, params, w.line, w.u, &[band]) else {
             break;
         };
-        let Some(piece) = pieces(input, line, inliers, rms, f64::INFINITY, 0.0)
-            .into_iter()
-            .next()
-        else {
+        let Some(piece) = whole(input, line, inliers, rms) else {
             break;
         };
         w = piece;
@@ -370,6 +367,14 @@ fn measured_noise(
 /// narrow window is a piece; a few returns on a line are not.
 const MIN_PIECE: f64 = 0.2;
 
+/// The wall on `line` over all of `inliers`, whatever the gaps between
+/// them; None without any.
+pub(super) fn whole(input: &FitInput, line: Line, inliers: Vec<u32>, rms: f64) -> Option<Wall> {
+    pieces(input, line, inliers, rms, f64::INFINITY, 0.0)
+        .into_iter()
+        .next()
+}
+
 /// Splits inliers along the wall at gaps longer than `max_gap`, and each
 /// piece's heights into runs; pieces shorter than `min_length` are dropped.
 pub(super) fn pieces(
@@ -490,9 +495,8 @@ fn join_collinear(input: &FitInput, params: &Params, walls: Vec<Wall>) -> Vec<(W
                 .map(|&k| [pts[k as usize][0], pts[k as usize][1]]),
             &like,
         ) {
-            // One piece (no gap is too long), which keeps its parts.
-            let joined = pieces(input, line, inliers, rms, f64::INFINITY, 0.0);
-            out.extend(joined.into_iter().next().map(|w| (w, set)));
+            // One wall (no gap is too long), which keeps its parts.
+            out.extend(whole(input, line, inliers, rms).map(|w| (w, set)));
         }
     }
     out
@@ -633,9 +637,8 @@ fn on_own_points(input: &FitInput, params: &Params, walls: Vec<(Wall, f64)>) -> 
             .collect();
         stands[k] = own.len() == w.inliers.len()
             || (2 * own.len() > w.inliers.len()
-                && pieces(input, w.line, own, w.rms, f64::INFINITY, 0.0)
-                    .iter()
-                    .any(|p| is_wall_like(input, params, p, *band)));
+                && whole(input, w.line, own, w.rms)
+                    .is_some_and(|p| is_wall_like(input, params, &p, *band)));
         if stands[k] {
             taken.extend(w.inliers.iter().map(|&i| i as usize));
         } else {
@@ -759,12 +762,12 @@ fn planar_parts(input: &FitInput, grid: &Grid, params: &Params, w: Wall, band: f
             .copied()
             .filter(|&i| (lo..hi).contains(&bin(u_of(i))))
             .collect();
-        for mut part in pieces(input, w.line, members, w.rms, f64::INFINITY, 0.0) {
-            if is_wall_like(input, params, &part, band) {
-                part.face_observers(input);
-                tracing::debug!("its planar part: {part}");
-                parts.push(part);
-            }
+        if let Some(mut part) = whole(input, w.line, members, w.rms)
+            && is_wall_like(input, params, &part, band)
+        {
+            part.face_observers(input);
+            tracing::debug!("its planar part: {part}");
+            parts.push(part);
         }
     }
     parts
@@ -846,7 +849,7 @@ mod tests {
             let inliers = (0..input.points.len() as u32)
                 .filter(|&i| of(input.points[i as usize][0]))
                 .collect();
-            pieces(&input, line, inliers, 0.01, f64::INFINITY, 0.0).remove(0)
+            whole(&input, line, inliers, 0.01).unwrap()
         };
         let walls = vec![piece(|x| x < 6.0), piece(|x| x > 6.0)];
         (input, walls)
@@ -894,7 +897,7 @@ mod tests {
             },
         )
         .unwrap();
-        let wall = pieces(&input, line, inliers, rms, f64::INFINITY, 0.0).remove(0);
+        let wall = whole(&input, line, inliers, rms).unwrap();
         (input, wall)
     }
 
@@ -961,26 +964,16 @@ mod tests {
             n,
             d: n[0] * at[0] + n[1] * at[1],
         };
-        let facade = pieces(
-            &input,
-            line([0.0, -1.0], [0.0, 0.0]),
-            facade,
-            0.002,
-            2.0,
-            0.2,
-        )
-        .remove(0);
+        let facade = whole(&input, line([0.0, -1.0], [0.0, 0.0]), facade, 0.002).unwrap();
         let n = [tan, -1.0];
         let norm = (n[0] * n[0] + n[1] * n[1]).sqrt();
-        let chord = pieces(
+        let chord = whole(
             &input,
             line([n[0] / norm, n[1] / norm], [8.7, -0.11]),
             chord,
             0.003,
-            2.0,
-            0.2,
         )
-        .remove(0);
+        .unwrap();
         let params = Params::default();
         let alone = on_own_points(&input, &params, vec![(chord.clone(), 0.02)]);
         assert_eq!(alone.len(), 1, "alone it stands");

@@ -190,13 +190,13 @@ pub fn beams(
 /// cells of its (u, z) grid, bounded by the extreme crossings they hold
 /// (sills and heads to the beam spacing, not the cell). Their kinds come
 /// later, from the floors ([`classify`]), which their sills inform.
-pub fn attach(input: &FitInput, walls: &mut [Wall], beams: &Beams) {
-    let by_wall = beams.by_wall(walls.len());
+/// `crossings`: each wall's ([`Beams::by_wall`]).
+pub fn attach(input: &FitInput, walls: &mut [Wall], beams: &Beams, crossings: &[Vec<&Crossing>]) {
     walls
         .par_iter_mut()
-        .zip(by_wall)
+        .zip(crossings)
         .for_each(|(w, crossings)| {
-            let patches = patches(w, &crossings);
+            let patches = patches(w, crossings);
             let seen = (!patches.is_empty()).then(|| FaceGrid::of(input, w, GRID));
             let facade = is_facade(w, beams);
             w.openings = patches
@@ -424,10 +424,10 @@ fn kind(z_min: f64, z_max: f64, seen: [bool; 2], facade: bool, h: &Horizontal) -
         ([true, true], _) if z_max - z_min < MIN_DOOR_HEIGHT => OpeningKind::Window,
         // Its head higher over any floor it may have than a door's.
         ([_, true], _) if floor.is_some_and(|f| z_max > f + MAX_DOOR_HEAD) => OpeningKind::Window,
-        ([true, _], _) => kind_of(z_min, z_max, h, THRESHOLD),
+        ([true, _], _) => kind_of(z_min, floor, THRESHOLD),
         // Hidden by a car or a hedge: what was seen of it reaches below
         // any sill, or it is a window.
-        ([false, _], true) => kind_of(z_min, z_max, h, MIN_SILL),
+        ([false, _], true) => kind_of(z_min, floor, MIN_SILL),
         ([false, _], false) => OpeningKind::Door,
     }
 }
@@ -445,9 +445,9 @@ fn highest_floor(z_min: f64, z_max: f64, h: &Horizontal) -> Option<f64> {
 }
 
 /// A window's bottom stands clear of its story's floor: above the highest
-/// floor the evidence allows, by more than `clear`.
-fn kind_of(z_min: f64, z_max: f64, h: &Horizontal, clear: f64) -> OpeningKind {
-    match highest_floor(z_min, z_max, h) {
+/// floor the evidence allows (`floor`), by more than `clear`.
+fn kind_of(z_min: f64, floor: Option<f64>, clear: f64) -> OpeningKind {
+    match floor {
         Some(f) if z_min > f + clear => OpeningKind::Window,
         Some(_) => OpeningKind::Door,
         None => OpeningKind::Window,
@@ -594,7 +594,7 @@ mod tests {
             setup_of: Vec::new(),
             setups: Vec::new(),
         };
-        attach(&input, &mut walls, &beams);
+        attach(&input, &mut walls, &beams, &beams.by_wall(1));
         let found: Vec<[f64; 2]> = walls[0]
             .openings
             .iter()
