@@ -10,6 +10,7 @@ use std::borrow::Cow;
 use kiddo::{ImmutableKdTree, SquaredEuclidean};
 use rayon::prelude::*;
 
+use super::buckets::by_bucket;
 use super::line::Line;
 use super::{FitInput, Params};
 
@@ -132,9 +133,16 @@ pub fn within_box(
 }
 
 fn is_in_cell_order(points: &[[f64; 3]], cell: f64) -> bool {
-    points
-        .par_windows(2)
-        .all(|w| cell_of(&w[0], cell) <= cell_of(&w[1], cell))
+    // Chunks that overlap by one point, each point's cell taken once.
+    const CHUNK: usize = 1 << 14;
+    (0..points.len().div_ceil(CHUNK)).into_par_iter().all(|c| {
+        let chunk = &points[c * CHUNK..((c + 1) * CHUNK + 1).min(points.len())];
+        let mut cells = chunk.iter().map(|p| cell_of(p, cell));
+        let Some(mut last) = cells.next() else {
+            return true;
+        };
+        cells.all(|k| std::mem::replace(&mut last, k) <= k)
+    })
 }
 
 /// The `n` points that `point` and `setup_of` give by index, in plan-cell
@@ -191,36 +199,24 @@ fn cell_order(
     }
     // Stable: a stripe is in input order, and a column's points come in
     // runs (scan lines), which a merge sort takes whole.
-    stripes
-        .par_iter_mut()
-        .for_each(|s| s.sort_by_key(|k| (k.0, k.1)));
+    stripes.par_iter_mut().for_each(|s| sort_stripe(s));
     sorted
 }
 
-/// A stable counting sort: the `value` of each of `items` by its bucket
-/// (below `buckets`), and where each bucket begins (`buckets + 1`
-/// offsets).
-pub fn by_bucket<'t, T: 't, V: Copy + Default>(
-    items: impl Iterator<Item = &'t T> + Clone,
-    buckets: usize,
-    bucket: impl Fn(&T) -> usize,
-    value: impl Fn(&T) -> V,
-) -> (Vec<usize>, Vec<V>) {
-    let mut starts = vec![0usize; buckets + 1];
-    for t in items.clone() {
-        starts[bucket(t) + 1] += 1;
+/// A stripe's keys by cell, stable: a counting sort by row where the
+/// stripe is one column of few rows (the usual case), else a merge sort.
+fn sort_stripe(s: &mut [(i32, i32, u32)]) {
+    let column = s[0].0;
+    let (lo, hi) = s.iter().fold((i32::MAX, i32::MIN), |(lo, hi), k| {
+        (lo.min(k.1), hi.max(k.1))
+    });
+    let rows = (i64::from(hi) - i64::from(lo) + 1) as usize;
+    if rows > 4 * s.len() + 64 || s.iter().any(|k| k.0 != column) {
+        s.sort_by_key(|k| (k.0, k.1));
+        return;
     }
-    for b in 1..starts.len() {
-        starts[b] += starts[b - 1];
-    }
-    let mut next = starts.clone();
-    let mut out = vec![V::default(); starts[buckets]];
-    for t in items {
-        let b = bucket(t);
-        out[next[b]] = value(t);
-        next[b] += 1;
-    }
-    (starts, out)
+    let (_, sorted) = by_bucket(s.iter(), rows, |k| (k.1 - lo) as usize, |k| *k);
+    s.copy_from_slice(&sorted);
 }
 
 /// The cells of `points[range]`, which begins at a cell's first point.
@@ -249,6 +245,90 @@ fn cells_of(points: &[[f64; 3]], range: std::ops::Range<usize>, z0: f64, cell: f
         start = end;
     }
     cells
+}
+
+/// Hough votes in theta rows of `rhos` slots. Each cell's slot in each
+/// row is worked out once (on every core), for its vote and for taking
+/// the vote back; the strongest slot of each row is kept as votes go,
+/// and only a row whose strongest slot lost a vote is scanned again.
+struct Accumulator {
+    votes: Vec<u32>,
+    rhos: usize,
+    /// `THETA_STEPS` slots per cell.
+    slots: Vec<u32>,
+    /// Per row: its most votes and, as `Reverse`, the lowest slot that
+    /// has them (the slot a scan of the whole accumulator would take).
+    rows: Vec<(u32, std::cmp::Reverse<usize>)>,
+    stale: Vec<bool>,
+}
+
+impl Accumulator {
+    fn new(cells: &[[f64; 2]], trig: &[(f64, f64)], reach: f64, rho_step: f64) -> Accumulator {
+        let rhos = (2.0 * reach / rho_step) as usize + 2;
+        let bin = |c: &[f64; 2], (co, si): (f64, f64)| {
+            (((c[0] * co + c[1] * si) + reach) / rho_step) as usize
+        };
+        let slots: Vec<u32> = cells
+            .par_iter()
+            .flat_map_iter(|c| {
+                trig.iter()
+                    .enumerate()
+                    .map(move |(k, t)| (k * rhos + bin(c, *t).min(rhos - 1)) as u32)
+            })
+            .collect();
+        let mut votes = vec![0u32; THETA_STEPS * rhos];
+        for &s in &slots {
+            votes[s as usize] += 1;
+        }
+        let mut acc = Accumulator {
+            votes,
+            rhos,
+            slots,
+            rows: vec![(0, std::cmp::Reverse(0)); THETA_STEPS],
+            stale: vec![true; THETA_STEPS],
+        };
+        acc.rescan();
+        acc
+    }
+
+    fn rescan(&mut self) {
+        for k in (0..THETA_STEPS).filter(|&k| std::mem::take(&mut self.stale[k])) {
+            let row = &self.votes[k * self.rhos..(k + 1) * self.rhos];
+            let (r, &v) = row
+                .iter()
+                .enumerate()
+                .max_by_key(|(r, v)| (**v, std::cmp::Reverse(*r)))
+                .unwrap_or((0, &0));
+            self.rows[k] = (v, std::cmp::Reverse(k * self.rhos + r));
+        }
+    }
+
+    /// The most votes of any slot, and the lowest slot that has them.
+    fn strongest(&mut self) -> (u32, usize) {
+        self.rescan();
+        let (votes, std::cmp::Reverse(slot)) = self
+            .rows
+            .iter()
+            .max()
+            .copied()
+            .unwrap_or((0, std::cmp::Reverse(0)));
+        (votes, slot)
+    }
+
+    /// Takes back the votes of cell `i`.
+    fn withdraw(&mut self, i: usize) {
+        let of_cell = &self.slots[i * THETA_STEPS..(i + 1) * THETA_STEPS];
+        for (k, &s) in of_cell.iter().enumerate() {
+            let slot = &mut self.votes[s as usize];
+            self.stale[k] |= *slot == self.rows[k].0;
+            *slot = slot.saturating_sub(1);
+        }
+    }
+
+    fn clear(&mut self, slot: usize) {
+        self.votes[slot] = 0;
+        self.stale[slot / self.rhos] = true;
+    }
 }
 
 impl Grid {
@@ -362,46 +442,23 @@ impl Grid {
             .collect();
         let reach = rel.iter().map(|c| c[0].hypot(c[1])).fold(0.0, f64::max) + 1.0;
         let rho_step = params.cell;
-        let rhos = (2.0 * reach / rho_step) as usize + 2;
         let trig: Vec<(f64, f64)> = (0..THETA_STEPS)
             .map(|k| {
                 let t = std::f64::consts::PI * k as f64 / THETA_STEPS as f64;
                 (t.cos(), t.sin())
             })
             .collect();
-        let bin = |c: &[f64; 2], (co, si): (f64, f64)| {
-            (((c[0] * co + c[1] * si) + reach) / rho_step) as usize
-        };
-        let mut acc = vec![0u32; THETA_STEPS * rhos];
-        let vote = |acc: &mut Vec<u32>, c: &[f64; 2], add: bool| {
-            for (k, t) in trig.iter().enumerate() {
-                let slot = &mut acc[k * rhos + bin(c, *t).min(rhos - 1)];
-                *slot = if add {
-                    *slot + 1
-                } else {
-                    slot.saturating_sub(1)
-                };
-            }
-        };
-        for c in &rel {
-            vote(&mut acc, c, true);
-        }
+        let mut acc = Accumulator::new(&rel, &trig, reach, rho_step);
         let mut active = vec![true; rel.len()];
         let min_votes = ((params.min_wall_length / params.cell) / 2.0).ceil() as u32;
         let band = 1.5 * params.cell;
         let mut out = Vec::new();
         for _ in 0..rel.len() {
-            let Some((best, &votes)) = acc
-                .iter()
-                .enumerate()
-                .max_by_key(|(i, v)| (**v, std::cmp::Reverse(*i)))
-            else {
-                break;
-            };
+            let (votes, best) = acc.strongest();
             if votes < min_votes {
                 break;
             }
-            let (k, r) = (best / rhos, best % rhos);
+            let (k, r) = (best / acc.rhos, best % acc.rhos);
             let theta = std::f64::consts::PI * k as f64 / THETA_STEPS as f64;
             let mut line = Line::from_angle(theta, (r as f64 + 0.5) * rho_step - reach);
             let near = |line: &Line| -> Vec<usize> {
@@ -415,11 +472,11 @@ impl Grid {
                 members = near(&line);
             }
             if members.is_empty() {
-                acc[best] = 0;
+                acc.clear(best);
                 continue;
             }
             for &i in &members {
-                vote(&mut acc, &rel[i], false);
+                acc.withdraw(i);
                 active[i] = false;
             }
             // Pieces along the line, split where the gap is too long.

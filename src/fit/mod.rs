@@ -7,6 +7,7 @@
 //! answers each way the paper breaks on exterior scans; ARCHITECTURE.md
 //! says how.
 
+pub mod buckets;
 pub mod cells;
 mod face;
 mod floors;

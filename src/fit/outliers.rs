@@ -5,6 +5,8 @@
 
 use std::borrow::Cow;
 
+use rayon::prelude::*;
+
 use super::FitInput;
 
 /// The bulk of a scan lies between these quantiles of each axis.
@@ -34,28 +36,40 @@ impl Bounds {
     /// The robust extent of `points`, widened by its span and capped.
     pub fn of(points: &[[f64; 3]]) -> Bounds {
         let step = points.len().div_ceil(SAMPLE).max(1);
-        let mut lo = [f64::NEG_INFINITY; 3];
-        let mut hi = [f64::INFINITY; 3];
-        for axis in 0..3 {
-            let mut v: Vec<f64> = points.iter().step_by(step).map(|p| p[axis]).collect();
-            if v.is_empty() {
-                continue;
-            }
-            let at = |v: &mut Vec<f64>, q: f64| {
-                let k = ((v.len() - 1) as f64 * q).round() as usize;
-                *v.select_nth_unstable_by(k, f64::total_cmp).1
-            };
-            let (a, m, b) = (
-                at(&mut v, QUANTILE),
-                at(&mut v, 0.5),
-                at(&mut v, 1.0 - QUANTILE),
-            );
-            let margin = (b - a).max(MIN_MARGIN);
-            let m = m.clamp(-MAX_COORDINATE, MAX_COORDINATE);
-            lo[axis] = (a - margin).max(m - MAX_REACH).max(-MAX_COORDINATE);
-            hi[axis] = (b + margin).min(m + MAX_REACH).min(MAX_COORDINATE);
+        // The axes apart, on every core.
+        let axes: Vec<(f64, f64)> = (0..3)
+            .into_par_iter()
+            .map(|axis| {
+                let mut v: Vec<f64> = points.iter().step_by(step).map(|p| p[axis]).collect();
+                if v.is_empty() {
+                    return (f64::NEG_INFINITY, f64::INFINITY);
+                }
+                // The median first: each quantile then lies on its side.
+                let rank = |q: f64| ((v.len() - 1) as f64 * q).round() as usize;
+                let (ka, km, kb) = (rank(QUANTILE), rank(0.5), rank(1.0 - QUANTILE));
+                let (below, &mut m, above) = v.select_nth_unstable_by(km, f64::total_cmp);
+                let a = if ka < km {
+                    *below.select_nth_unstable_by(ka, f64::total_cmp).1
+                } else {
+                    m
+                };
+                let b = if kb > km {
+                    *above.select_nth_unstable_by(kb - km - 1, f64::total_cmp).1
+                } else {
+                    m
+                };
+                let margin = (b - a).max(MIN_MARGIN);
+                let m = m.clamp(-MAX_COORDINATE, MAX_COORDINATE);
+                (
+                    (a - margin).max(m - MAX_REACH).max(-MAX_COORDINATE),
+                    (b + margin).min(m + MAX_REACH).min(MAX_COORDINATE),
+                )
+            })
+            .collect();
+        Bounds {
+            lo: std::array::from_fn(|k| axes[k].0),
+            hi: std::array::from_fn(|k| axes[k].1),
         }
-        Bounds { lo, hi }
     }
 
     pub fn contains(&self, p: &[f64; 3]) -> bool {
@@ -67,7 +81,11 @@ impl Bounds {
 /// those were. Borrowed when there are none (the usual case).
 pub fn without_outliers(input: &FitInput) -> (Cow<'_, FitInput>, u64) {
     let bounds = Bounds::of(&input.points);
-    let outliers = input.points.iter().filter(|p| !bounds.contains(p)).count();
+    let outliers = input
+        .points
+        .par_iter()
+        .filter(|p| !bounds.contains(p))
+        .count();
     if outliers == 0 {
         return (Cow::Borrowed(input), 0);
     }

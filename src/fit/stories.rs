@@ -7,6 +7,7 @@
 //! away; peaks closer than a story height are one story (the strongest
 //! wins, so window heads and furniture tops do not become stories).
 
+use super::buckets::by_bucket;
 use super::floors::{Evidence, Level, ROOM_HEIGHT};
 use super::line::Line;
 use super::plan::{PlanCeiling, PlanStory};
@@ -35,24 +36,25 @@ fn peaks(points: &[[f64; 3]], min_cells: usize, separation: f64) -> Vec<f64> {
         return Vec::new();
     }
     let z0 = points.iter().map(|p| p[2]).fold(f64::INFINITY, f64::min);
-    let mut keys: Vec<(i64, i64, i64)> = points
-        .iter()
-        .map(|p| {
-            (
-                ((p[2] - z0) / Z_BIN) as i64,
-                (p[0] / AREA_CELL).floor() as i64,
-                (p[1] / AREA_CELL).floor() as i64,
-            )
-        })
-        .collect();
-    keys.sort_unstable();
-    keys.dedup();
-    let bins = keys.last().map_or(0, |k| k.0 as usize + 1);
+    let bin_of = |p: &[f64; 3]| ((p[2] - z0) / Z_BIN) as usize;
+    let bins = points.iter().map(bin_of).max().map_or(0, |b| b + 1);
+    // The points' plan cells by height bin (a counting sort), then the
+    // distinct cells of each bin.
+    let (starts, mut cells) = by_bucket(points.iter(), bins, bin_of, |p| {
+        (
+            (p[0] / AREA_CELL).floor() as i64,
+            (p[1] / AREA_CELL).floor() as i64,
+        )
+    });
     // Two empty bins each side, so a peak in the first or last bin is a
     // local maximum like any other.
     let mut hist = vec![0usize; bins + 4];
-    for k in &keys {
-        hist[k.0 as usize + 2] += 1;
+    let mut rest = cells.as_mut_slice();
+    for b in 0..bins {
+        let (of_bin, tail) = rest.split_at_mut(starts[b + 1] - starts[b]);
+        rest = tail;
+        of_bin.sort_unstable();
+        hist[b + 2] = of_bin.chunk_by(|a, b| a == b).count();
     }
     let smooth: Vec<usize> = (0..hist.len())
         .map(|b| {

@@ -6,6 +6,7 @@
 use fixedbitset::FixedBitSet;
 use rayon::prelude::*;
 
+use super::buckets::sort_by_position;
 use super::cells::Grid;
 use super::laps::Laps;
 use super::line::Line;
@@ -390,7 +391,11 @@ pub(super) fn pieces(
         .iter()
         .map(|&i| (line.u([pts[i as usize][0], pts[i as usize][1]]), i))
         .collect();
-    by_u.sort_unstable_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+    sort_by_position(
+        &mut by_u,
+        |t| t.0,
+        |a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)),
+    );
     let mut out = Vec::new();
     let mut start = 0;
     for k in 0..by_u.len() {
@@ -420,28 +425,43 @@ pub(super) fn pieces(
 /// Height runs of a wall's points: 10 cm bins, split at empty spans over
 /// `SLAB_GAP`; runs thinner than two bins are stray points, not wall.
 pub(super) fn height_runs(zs: impl Iterator<Item = f64>) -> Vec<[f64; 2]> {
-    let mut zs: Vec<f64> = zs.collect();
+    // Heights in bins half a slab gap tall: no gap within a bin splits a
+    // run, so the bins' lowest, highest and counts give the runs that a
+    // sort of every height would.
+    let zs: Vec<f64> = zs.collect();
+    let (lo, hi) = zs
+        .iter()
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), &z| {
+            (lo.min(z), hi.max(z))
+        });
     if zs.is_empty() {
         return Vec::new();
     }
-    zs.sort_unstable_by(f64::total_cmp);
+    let bin_height = SLAB_GAP / 2.0;
+    let n = ((hi - lo) / bin_height) as usize + 1;
+    let mut bins = vec![(f64::INFINITY, f64::NEG_INFINITY, 0usize); n];
+    for z in zs {
+        let b = &mut bins[(((z - lo) / bin_height) as usize).min(n - 1)];
+        *b = (b.0.min(z), b.1.max(z), b.2 + 1);
+    }
     let mut runs = Vec::new();
-    let mut lo = zs[0];
-    let mut count = 1;
-    for w in zs.windows(2) {
-        if w[1] - w[0] > SLAB_GAP {
-            if w[0] - lo >= 2.0 * Z_STEP && count >= 10 {
-                runs.push([lo, w[0]]);
-            }
-            lo = w[1];
-            count = 0;
+    let mut close = |run: (f64, f64, usize)| {
+        if run.1 - run.0 >= 2.0 * Z_STEP && run.2 >= 10 {
+            runs.push([run.0, run.1]);
         }
-        count += 1;
+    };
+    let mut run: Option<(f64, f64, usize)> = None;
+    for b in bins.into_iter().filter(|b| b.2 > 0) {
+        run = Some(match run {
+            Some(r) if b.0 - r.1 <= SLAB_GAP => (r.0, b.1, r.2 + b.2),
+            Some(r) => {
+                close(r);
+                b
+            }
+            None => b,
+        });
     }
-    let last = zs[zs.len() - 1];
-    if last - lo >= 2.0 * Z_STEP && count >= 10 {
-        runs.push([lo, last]);
-    }
+    run.into_iter().for_each(&mut close);
     runs
 }
 
@@ -776,6 +796,43 @@ fn planar_parts(input: &FitInput, grid: &Grid, params: &Params, w: Wall, band: f
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn height_runs_split_where_a_sort_of_the_heights_shows_a_slab_gap() {
+        // The definition: sorted heights, split at gaps over SLAB_GAP; a
+        // run needs two height steps and ten points.
+        let by_sorting = |zs: &[f64]| {
+            let mut zs = zs.to_vec();
+            zs.sort_by(f64::total_cmp);
+            let mut runs = Vec::new();
+            let mut start = 0;
+            for k in 0..zs.len() {
+                if k + 1 == zs.len() || zs[k + 1] - zs[k] > SLAB_GAP {
+                    if zs[k] - zs[start] >= 2.0 * Z_STEP && k + 1 - start >= 10 {
+                        runs.push([zs[start], zs[k]]);
+                    }
+                    start = k + 1;
+                }
+            }
+            runs
+        };
+        for seed in 0..50u64 {
+            // Clusters of heights with gaps around SLAB_GAP, and strays.
+            let zs: Vec<f64> = (0..400u64)
+                .map(|i| {
+                    let h = (i * 2654435761 + seed * 40503) % 1000;
+                    let cluster = (h % 5) as f64 * (SLAB_GAP + 0.02 * (seed % 5) as f64 - 0.04);
+                    cluster + (h / 5) as f64 * 0.001 * (1 + seed % 3) as f64
+                })
+                .collect();
+            assert_eq!(
+                height_runs(zs.iter().copied()),
+                by_sorting(&zs),
+                "seed {seed}"
+            );
+        }
+        assert!(height_runs(std::iter::empty()).is_empty());
+    }
 
     /// Offsets of a unit normal's quantiles, to be scaled: a plane's
     /// points.

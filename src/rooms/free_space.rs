@@ -4,7 +4,7 @@
 use rayon::prelude::*;
 
 use crate::fit::FitInput;
-use crate::fit::cells::by_bucket;
+use crate::fit::buckets::by_bucket;
 
 /// A beam must go on this far past a line to have crossed it, metres: a
 /// return on a wall lies within a few noise sigmas of it.

@@ -1,0 +1,94 @@
+//! Counting sorts, for the millions of points a fit orders: by a
+//! bucket index ([`by_bucket`]), and by a position along a line or up a
+//! wall ([`sort_by_position`]) in about linear time where a comparison
+//! sort of every point would take `n log n`.
+
+use std::cmp::Ordering;
+
+/// A stable counting sort: the `value` of each of `items` by its bucket
+/// (below `buckets`), and where each bucket begins (`buckets + 1`
+/// offsets).
+pub fn by_bucket<'t, T: 't, V: Copy + Default>(
+    items: impl Iterator<Item = &'t T> + Clone,
+    buckets: usize,
+    bucket: impl Fn(&T) -> usize,
+    value: impl Fn(&T) -> V,
+) -> (Vec<usize>, Vec<V>) {
+    let mut starts = vec![0usize; buckets + 1];
+    for t in items.clone() {
+        starts[bucket(t) + 1] += 1;
+    }
+    for b in 1..starts.len() {
+        starts[b] += starts[b - 1];
+    }
+    let mut next = starts.clone();
+    let mut out = vec![V::default(); starts[buckets]];
+    for t in items {
+        let b = bucket(t);
+        out[next[b]] = value(t);
+        next[b] += 1;
+    }
+    (starts, out)
+}
+
+/// `items` in the order of `cmp`, where `position` never falls as `cmp`
+/// rises (a point's place along a wall, with ties broken by index): a
+/// counting sort into buckets of position, each bucket then sorted by
+/// `cmp` — the order of one sort of the whole.
+pub fn sort_by_position<T: Copy + Default>(
+    items: &mut [T],
+    position: impl Fn(&T) -> f64,
+    cmp: impl Fn(&T, &T) -> Ordering,
+) {
+    const PER_BUCKET: usize = 4;
+    let (lo, hi) = items
+        .iter()
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), t| {
+            (lo.min(position(t)), hi.max(position(t)))
+        });
+    let buckets = (items.len() / PER_BUCKET).max(1);
+    let scale = buckets as f64 / (hi - lo);
+    if items.len() < 2 * PER_BUCKET || !scale.is_finite() {
+        items.sort_unstable_by(cmp);
+        return;
+    }
+    let bucket = |t: &T| (((position(t) - lo) * scale) as usize).min(buckets - 1);
+    let (starts, sorted) = by_bucket(items.iter(), buckets, bucket, |t| *t);
+    items.copy_from_slice(&sorted);
+    for b in 0..buckets {
+        items[starts[b]..starts[b + 1]].sort_unstable_by(&cmp);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_sort_by_position_is_the_sort_of_the_whole() {
+        // Positions with ties, a negative zero and a wide spread.
+        let mut items: Vec<(f64, u32)> = (0..5000u32)
+            .map(|i| {
+                let u = ((i * 7919) % 1013) as f64 * 0.01 - 3.0;
+                (if i % 977 == 0 { -0.0 } else { u }, i)
+            })
+            .chain([(1e3, 5000), (-1e3, 5001)])
+            .collect();
+        let cmp = |a: &(f64, u32), b: &(f64, u32)| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1));
+        let mut expected = items.clone();
+        expected.sort_unstable_by(cmp);
+        sort_by_position(&mut items, |t| t.0, cmp);
+        assert_eq!(items, expected);
+    }
+
+    #[test]
+    fn a_few_or_equal_positions_sort_too() {
+        let cmp = |a: &(f64, u32), b: &(f64, u32)| a.1.cmp(&b.1).reverse();
+        let mut same: Vec<(f64, u32)> = (0..100).map(|i| (2.5, i)).collect();
+        sort_by_position(&mut same, |t| t.0, cmp);
+        assert!(same.windows(2).all(|w| w[0].1 > w[1].1));
+        let mut none: Vec<(f64, u32)> = Vec::new();
+        sort_by_position(&mut none, |t| t.0, cmp);
+        assert!(none.is_empty());
+    }
+}
