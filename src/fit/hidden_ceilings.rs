@@ -7,6 +7,8 @@
 //! so the slab between them is a height band with no interior return.
 //! Such a story gets an *inferred* ceiling: the range that band allows.
 
+use rayon::prelude::*;
+
 use super::FitInput;
 use super::floors::{ROOM_HEIGHT, SLAB};
 use super::hull::Hull;
@@ -32,12 +34,12 @@ pub fn infer(input: &FitInput, walls: &[Wall], beams: &Beams, h: &mut Horizontal
     let inside = beams.inside_but_direct(walls);
     let mut zs: Vec<f64> = input
         .points
-        .iter()
+        .par_iter()
         .enumerate()
         .filter(|&(i, p)| inside[i] && !beams.in_reveal[i] && hull.contains([p[0], p[1]]))
         .map(|(_, p)| p[2])
         .collect();
-    zs.sort_unstable_by(f64::total_cmp);
+    zs.par_sort_unstable_by(f64::total_cmp);
     let top_of_walls = walls
         .iter()
         .filter_map(|w| w.runs.last().map(|r| r[1]))

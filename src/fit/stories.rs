@@ -7,6 +7,8 @@
 //! away; peaks closer than a story height are one story (the strongest
 //! wins, so window heads and furniture tops do not become stories).
 
+use rayon::prelude::*;
+
 use super::buckets::by_bucket;
 use super::floors::{Evidence, Level, ROOM_HEIGHT};
 use super::line::Line;
@@ -119,28 +121,27 @@ fn refine(points: &[[f64; 3]], z: f64, band: f64) -> (f64, Vec<[f64; 3]>) {
     (zs.get(zs.len() / 2).copied().unwrap_or(z), near)
 }
 
-/// Points inside the building that no wall explains, split by whether
-/// their scanner looked up (`.0`) or down (`.1`) at them.
-fn looked_at(
-    input: &FitInput,
-    is_wall: &[bool],
-    interior: &[bool],
-) -> (Vec<[f64; 3]>, Vec<[f64; 3]>) {
-    let (mut up, mut down) = (Vec::new(), Vec::new());
-    for (i, p) in input.points.iter().enumerate() {
-        // Only what the beam reached through a wall is inside the building:
-        // tree crowns, car roofs and the ground are not.
-        if is_wall[i] || !interior[i] {
-            continue;
-        }
-        let s = input.setups[input.setup_of[i] as usize];
-        if p[2] > s[2] + LOOK_MARGIN {
-            up.push(*p);
-        } else if p[2] < s[2] - LOOK_MARGIN {
-            down.push(*p);
-        }
-    }
-    (up, down)
+/// Points inside the building that no wall explains, which their
+/// scanner looked up at (`up`) or down at.
+fn looked_at(input: &FitInput, is_wall: &[bool], interior: &[bool], up: bool) -> Vec<[f64; 3]> {
+    input
+        .points
+        .par_iter()
+        .enumerate()
+        // Only what the beam reached through a wall is inside the
+        // building: tree crowns, car roofs and the ground are not.
+        .filter(|&(i, p)| {
+            let s = input.setups[input.setup_of[i] as usize];
+            !is_wall[i]
+                && interior[i]
+                && if up {
+                    p[2] > s[2] + LOOK_MARGIN
+                } else {
+                    p[2] < s[2] - LOOK_MARGIN
+                }
+        })
+        .map(|(_, p)| *p)
+        .collect()
 }
 
 /// Ceilings: `is_wall[i]`: point i is a wall inlier or reveal;
@@ -154,7 +155,7 @@ pub fn find(
     is_wall: &[bool],
     interior: &[bool],
 ) -> Horizontal {
-    let (up, _) = looked_at(input, is_wall, interior);
+    let up = looked_at(input, is_wall, interior, true);
     let min_cells = (params.min_ceiling_area / (AREA_CELL * AREA_CELL)).ceil() as usize;
     let band = 3.0 * params.noise;
     let mut ceilings: Vec<(f64, Vec<[f64; 3]>)> = peaks(&up, min_cells, params.min_story_height)
@@ -312,7 +313,7 @@ pub fn floor_evidence(
     ceilings: &[f64],
 ) -> Evidence {
     let band = (3.0 * params.noise).max(Z_BIN);
-    let (_, down) = looked_at(input, is_wall, interior);
+    let down = looked_at(input, is_wall, interior, false);
     let min_cells = (super::floors::MIN_FLOOR_AREA / (AREA_CELL * AREA_CELL)).ceil() as usize;
     let story_of = |z: f64| -> Option<usize> {
         // Story k holds (c_(k-1) + band, c_k - band).
