@@ -21,7 +21,13 @@ impl<'a> Laps<'a> {
     /// Logs that `stage` is done; `None` when the fit is to stop.
     pub fn done(&self, stage: &str) -> Option<()> {
         tracing::debug!("{stage}: {:.3} s", self.clock.elapsed().as_secs_f64());
-        (!self.halt.load(Ordering::Relaxed)).then_some(())
+        (!self.halted()).then_some(())
+    }
+
+    /// Whether the fit is to stop: a long stage asks between its parts
+    /// and skips the rest, which its [`Laps::done`] then calls off.
+    pub fn halted(&self) -> bool {
+        self.halt.load(Ordering::Relaxed)
     }
 }
 
@@ -36,5 +42,6 @@ mod tests {
         assert_eq!(laps.done("one"), Some(()));
         halt.store(true, Ordering::Relaxed);
         assert_eq!(laps.done("two"), None);
+        assert!(laps.halted());
     }
 }

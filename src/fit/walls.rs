@@ -333,10 +333,12 @@ fn measured_noise(
     grid: &Grid,
     params: &Params,
     proposals: &[(Line, [f64; 2])],
+    laps: &Laps,
 ) -> f64 {
     const PROBE_BAND: f64 = 0.08;
     let mut sigmas: Vec<(f64, usize)> = proposals
         .par_iter()
+        .filter(|_| !laps.halted())
         .filter_map(|(line, u)| {
             let (refined, inliers, _) = refine(
                 input,
@@ -687,13 +689,14 @@ pub fn candidates(input: &FitInput, params: &Params, laps: &Laps) -> Option<(Vec
         tracing::trace!("proposal n {:?} d {:.3} u {:?}", line.n, line.d, u);
     }
     let params = &Params {
-        noise: measured_noise(input, &grid, params, &proposals),
+        noise: measured_noise(input, &grid, params, &proposals, laps),
         ..params.clone()
     };
     laps.done("noise")?;
     // Each proposal on its own core; the walls come back in proposal order.
     let mut walls: Vec<Wall> = proposals
         .into_par_iter()
+        .filter(|_| !laps.halted())
         .flat_map_iter(|(line, u)| {
             let band = 3.0 * params.noise;
             let Some((line, inliers, rms)) = refine(

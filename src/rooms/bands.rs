@@ -3,6 +3,7 @@
 //! seen behind it says, else a stated default), stretched along its line
 //! to the walls it meets wherever the scan's beams do not forbid it.
 
+use crate::fit::buckets::sort_by_position;
 use crate::fit::footprint::{contains, ray_span};
 use crate::fit::{PlanWall, Thickness, ThicknessSource};
 
@@ -506,7 +507,8 @@ fn crossed_until(
             .map(|t| t * len)
             .filter(|u| (END_MARGIN..=len - END_MARGIN).contains(u))
             .collect();
-        at.sort_by(f64::total_cmp);
+        // Millions, on a segment through open street.
+        sort_by_position(&mut at, |u| *u, f64::total_cmp);
         without_lone_edges(at)
     };
     kept(&beams.crossings_until(a, z, |raw| decided(&kept(raw))))

@@ -166,11 +166,15 @@ fn story_rooms(
     let style = BufferStyle::new(-NARROW).line_join(LineJoin::Miter(SHARP));
     let opened = region.difference(&walls).buffer_with_style(style.clone());
     let style = BufferStyle::new(NARROW).line_join(LineJoin::Miter(SHARP));
-    let pieces = opened
+    let pieces: Vec<Polygon> = opened
         .buffer_with_style(style)
         .0
         .into_iter()
         .filter(|p| p.unsigned_area() >= MIN_AREA)
+        .collect();
+    // Each piece's returns on its own core.
+    let pieces = pieces
+        .into_par_iter()
         .filter_map(|p| {
             if outside.iter().any(|c| p.contains(c)) {
                 tracing::trace!("story {k}: piece at {:?} is outside", first_corner(&p));
