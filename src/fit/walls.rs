@@ -162,6 +162,7 @@ fn refine(
         // pane a few centimetres in front of it).
         line.d += densest_offset(inliers.iter().map(|&i| line.dist(xy(i))), b, params.noise);
         inliers.retain(|&i| line.dist(xy(i)).abs() <= b);
+        one_side(input, &line, &mut inliers);
         let (l, r) = Line::fit(inliers.iter().map(|&i| xy(i)), &line)?;
         // A short face with a jamb or an end cap in its band: the points
         // form an L, and their principal direction can swing towards the
@@ -178,7 +179,26 @@ fn refine(
         rms = r;
     }
     inliers.retain(|&i| line.dist(xy(i)).abs() <= band);
+    one_side(input, &line, &mut inliers);
     Some((line, inliers, rms))
+}
+
+/// The points of `inliers` seen from the side of `line` that most were
+/// seen from: a face is seen from its own side only, and the points seen
+/// from the other are the other face of a wall thinner than the band
+/// (a partition's two faces 12 cm apart, one setup each side).
+fn one_side(input: &FitInput, line: &Line, inliers: &mut Vec<u32>) {
+    let front: Vec<bool> = input
+        .setups
+        .iter()
+        .map(|s| line.dist([s[0], s[1]]) > 0.0)
+        .collect();
+    let seen_from_front = |i: u32| front[input.setup_of[i as usize] as usize];
+    let n_front = inliers.iter().filter(|&&i| seen_from_front(i)).count();
+    let keep = 2 * n_front >= inliers.len();
+    if n_front != 0 && n_front != inliers.len() {
+        inliers.retain(|&i| seen_from_front(i) == keep);
+    }
 }
 
 /// A wall's own sigma may exceed the scan's by this factor: a wall that
@@ -913,6 +933,55 @@ mod tests {
         };
         let walls = vec![piece(|x| x < 6.0), piece(|x| x > 6.0)];
         (input, walls)
+    }
+
+    #[test]
+    fn a_partitions_two_faces_seen_from_their_own_sides_do_not_turn_its_line() {
+        // Faces 12 cm apart: y = +0.06 seen from a setup on that side
+        // over x in [0, 1.5] (through one window), y = -0.06 from the
+        // other side over [1, 3]. The proposal runs between them, 1.7°
+        // off: a fit of both faces' points turns the line towards the
+        // other face.
+        let mut input = FitInput {
+            setups: vec![[0.5, 8.0, 1.5], [2.0, -8.0, 1.5]],
+            ..FitInput::default()
+        };
+        for k in 0..1500 {
+            let (x, z) = ((k / 10) as f64 * 0.01, (k % 10) as f64 * 0.3);
+            let y = 0.06 + OFFSETS[k % OFFSETS.len()] * 0.003;
+            input.points.push([x, y, z]);
+            input.setup_of.push(0);
+        }
+        for k in 0..1000 {
+            let (x, z) = (1.0 + (k / 10) as f64 * 0.02, (k % 10) as f64 * 0.3);
+            let y = -0.06 + OFFSETS[k % OFFSETS.len()] * 0.003;
+            input.points.push([x, y, z]);
+            input.setup_of.push(1);
+        }
+        let input = super::super::cells::into_cell_order(input, Params::default().cell);
+        let params = Params {
+            noise: 0.02,
+            ..Params::default()
+        };
+        let grid = Grid::build(&input.points, params.cell);
+        let slope: f64 = -0.03;
+        let n = [-slope.sin(), slope.cos()];
+        let proposal = Line { n, d: 0.0 };
+        let band = 3.0 * params.noise;
+        let (a, b) = (proposal.u([-0.2, 0.0]), proposal.u([3.2, 0.0]));
+        let (line, inliers, _) = refine(
+            &input,
+            &grid,
+            &params,
+            proposal,
+            [a.min(b), a.max(b)],
+            &[2.0 * params.cell, 2.0 * band, band],
+        )
+        .expect("a line");
+        let turn = line.n[0].atan2(line.n[1]).to_degrees();
+        assert!(turn.abs() < 0.3, "turned {turn:.2}°");
+        assert!((line.d - 0.06).abs() < 0.005, "d {}", line.d);
+        assert!(inliers.iter().all(|&i| input.setup_of[i as usize] == 0));
     }
 
     #[test]

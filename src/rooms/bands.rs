@@ -172,17 +172,15 @@ pub fn of_story(
         .filter(|(_, w)| w.stories.contains(&story))
         .filter_map(|(i, w)| Band::of(i, w))
         .collect();
-    // A wall of the story above or below most often stands here too
-    // (partitions stack): taken, as not seen here, where no beam of this
-    // story passed through it.
-    let adjacent = |w: &PlanWall| {
-        !w.stories.contains(&story) && w.stories.iter().any(|s| s.abs_diff(story) == 1)
-    };
+    // A wall of another story most often stands here too (partitions
+    // stack, through every story): taken, as not seen here, where no beam
+    // of this story passed through it.
+    let elsewhere = |w: &PlanWall| !w.stories.contains(&story);
     bands.extend(
         walls
             .iter()
             .enumerate()
-            .filter(|(_, w)| adjacent(w) && allowed(beams, w.start, w.end))
+            .filter(|(_, w)| elsewhere(w) && allowed(beams, w.start, w.end))
             .filter_map(|(i, w)| Band::of(i, w))
             .map(|b| Band {
                 seen: Vec::new(),

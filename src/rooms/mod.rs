@@ -402,6 +402,31 @@ mod tests {
     }
 
     #[test]
+    fn a_partition_seen_on_the_ground_story_only_stands_two_stories_up_where_no_beam_crossed() {
+        // Three stories of the two-room building, their ceilings seen in
+        // both rooms; the partition was seen on the ground story only.
+        let (mut plan, mut input) = two_rooms();
+        with_a_story_above(&mut plan);
+        let mut top = plan.stories[1].clone();
+        (top.index, top.floor_z, top.ceiling_z) = (2, 6.8, 9.8);
+        top.floor_range = [6.8, 6.8];
+        plan.stories.push(top);
+        for w in &mut plan.walls {
+            w.stories = if w.id == 4 { vec![0] } else { vec![0, 1, 2] };
+        }
+        let ground: Vec<[f64; 3]> = input.points.clone();
+        for z in [6.4, 9.8] {
+            input.points.extend(ground.iter().map(|p| [p[0], p[1], z]));
+        }
+        input.setup_of = vec![0; input.points.len()];
+        let (rooms, _) = of(&plan, &input, None);
+        let per_story: Vec<usize> = (0..3)
+            .map(|k| rooms.iter().filter(|r| r.story == k).count())
+            .collect();
+        assert_eq!(per_story, vec![2, 2, 2], "{rooms:?}");
+    }
+
+    #[test]
     fn a_room_above_runs_as_deep_as_the_room_below_shows() {
         // Two stories of the two-room building; the upper story's returns
         // reach only 2 m in (beams rise through its windows), the lower
