@@ -254,7 +254,8 @@ fn cells_of(points: &[[f64; 3]], range: std::ops::Range<usize>, z0: f64, cell: f
 struct Accumulator {
     votes: Vec<u32>,
     rhos: usize,
-    /// `THETA_STEPS` slots per cell.
+    /// `THETA_STEPS` slots per cell (the fitted points lie within a few
+    /// kilometres of their median, so every slot index fits 32 bits).
     slots: Vec<u32>,
     /// Per row: its most votes and, as `Reverse`, the lowest slot that
     /// has them (the slot a scan of the whole accumulator would take).
