@@ -242,13 +242,15 @@ fn fit_bulk(input: &FitInput, params: &Params, laps: &Laps) -> Option<Plan> {
     let (mut kept, beams) = without_pieces_in_front(input, params, kept, beams);
     laps.done("beams")?;
     // One opening per hole changes no wall: the crossings, grouped by
-    // wall once, serve the openings and the unseen stretches.
+    // wall once, serve the openings and the unseen stretches, and which
+    // walls are facades serves the openings and their kinds.
     let crossings = beams.by_wall(kept.len());
-    openings::attach(input, &mut kept, &beams, &crossings);
+    let facades = openings::facades(&kept, &beams);
+    openings::attach(input, &mut kept, &beams, &crossings, &facades);
     openings::one_per_hole(&mut kept);
     floors(input, params, &kept, &beams, &mut horizontal);
     laps.done("floors")?;
-    openings::classify(&mut kept, &beams, &horizontal);
+    openings::classify(&mut kept, &facades, &horizontal);
     gaps::mark_unseen(input, &mut kept, &crossings);
     let explained = openings::explained(input, params, &kept, &horizontal);
     laps.done("openings and explained points")?;

@@ -190,15 +190,22 @@ pub fn beams(
 /// cells of its (u, z) grid, bounded by the extreme crossings they hold
 /// (sills and heads to the beam spacing, not the cell). Their kinds come
 /// later, from the floors ([`classify`]), which their sills inform.
-/// `crossings`: each wall's ([`Beams::by_wall`]).
-pub fn attach(input: &FitInput, walls: &mut [Wall], beams: &Beams, crossings: &[Vec<&Crossing>]) {
+/// `crossings`: each wall's ([`Beams::by_wall`]); `facades`: which walls
+/// are facades ([`facades`]).
+pub fn attach(
+    input: &FitInput,
+    walls: &mut [Wall],
+    beams: &Beams,
+    crossings: &[Vec<&Crossing>],
+    facades: &[bool],
+) {
     walls
         .par_iter_mut()
         .zip(crossings)
-        .for_each(|(w, crossings)| {
+        .zip(facades)
+        .for_each(|((w, crossings), &facade)| {
             let patches = patches(w, crossings);
             let seen = (!patches.is_empty()).then(|| FaceGrid::of(input, w, GRID));
-            let facade = is_facade(w, beams);
             w.openings = patches
                 .into_iter()
                 .filter_map(|mut p| {
@@ -210,16 +217,21 @@ pub fn attach(input: &FitInput, walls: &mut [Wall], beams: &Beams, crossings: &[
         });
 }
 
-/// A facade, seen from outside (most of its points are not interior): an
-/// opening's hidden bottom there is a car or a hedge in front, not the
-/// view through a window.
-fn is_facade(w: &Wall, beams: &Beams) -> bool {
-    let outside = w
-        .inliers
+/// Which walls are facades, seen from outside (most of their points are
+/// not interior): an opening's hidden bottom there is a car or a hedge in
+/// front, not the view through a window.
+pub fn facades(walls: &[Wall], beams: &Beams) -> Vec<bool> {
+    walls
         .iter()
-        .filter(|&&i| !beams.interior[i as usize])
-        .count();
-    2 * outside > w.inliers.len()
+        .map(|w| {
+            let outside = w
+                .inliers
+                .iter()
+                .filter(|&&i| !beams.interior[i as usize])
+                .count();
+            2 * outside > w.inliers.len()
+        })
+        .collect()
 }
 
 /// Each opening's kind: a window when its bottom is clearly above the
@@ -227,9 +239,9 @@ fn is_facade(w: &Wall, beams: &Beams) -> bool {
 /// opening whose bottom is where the view ended (a door seen through a
 /// window) may reach the floor, so it is a door unless the wall was seen
 /// under it.
-pub fn classify(walls: &mut [Wall], beams: &Beams, h: &Horizontal) {
-    for w in walls {
-        let facade = is_facade(w, beams);
+/// `facades` as [`attach`] took them.
+pub fn classify(walls: &mut [Wall], facades: &[bool], h: &Horizontal) {
+    for (w, &facade) in walls.iter_mut().zip(facades) {
         for o in &mut w.openings {
             o.kind = kind(o.z_min, o.z_max, [o.bottom_seen, o.head_seen], facade, h);
         }
@@ -594,7 +606,8 @@ mod tests {
             setup_of: Vec::new(),
             setups: Vec::new(),
         };
-        attach(&input, &mut walls, &beams, &beams.by_wall(1));
+        let facades = facades(&walls, &beams);
+        attach(&input, &mut walls, &beams, &beams.by_wall(1), &facades);
         let found: Vec<[f64; 2]> = walls[0]
             .openings
             .iter()
