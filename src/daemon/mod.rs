@@ -127,44 +127,15 @@ impl Daemon {
         let (batch_tx, fitting) = Fitting::start(&config, journal, recovered.batches, hooks)?;
         let link = Link::start(&config, batch_tx, resumed);
         let clients = Arc::new(AtomicU64::new(0));
-        let refresh_status = Arc::new(Notify::new());
-        let (status_tx, status) = watch::channel(Arc::new(Status::default()));
-        tokio::spawn(status::run(
-            status::Sources {
-                address: config.scanner.address.clone(),
-                link: link.counters.clone(),
-                fit: fitting.counters.clone(),
-                error: link.error.clone(),
-                clients: clients.clone(),
-                journal: config.state_dir.is_some(),
-                folder: link.folder.clone(),
-            },
-            status_tx,
-            Duration::from_millis(250),
-            refresh_status.clone(),
-        ));
+        let (status, refresh_status) = spawn_status(&config, &link, &fitting, clients.clone());
         let (stop_clients, stopping) = watch::channel(false);
-        let hub = Arc::new(clients::Hub {
-            plans: fitting.plans.clone(),
+        let shared = Shared {
             status: status.clone(),
-            history: Mutex::new(Default::default()),
-            slots: admission::Slots::new(
-                clients,
-                config.clients.max_clients,
-                config.clients.max_pending,
-                Duration::from_millis(config.clients.token_timeout_ms),
-            ),
-            max_command_bytes: config.clients.max_command_bytes,
-            write_timeout: Duration::from_millis(config.clients.write_timeout_ms),
-            status_interval: Duration::from_millis(config.clients.status_interval_ms),
-            control: link.control,
+            clients,
             tokens: tokens.as_ref().map(|(t, _)| t.clone()),
             stopping,
-            session: protocol::new_session(),
-            source_errors: link.folder.as_ref().map(|f| f.errors.clone()),
-            suggestions: fitting.suggestions.clone(),
-            suggest_asked: fitting.suggest_asked.clone(),
-        });
+        };
+        let hub = hub(&config, &fitting, &link, shared);
         tokio::spawn(hub.clone().record());
         let (tcp, http) = (listeners.tcp_addr, listeners.http_addr);
         listeners.serve(&config, &hub, &fitting.counters);
@@ -222,6 +193,69 @@ impl Daemon {
         }
         tracing::info!("stopped");
     }
+}
+
+/// The task that publishes STATUS from the link's and the fitting's
+/// counters, every 250 ms and when the returned `Notify` asks.
+fn spawn_status(
+    config: &Config,
+    link: &Link,
+    fitting: &Fitting,
+    clients: Arc<AtomicU64>,
+) -> (watch::Receiver<Arc<Status>>, Arc<Notify>) {
+    let refresh = Arc::new(Notify::new());
+    let (status_tx, status) = watch::channel(Arc::new(Status::default()));
+    tokio::spawn(status::run(
+        status::Sources {
+            address: config.scanner.address.clone(),
+            link: link.counters.clone(),
+            fit: fitting.counters.clone(),
+            error: link.error.clone(),
+            clients,
+            journal: config.state_dir.is_some(),
+            folder: link.folder.clone(),
+        },
+        status_tx,
+        Duration::from_millis(250),
+        refresh.clone(),
+    ));
+    (status, refresh)
+}
+
+/// What the client tasks share besides the link and the fitting.
+struct Shared {
+    status: watch::Receiver<Arc<Status>>,
+    /// Clients admitted, counted by the hub's slots and shown in STATUS.
+    clients: Arc<AtomicU64>,
+    tokens: Option<auth::Tokens>,
+    stopping: watch::Receiver<bool>,
+}
+
+/// The hub every client task works through: plans and status out,
+/// control commands in.
+fn hub(config: &Config, fitting: &Fitting, link: &Link, shared: Shared) -> Arc<clients::Hub> {
+    let c = &config.clients;
+    Arc::new(clients::Hub {
+        plans: fitting.plans.clone(),
+        status: shared.status,
+        history: Mutex::new(Default::default()),
+        slots: admission::Slots::new(
+            shared.clients,
+            c.max_clients,
+            c.max_pending,
+            Duration::from_millis(c.token_timeout_ms),
+        ),
+        max_command_bytes: c.max_command_bytes,
+        write_timeout: Duration::from_millis(c.write_timeout_ms),
+        status_interval: Duration::from_millis(c.status_interval_ms),
+        control: link.control.clone(),
+        tokens: shared.tokens,
+        stopping: shared.stopping,
+        session: protocol::new_session(),
+        source_errors: link.folder.as_ref().map(|f| f.errors.clone()),
+        suggestions: fitting.suggestions.clone(),
+        suggest_asked: fitting.suggest_asked.clone(),
+    })
 }
 
 /// A graceful shutdown takes at most this long.
