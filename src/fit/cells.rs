@@ -399,10 +399,15 @@ impl Grid {
                 if cu < s || cu >= s + STATION {
                     continue;
                 }
-                if line.dist(c.centroid).abs() > band + spread
-                    || cu < u[0] - spread
-                    || cu > u[1] + spread
-                {
+                let off = line.dist(c.centroid).abs();
+                if off > band + spread || cu < u[0] - spread || cu > u[1] + spread {
+                    continue;
+                }
+                // A cell wholly inside band and span (a micron to spare
+                // for rounding) needs no test of its points.
+                let inside = spread + 1e-6;
+                if off + inside <= band && cu - inside >= u[0] && cu + inside <= u[1] {
+                    out.extend(self.points_of(c));
                     continue;
                 }
                 for i in self.points_of(c) {
@@ -582,5 +587,39 @@ mod tests {
             matches!(in_cell_order(&ordered, 0.05), Cow::Borrowed(_)),
             "points in order are not copied again"
         );
+    }
+
+    #[test]
+    fn near_line_is_every_point_within_the_band_and_span_whether_cells_are_whole_or_cut() {
+        use rand::{RngExt, SeedableRng};
+        let mut rng = rand_pcg::Pcg64Mcg::seed_from_u64(5);
+        let points: Vec<[f64; 3]> = (0..20_000)
+            .map(|_| {
+                [
+                    rng.random_range(-3.0..9.0),
+                    rng.random_range(-4.0..4.0),
+                    1.0,
+                ]
+            })
+            .collect();
+        let ordered = in_cell_order(&input(&points), 0.1).into_owned();
+        let grid = Grid::build(&ordered.points, 0.1);
+        let n = [0.28_f64.cos(), 0.28_f64.sin()];
+        let line = Line { n, d: 0.7 };
+        // Bands narrower and wider than a cell's diagonal (0.14 m).
+        for band in [0.05, 0.2, 0.45] {
+            let u = [-1.3, 4.2];
+            let mut found = grid.near_line(&ordered.points, &line, u, band, 0.1);
+            found.sort_unstable();
+            let brute: Vec<u32> = (0..ordered.points.len() as u32)
+                .filter(|&i| {
+                    let p = ordered.points[i as usize];
+                    let pu = line.u([p[0], p[1]]);
+                    line.dist([p[0], p[1]]).abs() <= band && pu >= u[0] && pu <= u[1]
+                })
+                .collect();
+            assert!(brute.len() > 100, "band {band}: {} points", brute.len());
+            assert_eq!(found, brute, "band {band}");
+        }
     }
 }

@@ -10,23 +10,27 @@
 //! amortised per point. When the scan ends, or a watched folder has no
 //! file waiting, one last refit over every stored point makes the live
 //! plan the batch plan of the same points, published as complete.
+//!
+//! `run` is the thread's loop, `refit` one refit's thread.
+
+mod refit;
+mod run;
+
+pub(crate) use refit::lower_priority;
 
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant, SystemTime};
 
-use crossbeam_channel::{Receiver, Sender, select};
 use tokio::sync::watch;
 
-use super::arrival::Arrival;
 use super::histogram::Histogram;
 use super::journal::{Event as JournalEvent, Journal};
-use super::notify::{notify, watchdog_interval};
 use super::stages::{Stage as Step, StageClock};
 use super::store::Store;
 use super::tracker::Tracker;
 use crate::cloud::Batch;
-use crate::fit::{Params, Plan, PointCounts, fit_default, fit_default_unless_halted, plan_setups};
+use crate::fit::{Params, Plan, PointCounts, fit_default, plan_setups};
 
 /// The first refit waits for this many stored points, or...
 const FIRST_REFIT: usize = 5_000;
@@ -87,17 +91,6 @@ impl SuggestChannel {
         }
     }
 }
-
-/// What a refit thread sends back: its plan (none if it was halted), the
-/// points it covered and what it took.
-type Refitted = (Option<Plan>, usize, Duration);
-
-/// A refit running on its own thread.
-struct InFlight {
-    covered: usize,
-    halt: Arc<AtomicBool>,
-}
-
 /// One published plan. Immutable: shared by every client.
 #[derive(Debug)]
 pub struct Snapshot {
@@ -428,192 +421,6 @@ impl Stage {
             l.lock().unwrap_or_else(|e| e.into_inner()).extend(waited);
         }
         self.dirty = false;
-    }
-
-    /// Restores `journal` and runs until the batch channel closes and the
-    /// last plan is out, then stays to tell the watchdog it is alive. With
-    /// `stop` set, a closed channel ends it at once: every batch taken is
-    /// on disk, the plan is published as it stands, and no last refit is
-    /// waited for.
-    pub fn run(mut self, journal: Vec<Batch>, batches: Receiver<Arrival>, stop: Arc<AtomicBool>) {
-        self.restore(journal);
-        let (done_tx, done_rx) = crossbeam_channel::bounded::<Refitted>(1);
-        let mut refitting: Option<InFlight> = None;
-        let mut open = true;
-        // The source has nothing more waiting (a folder between files):
-        // refit over everything and publish it as complete.
-        let mut settle = false;
-        let (mut last_publish, mut last_flush) =
-            (Instant::now() - Duration::from_secs(1), Instant::now());
-        if let Some(j) = self.journal.as_mut() {
-            let counters = self.counters.clone();
-            let writer = j.start_writer(FLUSH_EVERY, move |event| counters.journal(event));
-            if let Err(e) = writer {
-                tracing::error!("journal writer: {e}");
-            }
-        }
-        let tick = self.config.publish_interval.min(FLUSH_EVERY) / 2;
-        let watchdog = watchdog_interval();
-        let mut last_watchdog = Instant::now();
-        loop {
-            // A closed batch channel is always ready: once it is, wait on
-            // the refit alone, or this loop would spin through the last one.
-            let refit = if open {
-                select! {
-                    recv(batches) -> b => {
-                        match b {
-                            Ok(Arrival::Points(b)) => self.ingest(b),
-                            Ok(Arrival::Taken(file)) => {
-                                if let Some(j) = self.journal.as_mut() {
-                                    j.append_file(&file);
-                                }
-                            }
-                            Ok(Arrival::Idle) => settle = true,
-                            // The scan is over: everything to disk now.
-                            Err(_) => {
-                                open = false;
-                                self.flush(true);
-                                if stop.load(Ordering::Relaxed) {
-                                    self.publish(false);
-                                    tracing::info!("stopped: {} points stored", self.store.len());
-                                    return;
-                                }
-                            }
-                        }
-                        None
-                    },
-                    recv(done_rx) -> r => r.ok(),
-                    default(tick) => None,
-                }
-            } else {
-                done_rx.recv_timeout(tick).ok()
-            };
-            if let Some((plan, covered, took)) = refit {
-                refitting = None;
-                if let Some(plan) = plan {
-                    self.adopt(plan, covered, took);
-                }
-            }
-            let now = Instant::now();
-            if now - last_flush >= FLUSH_EVERY {
-                self.flush(false);
-                last_flush = now;
-            }
-            // While the scan runs, refit when enough has changed; once it
-            // has ended, refit once more over everything.
-            let everything = (!open || settle) && self.covered < self.store.len();
-            let asked = self.suggest.asked.load(Ordering::Relaxed) && !self.store.is_empty();
-            if let Some(f) = &refitting
-                && everything
-                && f.covered < self.store.len()
-            {
-                // Moot: the refit over everything is what is waited for.
-                f.halt.store(true, Ordering::Relaxed);
-            }
-            if refitting.is_none() && (self.wants_refit() || everything || asked) {
-                // With the last refit of a setup or of the scan, or asked.
-                let with_suggestions = asked || self.suggest_due || !open || settle;
-                if with_suggestions {
-                    self.suggest.asked.store(false, Ordering::Relaxed);
-                    self.suggest_due = false;
-                }
-                refitting = Some(self.start_refit(done_tx.clone(), with_suggestions));
-            }
-            if let Some(every) = watchdog
-                && now - last_watchdog >= every
-            {
-                // From this loop: it proves ingest and fitting go on.
-                notify("WATCHDOG=1");
-                last_watchdog = now;
-            }
-            let finished = !open && refitting.is_none() && self.covered == self.store.len();
-            if finished {
-                self.flush(true);
-                self.publish(true);
-                tracing::info!(
-                    "scan complete: {} points stored of {} received",
-                    self.store.len(),
-                    self.store.received
-                );
-                // The daemon keeps serving the plan; this thread has
-                // nothing left to do but say it is alive.
-                idle(watchdog, &stop);
-                return;
-            }
-            if settle && open && refitting.is_none() && self.covered == self.store.len() {
-                settle = false;
-                self.flush(false);
-                self.publish(true);
-                last_publish = now;
-                continue;
-            }
-            if self.dirty && now - last_publish >= self.config.publish_interval {
-                self.publish(false);
-                last_publish = now;
-            }
-        }
-    }
-}
-
-impl Stage {
-    /// A refit of the store as it stands, on its own thread, and after its
-    /// plan the suggestions if asked for.
-    fn start_refit(&self, done: Sender<Refitted>, with_suggestions: bool) -> InFlight {
-        let frozen = self.store.freeze();
-        let covered = frozen.len();
-        let halt = Arc::new(AtomicBool::new(false));
-        let suggest = with_suggestions.then(|| self.suggest.clone());
-        let counters = self.counters.clone();
-        let halted = halt.clone();
-        std::thread::spawn(move || {
-            lower_priority();
-            let clock = Instant::now();
-            let stages = &counters.stages;
-            let input = stages.time(Step::RefitCopy, || {
-                frozen.to_fit_input(Params::default().cell)
-            });
-            let plan = stages.time(Step::Refit, || {
-                fit_default_unless_halted(&input, &Params::default(), &halted)
-            });
-            let kept = suggest.is_some().then(|| plan.clone()).flatten();
-            let _ = done.send((plan, covered, clock.elapsed()));
-            // After the plan, which never waits for these; only when a
-            // setup or the scan ends, or a client asks, so a long scan's
-            // ingest keeps its cores.
-            if let (Some(s), Some(kept)) = (suggest, kept) {
-                stages.time(Step::Suggest, || {
-                    let coverage = crate::suggest::coverage::interior_coverage(&kept, &input);
-                    if let Ok(mut slot) = counters.interior.lock() {
-                        *slot = coverage;
-                    }
-                    s.make(&kept, &input);
-                });
-            }
-        });
-        InFlight { covered, halt }
-    }
-}
-
-/// Tells the watchdog this thread is alive until `stop` is set.
-fn idle(watchdog: Option<Duration>, stop: &AtomicBool) {
-    const POLL: Duration = Duration::from_millis(50);
-    let mut last = Instant::now();
-    while !stop.load(Ordering::Relaxed) {
-        std::thread::sleep(POLL);
-        if watchdog.is_some_and(|every| last.elapsed() >= every) {
-            notify("WATCHDOG=1");
-            last = Instant::now();
-        }
-    }
-}
-
-/// Refits yield the processor to ingest: points are never slowed for a
-/// plan, which can lag a little instead (Linux: nice 10 for this thread).
-pub(crate) fn lower_priority() {
-    // SAFETY: plain system calls on the calling thread, no pointers.
-    let r = unsafe { libc::setpriority(libc::PRIO_PROCESS, libc::gettid() as libc::id_t, 10) };
-    if r != 0 {
-        tracing::debug!("setpriority: {}", std::io::Error::last_os_error());
     }
 }
 
