@@ -12,10 +12,9 @@ use super::Stage;
 use crate::daemon::stages::Stage as Step;
 use crate::fit::{Params, Plan, fit_default_unless_halted};
 
-/// What a refit thread sends back: which refit it was, its plan (none if
-/// it was halted), the points it covered and what it took.
+/// What a refit thread sends back: its plan (none if it was halted), the
+/// points it covered and what it took.
 pub(super) struct Refitted {
-    pub id: u64,
     pub plan: Option<Plan>,
     pub covered: usize,
     pub took: Duration,
@@ -23,28 +22,22 @@ pub(super) struct Refitted {
 
 /// A refit running on its own thread.
 pub(super) struct InFlight {
-    pub id: u64,
     pub covered: usize,
     halt: Arc<AtomicBool>,
 }
 
 impl InFlight {
     /// Calls the refit off at its next stage: a refit over more points has
-    /// made it moot. Its thread winds down on its own.
+    /// made it moot.
     pub fn halt(&self) {
         self.halt.store(true, Ordering::Relaxed);
     }
 }
 
 impl Stage {
-    /// Refit `id` of the store as it stands, on its own thread, and after
-    /// its plan the suggestions if asked for.
-    pub(super) fn start_refit(
-        &self,
-        id: u64,
-        done: Sender<Refitted>,
-        with_suggestions: bool,
-    ) -> InFlight {
+    /// A refit of the store as it stands, on its own thread, and after its
+    /// plan the suggestions if asked for.
+    pub(super) fn start_refit(&self, done: Sender<Refitted>, with_suggestions: bool) -> InFlight {
         let frozen = self.store.freeze();
         let covered = frozen.len();
         let halt = Arc::new(AtomicBool::new(false));
@@ -64,7 +57,6 @@ impl Stage {
             let kept = suggest.is_some().then(|| plan.clone()).flatten();
             let took = clock.elapsed();
             let _ = done.send(Refitted {
-                id,
                 plan,
                 covered,
                 took,
@@ -82,7 +74,7 @@ impl Stage {
                 });
             }
         });
-        InFlight { id, covered, halt }
+        InFlight { covered, halt }
     }
 }
 

@@ -22,10 +22,8 @@ struct Progress {
     /// The source has nothing more waiting (a folder between files):
     /// refit over everything and publish it as complete.
     settle: bool,
-    /// The refit whose plan is awaited. A halted one is forgotten at once,
-    /// and a plan it still sends is dropped.
+    /// The refit running, halted or not: one at a time.
     refitting: Option<InFlight>,
-    next_refit: u64,
     last_publish: Instant,
     last_flush: Instant,
     last_watchdog: Instant,
@@ -40,15 +38,12 @@ impl Stage {
     pub fn run(mut self, journal: Vec<Batch>, batches: Receiver<Arrival>, stop: Arc<AtomicBool>) {
         self.restore(journal);
         self.start_journal_writer();
-        // Unbounded: a halted refit winding down may send besides the
-        // one awaited.
-        let (done_tx, done_rx) = crossbeam_channel::unbounded::<Refitted>();
+        let (done_tx, done_rx) = crossbeam_channel::bounded::<Refitted>(1);
         let now = Instant::now();
         let mut p = Progress {
             open: true,
             settle: false,
             refitting: None,
-            next_refit: 0,
             last_publish: now - Duration::from_secs(1),
             last_flush: now,
             last_watchdog: now,
@@ -150,11 +145,8 @@ impl Stage {
         true
     }
 
-    /// The awaited refit's plan is adopted; a halted one's is dropped.
+    /// The refit's plan is adopted, unless it was halted first.
     fn refitted(&mut self, r: Refitted, p: &mut Progress) {
-        if p.refitting.as_ref().is_none_or(|f| f.id != r.id) {
-            return;
-        }
         p.refitting = None;
         if let Some(plan) = r.plan {
             self.adopt(plan, r.covered, r.took);
@@ -162,7 +154,7 @@ impl Stage {
     }
 
     /// While the scan runs, a refit when enough has changed; once it has
-    /// ended, one more over everything, started at once.
+    /// ended, one more over everything.
     fn refit_if_due(&mut self, p: &mut Progress, done: &Sender<Refitted>) {
         let everything = (!p.open || p.settle) && self.covered < self.store.len();
         if everything
@@ -170,9 +162,9 @@ impl Stage {
             && f.covered < self.store.len()
         {
             // Moot: the refit over everything is what is waited for. It
-            // need not wait for this one to wind down.
+            // starts when this one has wound down, which is soon: two at
+            // once would hold two copies of the store (peak memory +40 %).
             f.halt();
-            p.refitting = None;
         }
         let asked = self.suggest.asked.load(Ordering::Relaxed) && !self.store.is_empty();
         if p.refitting.is_none() && (self.wants_refit() || everything || asked) {
@@ -182,9 +174,7 @@ impl Stage {
                 self.suggest.asked.store(false, Ordering::Relaxed);
                 self.suggest_due = false;
             }
-            let id = p.next_refit;
-            p.next_refit += 1;
-            p.refitting = Some(self.start_refit(id, done.clone(), with_suggestions));
+            p.refitting = Some(self.start_refit(done.clone(), with_suggestions));
         }
     }
 
