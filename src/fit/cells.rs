@@ -374,6 +374,20 @@ impl Grid {
         band: f64,
         cell: f64,
     ) -> Vec<u32> {
+        self.near_line_every(points, line, u, band, cell, 1)
+    }
+
+    /// [`Grid::near_line`] of the points whose index is a multiple of
+    /// `every`: a sample of them, the same for the same points.
+    pub fn near_line_every(
+        &self,
+        points: &[[f64; 3]],
+        line: &Line,
+        u: [f64; 2],
+        band: f64,
+        cell: f64,
+        every: u32,
+    ) -> Vec<u32> {
         let Some(tree) = &self.tree else {
             return Vec::new();
         };
@@ -406,11 +420,14 @@ impl Grid {
                 // A cell wholly inside band and span (a micron to spare
                 // for rounding) needs no test of its points.
                 let inside = spread + 1e-6;
+                let of_cell = self.points_of(c);
+                let sampled =
+                    (of_cell.start.next_multiple_of(every)..of_cell.end).step_by(every as usize);
                 if off + inside <= band && cu - inside >= u[0] && cu + inside <= u[1] {
-                    out.extend(self.points_of(c));
+                    out.extend(sampled);
                     continue;
                 }
-                for i in self.points_of(c) {
+                for i in sampled {
                     let p = points[i as usize];
                     let xy = [p[0], p[1]];
                     let pu = line.u(xy);
@@ -590,7 +607,8 @@ mod tests {
     }
 
     #[test]
-    fn near_line_is_every_point_within_the_band_and_span_whether_cells_are_whole_or_cut() {
+    fn near_line_is_every_point_within_the_band_and_span_whether_cells_are_whole_or_cut_or_sampled()
+    {
         use rand::{RngExt, SeedableRng};
         let mut rng = rand_pcg::Pcg64Mcg::seed_from_u64(5);
         let points: Vec<[f64; 3]> = (0..20_000)
@@ -606,20 +624,22 @@ mod tests {
         let grid = Grid::build(&ordered.points, 0.1);
         let n = [0.28_f64.cos(), 0.28_f64.sin()];
         let line = Line { n, d: 0.7 };
-        // Bands narrower and wider than a cell's diagonal (0.14 m).
-        for band in [0.05, 0.2, 0.45] {
+        // Bands narrower and wider than a cell's diagonal (0.14 m); all
+        // points, and every third.
+        for (band, every) in [(0.05, 1), (0.2, 1), (0.45, 1), (0.05, 3), (0.45, 3)] {
             let u = [-1.3, 4.2];
-            let mut found = grid.near_line(&ordered.points, &line, u, band, 0.1);
+            let mut found = grid.near_line_every(&ordered.points, &line, u, band, 0.1, every);
             found.sort_unstable();
             let brute: Vec<u32> = (0..ordered.points.len() as u32)
                 .filter(|&i| {
                     let p = ordered.points[i as usize];
                     let pu = line.u([p[0], p[1]]);
-                    line.dist([p[0], p[1]]).abs() <= band && pu >= u[0] && pu <= u[1]
+                    let near = line.dist([p[0], p[1]]).abs() <= band && pu >= u[0] && pu <= u[1];
+                    near && i % every == 0
                 })
                 .collect();
-            assert!(brute.len() > 100, "band {band}: {} points", brute.len());
-            assert_eq!(found, brute, "band {band}");
+            assert!(brute.len() > 30, "band {band}: {} points", brute.len());
+            assert_eq!(found, brute, "band {band}, every {every}");
         }
     }
 }

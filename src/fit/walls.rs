@@ -148,6 +148,19 @@ fn refine(
     u: [f64; 2],
     bands: &[f64],
 ) -> Option<(Line, Vec<u32>, f64)> {
+    refine_every(input, grid, params, line, u, bands, 1)
+}
+
+/// [`refine`] on the points whose index is a multiple of `every`.
+fn refine_every(
+    input: &FitInput,
+    grid: &Grid,
+    params: &Params,
+    line: Line,
+    u: [f64; 2],
+    bands: &[f64],
+    every: u32,
+) -> Option<(Line, Vec<u32>, f64)> {
     let pts = &input.points;
     let (mut line, mut u) = (line, u);
     let mut inliers = Vec::new();
@@ -156,7 +169,7 @@ fn refine(
     let band = bands.last().copied().unwrap_or(3.0 * params.noise);
     for &b in bands {
         let b = b.max(band);
-        inliers = grid.near_line(pts, &line, u, b, params.cell);
+        inliers = grid.near_line_every(pts, &line, u, b, params.cell, every);
         // Onto the densest offset first: least squares alone settles
         // between two planes that share the band (a wall and blinds or a
         // pane a few centimetres in front of it).
@@ -345,6 +358,11 @@ fn robust_sigma(input: &FitInput, line: &Line, inliers: &[u32]) -> f64 {
     1.4826 * *d.select_nth_unstable_by(mid, f64::total_cmp).1
 }
 
+/// The noise is a statistic: half a million returns measure it as well
+/// as a large scan's every return, so a larger scan's is measured on every
+/// k-th of its points (in cell order, so the same for the same points).
+const NOISE_SAMPLE: usize = 500_000;
+
 /// The scan's noise as its strongest planes show it: the median robust
 /// sigma of the Hough proposals, weighted by their points. Never below the
 /// configured floor.
@@ -355,20 +373,37 @@ fn measured_noise(
     proposals: &[(Line, [f64; 2])],
     laps: &Laps,
 ) -> f64 {
+    let every = input.points.len().div_ceil(NOISE_SAMPLE).max(1);
+    let noise = noise_of(input, grid, params, proposals, laps, every as u32);
+    tracing::debug!("measured noise {noise:.5} m (every {every}th point)");
+    noise
+}
+
+/// [`measured_noise`] on the points whose index is a multiple of `every`.
+fn noise_of(
+    input: &FitInput,
+    grid: &Grid,
+    params: &Params,
+    proposals: &[(Line, [f64; 2])],
+    laps: &Laps,
+    every: u32,
+) -> f64 {
     const PROBE_BAND: f64 = 0.08;
     let mut sigmas: Vec<(f64, usize)> = proposals
         .par_iter()
         .filter(|_| !laps.halted())
         .filter_map(|(line, u)| {
-            let (refined, inliers, _) = refine(
+            let (refined, inliers, _) = refine_every(
                 input,
                 grid,
                 params,
                 *line,
                 *u,
                 &[4.0 * params.cell, 2.0 * PROBE_BAND, PROBE_BAND],
+                every,
             )?;
-            (inliers.len() >= 50).then(|| (robust_sigma(input, &refined, &inliers), inliers.len()))
+            let n = inliers.len() * every as usize;
+            (n >= 50).then(|| (robust_sigma(input, &refined, &inliers), n))
         })
         .collect();
     if sigmas.is_empty() {
@@ -1130,5 +1165,57 @@ mod tests {
         let (_, mut wall) = face_with_panes(0.01, 0);
         wall.inliers = (0..2000).collect();
         assert!(!concentrated(&input, &wall, 0.06));
+    }
+
+    #[test]
+    fn a_large_scans_noise_measured_on_a_sample_is_the_noise_measured_on_all_of_it() {
+        use rand::SeedableRng;
+        use rand_distr::{Distribution, Normal};
+        // Four walls of a 12 x 8 m room, sigma 1, 2, 2 and 3 cm, with more
+        // points than NOISE_SAMPLE: the noise is measured on a sample.
+        let mut rng = rand_pcg::Pcg64Mcg::seed_from_u64(3);
+        let mut input = FitInput {
+            setups: vec![[6.0, -20.0, 1.5]],
+            ..FitInput::default()
+        };
+        let walls = [
+            ([0.0_f64, 0.0], [12.0_f64, 0.0], 0.01),
+            ([12.0, 0.0], [12.0, 8.0], 0.02),
+            ([12.0, 8.0], [0.0, 8.0], 0.02),
+            ([0.0, 8.0], [0.0, 0.0], 0.03),
+        ];
+        for (a, b, sigma) in walls {
+            let across = Normal::new(0.0, sigma).unwrap_or_else(|_| unreachable!());
+            let (dx, dy) = (b[0] - a[0], b[1] - a[1]);
+            let len = dx.hypot(dy);
+            let n = [-dy / len, dx / len];
+            for k in 0..650_000 {
+                let (t, z) = ((k % 1000) as f64 / 1000.0, (k / 1000) as f64 * 0.0045);
+                let e = across.sample(&mut rng);
+                input
+                    .points
+                    .push([a[0] + t * dx + e * n[0], a[1] + t * dy + e * n[1], z]);
+                input.setup_of.push(0);
+            }
+        }
+        let input = super::super::cells::into_cell_order(input, Params::default().cell);
+        let params = Params {
+            noise: 0.001,
+            ..Params::default()
+        };
+        let grid = Grid::build(&input.points, params.cell);
+        let proposals: Vec<(Line, [f64; 2])> = grid.hough(&params);
+        assert!(proposals.len() >= 4, "{} proposals", proposals.len());
+        let halt = std::sync::atomic::AtomicBool::new(false);
+        let laps = Laps::new(&halt);
+        let whole = noise_of(&input, &grid, &params, &proposals, &laps, 1);
+        let sampled = measured_noise(&input, &grid, &params, &proposals, &laps);
+        assert!(input.points.len() > 2 * NOISE_SAMPLE, "sampled");
+        // The weighted median of 1, 2, 2, 3 cm: a wall of 2 cm.
+        assert!((whole - 0.02).abs() < 0.002, "whole {whole}");
+        assert!(
+            (sampled - whole).abs() < 0.01 * whole,
+            "sampled {sampled} whole {whole}"
+        );
     }
 }
