@@ -34,6 +34,7 @@ pub use plan::{
 use std::sync::atomic::AtomicBool;
 
 use laps::Laps;
+use rayon::prelude::*;
 use serde::Serialize;
 
 /// The points to fit: project frame, each with the setup that saw it.
@@ -373,7 +374,7 @@ fn floors(
     let hull = hull::Hull::of_walls(kept);
     let interior: Vec<bool> = input
         .points
-        .iter()
+        .par_iter()
         .zip(beams.inside_but_direct(kept))
         .map(|(p, inside)| inside && hull.holds([p[0], p[1]], OUTER_FACE))
         .collect();

@@ -295,6 +295,14 @@ impl RobustLowest {
         }
     }
 
+    /// The lowest of both: what one would hold had it been fed both's.
+    fn merge(mut self, other: RobustLowest) -> RobustLowest {
+        for z in other.lowest {
+            self.push(z.0);
+        }
+        self
+    }
+
     /// The k-th lowest, once all `n` are in.
     fn get(&self) -> Option<f64> {
         self.lowest.peek().map(|z| z.0)
@@ -313,20 +321,52 @@ pub fn floor_evidence(
     ceilings: &[f64],
 ) -> Evidence {
     let band = (3.0 * params.noise).max(Z_BIN);
+    let stories = StoryOf { ceilings, band };
     let down = looked_at(input, is_wall, interior, false);
+    let levels = upward_levels(&down, &stories, band);
+    drop(down);
+    let (lowest, facade) = lowest_returns(input, is_wall, interior, &stories);
+    let ground_plane = ground_plane(input, params, is_wall, interior, ceilings, band);
+    // Without ground in view, the facade's foot stands on it.
+    let ground = ground_plane.or(facade);
+    tracing::debug!("floor evidence: ground {ground:?}");
+    Evidence {
+        ceilings: ceilings.to_vec(),
+        ceiling_ranges: vec![None; ceilings.len()],
+        levels,
+        lowest,
+        sills: vec![Vec::new(); ceilings.len()],
+        ground,
+        ground_plane,
+        band,
+    }
+}
+
+/// Which story a height is in: story k holds (c_(k-1) + band, c_k - band).
+struct StoryOf<'a> {
+    ceilings: &'a [f64],
+    band: f64,
+}
+
+impl StoryOf<'_> {
+    fn of(&self, z: f64) -> Option<usize> {
+        let c = self.ceilings;
+        let k = c.iter().position(|c| z < c - self.band)?;
+        (k == 0 || z > c[k - 1] + self.band).then_some(k)
+    }
+}
+
+/// Each story's upward planes among the points looked down at, lowest
+/// first, with the area they cover.
+fn upward_levels(down: &[[f64; 3]], stories: &StoryOf, band: f64) -> Vec<Vec<Level>> {
     let min_cells = (super::floors::MIN_FLOOR_AREA / (AREA_CELL * AREA_CELL)).ceil() as usize;
-    let story_of = |z: f64| -> Option<usize> {
-        // Story k holds (c_(k-1) + band, c_k - band).
-        let k = ceilings.iter().position(|c| z < c - band)?;
-        (k == 0 || z > ceilings[k - 1] + band).then_some(k)
-    };
-    let mut per_story: Vec<Vec<[f64; 3]>> = vec![Vec::new(); ceilings.len()];
-    for p in &down {
-        if let Some(k) = story_of(p[2]) {
+    let mut per_story: Vec<Vec<[f64; 3]>> = vec![Vec::new(); stories.ceilings.len()];
+    for p in down {
+        if let Some(k) = stories.of(p[2]) {
             per_story[k].push(*p);
         }
     }
-    let levels = per_story
+    per_story
         .iter()
         .map(|pts| {
             let mut ls: Vec<Level> = peaks(pts, min_cells, 0.3)
@@ -353,28 +393,121 @@ pub fn floor_evidence(
             ls.sort_by(|a, b| a.z.total_cmp(&b.z));
             ls
         })
+        .collect()
+}
+
+/// The robust lowest interior return of each story, and of the facade's
+/// returns: counted, then gathered, each in a few chunks on every core
+/// (a chunk's lowest are merged into the whole's).
+fn lowest_returns(
+    input: &FitInput,
+    is_wall: &[bool],
+    interior: &[bool],
+    stories: &StoryOf,
+) -> (Vec<Option<f64>>, Option<f64>) {
+    let n = stories.ceilings.len();
+    let chunk = input
+        .points
+        .len()
+        .div_ceil(4 * rayon::current_num_threads())
+        .max(1);
+    // Each point's place: Some(story) inside, None on the facade.
+    let in_chunk = |c: usize, each: &mut dyn FnMut(Option<usize>, f64)| {
+        let start = c * chunk;
+        for (i, p) in input.points[start..].iter().take(chunk).enumerate() {
+            let i = start + i;
+            if interior[i] {
+                if let Some(k) = stories.of(p[2]) {
+                    each(Some(k), p[2]);
+                }
+            } else if is_wall[i] {
+                each(None, p[2]);
+            }
+        }
+    };
+    let chunks = input.points.len().div_ceil(chunk);
+    let counts: Vec<(Vec<usize>, usize)> = (0..chunks)
+        .into_par_iter()
+        .map(|c| {
+            let (mut inside, mut facade) = (vec![0; n], 0);
+            in_chunk(c, &mut |k, _| match k {
+                Some(k) => inside[k] += 1,
+                None => facade += 1,
+            });
+            (inside, facade)
+        })
         .collect();
-    let (mut inside, mut on_facade) = (vec![0; ceilings.len()], 0);
-    for (i, p) in input.points.iter().enumerate() {
-        if interior[i] {
-            if let Some(k) = story_of(p[2]) {
-                inside[k] += 1;
-            }
-        } else if is_wall[i] {
-            on_facade += 1;
-        }
-    }
-    let mut lows: Vec<RobustLowest> = inside.into_iter().map(RobustLowest::of).collect();
+    let inside: Vec<usize> = (0..n)
+        .map(|k| counts.iter().map(|c| c.0[k]).sum())
+        .collect();
+    let on_facade: usize = counts.iter().map(|c| c.1).sum();
+    let partial: Vec<(Vec<RobustLowest>, RobustLowest)> = (0..chunks)
+        .into_par_iter()
+        .map(|c| {
+            let mut lows: Vec<RobustLowest> = inside.iter().map(|&m| RobustLowest::of(m)).collect();
+            let mut facade = RobustLowest::of(on_facade);
+            in_chunk(c, &mut |k, z| match k {
+                Some(k) => lows[k].push(z),
+                None => facade.push(z),
+            });
+            (lows, facade)
+        })
+        .collect();
+    let mut lows: Vec<RobustLowest> = inside.iter().map(|&m| RobustLowest::of(m)).collect();
     let mut facade = RobustLowest::of(on_facade);
-    for (i, p) in input.points.iter().enumerate() {
-        if interior[i] {
-            if let Some(k) = story_of(p[2]) {
-                lows[k].push(p[2]);
-            }
-        } else if is_wall[i] {
-            facade.push(p[2]);
-        }
+    for (l, f) in partial {
+        lows = lows.into_iter().zip(l).map(|(a, b)| a.merge(b)).collect();
+        facade = facade.merge(f);
     }
+    (lows.iter().map(RobustLowest::get).collect(), facade.get())
+}
+
+/// Every step-th of the indices in `0..n` that `keep` holds, in order,
+/// with the step that leaves at most `most` of them: a serial filter and
+/// `step_by`, done in chunks on every core.
+fn sample_of(n: usize, most: usize, keep: impl Fn(usize) -> bool + Sync) -> (usize, Vec<usize>) {
+    let chunk = n.div_ceil(4 * rayon::current_num_threads()).max(1);
+    let chunks: Vec<std::ops::Range<usize>> = (0..n.div_ceil(chunk))
+        .map(|c| c * chunk..((c + 1) * chunk).min(n))
+        .collect();
+    let counts: Vec<usize> = chunks
+        .par_iter()
+        .map(|r| r.clone().filter(|&i| keep(i)).count())
+        .collect();
+    let step = counts.iter().sum::<usize>().div_ceil(most).max(1);
+    let before: Vec<usize> = counts
+        .iter()
+        .scan(0, |sum, c| {
+            let at = *sum;
+            *sum += c;
+            Some(at)
+        })
+        .collect();
+    let kept: Vec<Vec<usize>> = chunks
+        .par_iter()
+        .zip(before)
+        .map(|(r, before)| {
+            let skip = (step - before % step) % step;
+            r.clone()
+                .filter(|&i| keep(i))
+                .skip(skip)
+                .step_by(step)
+                .collect()
+        })
+        .collect();
+    (step, kept.concat())
+}
+
+/// The ground: the strongest upward plane outside, below the lowest
+/// ceiling by a room's height at least.
+fn ground_plane(
+    input: &FitInput,
+    params: &Params,
+    is_wall: &[bool],
+    interior: &[bool],
+    ceilings: &[f64],
+    band: f64,
+) -> Option<f64> {
     let is_outside = |i: usize| {
         let s = input.setups[input.setup_of[i] as usize];
         !interior[i] && !is_wall[i] && input.points[i][2] < s[2] - LOOK_MARGIN
@@ -382,33 +515,14 @@ pub fn floor_evidence(
     // The ground is the largest plane of a street scan: a sample finds it
     // (taken without holding every ground point).
     const GROUND_SAMPLE: usize = 200_000;
-    let below = (0..input.points.len()).filter(|&i| is_outside(i)).count();
-    let step = below.div_ceil(GROUND_SAMPLE).max(1);
-    let outside: Vec<[f64; 3]> = (0..input.points.len())
-        .filter(|&i| is_outside(i))
-        .step_by(step)
-        .map(|i| input.points[i])
-        .collect();
+    let (step, sample) = sample_of(input.points.len(), GROUND_SAMPLE, is_outside);
+    let outside: Vec<[f64; 3]> = sample.into_iter().map(|i| input.points[i]).collect();
     let min_ground =
         ((4.0 * params.min_ceiling_area / (AREA_CELL * AREA_CELL)) / step as f64).ceil() as usize;
-    // The ground: the strongest upward plane outside, below the lowest ceiling.
-    let ground_plane = peaks(&outside, min_ground, 0.5)
+    peaks(&outside, min_ground, 0.5)
         .into_iter()
         .find(|z| ceilings.first().is_some_and(|c| *z < c - ROOM_HEIGHT[0]))
-        .map(|z| refine(&outside, z, band).0);
-    // Without ground in view, the facade's foot stands on it.
-    let ground = ground_plane.or_else(|| facade.get());
-    tracing::debug!("floor evidence: ground {ground:?}");
-    Evidence {
-        ceilings: ceilings.to_vec(),
-        ceiling_ranges: vec![None; ceilings.len()],
-        levels,
-        lowest: lows.iter().map(RobustLowest::get).collect(),
-        sills: vec![Vec::new(); ceilings.len()],
-        ground,
-        ground_plane,
-        band,
-    }
+        .map(|z| refine(&outside, z, band).0)
 }
 
 #[cfg(test)]
@@ -477,5 +591,30 @@ mod tests {
         assert!(behind_a_head(&strip, std::slice::from_ref(&facade)));
         let across: Vec<[f64; 3]> = (0..40).map(|k| [5.0, 1.0 + 0.2 * k as f64, 2.4]).collect();
         assert!(!behind_a_head(&across, &[facade]));
+    }
+
+    #[test]
+    fn a_sample_in_chunks_is_the_serial_filter_and_step() {
+        let keep = |i: usize| i % 7 != 3 && !i.is_multiple_of(5);
+        for (n, most) in [(0, 10), (10, 100), (100_003, 1_000), (100_003, 7)] {
+            let (step, sample) = sample_of(n, most, keep);
+            let all: Vec<usize> = (0..n).filter(|&i| keep(i)).collect();
+            assert_eq!(step, all.len().div_ceil(most).max(1), "n {n}");
+            let serial: Vec<usize> = all.into_iter().step_by(step).collect();
+            assert!(serial.len() <= most);
+            assert_eq!(sample, serial, "n {n} most {most}");
+        }
+    }
+
+    #[test]
+    fn the_lowest_of_two_merged_is_the_lowest_of_both_fed_to_one() {
+        let zs: Vec<f64> = (0..30_000).map(|i| ((i * 7919) % 30_011) as f64 * 0.001).collect();
+        let mut one = RobustLowest::of(zs.len());
+        zs.iter().for_each(|&z| one.push(z));
+        let (mut a, mut b) = (RobustLowest::of(zs.len()), RobustLowest::of(zs.len()));
+        zs[..11_111].iter().for_each(|&z| a.push(z));
+        zs[11_111..].iter().for_each(|&z| b.push(z));
+        assert_eq!(a.merge(b).get(), one.get());
+        assert!(one.get().is_some());
     }
 }
