@@ -677,6 +677,7 @@ fn judged(
     grid: &Grid,
     params: &Params,
     joined: Vec<(Wall, Vec<Wall>)>,
+    laps: &Laps,
 ) -> Vec<(Wall, f64)> {
     let judge = |w: Wall| {
         let (w, band) = widen_band(input, grid, params, w);
@@ -688,6 +689,7 @@ fn judged(
     };
     joined
         .into_par_iter()
+        .filter(|_| !laps.halted())
         .flat_map_iter(|(w, parts)| match judge(w) {
             Some(kept) => vec![kept],
             None => parts.into_iter().filter_map(judge).collect(),
@@ -782,7 +784,7 @@ pub fn candidates(input: &FitInput, params: &Params, laps: &Laps) -> Option<(Vec
     for (w, _) in &joined {
         tracing::trace!("piece {w}");
     }
-    let walls = on_own_points(input, params, judged(input, &grid, params, joined));
+    let walls = on_own_points(input, params, judged(input, &grid, params, joined, laps));
     laps.done("merged and filtered")?;
     let walls: Vec<Wall> = walls
         .into_par_iter()
@@ -1027,7 +1029,8 @@ mod tests {
         assert_eq!(joined.len(), 1, "one line, one join");
         assert_eq!(joined[0].1.len(), 2);
         let grid = Grid::build(&input.points, params.cell);
-        let kept = judged(&input, &grid, &params, joined);
+        let go_on = std::sync::atomic::AtomicBool::new(false);
+        let kept = judged(&input, &grid, &params, joined, &Laps::new(&go_on));
         // The face, and not the foliage.
         assert_eq!(kept.len(), 1, "{kept:?}");
         let (a, b) = (
