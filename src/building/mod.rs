@@ -2,6 +2,7 @@
 //! and its geometry ([`geometry`]): the surfaces a laser can hit, each
 //! with a class, and the ground-truth wall faces per story.
 
+mod assemble;
 mod generated;
 pub mod geometry;
 pub mod model;

@@ -608,7 +608,9 @@ mod tests {
 
     #[test]
     fn the_lowest_of_two_merged_is_the_lowest_of_both_fed_to_one() {
-        let zs: Vec<f64> = (0..30_000).map(|i| ((i * 7919) % 30_011) as f64 * 0.001).collect();
+        let zs: Vec<f64> = (0..30_000)
+            .map(|i| ((i * 7919) % 30_011) as f64 * 0.001)
+            .collect();
         let mut one = RobustLowest::of(zs.len());
         zs.iter().for_each(|&z| one.push(z));
         let (mut a, mut b) = (RobustLowest::of(zs.len()), RobustLowest::of(zs.len()));

@@ -375,7 +375,7 @@ fn measured_noise(
 ) -> f64 {
     let every = input.points.len().div_ceil(NOISE_SAMPLE).max(1);
     let noise = noise_of(input, grid, params, proposals, laps, every as u32);
-    tracing::debug!("measured noise {noise:.5} m (every {every}th point)");
+    tracing::debug!("measured noise {noise:.5} m (on one point in {every})");
     noise
 }
 
