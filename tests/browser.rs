@@ -191,15 +191,16 @@ fn wait_for_suggestions(page: &str) -> Vec<Value> {
 
 #[test]
 fn the_field_page_follows_the_scan_and_survives_a_restart() {
+    // The browser first: started under a loaded machine's suite it can
+    // take seconds, and the page must see the scan from its start.
+    let browser = Driver::start();
     let (_scanner, at) =
-        Process::fake_scanner("a_office", &["--points", "300000", "--rate", "120000"]);
+        Process::fake_scanner("a_office", &["--points", "300000", "--rate", "80000"]);
     let state = tempfile::tempdir().unwrap();
     let dir = path_str(state.path()).to_string();
     let http_at = format!("127.0.0.1:{}", free_port());
     let (mut daemon, address) = Process::serve_with_http(&at, &http_at, &["--state-dir", &dir]);
     let page = daemon.page.clone().unwrap();
-
-    let browser = Driver::start();
     browser.open(&page);
     browser.wait_for(
         "return document.getElementById('link').textContent === 'live'",
