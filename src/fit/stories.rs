@@ -7,6 +7,8 @@
 //! away; peaks closer than a story height are one story (the strongest
 //! wins, so window heads and furniture tops do not become stories).
 
+use std::ops::Range;
+
 use rayon::prelude::*;
 
 use super::buckets::by_bucket;
@@ -406,28 +408,22 @@ fn lowest_returns(
     stories: &StoryOf,
 ) -> (Vec<Option<f64>>, Option<f64>) {
     let n = stories.ceilings.len();
-    let chunk = input
-        .points
-        .len()
-        .div_ceil(4 * rayon::current_num_threads())
-        .max(1);
+    let chunks = chunks_of(input.points.len());
     // Each point's place: Some(story) inside, None on the facade.
-    let in_chunk = |c: usize, each: &mut dyn FnMut(Option<usize>, f64)| {
-        let start = c * chunk;
-        for (i, p) in input.points[start..].iter().take(chunk).enumerate() {
-            let i = start + i;
+    let in_chunk = |r: &Range<usize>, each: &mut dyn FnMut(Option<usize>, f64)| {
+        for i in r.clone() {
+            let z = input.points[i][2];
             if interior[i] {
-                if let Some(k) = stories.of(p[2]) {
-                    each(Some(k), p[2]);
+                if let Some(k) = stories.of(z) {
+                    each(Some(k), z);
                 }
             } else if is_wall[i] {
-                each(None, p[2]);
+                each(None, z);
             }
         }
     };
-    let chunks = input.points.len().div_ceil(chunk);
-    let counts: Vec<(Vec<usize>, usize)> = (0..chunks)
-        .into_par_iter()
+    let counts: Vec<(Vec<usize>, usize)> = chunks
+        .par_iter()
         .map(|c| {
             let (mut inside, mut facade) = (vec![0; n], 0);
             in_chunk(c, &mut |k, _| match k {
@@ -441,8 +437,8 @@ fn lowest_returns(
         .map(|k| counts.iter().map(|c| c.0[k]).sum())
         .collect();
     let on_facade: usize = counts.iter().map(|c| c.1).sum();
-    let partial: Vec<(Vec<RobustLowest>, RobustLowest)> = (0..chunks)
-        .into_par_iter()
+    let partial: Vec<(Vec<RobustLowest>, RobustLowest)> = chunks
+        .par_iter()
         .map(|c| {
             let mut lows: Vec<RobustLowest> = inside.iter().map(|&m| RobustLowest::of(m)).collect();
             let mut facade = RobustLowest::of(on_facade);
@@ -462,14 +458,20 @@ fn lowest_returns(
     (lows.iter().map(RobustLowest::get).collect(), facade.get())
 }
 
+/// `0..n` in a few ranges per core: enough to share the work, few enough
+/// that what each range gathers costs nothing to combine.
+fn chunks_of(n: usize) -> Vec<Range<usize>> {
+    let chunk = n.div_ceil(4 * rayon::current_num_threads()).max(1);
+    (0..n.div_ceil(chunk))
+        .map(|c| c * chunk..((c + 1) * chunk).min(n))
+        .collect()
+}
+
 /// Every step-th of the indices in `0..n` that `keep` holds, in order,
 /// with the step that leaves at most `most` of them: a serial filter and
 /// `step_by`, done in chunks on every core.
 fn sample_of(n: usize, most: usize, keep: impl Fn(usize) -> bool + Sync) -> (usize, Vec<usize>) {
-    let chunk = n.div_ceil(4 * rayon::current_num_threads()).max(1);
-    let chunks: Vec<std::ops::Range<usize>> = (0..n.div_ceil(chunk))
-        .map(|c| c * chunk..((c + 1) * chunk).min(n))
-        .collect();
+    let chunks = chunks_of(n);
     let counts: Vec<usize> = chunks
         .par_iter()
         .map(|r| r.clone().filter(|&i| keep(i)).count())
