@@ -1029,8 +1029,11 @@ mod tests {
         assert_eq!(joined.len(), 1, "one line, one join");
         assert_eq!(joined[0].1.len(), 2);
         let grid = Grid::build(&input.points, params.cell);
-        let go_on = std::sync::atomic::AtomicBool::new(false);
-        let kept = judged(&input, &grid, &params, joined, &Laps::new(&go_on));
+        let halt = std::sync::atomic::AtomicBool::new(true);
+        let halted = judged(&input, &grid, &params, joined.clone(), &Laps::new(&halt));
+        assert!(halted.is_empty(), "a halted fit judges nothing more");
+        halt.store(false, std::sync::atomic::Ordering::Relaxed);
+        let kept = judged(&input, &grid, &params, joined, &Laps::new(&halt));
         // The face, and not the foliage.
         assert_eq!(kept.len(), 1, "{kept:?}");
         let (a, b) = (
