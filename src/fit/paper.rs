@@ -115,124 +115,185 @@ struct PaperWall {
     inliers: Vec<u32>,
 }
 
+/// The paper's sweep from the top ceiling down: the points not yet
+/// matched to a wall, and how they are looked up.
+struct Sweep<'a> {
+    pts: &'a [[f64; 3]],
+    p: &'a PaperParams,
+    tree: ImmutableKdTree<f64, 3>,
+    used: Vec<bool>,
+    unmatched_left: usize,
+    /// Point indices by height, and their heights.
+    by_z: Vec<u32>,
+    sorted_z: Vec<f64>,
+    /// Cosine and sine of the integer angles 0..179.
+    trig: Vec<(f64, f64)>,
+}
+
+impl<'a> Sweep<'a> {
+    fn new(pts: &'a [[f64; 3]], p: &'a PaperParams, tree: ImmutableKdTree<f64, 3>) -> Self {
+        let mut by_z: Vec<u32> = (0..pts.len() as u32).collect();
+        by_z.sort_by(|a, b| pts[*a as usize][2].total_cmp(&pts[*b as usize][2]));
+        let sorted_z = by_z.iter().map(|&i| pts[i as usize][2]).collect();
+        let trig = (0..180)
+            .map(|d| {
+                let r = f64::from(d).to_radians();
+                (r.cos(), r.sin())
+            })
+            .collect();
+        Sweep {
+            pts,
+            p,
+            tree,
+            used: vec![false; pts.len()],
+            unmatched_left: pts.len(),
+            by_z,
+            sorted_z,
+            trig,
+        }
+    }
+
+    /// Walls seeded on the cross-section at `z`, until too few of its
+    /// points are left unmatched or a seed finds no plane.
+    fn cross_section(&mut self, z: f64, rng: &mut Pcg64Mcg, walls: &mut Vec<PaperWall>) {
+        loop {
+            let section = self.unmatched_near(z);
+            if section.is_empty()
+                || (section.len() as f64) <= self.p.seed_fraction * self.unmatched_left as f64
+            {
+                return;
+            }
+            let seed = section[rng.random_range(0..section.len())] as usize;
+            let Some(line) = self.plane_through(seed) else {
+                return;
+            };
+            match self.grown(seed, line) {
+                Some(wall) => {
+                    for &i in &wall.inliers {
+                        self.used[i as usize] = true;
+                    }
+                    self.unmatched_left -= wall.inliers.len();
+                    walls.push(wall);
+                }
+                None => {
+                    self.used[seed] = true;
+                    self.unmatched_left -= 1;
+                }
+            }
+        }
+    }
+
+    /// Unmatched points on the cross-section at `z`.
+    fn unmatched_near(&self, z: f64) -> Vec<u32> {
+        let d = self.p.match_distance;
+        let lo = self.sorted_z.partition_point(|v| *v < z - d);
+        let hi = self.sorted_z.partition_point(|v| *v <= z + d);
+        self.by_z[lo..hi]
+            .iter()
+            .copied()
+            .filter(|&i| !self.used[i as usize])
+            .collect()
+    }
+
+    /// Of the vertical planes through the seed at integer angles 0..179,
+    /// the one matching most unmatched points around it; none when it
+    /// matches fewer than a wall needs.
+    fn plane_through(&self, seed: usize) -> Option<Line> {
+        let (pts, p) = (self.pts, self.p);
+        let s = pts[seed];
+        let local: Vec<u32> = self
+            .tree
+            .query(&s)
+            .within::<SquaredEuclidean<f64>>(p.local_radius * p.local_radius)
+            .unsorted()
+            .execute()
+            .into_iter()
+            .map(|r| r.item)
+            .filter(|&i| !self.used[i as usize])
+            .collect();
+        let (best_deg, best_count) = self
+            .trig
+            .iter()
+            .enumerate()
+            .map(|(deg, (c, si))| {
+                let count = local
+                    .iter()
+                    .filter(|&&i| {
+                        let q = pts[i as usize];
+                        ((q[0] - s[0]) * c + (q[1] - s[1]) * si).abs() <= p.match_distance
+                    })
+                    .count();
+                (deg, count)
+            })
+            .max_by_key(|(deg, count)| (*count, std::cmp::Reverse(*deg)))
+            .unwrap_or((0, 0));
+        if best_count < p.min_wall_points {
+            return None;
+        }
+        let (c, si) = self.trig[best_deg];
+        Some(Line {
+            n: [c, si],
+            d: c * s[0] + si * s[1],
+        })
+    }
+
+    /// Sizing: every unmatched point near the infinite plane, sorted along
+    /// it, grown from the seed while gaps stay under `gap_fraction` of the
+    /// span between the first and the last; none when too few.
+    fn grown(&self, seed: usize, line: Line) -> Option<PaperWall> {
+        let (pts, p) = (self.pts, self.p);
+        let xy = |i: u32| [pts[i as usize][0], pts[i as usize][1]];
+        let mut along: Vec<(f64, u32)> = (0..pts.len() as u32)
+            .filter(|&i| !self.used[i as usize] && line.dist(xy(i)).abs() <= p.match_distance)
+            .map(|i| (line.u(xy(i)), i))
+            .collect();
+        along.sort_by(|a, b| a.0.total_cmp(&b.0));
+        let span = along.last().map_or(0.0, |l| l.0) - along.first().map_or(0.0, |f| f.0);
+        let max_gap = p.gap_fraction * span;
+        let su = line.u(xy(seed as u32));
+        let at = along
+            .partition_point(|a| a.0 < su)
+            .min(along.len().saturating_sub(1));
+        let (mut a, mut b) = (at, at);
+        while a > 0 && along[a].0 - along[a - 1].0 <= max_gap {
+            a -= 1;
+        }
+        while b + 1 < along.len() && along[b + 1].0 - along[b].0 <= max_gap {
+            b += 1;
+        }
+        let members: Vec<u32> = along[a..=b].iter().map(|x| x.1).collect();
+        if members.len() < p.min_wall_points {
+            return None;
+        }
+        let z = members
+            .iter()
+            .map(|&i| pts[i as usize][2])
+            .fold([f64::INFINITY, f64::NEG_INFINITY], |r, v| {
+                [r[0].min(v), r[1].max(v)]
+            });
+        Some(PaperWall {
+            line,
+            u: [along[a].0, along[b].0],
+            z,
+            inliers: members,
+        })
+    }
+}
+
 pub fn fit(input: &FitInput, p: &PaperParams) -> Plan {
     let pts = &input.points;
     let ceilings = story_ceilings(pts, p);
     let mut rng = Pcg64Mcg::seed_from_u64(p.seed);
-    let tree: Option<ImmutableKdTree<f64, 3>> = ImmutableKdTree::new_from_slice(pts).ok();
-    let mut used = vec![false; pts.len()];
-    let mut unmatched_left = pts.len();
-    let mut by_z: Vec<u32> = (0..pts.len() as u32).collect();
-    by_z.sort_by(|a, b| pts[*a as usize][2].total_cmp(&pts[*b as usize][2]));
-    let sorted_z: Vec<f64> = by_z.iter().map(|&i| pts[i as usize][2]).collect();
-    let lowest = sorted_z.first().copied().unwrap_or(0.0);
     let mut walls: Vec<PaperWall> = Vec::new();
-    let top = ceilings.first().copied().unwrap_or(lowest);
-    let trig: Vec<(f64, f64)> = (0..180)
-        .map(|d| {
-            (
-                f64::from(d).to_radians().cos(),
-                f64::from(d).to_radians().sin(),
-            )
-        })
-        .collect();
-    for z in sweep(top, lowest, p.step) {
-        loop {
-            // Unmatched points on the cross-section.
-            let lo = sorted_z.partition_point(|v| *v < z - p.match_distance);
-            let hi = sorted_z.partition_point(|v| *v <= z + p.match_distance);
-            let section: Vec<u32> = by_z[lo..hi]
-                .iter()
-                .copied()
-                .filter(|&i| !used[i as usize])
-                .collect();
-            if section.is_empty()
-                || (section.len() as f64) <= p.seed_fraction * unmatched_left as f64
-            {
-                break;
-            }
-            let seed = section[rng.random_range(0..section.len())] as usize;
-            let s = pts[seed];
-            let Some(tree) = &tree else { break };
-            let local: Vec<u32> = tree
-                .query(&s)
-                .within::<SquaredEuclidean<f64>>(p.local_radius * p.local_radius)
-                .unsorted()
-                .execute()
-                .into_iter()
-                .map(|r| r.item)
-                .filter(|&i| !used[i as usize])
-                .collect();
-            // Integer angles 0..179: the plane through the seed matching most local points.
-            let (best_deg, best_count) = trig
-                .iter()
-                .enumerate()
-                .map(|(deg, (c, si))| {
-                    let count = local
-                        .iter()
-                        .filter(|&&i| {
-                            let q = pts[i as usize];
-                            ((q[0] - s[0]) * c + (q[1] - s[1]) * si).abs() <= p.match_distance
-                        })
-                        .count();
-                    (deg, count)
-                })
-                .max_by_key(|(deg, count)| (*count, std::cmp::Reverse(*deg)))
-                .unwrap_or((0, 0));
-            if best_count < p.min_wall_points {
-                break;
-            }
-            let (c, si) = trig[best_deg];
-            let line = Line {
-                n: [c, si],
-                d: c * s[0] + si * s[1],
-            };
-            // Sizing: every unmatched point near the infinite plane, sorted
-            // along it, grown from the seed while gaps stay under 30 % of
-            // the span between the first and the last.
-            let mut along: Vec<(f64, u32)> = (0..pts.len() as u32)
-                .filter(|&i| {
-                    !used[i as usize]
-                        && line.dist([pts[i as usize][0], pts[i as usize][1]]).abs()
-                            <= p.match_distance
-                })
-                .map(|i| (line.u([pts[i as usize][0], pts[i as usize][1]]), i))
-                .collect();
-            along.sort_by(|a, b| a.0.total_cmp(&b.0));
-            let span = along.last().map_or(0.0, |l| l.0) - along.first().map_or(0.0, |f| f.0);
-            let max_gap = p.gap_fraction * span;
-            let su = line.u([s[0], s[1]]);
-            let at = along
-                .partition_point(|a| a.0 < su)
-                .min(along.len().saturating_sub(1));
-            let (mut a, mut b) = (at, at);
-            while a > 0 && along[a].0 - along[a - 1].0 <= max_gap {
-                a -= 1;
-            }
-            while b + 1 < along.len() && along[b + 1].0 - along[b].0 <= max_gap {
-                b += 1;
-            }
-            let members: Vec<u32> = along[a..=b].iter().map(|x| x.1).collect();
-            if members.len() < p.min_wall_points {
-                used[seed] = true;
-                unmatched_left -= 1;
-                continue;
-            }
-            let zs = members.iter().map(|&i| pts[i as usize][2]);
-            let zr = zs.fold([f64::INFINITY, f64::NEG_INFINITY], |r, v| {
-                [r[0].min(v), r[1].max(v)]
-            });
-            for &i in &members {
-                used[i as usize] = true;
-            }
-            unmatched_left -= members.len();
-            walls.push(PaperWall {
-                line,
-                u: [along[a].0, along[b].0],
-                z: zr,
-                inliers: members,
-            });
+    let mut used = vec![false; pts.len()];
+    if let Ok(tree) = ImmutableKdTree::new_from_slice(pts) {
+        let mut down = Sweep::new(pts, p, tree);
+        let lowest = down.sorted_z.first().copied().unwrap_or(0.0);
+        let top = ceilings.first().copied().unwrap_or(lowest);
+        for z in sweep(top, lowest, p.step) {
+            down.cross_section(z, &mut rng, &mut walls);
         }
+        used = down.used;
     }
     let mut stories_z = ceilings.clone();
     stories_z.sort_by(f64::total_cmp);
@@ -247,30 +308,7 @@ pub fn fit(input: &FitInput, p: &PaperParams) -> Plan {
     let plan_walls = walls
         .iter()
         .enumerate()
-        .map(|(id, w)| {
-            let xy = |i: &u32| [pts[*i as usize][0], pts[*i as usize][1]];
-            let ss: f64 = w.inliers.iter().map(|i| w.line.dist(xy(i)).powi(2)).sum();
-            PlanWall {
-                id: id as u32,
-                stories: stories_z
-                    .iter()
-                    .enumerate()
-                    .filter(|(_, c)| **c >= w.z[0] - p.z_tolerance && **c <= w.z[1] + p.z_tolerance)
-                    .map(|(k, _)| k)
-                    .collect(),
-                start: w.line.at(w.u[0]),
-                end: w.line.at(w.u[1]),
-                z_min: w.z[0],
-                z_max: w.z[1],
-                normal: w.line.n,
-                inliers: w.inliers.len() as u64,
-                rms: (ss / w.inliers.len().max(1) as f64).sqrt(),
-                openings: Vec::new(),
-                unseen: Vec::new(),
-                thickness: None,
-                reach: Vec::new(),
-            }
-        })
+        .map(|(id, w)| plan_wall(pts, p, &stories_z, id, w))
         .collect();
     Plan {
         method: "paper".into(),
@@ -281,32 +319,7 @@ pub fn fit(input: &FitInput, p: &PaperParams) -> Plan {
         ceilings: stories_z
             .iter()
             .enumerate()
-            .map(|(k, c)| {
-                let on: Vec<&[f64; 3]> = pts
-                    .iter()
-                    .filter(|q| (q[2] - c).abs() <= p.match_distance)
-                    .collect();
-                let mut bbox = [
-                    f64::INFINITY,
-                    f64::INFINITY,
-                    f64::NEG_INFINITY,
-                    f64::NEG_INFINITY,
-                ];
-                for q in &on {
-                    bbox = [
-                        bbox[0].min(q[0]),
-                        bbox[1].min(q[1]),
-                        bbox[2].max(q[0]),
-                        bbox[3].max(q[1]),
-                    ];
-                }
-                PlanCeiling {
-                    story: k,
-                    z: *c,
-                    inliers: on.len() as u64,
-                    bbox,
-                }
-            })
+            .map(|(k, c)| ceiling(pts, p, k, *c))
             .collect(),
         points: PointCounts {
             total: pts.len() as u64,
@@ -316,5 +329,65 @@ pub fn fit(input: &FitInput, p: &PaperParams) -> Plan {
         setups: super::plan_setups(&input.setups),
         extent: super::extent_of(input),
         rooms: Vec::new(),
+    }
+}
+
+/// Wall `id` of the plan: on the stories whose ceilings its heights reach.
+fn plan_wall(
+    pts: &[[f64; 3]],
+    p: &PaperParams,
+    stories_z: &[f64],
+    id: usize,
+    w: &PaperWall,
+) -> PlanWall {
+    let xy = |i: &u32| [pts[*i as usize][0], pts[*i as usize][1]];
+    let ss: f64 = w.inliers.iter().map(|i| w.line.dist(xy(i)).powi(2)).sum();
+    PlanWall {
+        id: id as u32,
+        stories: stories_z
+            .iter()
+            .enumerate()
+            .filter(|(_, c)| **c >= w.z[0] - p.z_tolerance && **c <= w.z[1] + p.z_tolerance)
+            .map(|(k, _)| k)
+            .collect(),
+        start: w.line.at(w.u[0]),
+        end: w.line.at(w.u[1]),
+        z_min: w.z[0],
+        z_max: w.z[1],
+        normal: w.line.n,
+        inliers: w.inliers.len() as u64,
+        rms: (ss / w.inliers.len().max(1) as f64).sqrt(),
+        openings: Vec::new(),
+        unseen: Vec::new(),
+        thickness: None,
+        reach: Vec::new(),
+    }
+}
+
+/// Story `k`'s ceiling at `z`: the points on it and their plan extent.
+fn ceiling(pts: &[[f64; 3]], p: &PaperParams, k: usize, z: f64) -> PlanCeiling {
+    let on: Vec<&[f64; 3]> = pts
+        .iter()
+        .filter(|q| (q[2] - z).abs() <= p.match_distance)
+        .collect();
+    let mut bbox = [
+        f64::INFINITY,
+        f64::INFINITY,
+        f64::NEG_INFINITY,
+        f64::NEG_INFINITY,
+    ];
+    for q in &on {
+        bbox = [
+            bbox[0].min(q[0]),
+            bbox[1].min(q[1]),
+            bbox[2].max(q[0]),
+            bbox[3].max(q[1]),
+        ];
+    }
+    PlanCeiling {
+        story: k,
+        z,
+        inliers: on.len() as u64,
+        bbox,
     }
 }
