@@ -342,13 +342,23 @@ impl FakeScanner {
         params: &[String],
         queue: &mut VecDeque<(usize, usize)>,
     ) -> (u32, Vec<String>) {
-        let num = |i: usize| params.get(i).and_then(|p| p.trim().parse::<f64>().ok());
         let mut s = self.lock();
+        let args = Args(params);
+        if let Some(reply) = self.geocom(rpc_no, &args, &mut s) {
+            return reply;
+        }
+        if self.config.faults.plain {
+            return (rpc::COM_PROC_UNAVAIL, vec![]);
+        }
+        self.extension(rpc_no, &args, &mut s, queue)
+    }
+
+    /// The plain GeoCOM calls any instrument answers; `None` for others.
+    fn geocom(&self, rpc_no: u32, args: &Args, s: &mut Shared) -> Option<(u32, Vec<String>)> {
         let d = |v: f64, s: &Shared| double(v, s.precision);
-        let ok = |values: Vec<String>| (rpc::GRC_OK, values);
-        match rpc_no {
+        Some(match rpc_no {
             rpc::COM_NULL_PROC => ok(vec![]),
-            rpc::COM_SET_DOUBLE_PRECISION => match num(0) {
+            rpc::COM_SET_DOUBLE_PRECISION => match args.num(0) {
                 Some(p) if (0.0..=15.0).contains(&p) => {
                     s.precision = p as usize;
                     ok(vec![])
@@ -361,37 +371,37 @@ impl FakeScanner {
             }
             rpc::CSV_GET_INSTRUMENT_NO => ok(vec![self.config.serial.to_string()]),
             rpc::CSV_GET_INSTRUMENT_NAME => ok(vec![string(&self.config.name)]),
-            rpc::TMC_GET_ANGLE5 => ok(vec![d(s.hz, &s), d(s.v, &s)]),
+            rpc::TMC_GET_ANGLE5 => ok(vec![d(s.hz, s), d(s.v, s)]),
             rpc::TMC_GET_ANGLE1 => ok(vec![
-                d(s.hz, &s),
-                d(s.v, &s),
-                d(1e-5, &s),
+                d(s.hz, s),
+                d(s.v, s),
+                d(1e-5, s),
                 "0".into(),
                 "0".into(),
                 "0".into(),
-                d(1e-5, &s),
+                d(1e-5, s),
                 "0".into(),
                 "0".into(),
             ]),
-            rpc::TMC_DO_MEASURE => match num(0).map(|p| p as u32) {
+            rpc::TMC_DO_MEASURE => match args.num(0).map(|p| p as u32) {
                 Some(0 | 3) => {
                     s.distance = None;
                     ok(vec![])
                 }
                 Some(_) => {
-                    s.distance = self.measure(&s);
+                    s.distance = self.measure(s);
                     ok(vec![])
                 }
                 None => (rpc::GRC_IVPARAM, vec![]),
             },
             rpc::TMC_GET_SIMPLE_MEA => match s.distance {
-                Some(dist) => ok(vec![d(s.hz, &s), d(s.v, &s), d(dist, &s)]),
-                None => (rpc::TMC_ANGLE_OK, vec![d(s.hz, &s), d(s.v, &s), "0".into()]),
+                Some(dist) => ok(vec![d(s.hz, s), d(s.v, s), d(dist, s)]),
+                None => (rpc::TMC_ANGLE_OK, vec![d(s.hz, s), d(s.v, s), "0".into()]),
             },
             rpc::TMC_GET_COORDINATE => match s.distance {
                 Some(dist) => {
                     let p = s.station.project(s.hz, s.v, dist);
-                    let c: Vec<String> = p.iter().map(|v| d(*v, &s)).collect();
+                    let c: Vec<String> = p.iter().map(|v| d(*v, s)).collect();
                     ok(vec![
                         c[0].clone(),
                         c[1].clone(),
@@ -407,39 +417,22 @@ impl FakeScanner {
             },
             rpc::TMC_GET_STATION => {
                 let st = s.station;
-                ok(vec![d(st.e0, &s), d(st.n0, &s), d(st.h0, &s), d(st.hi, &s)])
+                ok(vec![d(st.e0, s), d(st.n0, s), d(st.h0, s), d(st.hi, s)])
             }
-            rpc::TMC_SET_STATION => {
-                if s.distance.is_some() {
-                    return (rpc::TMC_BUSY, vec![]);
-                }
-                match (num(0), num(1), num(2), num(3)) {
-                    (Some(e0), Some(n0), Some(h0), Some(hi)) => {
-                        s.station = Station {
-                            e0,
-                            n0,
-                            h0,
-                            hi,
-                            ..s.station
-                        };
-                        ok(vec![])
-                    }
-                    _ => (rpc::GRC_IVPARAM, vec![]),
-                }
-            }
+            rpc::TMC_SET_STATION => set_station(args, s),
             rpc::BAP_MEAS_DISTANCE_ANGLE => {
-                s.distance = self.measure(&s);
+                s.distance = self.measure(s);
                 match s.distance {
                     Some(dist) => ok(vec![
-                        d(s.hz, &s),
-                        d(s.v, &s),
-                        d(dist, &s),
-                        params.first().cloned().unwrap_or_else(|| "0".into()),
+                        d(s.hz, s),
+                        d(s.v, s),
+                        d(dist, s),
+                        args.0.first().cloned().unwrap_or_else(|| "0".into()),
                     ]),
                     None => (rpc::TMC_DIST_ERROR, vec![]),
                 }
             }
-            rpc::AUT_MAKE_POSITIONING => match (num(0), num(1)) {
+            rpc::AUT_MAKE_POSITIONING => match (args.num(0), args.num(1)) {
                 (Some(hz), Some(v)) => {
                     s.hz = hz.rem_euclid(std::f64::consts::TAU);
                     s.v = v;
@@ -448,7 +441,20 @@ impl FakeScanner {
                 }
                 _ => (rpc::GRC_IVPARAM, vec![]),
             },
-            _ if self.config.faults.plain => (rpc::COM_PROC_UNAVAIL, vec![]),
+            _ => return None,
+        })
+    }
+
+    /// The streaming extension's calls (protocol/scanner.md).
+    fn extension(
+        &self,
+        rpc_no: u32,
+        args: &Args,
+        s: &mut Shared,
+        queue: &mut VecDeque<(usize, usize)>,
+    ) -> (u32, Vec<String>) {
+        let d = |v: f64, s: &Shared| double(v, s.precision);
+        match rpc_no {
             rpc::FEN_GET_EXTENSION => ok(vec![
                 "1".into(),
                 "0".into(),
@@ -456,7 +462,8 @@ impl FakeScanner {
                 MAX_POINTS.to_string(),
             ]),
             rpc::FEN_SET_SCAN_SETUP => {
-                match num(0).and_then(|id| self.setups.iter().position(|x| f64::from(x.id) == id)) {
+                let id = args.num(0);
+                match id.and_then(|id| self.setups.iter().position(|x| f64::from(x.id) == id)) {
                     Some(i) => {
                         s.setup = i;
                         s.station = self.setups[i].station;
@@ -471,15 +478,15 @@ impl FakeScanner {
                 let id = self.setups.get(s.setup).map_or(0, |x| x.id);
                 ok(vec![
                     id.to_string(),
-                    d(st.e0, &s),
-                    d(st.n0, &s),
-                    d(st.h0, &s),
-                    d(st.hi, &s),
-                    d(st.orientation, &s),
+                    d(st.e0, s),
+                    d(st.n0, s),
+                    d(st.h0, s),
+                    d(st.hi, s),
+                    d(st.orientation, s),
                 ])
             }
             rpc::FEN_START_SCAN => {
-                let w = [num(0), num(1), num(2), num(3)];
+                let w = [args.num(0), args.num(1), args.num(2), args.num(3)];
                 let window = match w {
                     [Some(a), Some(b), Some(c), Some(e)] => [a, b, c, e],
                     _ => [0.0, std::f64::consts::TAU, 0.0, std::f64::consts::PI],
@@ -487,7 +494,7 @@ impl FakeScanner {
                 if s.state == ScanState::Scanning {
                     return (rpc::GRC_SYSBUSY, vec![]);
                 }
-                self.start_scan(&mut s, window);
+                self.start_scan(s, window);
                 queue.clear();
                 queue.push_back((0, s.frames.len()));
                 ok(vec!["0".into(), s.frames.len().to_string()])
@@ -499,28 +506,8 @@ impl FakeScanner {
                 queue.clear();
                 ok(vec![s.live.saturating_sub(1).to_string()])
             }
-            rpc::FEN_GET_SCAN_STATUS => {
-                let points: usize = s.points_per_frame[..s.live].iter().sum();
-                let progress = if s.frames.is_empty() {
-                    0.0
-                } else {
-                    s.live as f64 / s.frames.len() as f64
-                };
-                let last = if s.live == 0 { -1 } else { s.live as i64 - 1 };
-                let remaining = self.setups.len() - s.setup - 1;
-                let id = self.setups.get(s.setup).map_or(0, |x| x.id);
-                ok(vec![
-                    (s.state as u32).to_string(),
-                    id.to_string(),
-                    points.to_string(),
-                    s.live.to_string(),
-                    d(progress, &s),
-                    last.to_string(),
-                    s.frames.len().to_string(),
-                    remaining.to_string(),
-                ])
-            }
-            rpc::FEN_RESEND => match (num(0), num(1)) {
+            rpc::FEN_GET_SCAN_STATUS => self.scan_status(s),
+            rpc::FEN_RESEND => match (args.num(0), args.num(1)) {
                 (Some(from), Some(to)) if from >= 0.0 && to >= from => {
                     let (from, to) = (
                         from as usize,
@@ -533,6 +520,65 @@ impl FakeScanner {
             },
             _ => (rpc::COM_PROC_UNAVAIL, vec![]),
         }
+    }
+
+    /// FEN_GetScanStatus: state, setup, points and frames sent, progress,
+    /// last frame, frames in all, setups left.
+    fn scan_status(&self, s: &Shared) -> (u32, Vec<String>) {
+        let points: usize = s.points_per_frame[..s.live].iter().sum();
+        let progress = if s.frames.is_empty() {
+            0.0
+        } else {
+            s.live as f64 / s.frames.len() as f64
+        };
+        let last = if s.live == 0 { -1 } else { s.live as i64 - 1 };
+        let remaining = self.setups.len() - s.setup - 1;
+        let id = self.setups.get(s.setup).map_or(0, |x| x.id);
+        ok(vec![
+            (s.state as u32).to_string(),
+            id.to_string(),
+            points.to_string(),
+            s.live.to_string(),
+            double(progress, s.precision),
+            last.to_string(),
+            s.frames.len().to_string(),
+            remaining.to_string(),
+        ])
+    }
+}
+
+/// A request's parameters.
+struct Args<'a>(&'a [String]);
+
+impl Args<'_> {
+    /// Parameter `i` as a number, if it is one.
+    fn num(&self, i: usize) -> Option<f64> {
+        self.0.get(i).and_then(|p| p.trim().parse::<f64>().ok())
+    }
+}
+
+/// A reply of return code OK.
+fn ok(values: Vec<String>) -> (u32, Vec<String>) {
+    (rpc::GRC_OK, values)
+}
+
+/// TMC_SetStation: not while a distance is held.
+fn set_station(args: &Args, s: &mut Shared) -> (u32, Vec<String>) {
+    if s.distance.is_some() {
+        return (rpc::TMC_BUSY, vec![]);
+    }
+    match (args.num(0), args.num(1), args.num(2), args.num(3)) {
+        (Some(e0), Some(n0), Some(h0), Some(hi)) => {
+            s.station = Station {
+                e0,
+                n0,
+                h0,
+                hi,
+                ..s.station
+            };
+            ok(vec![])
+        }
+        _ => (rpc::GRC_IVPARAM, vec![]),
     }
 }
 
