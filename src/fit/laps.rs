@@ -21,13 +21,19 @@ impl<'a> Laps<'a> {
     /// Logs that `stage` is done; `None` when the fit is to stop.
     pub fn done(&self, stage: &str) -> Option<()> {
         tracing::debug!("{stage}: {:.3} s", self.clock.elapsed().as_secs_f64());
-        (!self.halted()).then_some(())
+        self.go_on()
     }
 
     /// Whether the fit is to stop: a long stage asks between its parts
     /// and skips the rest, which its [`Laps::done`] then calls off.
     pub fn halted(&self) -> bool {
         self.halt.load(Ordering::Relaxed)
+    }
+
+    /// `None` when the fit is to stop: between the parts of a stage that
+    /// have nothing to skip inside them.
+    pub fn go_on(&self) -> Option<()> {
+        (!self.halted()).then_some(())
     }
 }
 
@@ -43,5 +49,6 @@ mod tests {
         halt.store(true, Ordering::Relaxed);
         assert_eq!(laps.done("two"), None);
         assert!(laps.halted());
+        assert_eq!(laps.go_on(), None);
     }
 }

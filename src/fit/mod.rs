@@ -229,16 +229,21 @@ fn fit_bulk(input: &FitInput, params: &Params, laps: &Laps) -> Option<Plan> {
     let candidates = without_obstacles(input, candidates);
     // Ceilings from what the candidates leave unexplained; the candidates
     // that reach a ceiling are structure.
+    // A halted fit stops between these steps too: each takes a tenth of
+    // a second or so at millions of points.
     let beams = openings::beams(input, params, &candidates, 0, None);
+    laps.go_on()?;
     let is_wall = wall_mask(&candidates, &beams);
     let mut horizontal = stories::find(input, params, &candidates, &is_wall, &beams.interior);
     drop(is_wall);
+    laps.go_on()?;
     hidden_ceilings::infer(input, &candidates, &beams, &mut horizontal);
     laps.done("ceilings")?;
     let kept = keep_structure(input, candidates, &horizontal, params);
     // The beams again, through structure only: a car's side is not a wall
     // the ground behind it is inside of.
     let beams = beams_again(input, params, &kept, beams);
+    laps.go_on()?;
     let (kept, beams) = gaps::split_open(input, params, kept, beams, &horizontal);
     let (mut kept, beams) = without_pieces_in_front(input, params, kept, beams);
     laps.done("beams")?;
@@ -249,6 +254,7 @@ fn fit_bulk(input: &FitInput, params: &Params, laps: &Laps) -> Option<Plan> {
     let facades = openings::facades(&kept, &beams);
     openings::attach(input, &mut kept, &beams, &crossings, &facades);
     openings::one_per_hole(&mut kept);
+    laps.go_on()?;
     floors(input, params, &kept, &beams, &mut horizontal);
     laps.done("floors")?;
     openings::classify(&mut kept, &facades, &horizontal);
