@@ -117,14 +117,14 @@ impl Builder {
         };
         let inward = frame.normal;
         let outward = scale(inward, -1.0);
-        let (f, i) = (FaceKind::Facade, SurfaceClass::Facade);
-        self.wall_face(frame, 0.0, facade, &holes, k, f, i, outward);
+        let (kind, class) = (FaceKind::Facade, SurfaceClass::Facade);
+        self.wall_face(frame, 0.0, facade, &holes, k, kind, class, outward);
         let inside = Rect2 {
             u: edge.u_inner,
             z: [story.floor, story.ceiling],
         };
-        let (f, i) = (FaceKind::ExteriorInner, SurfaceClass::ExteriorInner);
-        self.wall_face(frame, t, inside, &holes, k, f, i, inward);
+        let (kind, class) = (FaceKind::ExteriorInner, SurfaceClass::ExteriorInner);
+        self.wall_face(frame, t, inside, &holes, k, kind, class, inward);
     }
 
     /// A window's holes in story `k` (one per repeat), each with its pane.
@@ -215,9 +215,9 @@ impl Builder {
             self.opening(&frame, *hole, k, door, false, w.thickness, true);
         }
         let face = Rect2 { u: [0.0, len], z };
-        let (f, i) = (FaceKind::Interior, SurfaceClass::InteriorWall);
-        self.wall_face(&frame, 0.0, face, &holes, k, f, i, scale(left, -1.0));
-        self.wall_face(&frame, w.thickness, face, &holes, k, f, i, left);
+        let (kind, class) = (FaceKind::Interior, SurfaceClass::InteriorWall);
+        self.wall_face(&frame, 0.0, face, &holes, k, kind, class, scale(left, -1.0));
+        self.wall_face(&frame, w.thickness, face, &holes, k, kind, class, left);
         let ends = [
             frame.jamb(0.0, [0.0, w.thickness], z),
             frame.jamb(len, [0.0, w.thickness], z),

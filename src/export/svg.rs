@@ -142,29 +142,28 @@ impl Canvas {
         // Support on a log scale: 10 points light grey, the best wall black.
         let t = ((wall.inliers.max(1) as f64).ln() / max_support.ln().max(1e-9)).clamp(0.0, 1.0);
         let grey = (200.0 * (1.0 - t)) as u8;
-        let [a, b] = [self.at(wall.start), self.at(wall.end)];
-        let _ = writeln!(
-            self.s,
-            r#"<line class="wall" data-id="{}" x1="{:.1}" y1="{:.1}" x2="{:.1}" y2="{:.1}" stroke="rgb({grey},{grey},{grey})" stroke-width="6" stroke-linecap="square"><title>wall {} ({} inliers, rms {:.1} mm)</title></line>"#,
-            wall.id,
-            a[0],
-            a[1],
-            b[0],
-            b[1],
-            wall.id,
-            wall.inliers,
-            wall.rms * 1000.0
+        self.line(
+            &format!(r#"class="wall" data-id="{}""#, wall.id),
+            [wall.start, wall.end],
+            &format!(
+                r#"stroke="rgb({grey},{grey},{grey})" stroke-width="6" stroke-linecap="square"><title>wall {} ({} inliers, rms {:.1} mm)</title></line>"#,
+                wall.id,
+                wall.inliers,
+                wall.rms * 1000.0
+            ),
         );
         // Where the rooms take the wall to run on past its fitted ends, to
         // the walls it meets: inferred, drawn thin and dashed.
         for r in wall.reach.iter().filter(|r| r.story == story) {
             for (from, to) in [(r.start, wall.start), (wall.end, r.end)] {
                 if (to[0] - from[0]).hypot(to[1] - from[1]) > 0.05 {
-                    let [a, b] = [self.at(from), self.at(to)];
-                    let _ = writeln!(
-                        self.s,
-                        r##"<line class="inferred" x1="{:.1}" y1="{:.1}" x2="{:.1}" y2="{:.1}" stroke="#888" stroke-width="2" stroke-dasharray="4 4"><title>wall {} inferred here</title></line>"##,
-                        a[0], a[1], b[0], b[1], wall.id
+                    self.line(
+                        r#"class="inferred""#,
+                        [from, to],
+                        &format!(
+                            r##"stroke="#888" stroke-width="2" stroke-dasharray="4 4"><title>wall {} inferred here</title></line>"##,
+                            wall.id
+                        ),
                     );
                 }
             }
@@ -181,11 +180,10 @@ impl Canvas {
             ]
         };
         for gap in &wall.unseen {
-            let [a, b] = [self.at(along(gap[0])), self.at(along(gap[1]))];
-            let _ = writeln!(
-                self.s,
-                r#"<line class="unseen" x1="{:.1}" y1="{:.1}" x2="{:.1}" y2="{:.1}" stroke="white" stroke-width="4" stroke-dasharray="6 6"><title>not seen</title></line>"#,
-                a[0], a[1], b[0], b[1]
+            self.line(
+                r#"class="unseen""#,
+                [along(gap[0]), along(gap[1])],
+                r#"stroke="white" stroke-width="4" stroke-dasharray="6 6"><title>not seen</title></line>"#,
             );
         }
         for o in &wall.openings {
@@ -193,13 +191,20 @@ impl Canvas {
                 OpeningKind::Window => "#3b8fd9",
                 OpeningKind::Door => "#e08a1e",
             };
-            let [a, b] = [self.at(o.start), self.at(o.end)];
-            let _ = writeln!(
-                self.s,
-                r#"<line class="opening" x1="{:.1}" y1="{:.1}" x2="{:.1}" y2="{:.1}" stroke="{colour}" stroke-width="10"/>"#,
-                a[0], a[1], b[0], b[1]
-            );
+            let tail = format!(r#"stroke="{colour}" stroke-width="10"/>"#);
+            self.line(r#"class="opening""#, [o.start, o.end], &tail);
         }
+    }
+
+    /// `<line {head} x1 y1 x2 y2 {tail}`: a segment of the plan, `tail`
+    /// closing the element.
+    fn line(&mut self, head: &str, [from, to]: [[f64; 2]; 2], tail: &str) {
+        let [a, b] = [self.at(from), self.at(to)];
+        let _ = writeln!(
+            self.s,
+            r#"<line {head} x1="{:.1}" y1="{:.1}" x2="{:.1}" y2="{:.1}" {tail}"#,
+            a[0], a[1], b[0], b[1]
+        );
     }
 
     /// A plan point in pixels.

@@ -894,6 +894,17 @@ mod tests {
         assert!(height_runs(std::iter::empty()).is_empty());
     }
 
+    /// `input` in cell order, the parameters with `noise`, and its grid.
+    fn gridded(input: FitInput, noise: f64) -> (FitInput, Params, Grid) {
+        let params = Params {
+            noise,
+            ..Params::default()
+        };
+        let input = super::super::cells::into_cell_order(input, params.cell);
+        let grid = Grid::build(&input.points, params.cell);
+        (input, params, grid)
+    }
+
     /// Offsets of a unit normal's quantiles, to be scaled: a plane's
     /// points.
     const OFFSETS: [f64; 10] = [-1.6, -1.0, -0.6, -0.3, 0.0, 0.0, 0.3, 0.6, 1.0, 1.6];
@@ -995,12 +1006,7 @@ mod tests {
             input.points.push([x, y, z]);
             input.setup_of.push(1);
         }
-        let input = super::super::cells::into_cell_order(input, Params::default().cell);
-        let params = Params {
-            noise: 0.02,
-            ..Params::default()
-        };
-        let grid = Grid::build(&input.points, params.cell);
+        let (input, params, grid) = gridded(input, 0.02);
         let slope: f64 = -0.03;
         let n = [-slope.sin(), slope.cos()];
         let proposal = Line { n, d: 0.0 };
@@ -1204,12 +1210,7 @@ mod tests {
                 input.setup_of.push(0);
             }
         }
-        let input = super::super::cells::into_cell_order(input, Params::default().cell);
-        let params = Params {
-            noise: 0.001,
-            ..Params::default()
-        };
-        let grid = Grid::build(&input.points, params.cell);
+        let (input, params, grid) = gridded(input, 0.001);
         let proposals: Vec<(Line, [f64; 2])> = grid.hough(&params);
         assert!(proposals.len() >= 4, "{} proposals", proposals.len());
         let halt = std::sync::atomic::AtomicBool::new(false);

@@ -355,7 +355,6 @@ impl FakeScanner {
 
     /// The plain GeoCOM calls any instrument answers; `None` for others.
     fn geocom(&self, rpc_no: u32, args: &Args, s: &mut Shared) -> Option<(u32, Vec<String>)> {
-        let d = |v: f64, s: &Shared| double(v, s.precision);
         Some(match rpc_no {
             rpc::COM_NULL_PROC => ok(vec![]),
             rpc::COM_SET_DOUBLE_PRECISION => match args.num(0) {
@@ -371,15 +370,15 @@ impl FakeScanner {
             }
             rpc::CSV_GET_INSTRUMENT_NO => ok(vec![self.config.serial.to_string()]),
             rpc::CSV_GET_INSTRUMENT_NAME => ok(vec![string(&self.config.name)]),
-            rpc::TMC_GET_ANGLE5 => ok(vec![d(s.hz, s), d(s.v, s)]),
+            rpc::TMC_GET_ANGLE5 => ok(vec![s.double(s.hz), s.double(s.v)]),
             rpc::TMC_GET_ANGLE1 => ok(vec![
-                d(s.hz, s),
-                d(s.v, s),
-                d(1e-5, s),
+                s.double(s.hz),
+                s.double(s.v),
+                s.double(1e-5),
                 "0".into(),
                 "0".into(),
                 "0".into(),
-                d(1e-5, s),
+                s.double(1e-5),
                 "0".into(),
                 "0".into(),
             ]),
@@ -395,13 +394,16 @@ impl FakeScanner {
                 None => (rpc::GRC_IVPARAM, vec![]),
             },
             rpc::TMC_GET_SIMPLE_MEA => match s.distance {
-                Some(dist) => ok(vec![d(s.hz, s), d(s.v, s), d(dist, s)]),
-                None => (rpc::TMC_ANGLE_OK, vec![d(s.hz, s), d(s.v, s), "0".into()]),
+                Some(dist) => ok(vec![s.double(s.hz), s.double(s.v), s.double(dist)]),
+                None => (
+                    rpc::TMC_ANGLE_OK,
+                    vec![s.double(s.hz), s.double(s.v), "0".into()],
+                ),
             },
             rpc::TMC_GET_COORDINATE => match s.distance {
                 Some(dist) => {
                     let p = s.station.project(s.hz, s.v, dist);
-                    let c: Vec<String> = p.iter().map(|v| d(*v, s)).collect();
+                    let c: Vec<String> = p.iter().map(|v| s.double(*v)).collect();
                     ok(vec![
                         c[0].clone(),
                         c[1].clone(),
@@ -417,16 +419,21 @@ impl FakeScanner {
             },
             rpc::TMC_GET_STATION => {
                 let st = s.station;
-                ok(vec![d(st.e0, s), d(st.n0, s), d(st.h0, s), d(st.hi, s)])
+                ok(vec![
+                    s.double(st.e0),
+                    s.double(st.n0),
+                    s.double(st.h0),
+                    s.double(st.hi),
+                ])
             }
             rpc::TMC_SET_STATION => set_station(args, s),
             rpc::BAP_MEAS_DISTANCE_ANGLE => {
                 s.distance = self.measure(s);
                 match s.distance {
                     Some(dist) => ok(vec![
-                        d(s.hz, s),
-                        d(s.v, s),
-                        d(dist, s),
+                        s.double(s.hz),
+                        s.double(s.v),
+                        s.double(dist),
                         args.0.first().cloned().unwrap_or_else(|| "0".into()),
                     ]),
                     None => (rpc::TMC_DIST_ERROR, vec![]),
@@ -453,7 +460,6 @@ impl FakeScanner {
         s: &mut Shared,
         queue: &mut VecDeque<(usize, usize)>,
     ) -> (u32, Vec<String>) {
-        let d = |v: f64, s: &Shared| double(v, s.precision);
         match rpc_no {
             rpc::FEN_GET_EXTENSION => ok(vec![
                 "1".into(),
@@ -478,11 +484,11 @@ impl FakeScanner {
                 let id = self.setups.get(s.setup).map_or(0, |x| x.id);
                 ok(vec![
                     id.to_string(),
-                    d(st.e0, s),
-                    d(st.n0, s),
-                    d(st.h0, s),
-                    d(st.hi, s),
-                    d(st.orientation, s),
+                    s.double(st.e0),
+                    s.double(st.n0),
+                    s.double(st.h0),
+                    s.double(st.hi),
+                    s.double(st.orientation),
                 ])
             }
             rpc::FEN_START_SCAN => {
@@ -539,11 +545,18 @@ impl FakeScanner {
             id.to_string(),
             points.to_string(),
             s.live.to_string(),
-            double(progress, s.precision),
+            s.double(progress),
             last.to_string(),
             s.frames.len().to_string(),
             remaining.to_string(),
         ])
+    }
+}
+
+impl Shared {
+    /// A double as replies write it, at the precision set.
+    fn double(&self, v: f64) -> String {
+        double(v, self.precision)
     }
 }
 
