@@ -78,7 +78,7 @@ fn blinds_stop_the_beam_and_under_the_sill_is_facade() {
     // Towards x = 7 (behind the blinds) level at z = 1.5.
     let d = unit([4.0, 5.0, 0.0]);
     let (t, s) = sim.cast([3.0, -5.0, 1.5], d).unwrap();
-    assert_eq!(s.class, SurfaceClass::Clutter);
+    assert_eq!(s.class, SurfaceClass::Blinds);
     // Blinds hang 4 cm inside the wall's inner face: y = 0.34.
     assert!((t * d[1] - 5.34).abs() < 1e-9, "{}", t * d[1]);
     // Under the glass window's sill (z = 0.5 at y = 0): the facade, at y = 0.
@@ -130,7 +130,7 @@ fn every_return_is_attributed_once_and_unseen_walls_say_so() {
         .find(|w| w.face.start == [10.0, 10.0])
         .unwrap();
     assert!(!north.seen, "the north facade is behind the building");
-    assert!(truth.returns["clutter"] > 0 && truth.returns["exterior_inner"] > 0);
+    assert!(truth.returns["blinds"] > 0 && truth.returns["exterior_inner"] > 0);
     assert_eq!(truth.returns["ground"], 0);
 }
 
@@ -340,8 +340,8 @@ fn a_room_counts_the_returns_that_show_it_and_not_its_windows_reveals() {
     let truth = Truth::of(&sim, &sim.run());
     let r = &truth.returns;
     assert!(r["reveal"] > 0, "{r:?}");
-    // One room: everything inside the walls, blinds included; the jambs,
-    // sills and heads its beams passed show the windows, not the room.
+    // One room: everything inside the walls; the jambs, sills, heads and
+    // blinds of its windows show the windows, not the room.
     assert_eq!(truth.rooms.len(), 1);
     assert_eq!(
         truth.rooms[0].returns,

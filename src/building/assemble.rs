@@ -158,7 +158,7 @@ impl Builder {
                 }
             }
             WindowKind::Blinds => {
-                let s = self.surface(SurfaceClass::Clutter, None);
+                let s = self.surface(SurfaceClass::Blinds, None);
                 self.push(frame.face(hole, t + BLINDS_OFFSET), s, 1.0);
             }
             WindowKind::Opaque => {

@@ -19,8 +19,11 @@ pub enum SurfaceClass {
     /// Jambs, sills and heads of windows and doors.
     Reveal,
     Roof,
-    /// Furniture, blinds, cars.
+    /// Furniture, cars.
     Clutter,
+    /// Blinds drawn in a window: they show the window covered, not the
+    /// room behind it.
+    Blinds,
     Ground,
     Vegetation,
     /// Window panes, only with realism (glass returns and mirror ghosts).
@@ -28,7 +31,7 @@ pub enum SurfaceClass {
 }
 
 impl SurfaceClass {
-    pub const ALL: [SurfaceClass; 11] = [
+    pub const ALL: [SurfaceClass; 12] = [
         SurfaceClass::Facade,
         SurfaceClass::ExteriorInner,
         SurfaceClass::InteriorWall,
@@ -37,6 +40,7 @@ impl SurfaceClass {
         SurfaceClass::Reveal,
         SurfaceClass::Roof,
         SurfaceClass::Clutter,
+        SurfaceClass::Blinds,
         SurfaceClass::Ground,
         SurfaceClass::Vegetation,
         SurfaceClass::Glass,
@@ -52,6 +56,7 @@ impl SurfaceClass {
             SurfaceClass::Reveal => "reveal",
             SurfaceClass::Roof => "roof",
             SurfaceClass::Clutter => "clutter",
+            SurfaceClass::Blinds => "blinds",
             SurfaceClass::Ground => "ground",
             SurfaceClass::Vegetation => "vegetation",
             SurfaceClass::Glass => "glass",
@@ -67,7 +72,7 @@ impl SurfaceClass {
             SurfaceClass::Floor => 0.35,
             SurfaceClass::Reveal => 0.5,
             SurfaceClass::Roof => 0.3,
-            SurfaceClass::Clutter => 0.4,
+            SurfaceClass::Clutter | SurfaceClass::Blinds => 0.4,
             SurfaceClass::Ground => 0.25,
             SurfaceClass::Vegetation => 0.3,
             SurfaceClass::Glass => 0.08,

@@ -24,6 +24,7 @@ fn colour(label: Label, sim: &Simulation) -> Rgb<u8> {
         SurfaceClass::Reveal => [120, 60, 160],
         SurfaceClass::Roof => [90, 90, 90],
         SurfaceClass::Clutter => [220, 60, 60],
+        SurfaceClass::Blinds => [200, 90, 140],
         SurfaceClass::Ground => [205, 200, 185],
         SurfaceClass::Vegetation => [60, 160, 60],
         SurfaceClass::Glass => [140, 220, 240],

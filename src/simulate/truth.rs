@@ -28,7 +28,7 @@ pub struct TruthWall {
 }
 
 /// A room of the model with how many returns fell in it (its walls'
-/// faces included).
+/// faces included; its windows' reveals, panes and blinds not).
 #[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
 pub struct TruthRoom {
     #[serde(flatten)]
@@ -126,11 +126,16 @@ impl Truth {
                         Some(info.class)
                     }
                 };
-                // The jambs and panes of a room's windows, in its wall's
-                // thickness, show the opening, not the room behind it.
+                // The jambs, panes and blinds of a room's windows show the
+                // opening, not the room behind it.
                 let shows_room = !matches!(
                     class,
-                    Some(SurfaceClass::Reveal | SurfaceClass::Glass | SurfaceClass::Facade)
+                    Some(
+                        SurfaceClass::Reveal
+                            | SurfaceClass::Glass
+                            | SurfaceClass::Facade
+                            | SurfaceClass::Blinds
+                    )
                 );
                 if shows_room {
                     for (c, n) in catchments.iter().zip(in_room.iter_mut()) {
