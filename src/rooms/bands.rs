@@ -480,7 +480,7 @@ pub fn stacked<'b>(
 
 /// Whether a wall may run from `a` to `z`: no beams crossed it, but at
 /// its ends or through one door's width.
-fn allowed(beams: &Beams, a: [f64; 2], z: [f64; 2]) -> bool {
+pub fn allowed(beams: &Beams, a: [f64; 2], z: [f64; 2]) -> bool {
     let blocked = |at: &[f64]| match (at.first(), at.last()) {
         (Some(lo), Some(hi)) => at.len() >= 3 && hi - lo > DOOR,
         _ => false,

@@ -6,6 +6,7 @@
 
 pub mod bands;
 pub mod free_space;
+mod partitions;
 mod raster;
 mod seen;
 pub mod shape;
@@ -64,7 +65,7 @@ pub fn of(plan: &Plan, input: &FitInput, cell_order: Option<f64>) -> (Vec<PlanRo
         .map(|(k, beams)| bands::of_story(&plan.walls, k, &input.setups, beams, &footprint))
         .collect();
     bands::stack_ends(&mut fitted);
-    let stories: Vec<(Vec<PlanRoom>, Vec<Band>)> = fitted
+    let pieces: Vec<(Vec<Polygon>, Vec<Band>)> = fitted
         .par_iter()
         .enumerate()
         .map(|(k, own)| {
@@ -75,7 +76,18 @@ pub fn of(plan: &Plan, input: &FitInput, cell_order: Option<f64>) -> (Vec<PlanRo
                 .filter_map(|j| fitted.get(j));
             let inferred = around.flatten().filter(|b| b.wall.is_none());
             bands.extend(bands::stacked(inferred, own, &beams[k]));
-            let rooms = story_rooms(plan, input, cell_order, k, &footprint, &bands);
+            (story_pieces(k, &footprint, &bands), bands)
+        })
+        .collect();
+    let axes = partitions::Axes::of(&footprint);
+    let widths = partitions::Widths::of(pieces.iter().flat_map(|(p, _)| p), axes);
+    let stories: Vec<(Vec<PlanRoom>, Vec<Band>)> = pieces
+        .into_par_iter()
+        .enumerate()
+        .map(|(k, (pieces, bands))| {
+            let rooms = story_rooms(
+                plan, input, cell_order, k, pieces, &bands, &beams[k], &widths,
+            );
             (rooms, bands)
         })
         .collect();
@@ -119,36 +131,12 @@ pub fn of(plan: &Plan, input: &FitInput, cell_order: Option<f64>) -> (Vec<PlanRo
     (rooms, closure)
 }
 
-/// Story `k`'s rooms: `region` less the bands, inside the building, seen.
-fn story_rooms(
-    plan: &Plan,
-    input: &FitInput,
-    in_cell_order: Option<f64>,
-    k: usize,
-    footprint: &[[f64; 2]],
-    bands: &[Band],
-) -> Vec<PlanRoom> {
+/// Story `k`'s pieces: the footprint less the bands, inside the building.
+fn story_pieces(k: usize, footprint: &[[f64; 2]], bands: &[Band]) -> Vec<Polygon> {
     let region = polygon(footprint);
     let walls = bands.iter().fold(MultiPolygon::new(Vec::new()), |all, b| {
         all.union(&MultiPolygon::new(vec![polygon(&b.corners())]))
     });
-    let story = &plan.stories[k];
-    let z = [story.floor_z - 0.1, story.ceiling_z + 0.1];
-    let building_z = [
-        plan.stories
-            .first()
-            .map_or(z[0], |s| s.floor_z - 0.1)
-            .min(z[0]),
-        plan.stories
-            .last()
-            .map_or(z[1], |s| s.ceiling_z + 0.1)
-            .max(z[1]),
-    ];
-    let axis = {
-        let (a, b) = (footprint[0], footprint[1]);
-        let len = (b[0] - a[0]).hypot(b[1] - a[1]).max(1e-9);
-        [(b[0] - a[0]) / len, (b[1] - a[1]) / len]
-    };
     // In front of a face seen from outside is outside the building.
     let outside: Vec<Coord> = bands
         .iter()
@@ -166,23 +154,54 @@ fn story_rooms(
     let style = BufferStyle::new(-NARROW).line_join(LineJoin::Miter(SHARP));
     let opened = region.difference(&walls).buffer_with_style(style.clone());
     let style = BufferStyle::new(NARROW).line_join(LineJoin::Miter(SHARP));
-    let pieces: Vec<Polygon> = opened
+    opened
         .buffer_with_style(style)
         .0
         .into_iter()
         .filter(|p| p.unsigned_area() >= MIN_AREA)
-        .collect();
-    // Each piece's returns on its own core.
+        .filter(|p| {
+            let out = outside.iter().any(|c| p.contains(c));
+            if out {
+                tracing::trace!("story {k}: piece at {:?} is outside", first_corner(p));
+            }
+            !out
+        })
+        .collect()
+}
+
+/// Story `k`'s rooms: its pieces, cut where unseen partitions stand
+/// ([`partitions`]), seen.
+#[allow(clippy::too_many_arguments)]
+fn story_rooms(
+    plan: &Plan,
+    input: &FitInput,
+    in_cell_order: Option<f64>,
+    k: usize,
+    pieces: Vec<Polygon>,
+    bands: &[Band],
+    beams: &Beams,
+    widths: &partitions::Widths,
+) -> Vec<PlanRoom> {
+    let story = &plan.stories[k];
+    let z = [story.floor_z - 0.1, story.ceiling_z + 0.1];
+    let building_z = [
+        plan.stories
+            .first()
+            .map_or(z[0], |s| s.floor_z - 0.1)
+            .min(z[0]),
+        plan.stories
+            .last()
+            .map_or(z[1], |s| s.ceiling_z + 0.1)
+            .max(z[1]),
+    ];
+    let axis = widths.axes.axis;
+    let returns = |p: &Polygon| seen::Returns::over(p, input, in_cell_order, z, building_z, axis);
+    let seen = |p: &Polygon| returns(p).is_some_and(|r| r.points >= MIN_RETURNS);
+    // Each piece on its own core: cut, and its returns.
     let pieces = pieces
         .into_par_iter()
-        .filter_map(|p| {
-            if outside.iter().any(|c| p.contains(c)) {
-                tracing::trace!("story {k}: piece at {:?} is outside", first_corner(&p));
-                return None;
-            }
-            let returns = seen::Returns::over(&p, input, in_cell_order, z, building_z, axis)?;
-            Some((p, returns))
-        })
+        .flat_map_iter(|p| partitions::cut(p, beams, widths, &seen))
+        .filter_map(|p| returns(&p).map(|r| (p, r)))
         .collect::<Vec<_>>();
     pieces
         .iter()

@@ -1,0 +1,300 @@
+//! Partitions no beam saw. From a tripod in front of a facade, the beams
+//! into each room fan away from the partitions that bound it, so a
+//! partition is often seen from neither side, and two rooms come out as
+//! one piece. Two cues close them again:
+//!
+//! - regularity: rooms along a facade are of a kind, so a piece as wide
+//!   as several of the building's rooms is that many rooms;
+//! - free space: a partition stands only on a line that no beam crossed
+//!   (but at its ends or through a door's width).
+//!
+//! A piece is cut on the unseen line nearest to each of its regular
+//! divisions, where the story's returns show both sides; the side made
+//! there runs along no wall that was seen (`wall: null`, inferred).
+
+use geo::{Area, BooleanOps, Coord, LineString, MultiLineString, Polygon};
+
+use super::bands;
+use super::free_space::Beams;
+use super::shape::polygon;
+
+/// Lines across a piece are tried this far apart, metres.
+const STEP: f64 = 0.1;
+/// Each side of a cut is at least this wide, metres: the narrowest rooms
+/// (a single office, 2.4 m; a bathroom less).
+const MIN_SIDE: f64 = 2.0;
+/// A piece is a row of rooms if it fills this much of its box along the
+/// building's axes.
+const RECTANGLE: f64 = 0.9;
+/// Pieces narrower than this across are corridors, whose length says
+/// nothing of the rooms' widths, metres (as `seen`'s).
+const CORRIDOR: f64 = 2.5;
+
+/// The building's axes: `u` along the footprint's first edge, `v` across.
+#[derive(Debug, Clone, Copy)]
+pub struct Axes {
+    pub axis: [f64; 2],
+}
+
+impl Axes {
+    pub fn of(footprint: &[[f64; 2]]) -> Axes {
+        let (a, b) = (footprint[0], footprint[1]);
+        let len = (b[0] - a[0]).hypot(b[1] - a[1]).max(1e-9);
+        Axes {
+            axis: [(b[0] - a[0]) / len, (b[1] - a[1]) / len],
+        }
+    }
+
+    fn uv(&self, q: [f64; 2]) -> [f64; 2] {
+        let a = self.axis;
+        [q[0] * a[0] + q[1] * a[1], -q[0] * a[1] + q[1] * a[0]]
+    }
+
+    fn world(&self, uv: [f64; 2]) -> [f64; 2] {
+        let a = self.axis;
+        [uv[0] * a[0] - uv[1] * a[1], uv[0] * a[1] + uv[1] * a[0]]
+    }
+
+    /// Piece `p`'s extent along each axis, `[lo, hi]`.
+    fn extent(&self, p: &Polygon) -> [[f64; 2]; 2] {
+        let mut e = [[f64::INFINITY, f64::NEG_INFINITY]; 2];
+        for c in &p.exterior().0 {
+            let q = self.uv([c.x, c.y]);
+            for k in 0..2 {
+                e[k] = [e[k][0].min(q[k]), e[k][1].max(q[k])];
+            }
+        }
+        e
+    }
+
+    /// The part of the plane (within `e`, grown) on one side of the line
+    /// at `at` across `axis`: below it, or above.
+    fn half(&self, e: [[f64; 2]; 2], axis: usize, at: f64, below: bool) -> Polygon {
+        let mut r = e.map(|[lo, hi]| [lo - 1.0, hi + 1.0]);
+        if below {
+            r[axis][1] = at;
+        } else {
+            r[axis][0] = at;
+        }
+        let corner = |i: usize, j: usize| {
+            let mut uv = [0.0; 2];
+            uv[axis] = r[axis][i];
+            uv[1 - axis] = r[1 - axis][j];
+            self.world(uv)
+        };
+        polygon(&[corner(0, 0), corner(1, 0), corner(1, 1), corner(0, 1)])
+    }
+
+    /// The line at `at` across `axis`, over `e` and past it.
+    fn line(&self, e: [[f64; 2]; 2], axis: usize, at: f64) -> MultiLineString {
+        let end = |k: usize| {
+            let mut uv = [at; 2];
+            uv[1 - axis] = e[1 - axis][k] + if k == 0 { -1.0 } else { 1.0 };
+            let q = self.world(uv);
+            Coord { x: q[0], y: q[1] }
+        };
+        MultiLineString::new(vec![LineString::new(vec![end(0), end(1)])])
+    }
+}
+
+/// How wide the building's rooms are along each axis.
+#[derive(Debug, Clone)]
+pub struct Widths {
+    pub axes: Axes,
+    /// The median width of the pieces that are no corridors, if any.
+    typical: [Option<f64>; 2],
+}
+
+impl Widths {
+    /// Of every story's pieces.
+    pub fn of<'p>(pieces: impl Iterator<Item = &'p Polygon>, axes: Axes) -> Widths {
+        let mut widths = [Vec::new(), Vec::new()];
+        for p in pieces {
+            let e = axes.extent(p);
+            let w = e.map(|[lo, hi]| hi - lo);
+            if w[0] >= CORRIDOR && w[1] >= CORRIDOR {
+                widths[0].push(w[0]);
+                widths[1].push(w[1]);
+            }
+        }
+        Widths {
+            axes,
+            typical: widths.map(|mut w| {
+                // The lower median: a row merged into one piece is wider
+                // than any room, and must not set the width.
+                w.sort_by(f64::total_cmp);
+                w.get(w.len().saturating_sub(1) / 2).copied()
+            }),
+        }
+    }
+}
+
+/// Piece `p`, cut where unseen partitions stand: along an axis it is at
+/// least twice the building's typical width on, it holds as many rooms
+/// as that width goes into it whole; it is cut on the unseen line
+/// nearest to one of their regular divisions (within half a width),
+/// where `seen` says both sides were seen, and each side is cut again.
+/// A piece that is not a rectangle is not a row of rooms.
+pub fn cut(
+    p: Polygon,
+    beams: &Beams,
+    widths: &Widths,
+    seen: &impl Fn(&Polygon) -> bool,
+) -> Vec<Polygon> {
+    let axes = widths.axes;
+    let e = axes.extent(&p);
+    let boxed = (e[0][1] - e[0][0]) * (e[1][1] - e[1][0]);
+    if p.unsigned_area() < RECTANGLE * boxed {
+        return vec![p];
+    }
+    for axis in 0..2 {
+        let Some(typical) = widths.typical[axis] else {
+            continue;
+        };
+        let [lo, hi] = e[axis];
+        let rooms = ((hi - lo) / typical).floor();
+        for i in 1..rooms as usize {
+            let regular = lo + i as f64 * (hi - lo) / rooms;
+            let Some(at) = nearest_unseen(&p, beams, axes, e, axis, regular, typical / 2.0) else {
+                continue;
+            };
+            // Largest first: an L-shaped piece may leave two parts a side.
+            let side = |below| {
+                let mut parts = p.intersection(&axes.half(e, axis, at, below)).0;
+                parts.sort_by(|a, b| b.unsigned_area().total_cmp(&a.unsigned_area()));
+                parts
+            };
+            let (a, b) = (side(true), side(false));
+            if a.first().is_some_and(seen) && b.first().is_some_and(seen) {
+                tracing::debug!("piece cut at {at:.2} across axis {axis} (regular {regular:.2})");
+                return a
+                    .into_iter()
+                    .chain(b)
+                    .flat_map(|part| cut(part, beams, widths, seen))
+                    .collect();
+            }
+        }
+    }
+    vec![p]
+}
+
+/// The unseen line across `axis` nearest to `regular`, within `reach`,
+/// with [`MIN_SIDE`] to the piece's ends each side.
+fn nearest_unseen(
+    p: &Polygon,
+    beams: &Beams,
+    axes: Axes,
+    e: [[f64; 2]; 2],
+    axis: usize,
+    regular: f64,
+    reach: f64,
+) -> Option<f64> {
+    let (lo, hi) = (e[axis][0] + MIN_SIDE, e[axis][1] - MIN_SIDE);
+    let steps = (reach / STEP).floor() as i64;
+    (0..=steps)
+        .flat_map(|i| [i, -i])
+        .map(|i| regular + i as f64 * STEP)
+        .filter(|at| (lo..=hi).contains(at))
+        .find(|&at| unseen(p, beams, axes, e, axis, at))
+}
+
+/// Whether no beam crossed the line at `at` across `axis` where it runs
+/// inside `p` (but at its ends or through a door's width).
+fn unseen(p: &Polygon, beams: &Beams, axes: Axes, e: [[f64; 2]; 2], axis: usize, at: f64) -> bool {
+    p.clip(&axes.line(e, axis, at), false)
+        .0
+        .iter()
+        .all(|inside| {
+            let (Some(a), Some(z)) = (inside.0.first(), inside.0.last()) else {
+                return true;
+            };
+            bands::allowed(beams, [a.x, a.y], [z.x, z.y])
+        })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::fit::FitInput;
+
+    /// A 16 x 8 m piece behind a facade at y = 0, seen from a tripod at
+    /// (8, -10): through a window each side of x = 8, whose beams fan
+    /// away from the middle to the back wall (x 1 to 6.5, and 9.5 to 15),
+    /// and, with `across`, through a window in the middle too, whose
+    /// beams cross x = 8 all the way back.
+    fn scan(across: bool) -> FitInput {
+        let mut ends: Vec<f64> = (0..56)
+            .map(|i| 1.0 + 0.1 * f64::from(i))
+            .chain((0..56).map(|i| 9.5 + 0.1 * f64::from(i)))
+            .collect();
+        if across {
+            ends.extend((0..500).map(|i| 3.0 + 0.02 * f64::from(i)));
+        }
+        let points: Vec<[f64; 3]> = ends.iter().map(|&x| [x, 8.0, 1.5]).collect();
+        // From a tripod at x = 6 for the beams across.
+        let setup_of = ends
+            .iter()
+            .enumerate()
+            .map(|(i, _)| u32::from(i >= 112))
+            .collect();
+        FitInput {
+            points,
+            setup_of,
+            setups: vec![[8.0, -10.0, 1.5], [6.0, -10.0, 1.5]],
+        }
+    }
+
+    fn rectangle(x: [f64; 2], y: [f64; 2]) -> Polygon {
+        polygon(&[[x[0], y[0]], [x[1], y[0]], [x[1], y[1]], [x[0], y[1]]])
+    }
+
+    /// The widths of a building whose other pieces are `others` wide
+    /// along x (8 m deep).
+    fn widths(others: &[f64]) -> Widths {
+        let axes = Axes { axis: [1.0, 0.0] };
+        let pieces: Vec<Polygon> = others
+            .iter()
+            .map(|&w| rectangle([0.0, w], [0.0, 8.0]))
+            .collect();
+        Widths::of(pieces.iter(), axes)
+    }
+
+    fn cuts(input: &FitInput, others: &[f64]) -> Vec<Polygon> {
+        let beams = Beams::of_stories(input, &[[0.0, 3.0]]);
+        let seen = |_: &Polygon| true;
+        cut(
+            rectangle([0.0, 16.0], [0.0, 8.0]),
+            &beams[0],
+            &widths(others),
+            &seen,
+        )
+    }
+
+    #[test]
+    fn a_piece_twice_as_wide_as_the_buildings_rooms_is_cut_where_no_beam_crossed() {
+        let pieces = cuts(&scan(false), &[7.5, 8.0, 16.0]);
+        assert_eq!(pieces.len(), 2, "{pieces:?}");
+        // The beams fan away from x = 6.9 to 9.1 (at the facade) and from
+        // the back wall's 6.5 to 9.5: the cut is at the regular division.
+        let e = Axes { axis: [1.0, 0.0] }.extent(&pieces[0]);
+        assert!((e[0][1] - 8.0).abs() < 1e-6, "{e:?}");
+        let area: f64 = pieces.iter().map(|p| p.unsigned_area()).sum();
+        assert!((area - 128.0).abs() < 1e-6);
+    }
+
+    #[test]
+    fn a_piece_whose_middle_beams_crossed_stays_whole() {
+        assert_eq!(cuts(&scan(true), &[7.5, 8.0, 16.0]).len(), 1);
+    }
+
+    #[test]
+    fn a_piece_less_than_twice_as_wide_as_the_buildings_rooms_stays_whole() {
+        assert_eq!(cuts(&scan(false), &[9.0, 9.5, 16.0]).len(), 1);
+    }
+
+    #[test]
+    fn the_typical_width_is_the_lower_median_of_the_pieces_that_are_no_corridors() {
+        let w = widths(&[16.0, 4.0, 1.8, 5.0, 12.0]);
+        assert_eq!(w.typical[0], Some(5.0));
+    }
+}
