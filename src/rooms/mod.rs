@@ -137,12 +137,20 @@ fn story_pieces(k: usize, footprint: &[[f64; 2]], bands: &[Band]) -> Vec<Polygon
     let walls = bands.iter().fold(MultiPolygon::new(Vec::new()), |all, b| {
         all.union(&MultiPolygon::new(vec![polygon(&b.corners())]))
     });
-    // In front of a face seen from outside is outside the building.
+    // In front of a face seen from outside is outside the building: a
+    // hedge or a car there may have its returns, and a sliver between
+    // the face and the footprint's edge its area.
     let outside: Vec<Coord> = bands
         .iter()
         .filter(|b| b.outer)
-        .map(|b| {
-            let m = b.at(b.length / 2.0);
+        .flat_map(|b| {
+            b.seen
+                .iter()
+                .flat_map(|s| along(*s, 1.0))
+                .map(move |u| (b, u))
+        })
+        .map(|(b, u)| {
+            let m = b.at(u);
             Coord {
                 x: m[0] + 0.1 * b.normal[0],
                 y: m[1] + 0.1 * b.normal[1],
@@ -222,6 +230,13 @@ fn story_rooms(
             room
         })
         .collect()
+}
+
+/// Points along `[a, b]` at most `step` apart, its ends and middle
+/// among them.
+fn along([a, b]: [f64; 2], step: f64) -> impl Iterator<Item = f64> {
+    let n = ((b - a) / step).ceil().max(2.0) as usize;
+    (0..=n).map(move |i| a + (b - a) * i as f64 / n as f64)
 }
 
 fn first_corner(p: &Polygon) -> Option<(f64, f64)> {
@@ -721,5 +736,39 @@ mod tests {
         let (rooms, _) = of(&plan, &input, None);
         assert_eq!(rooms.len(), 1, "{rooms:?}");
         assert!(rooms[0].polygon.iter().all(|p| p[0] <= 5.0));
+    }
+
+    /// A band from `a` to `b`, seen along all of it from the `normal` side.
+    fn band(a: [f64; 2], b: [f64; 2], normal: [f64; 2], outer: bool) -> Band {
+        let length = (b[0] - a[0]).hypot(b[1] - a[1]);
+        Band {
+            wall: Some(0),
+            origin: a,
+            dir: [(b[0] - a[0]) / length, (b[1] - a[1]) / length],
+            normal,
+            length,
+            seen: vec![[0.0, length]],
+            span: [0.0, length],
+            thickness: 0.3,
+            other_face: None,
+            outer,
+            free: [false; 2],
+        }
+    }
+
+    #[test]
+    fn whatever_lies_in_front_of_a_face_seen_from_outside_is_outside() {
+        // The footprint reaches 1 m in front of the facade (a hedge's
+        // face set it), where a garden wall at x = 4 parts the strip in
+        // two: both parts are outside, not only the one in front of the
+        // facade's middle.
+        let footprint = [[0.0, -1.0], [10.0, -1.0], [10.0, 6.0], [0.0, 6.0]];
+        let bands = [
+            band([0.0, 0.0], [10.0, 0.0], [0.0, -1.0], true),
+            band([4.0, -1.0], [4.0, 0.0], [1.0, 0.0], false),
+        ];
+        let pieces = story_pieces(0, &footprint, &bands);
+        assert_eq!(pieces.len(), 1, "{pieces:?}");
+        assert!((pieces[0].unsigned_area() - 10.0 * 5.7).abs() < 0.01);
     }
 }
