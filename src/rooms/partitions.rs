@@ -117,15 +117,14 @@ impl Widths {
                 widths[1].push(w[1]);
             }
         }
-        Widths {
-            axes,
-            typical: widths.map(|mut w| {
-                // The lower median: a row merged into one piece is wider
-                // than any room, and must not set the width.
-                w.sort_by(f64::total_cmp);
-                w.get(w.len().saturating_sub(1) / 2).copied()
-            }),
-        }
+        let typical = widths.map(|mut w| {
+            // The lower median: a row merged into one piece is wider
+            // than any room, and must not set the width.
+            w.sort_by(f64::total_cmp);
+            w.get(w.len().saturating_sub(1) / 2).copied()
+        });
+        tracing::debug!("typical room widths {typical:?}");
+        Widths { axes, typical }
     }
 }
 
