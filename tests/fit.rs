@@ -12,7 +12,7 @@ use fenestra::score::fixture::{realistic, small_scan};
 use fenestra::score::{Score, score};
 use fenestra::simulate::Truth;
 
-const FIXTURES: [&str; 8] = [
+const FIXTURES: [&str; 9] = [
     "a_office",
     "b_hallway",
     "c_four_sides",
@@ -21,6 +21,7 @@ const FIXTURES: [&str; 8] = [
     "f_raw_street",
     "g_sparse_views",
     "h_room_inside",
+    "i_corner_stripe",
 ];
 
 /// Recall and precision pooled over fixtures: weighted by faces and walls.

@@ -473,7 +473,7 @@ impl Grid {
             .collect();
         let mut acc = Accumulator::new(&rel, &trig, reach, rho_step);
         let mut active = vec![true; rel.len()];
-        let min_votes = ((params.min_wall_length / params.cell) / 2.0).ceil() as u32;
+        let min_votes = ((params.min_proposal_length / params.cell) / 2.0).ceil() as u32;
         let band = 1.5 * params.cell;
         let mut out = Vec::new();
         for _ in 0..rel.len() {
@@ -509,7 +509,7 @@ impl Grid {
             for w in 0..us.len() {
                 let last = w + 1 == us.len();
                 if last || us[w + 1] - us[w] > params.max_gap {
-                    if us[w] - piece_start >= params.min_wall_length * 0.5 {
+                    if us[w] - piece_start >= params.min_proposal_length * 0.5 {
                         let global = Line {
                             n: line.n,
                             d: line.d + line.n[0] * o[0] + line.n[1] * o[1],

@@ -81,8 +81,13 @@ pub struct Params {
     /// its strongest planes, is used when larger. Points within 3 sigma of
     /// a plane are its inliers.
     pub noise: f64,
-    /// Shorter vertical planes are not walls (cabinet sides, reveals, trunks).
+    /// Shorter vertical planes are not walls (reveals, trunks): a stripe
+    /// of a wall seen through one window at a grazing angle can be as
+    /// short as 0.5 m; cabinet sides, as long, stop short of the ceiling.
     pub min_wall_length: f64,
+    /// Lines are proposed (Hough) along at least this much vertical
+    /// evidence, half of it in votes.
+    pub min_proposal_length: f64,
     /// Lower vertical planes are not walls (car bodies, sills).
     pub min_wall_height: f64,
     /// A wall's top must come this close to its story's ceiling (blinds do not).
@@ -101,7 +106,8 @@ impl Default for Params {
     fn default() -> Self {
         Params {
             noise: 0.01,
-            min_wall_length: 0.8,
+            min_wall_length: 0.5,
+            min_proposal_length: 0.8,
             min_wall_height: 0.5,
             ceiling_contact: 0.35,
             max_gap: 2.0,
