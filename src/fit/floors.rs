@@ -27,10 +27,11 @@ pub const ROOM_HEIGHT: [f64; 2] = [2.3, 4.0];
 pub const SLAB: [f64; 2] = [0.2, 0.8];
 /// The lowest floor above the ground in front of the facade.
 pub const PLINTH: [f64; 2] = [-0.1, 1.0];
-/// How much taller or lower a ground floor's rooms are than the story
-/// above's, metres: stories repeat, but ground floors are often a little
-/// taller (shops, entrance halls) or lower (a raised ground floor).
-pub const STORY_REPEAT: f64 = 0.3;
+/// How much lower or taller a ground floor's rooms are than the story
+/// above's, metres: stories repeat, but ground floors are often taller
+/// (shops and entrance halls, 3.5 to 4 m under offices of 2.7 to 3 m) or
+/// a little lower (a raised ground floor).
+pub const STORY_REPEAT: [f64; 2] = [-0.3, 1.0];
 /// Window sills stand this high over their floor, metres (French windows
 /// aside, which are doors to a plan): guarding rules ask 0.6 m at least
 /// (the US IRC R312.2.1, 24 in) and most codes 0.8 to 0.9 m (the UK's
@@ -108,8 +109,8 @@ fn priors(ev: &Evidence, k: usize) -> Vec<[f64; 2]> {
             // as tall within `STORY_REPEAT`.
             let above = ev.ceiling(k + 1);
             out.push([
-                2.0 * c[0] - above[1] + SLAB[0] - STORY_REPEAT,
-                2.0 * c[1] - above[0] + SLAB[1] + STORY_REPEAT,
+                2.0 * c[0] - above[1] + SLAB[0] - STORY_REPEAT[1],
+                2.0 * c[1] - above[0] + SLAB[1] - STORY_REPEAT[0],
             ]);
         }
     }
@@ -239,6 +240,20 @@ mod tests {
         assert_eq!(s.floor_source, FloorSource::Inferred);
         assert_eq!(s.floor_range, [3.2, 3.8]);
         assert!((s.floor_z - 3.5).abs() < 1e-9);
+    }
+
+    #[test]
+    fn a_ground_story_taller_than_the_one_above_keeps_its_floor_in_range() {
+        // A raised ground floor at 0.52 m, 3.48 m to its ceiling, under
+        // stories 2.78 and 3.17 m tall.
+        let mut ev = evidence(&[3.993, 7.193, 10.743]);
+        ev.ground = Some(0.0);
+        let s = &assign(&ev)[0];
+        assert_eq!(s.floor_source, FloorSource::Inferred);
+        let [lo, hi] = s.floor_range;
+        assert!(lo <= 0.517 && 0.517 <= hi, "{:?}", s.floor_range);
+        // Not lower than a room 1 m taller than the one above allows.
+        assert!(lo >= 3.993 - (7.193 - 3.993 - SLAB[0]) - 1.0 - 1e-9);
     }
 
     #[test]
