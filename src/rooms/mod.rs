@@ -80,14 +80,17 @@ pub fn of(plan: &Plan, input: &FitInput, cell_order: Option<f64>) -> (Vec<PlanRo
         })
         .collect();
     let axes = partitions::Axes::of(&footprint);
-    let widths = partitions::Widths::of(pieces.iter().flat_map(|(p, _)| p), axes);
+    let fitting = Fitting {
+        plan,
+        input,
+        cell_order,
+        widths: partitions::Widths::of(pieces.iter().flat_map(|(p, _)| p), axes),
+    };
     let stories: Vec<(Vec<PlanRoom>, Vec<Band>)> = pieces
         .into_par_iter()
         .enumerate()
         .map(|(k, (pieces, bands))| {
-            let rooms = story_rooms(
-                plan, input, cell_order, k, pieces, &bands, &beams[k], &widths,
-            );
+            let rooms = story_rooms(&fitting, k, pieces, &bands, &beams[k]);
             (rooms, bands)
         })
         .collect();
@@ -177,19 +180,31 @@ fn story_pieces(k: usize, footprint: &[[f64; 2]], bands: &[Band]) -> Vec<Polygon
         .collect()
 }
 
+/// What every story's rooms are fitted to.
+struct Fitting<'a> {
+    plan: &'a Plan,
+    input: &'a FitInput,
+    /// The plan cell `input` is sorted by, if it is.
+    cell_order: Option<f64>,
+    widths: partitions::Widths,
+}
+
 /// Story `k`'s rooms: its pieces, cut where unseen partitions stand
 /// ([`partitions`]), seen.
-#[allow(clippy::too_many_arguments)]
 fn story_rooms(
-    plan: &Plan,
-    input: &FitInput,
-    in_cell_order: Option<f64>,
+    fitting: &Fitting,
     k: usize,
     pieces: Vec<Polygon>,
     bands: &[Band],
     beams: &Beams,
-    widths: &partitions::Widths,
 ) -> Vec<PlanRoom> {
+    let Fitting {
+        plan,
+        input,
+        widths,
+        ..
+    } = fitting;
+    let in_cell_order = fitting.cell_order;
     let story = &plan.stories[k];
     let z = [story.floor_z - 0.1, story.ceiling_z + 0.1];
     let building_z = [

@@ -16,6 +16,7 @@ use geo::{Area, BooleanOps, Coord, LineString, MultiLineString, Polygon};
 
 use super::bands;
 use super::free_space::Beams;
+use super::seen::CORRIDOR;
 use super::shape::polygon;
 
 /// Lines across a piece are tried this far apart, metres.
@@ -26,9 +27,6 @@ const MIN_SIDE: f64 = 2.0;
 /// A piece is a row of rooms if it fills this much of its box along the
 /// building's axes.
 const RECTANGLE: f64 = 0.9;
-/// Pieces narrower than this across are corridors, whose length says
-/// nothing of the rooms' widths, metres (as `seen`'s).
-const CORRIDOR: f64 = 2.5;
 
 /// The building's axes: `u` along the footprint's first edge, `v` across.
 #[derive(Debug, Clone, Copy)]

@@ -19,7 +19,7 @@ const BEYOND_SEEN: f64 = 0.25;
 /// Pieces narrower than this are corridors, which run on to the walls
 /// that end them, metres: corridors are 1.2 to 2.4 m wide (building
 /// codes' minimum widths to common office corridors); rooms are wider.
-const CORRIDOR: f64 = 2.5;
+pub const CORRIDOR: f64 = 2.5;
 /// Pieces side by side have at most a wall this thick between them,
 /// metres (as `bands`' thickest wall).
 const BETWEEN: f64 = 0.6;
