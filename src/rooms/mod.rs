@@ -231,7 +231,8 @@ fn story_rooms(
         .enumerate()
         .filter_map(|(i, (p, returns))| {
             let points = returns.points;
-            let shown = seen::shown(p, returns, axis, seen::beside(&pieces, i))?;
+            let one_room = widths.one_room(p);
+            let shown = seen::shown(p, returns, axis, seen::beside(&pieces, i), one_room)?;
             // What the returns show may be a sliver of the piece.
             let room = (points >= MIN_RETURNS && shown.unsigned_area() >= MIN_AREA)
                 .then(|| room(plan, k, shown, points, bands));

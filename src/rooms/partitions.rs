@@ -28,6 +28,9 @@ const MIN_SIDE: f64 = 2.0;
 /// building's axes.
 const RECTANGLE: f64 = 0.9;
 
+/// Pieces that tell the building's room width, at least.
+const MIN_TOLD: usize = 3;
+
 /// The building's axes: `u` along the footprint's first edge, `v` across.
 #[derive(Debug, Clone, Copy)]
 pub struct Axes {
@@ -101,6 +104,8 @@ pub struct Widths {
     pub axes: Axes,
     /// The median width of the pieces that are no corridors, if any.
     typical: [Option<f64>; 2],
+    /// How many pieces that is of.
+    pieces: usize,
 }
 
 impl Widths {
@@ -115,6 +120,7 @@ impl Widths {
                 widths[1].push(w[1]);
             }
         }
+        let pieces = widths[0].len();
         let typical = widths.map(|mut w| {
             // The lower median: a row merged into one piece is wider
             // than any room, and must not set the width.
@@ -122,7 +128,23 @@ impl Widths {
             w.get(w.len().saturating_sub(1) / 2).copied()
         });
         tracing::debug!("typical room widths {typical:?}");
-        Widths { axes, typical }
+        Widths {
+            axes,
+            typical,
+            pieces,
+        }
+    }
+}
+
+impl Widths {
+    /// Along which axes piece `p` is one room: narrower than two of the
+    /// building's rooms, so that no unseen partition is to be expected
+    /// in it (none is cut there). It takes a few pieces to tell a room's
+    /// width: where there are two, both may be rows of rooms.
+    pub fn one_room(&self, p: &Polygon) -> [bool; 2] {
+        let e = self.axes.extent(p);
+        let told = self.pieces >= MIN_TOLD;
+        [0, 1].map(|k| told && self.typical[k].is_some_and(|t| e[k][1] - e[k][0] < 2.0 * t))
     }
 }
 
@@ -287,6 +309,16 @@ mod tests {
     #[test]
     fn a_piece_less_than_twice_as_wide_as_the_buildings_rooms_stays_whole() {
         assert_eq!(cuts(&scan(false), &[9.0, 9.5, 16.0]).len(), 1);
+    }
+
+    #[test]
+    fn a_piece_narrower_than_two_of_the_buildings_rooms_is_one_room_along_that_axis() {
+        let w = widths(&[5.0, 5.0, 6.0]);
+        let piece = |width: f64| rectangle([0.0, width], [0.0, 8.0]);
+        assert_eq!(w.one_room(&piece(8.0)), [true, true]);
+        assert_eq!(w.one_room(&piece(12.0)), [false, true]);
+        // Two pieces may both be rows of rooms: they tell no width.
+        assert_eq!(widths(&[5.0, 6.0]).one_room(&piece(8.0)), [false, false]);
     }
 
     #[test]

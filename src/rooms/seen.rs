@@ -111,11 +111,12 @@ pub fn shown(
     r: &Returns,
     axis: [f64; 2],
     beside: [Option<Range>; 2],
+    one_room: [bool; 2],
 ) -> Option<Polygon> {
     let kept = |k: usize| {
         let (s, piece) = (r.seen[k], r.piece[k]);
         let across = r.piece[1 - k].max - r.piece[1 - k].min;
-        let on = if across < CORRIDOR {
+        let on = if across < CORRIDOR || one_room[k] {
             f64::INFINITY
         } else {
             (s.max - s.min).max(BEYOND_SEEN)
@@ -190,9 +191,9 @@ mod tests {
         ];
         let (p, r) = &pieces[1];
         let axis = [1.0, 0.0];
-        let alone = shown(p, r, axis, [None, None]).unwrap();
+        let alone = shown(p, r, axis, [None, None], [false; 2]).unwrap();
         assert!((alone.unsigned_area() - 4.0 * 3.0).abs() < 1e-6);
-        let with = shown(p, r, axis, beside(&pieces, 1)).unwrap();
+        let with = shown(p, r, axis, beside(&pieces, 1), [false; 2]).unwrap();
         assert!((with.unsigned_area() - 4.0 * 7.9).abs() < 1e-6);
     }
 
