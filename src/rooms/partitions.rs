@@ -134,9 +134,7 @@ impl Widths {
             pieces,
         }
     }
-}
 
-impl Widths {
     /// Along which axes piece `p` is one room: narrower than two of the
     /// building's rooms, so that no unseen partition is to be expected
     /// in it (none is cut there). It takes a few pieces to tell a room's
