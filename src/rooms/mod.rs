@@ -79,7 +79,7 @@ pub fn of(plan: &Plan, input: &FitInput, cell_order: Option<f64>) -> (Vec<PlanRo
             (story_pieces(k, &footprint, &bands), bands)
         })
         .collect();
-    let axes = partitions::Axes::of(&footprint);
+    let axes = shape::Axes::of(&footprint);
     let fitting = Fitting {
         plan,
         input,
@@ -198,13 +198,12 @@ fn story_rooms(
     bands: &[Band],
     beams: &Beams,
 ) -> Vec<PlanRoom> {
-    let Fitting {
+    let &Fitting {
         plan,
         input,
-        widths,
-        ..
+        cell_order: in_cell_order,
+        ref widths,
     } = fitting;
-    let in_cell_order = fitting.cell_order;
     let story = &plan.stories[k];
     let z = [story.floor_z - 0.1, story.ceiling_z + 0.1];
     let building_z = [
@@ -217,8 +216,8 @@ fn story_rooms(
             .map_or(z[1], |s| s.ceiling_z + 0.1)
             .max(z[1]),
     ];
-    let axis = widths.axes.axis;
-    let returns = |p: &Polygon| seen::Returns::over(p, input, in_cell_order, z, building_z, axis);
+    let axes = widths.axes;
+    let returns = |p: &Polygon| seen::Returns::over(p, input, in_cell_order, z, building_z, axes);
     let seen = |p: &Polygon| returns(p).is_some_and(|r| r.points >= MIN_RETURNS);
     // Each piece on its own core: cut, and its returns.
     let pieces = pieces
@@ -232,7 +231,7 @@ fn story_rooms(
         .filter_map(|(i, (p, returns))| {
             let points = returns.points;
             let one_room = widths.one_room(p);
-            let shown = seen::shown(p, returns, axis, seen::beside(&pieces, i), one_room)?;
+            let shown = seen::shown(p, returns, axes, seen::beside(&pieces, i), one_room)?;
             // What the returns show may be a sliver of the piece.
             let room = (points >= MIN_RETURNS && shown.unsigned_area() >= MIN_AREA)
                 .then(|| room(plan, k, shown, points, bands));

@@ -17,7 +17,7 @@ use geo::{Area, BooleanOps, Coord, LineString, MultiLineString, Polygon};
 use super::bands;
 use super::free_space::Beams;
 use super::seen::CORRIDOR;
-use super::shape::polygon;
+use super::shape::{Axes, polygon};
 
 /// Lines across a piece are tried this far apart, metres.
 const STEP: f64 = 0.1;
@@ -31,71 +31,33 @@ const RECTANGLE: f64 = 0.9;
 /// Pieces that tell the building's room width, at least.
 const MIN_TOLD: usize = 3;
 
-/// The building's axes: `u` along the footprint's first edge, `v` across.
-#[derive(Debug, Clone, Copy)]
-pub struct Axes {
-    pub axis: [f64; 2],
+/// The part of the plane (within `e`, grown) on one side of the line
+/// at `at` across `axis`: below it, or above.
+fn half(axes: Axes, e: [[f64; 2]; 2], axis: usize, at: f64, below: bool) -> Polygon {
+    let mut r = e.map(|[lo, hi]| [lo - 1.0, hi + 1.0]);
+    if below {
+        r[axis][1] = at;
+    } else {
+        r[axis][0] = at;
+    }
+    let corner = |i: usize, j: usize| {
+        let mut uv = [0.0; 2];
+        uv[axis] = r[axis][i];
+        uv[1 - axis] = r[1 - axis][j];
+        axes.world(uv)
+    };
+    polygon(&[corner(0, 0), corner(1, 0), corner(1, 1), corner(0, 1)])
 }
 
-impl Axes {
-    pub fn of(footprint: &[[f64; 2]]) -> Axes {
-        let (a, b) = (footprint[0], footprint[1]);
-        let len = (b[0] - a[0]).hypot(b[1] - a[1]).max(1e-9);
-        Axes {
-            axis: [(b[0] - a[0]) / len, (b[1] - a[1]) / len],
-        }
-    }
-
-    fn uv(&self, q: [f64; 2]) -> [f64; 2] {
-        let a = self.axis;
-        [q[0] * a[0] + q[1] * a[1], -q[0] * a[1] + q[1] * a[0]]
-    }
-
-    fn world(&self, uv: [f64; 2]) -> [f64; 2] {
-        let a = self.axis;
-        [uv[0] * a[0] - uv[1] * a[1], uv[0] * a[1] + uv[1] * a[0]]
-    }
-
-    /// Piece `p`'s extent along each axis, `[lo, hi]`.
-    fn extent(&self, p: &Polygon) -> [[f64; 2]; 2] {
-        let mut e = [[f64::INFINITY, f64::NEG_INFINITY]; 2];
-        for c in &p.exterior().0 {
-            let q = self.uv([c.x, c.y]);
-            for k in 0..2 {
-                e[k] = [e[k][0].min(q[k]), e[k][1].max(q[k])];
-            }
-        }
-        e
-    }
-
-    /// The part of the plane (within `e`, grown) on one side of the line
-    /// at `at` across `axis`: below it, or above.
-    fn half(&self, e: [[f64; 2]; 2], axis: usize, at: f64, below: bool) -> Polygon {
-        let mut r = e.map(|[lo, hi]| [lo - 1.0, hi + 1.0]);
-        if below {
-            r[axis][1] = at;
-        } else {
-            r[axis][0] = at;
-        }
-        let corner = |i: usize, j: usize| {
-            let mut uv = [0.0; 2];
-            uv[axis] = r[axis][i];
-            uv[1 - axis] = r[1 - axis][j];
-            self.world(uv)
-        };
-        polygon(&[corner(0, 0), corner(1, 0), corner(1, 1), corner(0, 1)])
-    }
-
-    /// The line at `at` across `axis`, over `e` and past it.
-    fn line(&self, e: [[f64; 2]; 2], axis: usize, at: f64) -> MultiLineString {
-        let end = |k: usize| {
-            let mut uv = [at; 2];
-            uv[1 - axis] = e[1 - axis][k] + if k == 0 { -1.0 } else { 1.0 };
-            let q = self.world(uv);
-            Coord { x: q[0], y: q[1] }
-        };
-        MultiLineString::new(vec![LineString::new(vec![end(0), end(1)])])
-    }
+/// The line at `at` across `axis`, over `e` and past it.
+fn line(axes: Axes, e: [[f64; 2]; 2], axis: usize, at: f64) -> MultiLineString {
+    let end = |k: usize| {
+        let mut uv = [at; 2];
+        uv[1 - axis] = e[1 - axis][k] + if k == 0 { -1.0 } else { 1.0 };
+        let q = axes.world(uv);
+        Coord { x: q[0], y: q[1] }
+    };
+    MultiLineString::new(vec![LineString::new(vec![end(0), end(1)])])
 }
 
 /// How wide the building's rooms are along each axis.
@@ -177,7 +139,7 @@ pub fn cut(
             };
             // Largest first: an L-shaped piece may leave two parts a side.
             let side = |below| {
-                let mut parts = p.intersection(&axes.half(e, axis, at, below)).0;
+                let mut parts = p.intersection(&half(axes, e, axis, at, below)).0;
                 parts.sort_by(|a, b| b.unsigned_area().total_cmp(&a.unsigned_area()));
                 parts
             };
@@ -218,7 +180,7 @@ fn nearest_unseen(
 /// Whether no beam crossed the line at `at` across `axis` where it runs
 /// inside `p` (but at its ends or through a door's width).
 fn unseen(p: &Polygon, beams: &Beams, axes: Axes, e: [[f64; 2]; 2], axis: usize, at: f64) -> bool {
-    p.clip(&axes.line(e, axis, at), false)
+    p.clip(&line(axes, e, axis, at), false)
         .0
         .iter()
         .all(|inside| {

@@ -8,7 +8,7 @@
 
 use geo::{Area, BooleanOps, Polygon};
 
-use super::shape::{self, polygon};
+use super::shape::{self, Axes, polygon};
 use crate::cloud::Range;
 use crate::fit::FitInput;
 use crate::fit::cells::within_box;
@@ -47,7 +47,7 @@ impl Returns {
         in_cell_order: Option<f64>,
         z: [f64; 2],
         building_z: [f64; 2],
-        axis: [f64; 2],
+        axes: Axes,
     ) -> Option<Returns> {
         let stacked = shape::Catchment::new(p, building_z);
         // Points in cell order: only the cells under the room.
@@ -64,14 +64,14 @@ impl Returns {
             .flat_map(|r| &input.points[r.clone()])
             .filter(|q| stacked.holds(**q))
             .inspect(|q| points += u64::from((z[0]..=z[1]).contains(&q[2])));
-        let seen = extent(returns.map(|q| to_uv(axis, [q[0], q[1]])));
+        let seen = extent(returns.map(|q| axes.uv([q[0], q[1]])));
         if points == 0 {
             return None;
         }
         Some(Returns {
             points,
             seen: seen?,
-            piece: extent(p.exterior().0.iter().map(|c| to_uv(axis, [c.x, c.y])))?,
+            piece: extent(p.exterior().0.iter().map(|c| axes.uv([c.x, c.y])))?,
         })
     }
 }
@@ -109,7 +109,7 @@ pub fn beside<P>(pieces: &[(P, Returns)], i: usize) -> [Option<Range>; 2] {
 pub fn shown(
     p: &Polygon,
     r: &Returns,
-    axis: [f64; 2],
+    axes: Axes,
     beside: [Option<Range>; 2],
     one_room: [bool; 2],
 ) -> Option<Polygon> {
@@ -128,24 +128,16 @@ pub fn shown(
         }
     };
     let (u, v) = (kept(0), kept(1));
-    let back = |u: f64, v: f64| [u * axis[0] - v * axis[1], u * axis[1] + v * axis[0]];
     let cut = polygon(&[
-        back(u.min, v.min),
-        back(u.max, v.min),
-        back(u.max, v.max),
-        back(u.min, v.max),
+        axes.world([u.min, v.min]),
+        axes.world([u.max, v.min]),
+        axes.world([u.max, v.max]),
+        axes.world([u.min, v.max]),
     ]);
     p.intersection(&cut)
         .0
         .into_iter()
         .max_by(|a, b| a.unsigned_area().total_cmp(&b.unsigned_area()))
-}
-
-fn to_uv(axis: [f64; 2], q: [f64; 2]) -> [f64; 2] {
-    [
-        q[0] * axis[0] + q[1] * axis[1],
-        -q[0] * axis[1] + q[1] * axis[0],
-    ]
 }
 
 /// The range of `points` along each axis; None without any.
@@ -190,10 +182,10 @@ mod tests {
             piece([8.24, 12.24], [0.0, 8.0], [[8.24, 12.24], [0.0, 7.8]]),
         ];
         let (p, r) = &pieces[1];
-        let axis = [1.0, 0.0];
-        let alone = shown(p, r, axis, [None, None], [false; 2]).unwrap();
+        let axes = Axes { axis: [1.0, 0.0] };
+        let alone = shown(p, r, axes, [None, None], [false; 2]).unwrap();
         assert!((alone.unsigned_area() - 4.0 * 3.0).abs() < 1e-6);
-        let with = shown(p, r, axis, beside(&pieces, 1), [false; 2]).unwrap();
+        let with = shown(p, r, axes, beside(&pieces, 1), [false; 2]).unwrap();
         assert!((with.unsigned_area() - 4.0 * 7.9).abs() < 1e-6);
     }
 

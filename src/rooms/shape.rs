@@ -23,6 +23,47 @@ pub fn ring(p: &Polygon) -> Vec<[f64; 2]> {
     ring
 }
 
+/// The building's axes: `u` along the footprint's first edge, `v` across.
+#[derive(Debug, Clone, Copy)]
+pub struct Axes {
+    pub axis: [f64; 2],
+}
+
+impl Axes {
+    /// Along the footprint's first edge.
+    pub fn of(footprint: &[[f64; 2]]) -> Axes {
+        let (a, b) = (footprint[0], footprint[1]);
+        let len = (b[0] - a[0]).hypot(b[1] - a[1]).max(1e-9);
+        Axes {
+            axis: [(b[0] - a[0]) / len, (b[1] - a[1]) / len],
+        }
+    }
+
+    /// `q` in the axes: `[u, v]`.
+    pub fn uv(&self, q: [f64; 2]) -> [f64; 2] {
+        let a = self.axis;
+        [q[0] * a[0] + q[1] * a[1], -q[0] * a[1] + q[1] * a[0]]
+    }
+
+    /// `[u, v]` back in the project frame.
+    pub fn world(&self, uv: [f64; 2]) -> [f64; 2] {
+        let a = self.axis;
+        [uv[0] * a[0] - uv[1] * a[1], uv[0] * a[1] + uv[1] * a[0]]
+    }
+
+    /// Piece `p`'s extent along each axis, `[lo, hi]`.
+    pub fn extent(&self, p: &Polygon) -> [[f64; 2]; 2] {
+        let mut e = [[f64::INFINITY, f64::NEG_INFINITY]; 2];
+        for c in &p.exterior().0 {
+            let q = self.uv([c.x, c.y]);
+            for k in 0..2 {
+                e[k] = [e[k][0].min(q[k]), e[k][1].max(q[k])];
+            }
+        }
+        e
+    }
+}
+
 /// A room grown by 10 cm (its walls' faces inside), for counting the
 /// returns in it.
 pub struct Catchment {
