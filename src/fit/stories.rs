@@ -325,7 +325,7 @@ pub fn floor_evidence(
     let band = (3.0 * params.noise).max(Z_BIN);
     let stories = StoryOf { ceilings, band };
     let down = looked_at(input, is_wall, interior, false);
-    let levels = upward_levels(&down, &stories, band);
+    let levels = upward_levels(&down, &stories);
     drop(down);
     let (lowest, facade) = lowest_returns(input, is_wall, interior, &stories);
     let ground_plane = ground_plane(input, params, is_wall, interior, ceilings, band);
@@ -360,7 +360,7 @@ impl StoryOf<'_> {
 
 /// Each story's upward planes among the points looked down at, lowest
 /// first, with the area they cover.
-fn upward_levels(down: &[[f64; 3]], stories: &StoryOf, band: f64) -> Vec<Vec<Level>> {
+fn upward_levels(down: &[[f64; 3]], stories: &StoryOf) -> Vec<Vec<Level>> {
     let min_cells = (super::floors::MIN_FLOOR_AREA / (AREA_CELL * AREA_CELL)).ceil() as usize;
     let mut per_story: Vec<Vec<[f64; 3]>> = vec![Vec::new(); stories.ceilings.len()];
     for p in down {
@@ -374,7 +374,7 @@ fn upward_levels(down: &[[f64; 3]], stories: &StoryOf, band: f64) -> Vec<Vec<Lev
             let mut ls: Vec<Level> = peaks(pts, min_cells, 0.3)
                 .into_iter()
                 .map(|z| {
-                    let (z, near) = refine(pts, z, band);
+                    let (z, near) = refine(pts, z, stories.band);
                     let mut cells: Vec<(i64, i64)> = near
                         .iter()
                         .map(|p| {
@@ -449,13 +449,14 @@ fn lowest_returns(
             (lows, facade)
         })
         .collect();
-    let mut lows: Vec<RobustLowest> = inside.iter().map(|&m| RobustLowest::of(m)).collect();
-    let mut facade = RobustLowest::of(on_facade);
-    for (l, f) in partial {
-        lows = lows.into_iter().zip(l).map(|(a, b)| a.merge(b)).collect();
-        facade = facade.merge(f);
+    let merged = partial.into_iter().reduce(|(lows, facade), (l, f)| {
+        let lows = lows.into_iter().zip(l).map(|(a, b)| a.merge(b)).collect();
+        (lows, facade.merge(f))
+    });
+    match merged {
+        Some((lows, facade)) => (lows.iter().map(RobustLowest::get).collect(), facade.get()),
+        None => (vec![None; n], None),
     }
-    (lows.iter().map(RobustLowest::get).collect(), facade.get())
 }
 
 /// `0..n` in a few ranges per core: enough to share the work, few enough
