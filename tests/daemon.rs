@@ -215,14 +215,19 @@ fn slow_and_stalled_clients_slow_no_one() {
     // Subscribes and never reads again.
     let mut stalled = Client::connect_with_window(&address, 4096);
     stalled.send("?WATCH={\"plan\":true,\"status\":true};");
-    // Reads, but slowly, through a small window, on a thread of its own.
+    // Reads, but slowly (25 kB/s), through a small window, on a thread of
+    // its own.
     let mut slow = Client::connect_with_window(&address, 4096);
     slow.send("?WATCH={\"plan\":true,\"status\":false};");
     let slow = std::thread::spawn(move || {
         let mut most_skipped = 0;
         loop {
-            std::thread::sleep(Duration::from_millis(400));
-            let m = slow.until("PLAN", Duration::from_secs(60), |_| true);
+            let m = slow
+                .next_slowly(Duration::from_millis(20))
+                .expect("the slow client is kept");
+            if m["class"] != "PLAN" {
+                continue;
+            }
             most_skipped = most_skipped.max(m["skipped"].as_u64().unwrap());
             if m["complete"] == true {
                 return most_skipped;

@@ -7,6 +7,7 @@
 use rustc_hash::FxHashMap;
 use serde::Serialize;
 
+use crate::fit::cells::floor_i32;
 use crate::fit::{FloorSource, PlanStory};
 
 /// Edge of a coverage cell, m: finer than a room, coarser than the noise.
@@ -30,7 +31,7 @@ impl Counts {
     pub fn add(&mut self, points: impl IntoIterator<Item = [f64; 3]>) {
         let mut run: Option<([i32; 3], u32)> = None;
         for p in points {
-            let key = p.map(|v| (v / CELL).floor() as i32);
+            let key = p.map(|v| floor_i32(v / CELL));
             match &mut run {
                 Some((k, n)) if *k == key => *n += 1,
                 _ => {

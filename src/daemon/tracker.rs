@@ -9,6 +9,7 @@
 
 use rustc_hash::FxHashMap;
 
+use crate::fit::cells::floor_i32;
 use crate::fit::line::Line;
 use crate::fit::{FloorSource, Plan, PlanWall};
 
@@ -158,7 +159,7 @@ impl Tracked {
         let w = &self.wall;
         let (x0, x1) = (w.start[0].min(w.end[0]), w.start[0].max(w.end[0]));
         let (y0, y1) = (w.start[1].min(w.end[1]), w.start[1].max(w.end[1]));
-        let tile = |v: f64| (v / TILE).floor() as i32;
+        let tile = |v: f64| floor_i32(v / TILE);
         let mut out = Vec::new();
         for i in tile(x0 - REACH - TILE)..=tile(x1 + REACH + TILE) {
             for j in tile(y0 - REACH - TILE)..=tile(y1 + REACH + TILE) {
@@ -257,7 +258,7 @@ impl Tracker {
     pub fn offer(&mut self, points: impl Iterator<Item = [f64; 3]>) {
         for p in points {
             self.offered += 1;
-            let tile = ((p[0] / TILE).floor() as i32, (p[1] / TILE).floor() as i32);
+            let tile = (floor_i32(p[0] / TILE), floor_i32(p[1] / TILE));
             let on_wall = self.tiles.get(&tile).is_some_and(|ks| {
                 ks.iter()
                     .any(|&k| self.walls[k as usize].offer(p, self.band))

@@ -46,12 +46,12 @@ fn longest_run(bits: u128) -> u32 {
 /// The cell of a plan position, as grid coordinates (saturating: the
 /// fitted points lie within 1e8 m, 2e9 cells of 5 cm).
 fn cell_of(p: &[f64; 3], cell: f64) -> (i32, i32) {
-    (floor(p[0] / cell), floor(p[1] / cell))
+    (floor_i32(p[0] / cell), floor_i32(p[1] / cell))
 }
 
 /// `v.floor() as i32` without a call into libm (the baseline x86-64 has
 /// no rounding instruction), for the sort's millions of points.
-fn floor(v: f64) -> i32 {
+pub fn floor_i32(v: f64) -> i32 {
     let t = v as i32;
     if f64::from(t) > v { t - 1 } else { t }
 }
@@ -100,9 +100,9 @@ pub fn into_cell_order(input: FitInput, cell: f64) -> FitInput {
 /// Where points in cell order lie whose x is within `[x0, x1]`: one
 /// stretch of them, and a few beside it in the same columns.
 fn columns_within(points: &[[f64; 3]], x0: f64, x1: f64, cell: f64) -> std::ops::Range<usize> {
-    let (c0, c1) = (floor(x0 / cell), floor(x1 / cell));
-    let start = points.partition_point(|p| floor(p[0] / cell) < c0);
-    let end = points.partition_point(|p| floor(p[0] / cell) <= c1);
+    let (c0, c1) = (floor_i32(x0 / cell), floor_i32(x1 / cell));
+    let start = points.partition_point(|p| floor_i32(p[0] / cell) < c0);
+    let end = points.partition_point(|p| floor_i32(p[0] / cell) <= c1);
     start..end.max(start)
 }
 
@@ -115,15 +115,15 @@ pub fn within_box(
     cell: f64,
 ) -> Vec<std::ops::Range<usize>> {
     let columns = columns_within(points, lo[0], hi[0], cell);
-    let (r0, r1) = (floor(lo[1] / cell), floor(hi[1] / cell));
+    let (r0, r1) = (floor_i32(lo[1] / cell), floor_i32(hi[1] / cell));
     let mut out = Vec::new();
     let mut at = columns.start;
     while at < columns.end {
-        let c = floor(points[at][0] / cell);
+        let c = floor_i32(points[at][0] / cell);
         let rest = &points[at..columns.end];
-        let column = &rest[..rest.partition_point(|p| floor(p[0] / cell) == c)];
-        let a = column.partition_point(|p| floor(p[1] / cell) < r0);
-        let b = column.partition_point(|p| floor(p[1] / cell) <= r1);
+        let column = &rest[..rest.partition_point(|p| floor_i32(p[0] / cell) == c)];
+        let a = column.partition_point(|p| floor_i32(p[1] / cell) < r0);
+        let b = column.partition_point(|p| floor_i32(p[1] / cell) <= r1);
         if b > a {
             out.push(at + a..at + b);
         }

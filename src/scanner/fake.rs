@@ -82,9 +82,8 @@ struct Shared {
     setup: usize,
     station: Station,
     state: ScanState,
-    /// Encoded frames of the current scan.
-    frames: Vec<Vec<u8>>,
-    points_per_frame: Vec<usize>,
+    /// The current scan's points, framed as they are sent.
+    sweep: Sweep,
     /// Frames sent live so far (the scan's progress).
     live: usize,
     /// Pointing and measurement state for the classic RPCs.
@@ -118,8 +117,7 @@ impl FakeScanner {
                 setup: 0,
                 station,
                 state: ScanState::Idle,
-                frames: Vec::new(),
-                points_per_frame: Vec::new(),
+                sweep: Sweep::default(),
                 live: 0,
                 hz: 0.0,
                 v: std::f64::consts::FRAC_PI_2,
@@ -241,7 +239,7 @@ impl FakeScanner {
     fn next_frame(&self, queue: &mut VecDeque<(usize, usize)>) -> Option<(Vec<u8>, usize)> {
         let mut s = self.lock();
         while let Some((from, to)) = queue.front_mut() {
-            if *from >= *to || *from >= s.frames.len() {
+            if *from >= *to || *from >= s.sweep.frames() {
                 queue.pop_front();
                 continue;
             }
@@ -249,11 +247,13 @@ impl FakeScanner {
             *from += 1;
             if i >= s.live {
                 s.live = i + 1;
-                if s.live == s.frames.len() && s.state == ScanState::Scanning {
+                if s.live == s.sweep.frames() && s.state == ScanState::Scanning {
                     s.state = ScanState::Done;
                 }
             }
-            return Some((s.frames[i].clone(), s.points_per_frame[i]));
+            let sweep = s.sweep.clone();
+            drop(s);
+            return Some(sweep.frame(i, &self.setups));
         }
         None
     }
@@ -262,26 +262,18 @@ impl FakeScanner {
         let setup = &self.setups[s.setup];
         let [hz0, hz1, v0, v1] = window;
         let inside = |p: &FramePoint| p.hz >= hz0 && p.hz <= hz1 && p.v >= v0 && p.v <= v1;
-        let points: Vec<FramePoint> = setup.points.iter().copied().filter(inside).collect();
-        s.frames.clear();
-        s.points_per_frame.clear();
-        for (k, chunk) in points
-            .chunks(self.config.points_per_frame.clamp(1, MAX_POINTS))
-            .enumerate()
-        {
-            let mut bytes = Vec::new();
-            Frame {
-                setup: setup.id,
-                seq: k as u32,
-                timestamp_us: k as u64 * 1000,
-                points: chunk.to_vec(),
-            }
-            .encode(&mut bytes);
-            s.frames.push(bytes);
-            s.points_per_frame.push(chunk.len());
-        }
+        let selected = (0u32..)
+            .zip(&setup.points)
+            .filter(|(_, p)| inside(p))
+            .map(|(k, _)| k)
+            .collect();
+        s.sweep = Sweep {
+            setup: s.setup,
+            selected: Arc::new(selected),
+            per_frame: self.config.points_per_frame.clamp(1, MAX_POINTS),
+        };
         s.live = 0;
-        s.state = if s.frames.is_empty() {
+        s.state = if s.sweep.frames() == 0 {
             ScanState::Done
         } else {
             ScanState::Scanning
@@ -502,8 +494,8 @@ impl FakeScanner {
                 }
                 self.start_scan(s, window);
                 queue.clear();
-                queue.push_back((0, s.frames.len()));
-                ok(vec!["0".into(), s.frames.len().to_string()])
+                queue.push_back((0, s.sweep.frames()));
+                ok(vec!["0".into(), s.sweep.frames().to_string()])
             }
             rpc::FEN_STOP_SCAN => {
                 if s.state == ScanState::Scanning {
@@ -517,7 +509,7 @@ impl FakeScanner {
                 (Some(from), Some(to)) if from >= 0.0 && to >= from => {
                     let (from, to) = (
                         from as usize,
-                        (to as usize).saturating_add(1).min(s.frames.len()),
+                        (to as usize).saturating_add(1).min(s.sweep.frames()),
                     );
                     queue.push_front((from, to));
                     ok(vec![to.saturating_sub(from).to_string()])
@@ -531,11 +523,10 @@ impl FakeScanner {
     /// FEN_GetScanStatus: state, setup, points and frames sent, progress,
     /// last frame, frames in all, setups left.
     fn scan_status(&self, s: &Shared) -> (u32, Vec<String>) {
-        let points: usize = s.points_per_frame[..s.live].iter().sum();
-        let progress = if s.frames.is_empty() {
-            0.0
-        } else {
-            s.live as f64 / s.frames.len() as f64
+        let points = s.sweep.points_before(s.live);
+        let progress = match s.sweep.frames() {
+            0 => 0.0,
+            frames => s.live as f64 / frames as f64,
         };
         let last = if s.live == 0 { -1 } else { s.live as i64 - 1 };
         let remaining = self.setups.len() - s.setup - 1;
@@ -547,9 +538,46 @@ impl FakeScanner {
             s.live.to_string(),
             s.double(progress),
             last.to_string(),
-            s.frames.len().to_string(),
+            s.sweep.frames().to_string(),
             remaining.to_string(),
         ])
+    }
+}
+
+/// A scan's points (indices into its setup's), framed as sent. Frames
+/// are encoded when sent, as an instrument measures them, not all at the
+/// scan's start: the first frame goes out at once, and resends encode the
+/// same bytes again.
+#[derive(Clone, Default)]
+struct Sweep {
+    setup: usize,
+    selected: Arc<Vec<u32>>,
+    per_frame: usize,
+}
+
+impl Sweep {
+    fn frames(&self) -> usize {
+        self.selected.len().div_ceil(self.per_frame.max(1))
+    }
+
+    /// Points in the frames before frame `k`.
+    fn points_before(&self, k: usize) -> usize {
+        (k * self.per_frame).min(self.selected.len())
+    }
+
+    /// Frame `k`'s bytes and its points.
+    fn frame(&self, k: usize, setups: &[FakeSetup]) -> (Vec<u8>, usize) {
+        let setup = &setups[self.setup];
+        let indices = &self.selected[self.points_before(k)..self.points_before(k + 1)];
+        let mut bytes = Vec::new();
+        Frame {
+            setup: setup.id,
+            seq: k as u32,
+            timestamp_us: k as u64 * 1000,
+            points: indices.iter().map(|&i| setup.points[i as usize]).collect(),
+        }
+        .encode(&mut bytes);
+        (bytes, indices.len())
     }
 }
 

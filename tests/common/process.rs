@@ -162,16 +162,21 @@ impl Client {
     }
 
     /// With a receive buffer of about `bytes`, set before connecting (the
-    /// window is agreed then): a client on a slow link.
+    /// window is agreed then): a client on a slow link. It reads from the
+    /// socket half a kilobyte at a time (see `next_slowly`).
     pub fn connect_with_window(address: &str, bytes: usize) -> Client {
-        Client::from(stream_with_window(address, bytes))
+        Client::with_buffer(stream_with_window(address, bytes), 512)
     }
 
     fn from(stream: TcpStream) -> Client {
+        Client::with_buffer(stream, 8192)
+    }
+
+    fn with_buffer(stream: TcpStream, capacity: usize) -> Client {
         stream.set_read_timeout(Some(READ_TIMEOUT)).unwrap();
         Client {
             writer: stream.try_clone().unwrap(),
-            reader: BufReader::new(stream),
+            reader: BufReader::with_capacity(capacity, stream),
         }
     }
 
@@ -185,6 +190,33 @@ impl Client {
         let mut line = String::new();
         let n = self.reader.read_line(&mut line).expect("a message in time");
         (n > 0).then(|| serde_json::from_str(&line).expect("each line is JSON"))
+    }
+
+    /// The next message, read as a slow link delivers it: a buffer's worth
+    /// (see `connect_with_window`) every `pause`, whatever the messages
+    /// are. (One message every so often would not be slow and steady: the
+    /// kernel's buffers hold dozens of small ones, and the socket would go
+    /// unread for seconds while the reader worked through them.)
+    pub fn next_slowly(&mut self, pause: Duration) -> Option<Value> {
+        let mut line = Vec::new();
+        loop {
+            if self.reader.buffer().is_empty() {
+                std::thread::sleep(pause);
+            }
+            let available = self.reader.fill_buf().expect("a message in time");
+            if available.is_empty() {
+                return None;
+            }
+            let (taken, end) = match available.iter().position(|&b| b == b'\n') {
+                Some(k) => (k + 1, true),
+                None => (available.len(), false),
+            };
+            line.extend_from_slice(&available[..taken]);
+            self.reader.consume(taken);
+            if end {
+                return Some(serde_json::from_slice(&line).expect("each line is JSON"));
+            }
+        }
     }
 
     /// Whether the daemon closes the connection within `limit` (reading,

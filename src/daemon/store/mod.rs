@@ -21,6 +21,7 @@ use rustc_hash::FxHashMap;
 use super::coverage;
 use crate::cloud::{Batch, Setup};
 use crate::fit::FitInput;
+use crate::fit::cells::floor_i32;
 use voxels::Voxels;
 
 const CHUNK: usize = 1 << 16;
@@ -196,9 +197,9 @@ impl Store {
             }
             // Saturating casts: ±21 000 km at 1 cm, far beyond any survey.
             let key = [
-                (p.x * inv).floor() as i32,
-                (p.y * inv).floor() as i32,
-                (p.z * inv).floor() as i32,
+                floor_i32(p.x * inv),
+                floor_i32(p.y * inv),
+                floor_i32(p.z * inv),
             ];
             if !self.occupied.insert(key) {
                 continue;
