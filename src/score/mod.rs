@@ -9,7 +9,7 @@ use serde::Serialize;
 
 use crate::building::{FaceKind, OpeningClass, TruthFace, TruthOpening};
 use crate::fit::{FloorSource, Opening, OpeningKind, Plan, PlanWall};
-use crate::simulate::{Truth, TruthWall};
+use crate::simulate::{Truth, TruthOpeningSeen, TruthWall};
 
 /// Truth walls with fewer returns are not counted against recall.
 pub const MIN_RETURNS: u64 = 200;
@@ -85,6 +85,9 @@ pub struct OpeningScore {
     /// (`bottom_seen`, `head_seen`); the others are where the view ended.
     pub max_seen_sill_cm: Option<f64>,
     pub max_seen_head_cm: Option<f64>,
+    /// The counted truth openings no plan opening matches, with the
+    /// beams through them.
+    pub missed: Vec<(TruthOpening, u64)>,
 }
 
 #[derive(Debug, Clone, Serialize)]
@@ -394,11 +397,10 @@ fn opening_matches(t: &TruthOpening, o: &Opening) -> bool {
 }
 
 fn score_openings(plan: &Plan, truth: &Truth) -> OpeningScore {
-    let counted: Vec<&TruthOpening> = truth
+    let counted: Vec<&TruthOpeningSeen> = truth
         .openings
         .iter()
         .filter(|o| o.opening.transmits && o.beams >= MIN_BEAMS)
-        .map(|o| &o.opening)
         .collect();
     let all: Vec<&Opening> = plan.walls.iter().flat_map(|w| &w.openings).collect();
     let mut s = OpeningScore {
@@ -407,8 +409,10 @@ fn score_openings(plan: &Plan, truth: &Truth) -> OpeningScore {
     };
     let (mut sills, mut heads) = (Vec::new(), Vec::new());
     let (mut seen_sills, mut seen_heads) = (Vec::new(), Vec::new());
-    for t in &counted {
+    for seen in &counted {
+        let t = &seen.opening;
         let Some(o) = all.iter().find(|o| opening_matches(t, o)) else {
+            s.missed.push((t.clone(), seen.beams));
             continue;
         };
         s.recalled += 1;
