@@ -302,21 +302,21 @@ fn concentrated(input: &FitInput, w: &Wall, band: f64) -> bool {
     let inner = band / 3.0;
     // Over the band only: panes set back in the reveals, blinds and the
     // jambs beside a face are inliers of a wider refit but not the face.
-    let dists: Vec<f64> = w
-        .inliers
-        .iter()
-        .map(|&i| {
-            let p = input.points[i as usize];
-            w.line.dist([p[0], p[1]])
-        })
-        .filter(|d| d.abs() <= band)
-        .collect();
-    if dists.is_empty() {
+    let (mut n, mut squares, mut near) = (0usize, 0.0, 0usize);
+    for &i in &w.inliers {
+        let p = input.points[i as usize];
+        let d = w.line.dist([p[0], p[1]]);
+        if d.abs() <= band {
+            n += 1;
+            squares += d * d;
+            near += usize::from(d.abs() <= inner);
+        }
+    }
+    if n == 0 {
         return false;
     }
-    let rms = (dists.iter().map(|d| d * d).sum::<f64>() / dists.len() as f64).sqrt();
-    let near = dists.iter().filter(|d| d.abs() <= inner).count();
-    rms <= 1.25 * inner && 2 * near >= dists.len()
+    let rms = (squares / n as f64).sqrt();
+    rms <= 1.25 * inner && 2 * near >= n
 }
 
 /// The offset within `±band` where the most distances gather: bins of one
