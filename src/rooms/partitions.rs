@@ -8,9 +8,10 @@
 //! - free space: a partition stands only on a line that no beam crossed
 //!   (but at its ends or through a door's width).
 //!
-//! A piece is cut on the unseen line nearest to each of its regular
-//! divisions, where the story's returns show both sides; the side made
-//! there runs along no wall that was seen (`wall: null`, inferred).
+//! A piece is cut in the unseen stretch nearest to each of its regular
+//! divisions, at the stretch's middle, where the story's returns show
+//! both sides; the side made there runs along no wall that was seen
+//! (`wall: null`, inferred).
 
 use geo::{Area, BooleanOps, Coord, LineString, MultiLineString, Polygon};
 
@@ -110,9 +111,10 @@ impl Widths {
 
 /// Piece `p`, cut where unseen partitions stand: along an axis it is at
 /// least twice the building's typical width on, it holds as many rooms
-/// as that width goes into it whole; it is cut on the unseen line
-/// nearest to one of their regular divisions (within half a width),
-/// where `seen` says both sides were seen, and each side is cut again.
+/// as that width goes into it whole; it is cut at the middle of the
+/// unseen stretch nearest to one of their regular divisions (within half
+/// a width), where `seen` says both sides were seen, and each side is
+/// cut again.
 /// A piece that is not a rectangle is not a row of rooms.
 pub fn cut(
     p: Polygon,
@@ -132,9 +134,13 @@ pub fn cut(
         };
         let [lo, hi] = e[axis];
         let rooms = ((hi - lo) / typical).floor();
+        if rooms < 2.0 {
+            continue;
+        }
+        let sites = unseen_bands(&p, beams, axes, e, axis);
         for i in 1..rooms as usize {
             let regular = lo + i as f64 * (hi - lo) / rooms;
-            let Some(at) = nearest_unseen(&p, beams, axes, e, axis, regular, typical / 2.0) else {
+            let Some(at) = nearest_site(&sites, [lo, hi], regular, typical / 2.0) else {
                 continue;
             };
             // Largest first: an L-shaped piece may leave two parts a side.
@@ -157,24 +163,48 @@ pub fn cut(
     vec![p]
 }
 
-/// The unseen line across `axis` nearest to `regular`, within `reach`,
-/// with [`MIN_SIDE`] to the piece's ends each side.
-fn nearest_unseen(
+/// The stretches along `axis` of `p` where the lines across it are
+/// unseen, `[from, to]`, at [`STEP`]s. A partition no beam saw stands in
+/// one of them, each side's beams stopping short of it, and where in it
+/// is not known: it is taken at the middle, and one stretch holds one
+/// partition (two rooms' windows leave one shadow between them, however
+/// wide).
+fn unseen_bands(
     p: &Polygon,
     beams: &Beams,
     axes: Axes,
     e: [[f64; 2]; 2],
     axis: usize,
-    regular: f64,
-    reach: f64,
-) -> Option<f64> {
-    let (lo, hi) = (e[axis][0] + MIN_SIDE, e[axis][1] - MIN_SIDE);
-    let steps = (reach / STEP).floor() as i64;
-    (0..=steps)
-        .flat_map(|i| [i, -i])
-        .map(|i| regular + i as f64 * STEP)
-        .filter(|at| (lo..=hi).contains(at))
-        .find(|&at| unseen(p, beams, axes, e, axis, at))
+) -> Vec<[f64; 2]> {
+    let [lo, hi] = e[axis];
+    let steps = ((hi - lo) / STEP).floor() as usize;
+    let mut bands: Vec<[f64; 2]> = Vec::new();
+    let mut open = false;
+    for k in 1..steps {
+        let at = lo + k as f64 * STEP;
+        let free = unseen(p, beams, axes, e, axis, at);
+        match bands.last_mut() {
+            Some(band) if free && open => band[1] = at,
+            _ if free => bands.push([at, at]),
+            _ => {}
+        }
+        open = free;
+    }
+    bands
+}
+
+/// The middle of the unseen stretch that comes within `reach` of
+/// `regular`, nearest first, if it leaves [`MIN_SIDE`] to the piece's
+/// ends `[lo, hi]` each side.
+fn nearest_site(bands: &[[f64; 2]], [lo, hi]: [f64; 2], regular: f64, reach: f64) -> Option<f64> {
+    let off = |b: &[f64; 2]| (b[0] - regular).max(regular - b[1]).max(0.0);
+    bands
+        .iter()
+        .filter(|b| off(b) <= reach)
+        .map(|b| (off(b), 0.5 * (b[0] + b[1])))
+        .filter(|&(_, at)| (lo + MIN_SIDE..=hi - MIN_SIDE).contains(&at))
+        .min_by(|a, b| a.0.total_cmp(&b.0))
+        .map(|(_, at)| at)
 }
 
 /// Whether no beam crossed the line at `at` across `axis` where it runs
@@ -259,6 +289,17 @@ mod tests {
         assert!((e[0][1] - 8.0).abs() < 1e-6, "{e:?}");
         let area: f64 = pieces.iter().map(|p| p.unsigned_area()).sum();
         assert!((area - 128.0).abs() < 1e-6);
+    }
+
+    #[test]
+    fn a_partition_no_beam_saw_is_taken_at_the_middle_of_the_stretch_no_beam_crossed() {
+        // Rooms 5 m wide: the regular divisions are at 5.3 and 10.7, and
+        // the one unseen stretch (6.9 to 9.1, the facade's) is 1.6 m from
+        // the first: one cut, at its middle, not at its edge.
+        let pieces = cuts(&scan(false), &[5.0, 5.0, 6.0]);
+        assert_eq!(pieces.len(), 2, "{pieces:?}");
+        let e = Axes { axis: [1.0, 0.0] }.extent(&pieces[0]);
+        assert!((e[0][1] - 8.0).abs() < 0.06, "{e:?}");
     }
 
     #[test]
