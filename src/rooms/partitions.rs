@@ -31,6 +31,10 @@ const RECTANGLE: f64 = 0.9;
 
 /// Pieces that tell the building's room width, at least.
 const MIN_TOLD: usize = 3;
+/// A piece this many typical widths wide may be two rooms (2.75 three,
+/// and so on): rooms vary, and the typical width is their lower median,
+/// so two side by side are often less than twice it.
+const TWO_ROOMS: f64 = 1.75;
 
 /// The part of the plane (within `e`, grown) on one side of the line
 /// at `at` across `axis`: below it, or above.
@@ -99,19 +103,20 @@ impl Widths {
     }
 
     /// Along which axes piece `p` is one room: narrower than two of the
-    /// building's rooms, so that no unseen partition is to be expected
+    /// building's rooms ([`TWO_ROOMS`]), so that no unseen partition is to be expected
     /// in it (none is cut there). It takes a few pieces to tell a room's
     /// width: where there are two, both may be rows of rooms.
     pub fn one_room(&self, p: &Polygon) -> [bool; 2] {
         let e = self.axes.extent(p);
         let told = self.pieces >= MIN_TOLD;
-        [0, 1].map(|k| told && self.typical[k].is_some_and(|t| e[k][1] - e[k][0] < 2.0 * t))
+        [0, 1].map(|k| told && self.typical[k].is_some_and(|t| e[k][1] - e[k][0] < TWO_ROOMS * t))
     }
 }
 
 /// Piece `p`, cut where unseen partitions stand: along an axis it is at
-/// least twice the building's typical width on, it holds as many rooms
-/// as that width goes into it whole; it is cut at the middle of the
+/// least [`TWO_ROOMS`] of the building's typical widths on, it holds as
+/// many rooms as that width goes into it (counted up from a quarter
+/// short); it is cut at the middle of the
 /// unseen stretch nearest to one of their regular divisions (within half
 /// a width), where `seen` says both sides were seen, and each side is
 /// cut again.
@@ -133,7 +138,7 @@ pub fn cut(
             continue;
         };
         let [lo, hi] = e[axis];
-        let rooms = ((hi - lo) / typical).floor();
+        let rooms = ((hi - lo) / typical + (2.0 - TWO_ROOMS)).floor();
         if rooms < 2.0 {
             continue;
         }
@@ -308,8 +313,15 @@ mod tests {
     }
 
     #[test]
-    fn a_piece_less_than_twice_as_wide_as_the_buildings_rooms_stays_whole() {
+    fn a_piece_too_narrow_for_two_of_the_buildings_rooms_stays_whole() {
+        // 16 m against rooms of 9.5: 1.68 of them.
         assert_eq!(cuts(&scan(false), &[9.0, 9.5, 16.0]).len(), 1);
+    }
+
+    #[test]
+    fn two_rooms_side_by_side_may_be_less_than_twice_the_typical_width() {
+        // 16 m against rooms of 9: 1.78 of them, two rooms.
+        assert_eq!(cuts(&scan(false), &[8.5, 9.0, 16.0]).len(), 2);
     }
 
     #[test]
