@@ -103,8 +103,8 @@ impl Widths {
     }
 
     /// Along which axes piece `p` is one room: narrower than two of the
-    /// building's rooms ([`TWO_ROOMS`]), so that no unseen partition is to be expected
-    /// in it (none is cut there). It takes a few pieces to tell a room's
+    /// building's rooms ([`TWO_ROOMS`]), so that no unseen partition is
+    /// to be expected in it (none is cut there). It takes a few pieces to tell a room's
     /// width: where there are two, both may be rows of rooms.
     pub fn one_room(&self, p: &Polygon) -> [bool; 2] {
         let e = self.axes.extent(p);
@@ -116,10 +116,9 @@ impl Widths {
 /// Piece `p`, cut where unseen partitions stand: along an axis it is at
 /// least [`TWO_ROOMS`] of the building's typical widths on, it holds as
 /// many rooms as that width goes into it (counted up from a quarter
-/// short); it is cut at the middle of the
-/// unseen stretch nearest to one of their regular divisions (within half
-/// a width), where `seen` says both sides were seen, and each side is
-/// cut again.
+/// short); it is cut at the middle of the unseen stretch nearest to one
+/// of their regular divisions (within half a width), where `seen` says
+/// both sides were seen, and each side is cut again.
 /// A piece that is not a rectangle is not a row of rooms.
 pub fn cut(
     p: Polygon,
@@ -142,10 +141,10 @@ pub fn cut(
         if rooms < 2.0 {
             continue;
         }
-        let sites = unseen_bands(&p, beams, axes, e, axis);
+        let stretches = unseen_stretches(&p, beams, axes, e, axis);
         for i in 1..rooms as usize {
             let regular = lo + i as f64 * (hi - lo) / rooms;
-            let Some(at) = nearest_site(&sites, [lo, hi], regular, typical / 2.0) else {
+            let Some(at) = nearest_stretch(&stretches, [lo, hi], regular, typical / 2.0) else {
                 continue;
             };
             // Largest first: an L-shaped piece may leave two parts a side.
@@ -174,7 +173,7 @@ pub fn cut(
 /// is not known: it is taken at the middle, and one stretch holds one
 /// partition (two rooms' windows leave one shadow between them, however
 /// wide).
-fn unseen_bands(
+fn unseen_stretches(
     p: &Polygon,
     beams: &Beams,
     axes: Axes,
@@ -183,27 +182,32 @@ fn unseen_bands(
 ) -> Vec<[f64; 2]> {
     let [lo, hi] = e[axis];
     let steps = ((hi - lo) / STEP).floor() as usize;
-    let mut bands: Vec<[f64; 2]> = Vec::new();
+    let mut stretches: Vec<[f64; 2]> = Vec::new();
     let mut open = false;
     for k in 1..steps {
         let at = lo + k as f64 * STEP;
         let free = unseen(p, beams, axes, e, axis, at);
-        match bands.last_mut() {
-            Some(band) if free && open => band[1] = at,
-            _ if free => bands.push([at, at]),
+        match stretches.last_mut() {
+            Some(stretch) if free && open => stretch[1] = at,
+            _ if free => stretches.push([at, at]),
             _ => {}
         }
         open = free;
     }
-    bands
+    stretches
 }
 
 /// The middle of the unseen stretch that comes within `reach` of
 /// `regular`, nearest first, if it leaves [`MIN_SIDE`] to the piece's
 /// ends `[lo, hi]` each side.
-fn nearest_site(bands: &[[f64; 2]], [lo, hi]: [f64; 2], regular: f64, reach: f64) -> Option<f64> {
+fn nearest_stretch(
+    stretches: &[[f64; 2]],
+    [lo, hi]: [f64; 2],
+    regular: f64,
+    reach: f64,
+) -> Option<f64> {
     let off = |b: &[f64; 2]| (b[0] - regular).max(regular - b[1]).max(0.0);
-    bands
+    stretches
         .iter()
         .filter(|b| off(b) <= reach)
         .map(|b| (off(b), 0.5 * (b[0] + b[1])))
