@@ -104,8 +104,8 @@ impl Widths {
 
     /// Along which axes piece `p` is one room: narrower than two of the
     /// building's rooms ([`TWO_ROOMS`]), so that no unseen partition is
-    /// to be expected in it (none is cut there). It takes a few pieces to tell a room's
-    /// width: where there are two, both may be rows of rooms.
+    /// to be expected in it (none is cut there). It takes a few pieces to
+    /// tell a room's width: where there are two, both may be rows of rooms.
     pub fn one_room(&self, p: &Polygon) -> [bool; 2] {
         let e = self.axes.extent(p);
         let told = self.pieces >= MIN_TOLD;
@@ -181,20 +181,14 @@ fn unseen_stretches(
     axis: usize,
 ) -> Vec<[f64; 2]> {
     let [lo, hi] = e[axis];
+    let at = |k: usize| lo + k as f64 * STEP;
     let steps = ((hi - lo) / STEP).floor() as usize;
-    let mut stretches: Vec<[f64; 2]> = Vec::new();
-    let mut open = false;
-    for k in 1..steps {
-        let at = lo + k as f64 * STEP;
-        let free = unseen(p, beams, axes, e, axis, at);
-        match stretches.last_mut() {
-            Some(stretch) if free && open => stretch[1] = at,
-            _ if free => stretches.push([at, at]),
-            _ => {}
-        }
-        open = free;
-    }
-    stretches
+    let free: Vec<usize> = (1..steps)
+        .filter(|&k| unseen(p, beams, axes, e, axis, at(k)))
+        .collect();
+    free.chunk_by(|a, b| b - a == 1)
+        .map(|run| [at(run[0]), at(run[run.len() - 1])])
+        .collect()
 }
 
 /// The middle of the unseen stretch that comes within `reach` of

@@ -67,7 +67,7 @@ impl Cube {
                 }
                 *len += 1;
                 if *len * 8 > slots.len() * 7 {
-                    *self = Cube::grown(slots);
+                    *self = Cube::grown(slots, *len);
                 }
                 true
             }
@@ -80,8 +80,8 @@ impl Cube {
         }
     }
 
-    /// A full table's voxels in one twice its size, or in bits.
-    fn grown(slots: &[u16]) -> Cube {
+    /// A full table's `len` voxels in one twice its size, or in bits.
+    fn grown(slots: &[u16], len: usize) -> Cube {
         let held = slots.iter().copied().filter(|&v| v != EMPTY);
         if slots.len() * 2 > MAX_SLOTS {
             let mut bits = Box::new([0u64; WORDS]);
@@ -91,7 +91,9 @@ impl Cube {
             return Cube::Bits(bits);
         }
         let mut bigger = vec![EMPTY; slots.len() * 2].into_boxed_slice();
-        let len = held.map(|v| put(&mut bigger, v)).count();
+        for v in held {
+            put(&mut bigger, v);
+        }
         Cube::Table { slots: bigger, len }
     }
 
