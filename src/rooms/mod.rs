@@ -8,6 +8,7 @@ pub mod bands;
 pub mod free_space;
 mod partitions;
 mod raster;
+mod reflex;
 mod seen;
 pub mod shape;
 
@@ -218,11 +219,11 @@ fn story_rooms(
     ];
     let axes = widths.axes;
     let returns = |p: &Polygon| seen::Returns::over(p, input, in_cell_order, z, building_z, axes);
-    let seen = |p: &Polygon| returns(p).is_some_and(|r| r.points >= MIN_RETURNS);
+    let count = |p: &Polygon| returns(p).map_or(0, |r| r.points);
     // Each piece on its own core: cut, and its returns.
     let pieces = pieces
         .into_par_iter()
-        .flat_map_iter(|p| partitions::cut(p, beams, widths, &seen))
+        .flat_map_iter(|p| partitions::cut(p, beams, widths, &count))
         .filter_map(|p| returns(&p).map(|r| (p, r)))
         .collect::<Vec<_>>();
     pieces

@@ -15,8 +15,10 @@
 
 use geo::{Area, BooleanOps, Coord, LineString, MultiLineString, Polygon};
 
+use super::MIN_RETURNS;
 use super::bands;
 use super::free_space::Beams;
+use super::reflex;
 use super::seen::CORRIDOR;
 use super::shape::{Axes, polygon};
 
@@ -38,7 +40,7 @@ const TWO_ROOMS: f64 = 1.75;
 
 /// The part of the plane (within `e`, grown) on one side of the line
 /// at `at` across `axis`: below it, or above.
-fn half(axes: Axes, e: [[f64; 2]; 2], axis: usize, at: f64, below: bool) -> Polygon {
+pub(super) fn half(axes: Axes, e: [[f64; 2]; 2], axis: usize, at: f64, below: bool) -> Polygon {
     let mut r = e.map(|[lo, hi]| [lo - 1.0, hi + 1.0]);
     if below {
         r[axis][1] = at;
@@ -117,20 +119,28 @@ impl Widths {
 /// least [`TWO_ROOMS`] of the building's typical widths on, it holds as
 /// many rooms as that width goes into it (counted up from a quarter
 /// short); it is cut at the middle of the unseen stretch nearest to one
-/// of their regular divisions (within half a width), where `seen` says
-/// both sides were seen, and each side is cut again.
-/// A piece that is not a rectangle is not a row of rooms.
+/// of their regular divisions (within half a width), where `returns`
+/// show both sides ([`MIN_RETURNS`]), and each side is cut again.
+/// A piece that is not a rectangle is not a row of rooms: it is split at
+/// an inner corner where it can be ([`reflex`]), and its parts are cut.
 pub fn cut(
     p: Polygon,
     beams: &Beams,
     widths: &Widths,
-    seen: &impl Fn(&Polygon) -> bool,
+    returns: &impl Fn(&Polygon) -> u64,
 ) -> Vec<Polygon> {
+    let seen = |p: &Polygon| returns(p) >= MIN_RETURNS;
     let axes = widths.axes;
     let e = axes.extent(&p);
     let boxed = (e[0][1] - e[0][0]) * (e[1][1] - e[1][0]);
     if p.unsigned_area() < RECTANGLE * boxed {
-        return vec![p];
+        return match reflex::split(&p, beams, axes, returns) {
+            Some(parts) => parts
+                .into_iter()
+                .flat_map(|part| cut(part, beams, widths, returns))
+                .collect(),
+            None => vec![p],
+        };
     }
     for axis in 0..2 {
         let Some(typical) = widths.typical[axis] else {
@@ -154,12 +164,12 @@ pub fn cut(
                 parts
             };
             let (a, b) = (side(true), side(false));
-            if a.first().is_some_and(seen) && b.first().is_some_and(seen) {
+            if a.first().is_some_and(&seen) && b.first().is_some_and(&seen) {
                 tracing::debug!("piece cut at {at:.2} across axis {axis} (regular {regular:.2})");
                 return a
                     .into_iter()
                     .chain(b)
-                    .flat_map(|part| cut(part, beams, widths, seen))
+                    .flat_map(|part| cut(part, beams, widths, returns))
                     .collect();
             }
         }
@@ -210,9 +220,26 @@ fn nearest_stretch(
         .map(|(_, at)| at)
 }
 
+/// How long the line at `at` across `axis` runs inside `p`, metres.
+pub(super) fn line_inside(p: &Polygon, axes: Axes, e: [[f64; 2]; 2], axis: usize, at: f64) -> f64 {
+    p.clip(&line(axes, e, axis, at), false)
+        .0
+        .iter()
+        .flat_map(|inside| inside.0.windows(2))
+        .map(|s| (s[1].x - s[0].x).hypot(s[1].y - s[0].y))
+        .sum()
+}
+
 /// Whether no beam crossed the line at `at` across `axis` where it runs
 /// inside `p` (but at its ends or through a door's width).
-fn unseen(p: &Polygon, beams: &Beams, axes: Axes, e: [[f64; 2]; 2], axis: usize, at: f64) -> bool {
+pub(super) fn unseen(
+    p: &Polygon,
+    beams: &Beams,
+    axes: Axes,
+    e: [[f64; 2]; 2],
+    axis: usize,
+    at: f64,
+) -> bool {
     p.clip(&line(axes, e, axis, at), false)
         .0
         .iter()
@@ -273,12 +300,12 @@ mod tests {
 
     fn cuts(input: &FitInput, others: &[f64]) -> Vec<Polygon> {
         let beams = Beams::of_stories(input, &[[0.0, 3.0]]);
-        let seen = |_: &Polygon| true;
+        let returns = |_: &Polygon| u64::MAX;
         cut(
             rectangle([0.0, 16.0], [0.0, 8.0]),
             &beams[0],
             &widths(others),
-            &seen,
+            &returns,
         )
     }
 
