@@ -244,6 +244,27 @@ fn generated_buildings_keep_their_stories_and_walls() {
     pooled.at_least(0.93, 0.95);
 }
 
+/// Generated 77's upper stories have every window covered (blinds and
+/// opaque panes): nothing inside them is seen, not even their ceilings,
+/// with realism, and from inside the building has one story. Its
+/// facade's rows of windows tell all three, each ceiling inferred.
+#[test]
+fn stories_whose_windows_are_all_covered_are_told_by_the_facades_rows_of_windows() {
+    for realism in [false, true] {
+        let b = Building::generated(77);
+        let b = if realism { realistic(b, 13.7) } else { b };
+        let (input, truth) = small_scan(b, 1);
+        let s = score(&fit(&input, Method::Default), &truth);
+        assert_eq!(
+            (s.plan_stories, s.truth_stories),
+            (3, 3),
+            "realism {realism}"
+        );
+        assert!(s.overall.recall >= 0.95, "recall {:.3}", s.overall.recall);
+        assert_complete_and_honest("generated 77", &s);
+    }
+}
+
 /// The failure class of the second real room scan: from inside a room
 /// with an opening, the wall with the opening is the room's side, not the
 /// parallel wall behind it in the next room.

@@ -6,6 +6,8 @@
 //! reach above its ceiling, nor those of the story above below its floor,
 //! so the slab between them is a height band with no interior return.
 //! Such a story gets an *inferred* ceiling: the range that band allows.
+//! The same holds between two stories whose ceilings were seen too far
+//! apart for one story: the one between them hid its ceiling.
 
 use rayon::prelude::*;
 
@@ -27,8 +29,8 @@ const BIN: f64 = 0.05;
 const STRAY: f64 = 0.0005;
 
 /// Adds a story with an inferred ceiling under the lowest seen ceiling
-/// (or the only one, when none was seen) for as long as the interior
-/// returns show one there.
+/// (or the only one, when none was seen), or between two seen too far
+/// apart, for as long as the interior returns show one there.
 pub fn infer(input: &FitInput, walls: &[Wall], beams: &Beams, h: &mut Horizontal) {
     let hull = Hull::of_walls(walls);
     let inside = beams.inside_but_direct(walls);
@@ -44,31 +46,58 @@ pub fn infer(input: &FitInput, walls: &[Wall], beams: &Beams, h: &mut Horizontal
         .iter()
         .filter_map(|w| w.runs.last().map(|r| r[1]))
         .fold(f64::NEG_INFINITY, f64::max);
-    loop {
-        let lowest = h.stories.first().map(|s| s.ceiling_range()[0]);
-        let Some(range) = hidden_below(&zs, lowest, top_of_walls) else {
-            break;
-        };
-        tracing::debug!("a story with no ceiling in view: ceiling in {range:?}");
-        let story = PlanStory {
-            index: 0,
-            ceiling_z: (range[0] + range[1]) / 2.0,
-            ceiling_source: FloorSource::Inferred,
-            ceiling_range: Some(range),
-            // Provisional: the floors are assigned from the evidence later.
-            floor_z: range[0] - ROOM_HEIGHT[0],
-            floor_source: FloorSource::Inferred,
-            floor_range: [range[0] - ROOM_HEIGHT[1], range[1] - ROOM_HEIGHT[0]],
-        };
-        h.stories.insert(0, story);
-        for (k, s) in h.stories.iter_mut().enumerate() {
-            s.index = k;
-        }
-        for c in &mut h.ceilings {
+    // Under the lowest story, then between two stories too far apart
+    // for one (a middle story's ceiling hidden by its lintels), until no
+    // band of returns is left to make one.
+    while let Some((at, range)) = next_hidden(h, &zs, top_of_walls) {
+        insert_inferred(h, at, range);
+    }
+}
+
+/// A story with its ceiling inferred in `range`, inserted at `at`: the
+/// stories from there on, and their ceilings, move up one.
+pub fn insert_inferred(h: &mut Horizontal, at: usize, range: [f64; 2]) {
+    tracing::debug!("a story with no ceiling in view: ceiling in {range:?}");
+    let story = PlanStory {
+        index: 0,
+        ceiling_z: (range[0] + range[1]) / 2.0,
+        ceiling_source: FloorSource::Inferred,
+        ceiling_range: Some(range),
+        // Provisional: the floors are assigned from the evidence later.
+        floor_z: range[0] - ROOM_HEIGHT[0],
+        floor_source: FloorSource::Inferred,
+        floor_range: [range[0] - ROOM_HEIGHT[1], range[1] - ROOM_HEIGHT[0]],
+    };
+    h.stories.insert(at, story);
+    for (k, s) in h.stories.iter_mut().enumerate() {
+        s.index = k;
+    }
+    for c in &mut h.ceilings {
+        if c.story >= at {
             c.story += 1;
         }
-        zs.retain(|z| *z < range[0]);
     }
+}
+
+/// Where the next hidden story goes in `h.stories`, and its ceiling's
+/// range: under the lowest story, else between the first two stories
+/// whose ceilings are too far apart for one story (two rooms' heights
+/// and slabs at the least).
+fn next_hidden(h: &Horizontal, zs: &[f64], top_of_walls: f64) -> Option<(usize, [f64; 2])> {
+    let lowest = h.stories.first().map(|s| s.ceiling_range()[0]);
+    let under = zs.partition_point(|z| lowest.is_none_or(|c| *z < c));
+    if let Some(range) = hidden_below(&zs[..under], lowest, top_of_walls) {
+        return Some((0, range));
+    }
+    h.stories.windows(2).enumerate().find_map(|(k, pair)| {
+        let (below, above) = (pair[0].ceiling_range()[1], pair[1].ceiling_range()[0]);
+        if above - below < 2.0 * (ROOM_HEIGHT[0] + SLAB[0]) {
+            return None;
+        }
+        let from = zs.partition_point(|z| *z <= below + SLAB[0]);
+        let to = zs.partition_point(|z| *z < above);
+        hidden_below(&zs[from..to], Some(above), top_of_walls).map(|range| (k + 1, range))
+    })
 }
 
 /// The range of a hidden story's ceiling under the story whose ceiling is
@@ -144,6 +173,34 @@ mod tests {
         let r = hidden_below(&zs, Some(6.9), 7.3).expect("a story below");
         assert!(r[0] <= 3.2 && 3.2 <= r[1], "{r:?}");
         assert!((r[0] - 2.7).abs() < 0.06, "{r:?}");
+    }
+
+    #[test]
+    fn a_middle_story_whose_ceiling_no_beam_reached_is_found_between_the_two_seen() {
+        // Ceilings seen at 3.0 and 9.46 m; the middle story's returns end
+        // at 5.8 m, under lintels that hid its ceiling.
+        let seen = |index: usize, ceiling_z: f64| PlanStory {
+            index,
+            ceiling_z,
+            ceiling_source: FloorSource::Seen,
+            ceiling_range: None,
+            floor_z: ceiling_z - 3.0,
+            floor_source: FloorSource::Inferred,
+            floor_range: [ceiling_z - 3.3, ceiling_z - 2.7],
+        };
+        let h = Horizontal {
+            stories: vec![seen(0, 3.0), seen(1, 9.46)],
+            ..Horizontal::default()
+        };
+        let mut zs = band(0.5, 2.9, 3000);
+        zs.extend(band(3.6, 5.8, 3000));
+        zs.extend(band(6.8, 9.4, 3000));
+        let (at, range) = next_hidden(&h, &zs, 9.8).expect("a story between");
+        assert_eq!(at, 1);
+        assert!(
+            (range[0] - 5.8).abs() < 0.01 && (range[1] - 6.6).abs() < 0.06,
+            "{range:?}"
+        );
     }
 
     #[test]

@@ -25,6 +25,7 @@ pub mod plan;
 mod stories;
 mod structure;
 mod walls;
+mod window_rows;
 
 pub use plan::{
     FloorSource, Opening, OpeningKind, Plan, PlanCeiling, PlanRoom, PlanSetup, PlanStory, PlanWall,
@@ -260,6 +261,7 @@ fn fit_bulk(input: &FitInput, params: &Params, laps: &Laps) -> Option<Plan> {
     let facades = openings::facades(&kept, &beams);
     openings::attach(input, &mut kept, &beams, &crossings, &facades);
     openings::one_per_hole(&mut kept);
+    window_rows::split_stories(&mut kept, &facades, &mut horizontal);
     laps.go_on()?;
     floors(input, params, &kept, &beams, &mut horizontal);
     laps.done("floors")?;
