@@ -179,17 +179,11 @@ mod tests {
     fn a_middle_story_whose_ceiling_no_beam_reached_is_found_between_the_two_seen() {
         // Ceilings seen at 3.0 and 9.46 m; the middle story's returns end
         // at 5.8 m, under lintels that hid its ceiling.
-        let seen = |index: usize, ceiling_z: f64| PlanStory {
-            index,
-            ceiling_z,
-            ceiling_source: FloorSource::Seen,
-            ceiling_range: None,
-            floor_z: ceiling_z - 3.0,
-            floor_source: FloorSource::Inferred,
-            floor_range: [ceiling_z - 3.3, ceiling_z - 2.7],
-        };
         let h = Horizontal {
-            stories: vec![seen(0, 3.0), seen(1, 9.46)],
+            stories: vec![
+                PlanStory::seen_ceiling(0, 3.0),
+                PlanStory::seen_ceiling(1, 9.46),
+            ],
             ..Horizontal::default()
         };
         let mut zs = band(0.5, 2.9, 3000);

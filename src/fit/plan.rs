@@ -66,6 +66,23 @@ pub struct Opening {
 }
 
 #[cfg(test)]
+impl PlanStory {
+    /// A story whose ceiling at `ceiling_z` was seen, its floor inferred
+    /// 3 m under it.
+    pub(crate) fn seen_ceiling(index: usize, ceiling_z: f64) -> PlanStory {
+        PlanStory {
+            index,
+            ceiling_z,
+            ceiling_source: FloorSource::Seen,
+            ceiling_range: None,
+            floor_z: ceiling_z - 3.0,
+            floor_source: FloorSource::Inferred,
+            floor_range: [ceiling_z - 3.3, ceiling_z - 2.7],
+        }
+    }
+}
+
+#[cfg(test)]
 impl Opening {
     /// A window seen whole, over `u` and `z`, in a wall that runs from the
     /// origin along +x.

@@ -180,18 +180,10 @@ fn top_hidden(input: &FitInput, walls: &[Wall], i: usize, solid: &Solid) -> bool
 mod tests {
     use super::*;
     use crate::fit::line::Line;
-    use crate::fit::plan::{FloorSource, PlanStory};
+    use crate::fit::plan::PlanStory;
 
     fn story(index: usize, ceiling_z: f64) -> PlanStory {
-        PlanStory {
-            index,
-            ceiling_z,
-            ceiling_source: FloorSource::Seen,
-            ceiling_range: None,
-            floor_z: ceiling_z - 3.0,
-            floor_source: FloorSource::Inferred,
-            floor_range: [ceiling_z - 3.3, ceiling_z - 2.7],
-        }
+        PlanStory::seen_ceiling(index, ceiling_z)
     }
 
     #[test]

@@ -60,17 +60,10 @@ fn move_up(walls: &mut [Wall], k: usize, range: [f64; 2]) {
 /// facades.
 fn next_above(walls: &[Wall], facades: &[bool], h: &Horizontal) -> Option<[f64; 2]> {
     let top = h.stories.last()?.ceiling_range()[1];
-    let on_facade = || {
-        walls
-            .iter()
-            .zip(facades)
-            .filter(|&(_, &f)| f)
-            .map(|(w, _)| w)
-    };
-    let roof = on_facade()
+    let roof = on_facade(walls, facades)
         .filter_map(|w| w.runs.last().map(|r| r[1]))
         .fold(f64::NEG_INFINITY, f64::max);
-    let spans: Vec<[f64; 2]> = on_facade()
+    let spans: Vec<[f64; 2]> = on_facade(walls, facades)
         .flat_map(|w| &w.openings)
         .map(|o| [o.z_min, o.z_max])
         .filter(|z| z[0] + 1e-6 >= top + SLAB[0])
@@ -101,14 +94,7 @@ fn on_either_side(w: &Wall, k: usize, range: [f64; 2]) -> Vec<usize> {
 /// the range of the ceiling hidden there: over the lower row's heads, a
 /// slab under the upper row's sills.
 fn next_split(walls: &[Wall], facades: &[bool], h: &Horizontal) -> Option<(usize, [f64; 2])> {
-    let on_facade = || {
-        walls
-            .iter()
-            .zip(facades)
-            .filter(|&(_, &f)| f)
-            .map(|(w, _)| w)
-    };
-    let foot = on_facade()
+    let foot = on_facade(walls, facades)
         .filter_map(|w| w.runs.first().map(|r| r[0]))
         .fold(f64::INFINITY, f64::min);
     h.stories.iter().enumerate().find_map(|(k, s)| {
@@ -116,7 +102,7 @@ fn next_split(walls: &[Wall], facades: &[bool], h: &Horizontal) -> Option<(usize
         if s.ceiling_z - bottom <= ROOM_HEIGHT[1] + SLAB[1] {
             return None;
         }
-        let spans: Vec<[f64; 2]> = on_facade()
+        let spans: Vec<[f64; 2]> = on_facade(walls, facades)
             .filter(|w| w.stories.contains(&k))
             .flat_map(|w| &w.openings)
             .map(|o| [o.z_min, o.z_max])
@@ -127,6 +113,15 @@ fn next_split(walls: &[Wall], facades: &[bool], h: &Horizontal) -> Option<(usize
             (range[1] >= range[0]).then_some((k, range))
         })
     })
+}
+
+/// The walls that are facades (seen from outside).
+fn on_facade<'w>(walls: &'w [Wall], facades: &'w [bool]) -> impl Iterator<Item = &'w Wall> {
+    walls
+        .iter()
+        .zip(facades)
+        .filter(|&(_, &f)| f)
+        .map(|(w, _)| w)
 }
 
 /// Height spans merged where they overlap: the rows of openings, lowest
@@ -149,16 +144,8 @@ mod tests {
     use crate::fit::line::Line;
     use crate::fit::plan::{FloorSource, Opening, PlanStory};
 
-    fn story(index: usize, floor_z: f64, ceiling_z: f64) -> PlanStory {
-        PlanStory {
-            index,
-            ceiling_z,
-            ceiling_source: FloorSource::Seen,
-            ceiling_range: None,
-            floor_z,
-            floor_source: FloorSource::Inferred,
-            floor_range: [floor_z - 0.3, floor_z + 0.3],
-        }
+    fn story(index: usize, ceiling_z: f64) -> PlanStory {
+        PlanStory::seen_ceiling(index, ceiling_z)
     }
 
     /// A facade 9.8 m tall on `stories`, with a row of windows (sills
@@ -204,7 +191,7 @@ mod tests {
         // rooms were never seen, and the ceilings at 3.0 and 9.46 made
         // one story of 6.3 m.
         let mut h = Horizontal {
-            stories: vec![story(0, 0.0, 3.0), story(1, 6.31, 9.46)],
+            stories: vec![story(0, 3.0), story(1, 9.46)],
             ..Horizontal::default()
         };
         let mut walls = vec![facade(vec![0, 1]), partition()];
@@ -227,7 +214,7 @@ mod tests {
     fn rows_of_windows_over_the_highest_ceiling_seen_are_stories() {
         // Only the ground story's ceiling was seen.
         let mut h = Horizontal {
-            stories: vec![story(0, 0.0, 3.0)],
+            stories: vec![story(0, 3.0)],
             ..Horizontal::default()
         };
         let mut walls = vec![facade(vec![0]), partition()];
@@ -243,7 +230,7 @@ mod tests {
     #[test]
     fn stories_of_a_rooms_height_are_not_split() {
         let mut h = Horizontal {
-            stories: vec![story(0, 0.0, 3.0), story(1, 3.36, 6.1), story(2, 6.6, 9.46)],
+            stories: vec![story(0, 3.0), story(1, 6.1), story(2, 9.46)],
             ..Horizontal::default()
         };
         let mut walls = vec![facade(vec![0, 1, 2])];
@@ -254,7 +241,7 @@ mod tests {
     #[test]
     fn openings_in_walls_seen_from_inside_tell_no_story() {
         let mut h = Horizontal {
-            stories: vec![story(0, 0.0, 3.0)],
+            stories: vec![story(0, 3.0)],
             ..Horizontal::default()
         };
         let mut walls = vec![facade(vec![0])];
