@@ -55,11 +55,11 @@ fn move_up(walls: &mut [Wall], k: usize, range: [f64; 2]) {
 }
 
 /// A story over the highest, when a row of facade openings stands over
-/// its ceiling (a slab's thickness up at least): its ceiling hidden over
-/// that row's heads, a slab under the next row's sills or the top of the
-/// facades.
+/// its ceiling (a slab's thickness up at least) with room for a story:
+/// its ceiling hidden over that row's heads, a slab under the next row's
+/// sills or the top of the facades.
 fn next_above(walls: &[Wall], facades: &[bool], h: &Horizontal) -> Option<[f64; 2]> {
-    let top = h.stories.last()?.ceiling_range()[1];
+    let [lowest, top] = h.stories.last()?.ceiling_range();
     let roof = on_facade(walls, facades)
         .filter_map(|w| w.runs.last().map(|r| r[1]))
         .fold(f64::NEG_INFINITY, f64::max);
@@ -72,7 +72,14 @@ fn next_above(walls: &[Wall], facades: &[bool], h: &Horizontal) -> Option<[f64; 
     let first = rows.first()?;
     let over = rows.get(1).map_or(roof, |next| next[0]);
     let range = [first[1], over - SLAB[0]];
-    (range[1] >= range[0]).then_some(range)
+    (range[1] >= range[0] && room_for_a_story(lowest, range[1])).then_some(range)
+}
+
+/// Whether a story fits between a ceiling as low as `below` and one as
+/// high as `above`: a slab and the lowest room ([`SLAB`], [`ROOM_HEIGHT`]).
+/// Openings in a parapet or a gable make no story.
+fn room_for_a_story(below: f64, above: f64) -> bool {
+    above - below >= SLAB[0] + ROOM_HEIGHT[0]
 }
 
 /// The stories (`k`, below the ceiling in `range`, and `k + 1`, above)
@@ -90,9 +97,9 @@ fn on_either_side(w: &Wall, k: usize, range: [f64; 2]) -> Vec<usize> {
 /// The first story whose ceiling is too far above the one below for one
 /// story (the tallest room and the thickest slab, [`ROOM_HEIGHT`] and
 /// [`SLAB`]; under the lowest, from the foot of the facades), that holds
-/// two rows of facade openings with room for a slab between them, and
-/// the range of the ceiling hidden there: over the lower row's heads, a
-/// slab under the upper row's sills.
+/// two rows of facade openings with room for a slab between them and a
+/// story each side, and the range of the ceiling hidden there: over the
+/// lower row's heads, a slab under the upper row's sills.
 fn next_split(walls: &[Wall], facades: &[bool], h: &Horizontal) -> Option<(usize, [f64; 2])> {
     let foot = on_facade(walls, facades)
         .filter_map(|w| w.runs.first().map(|r| r[0]))
@@ -110,7 +117,10 @@ fn next_split(walls: &[Wall], facades: &[bool], h: &Horizontal) -> Option<(usize
             .collect();
         rows(spans).windows(2).find_map(|pair| {
             let range = [pair[0][1], pair[1][0] - SLAB[0]];
-            (range[1] >= range[0]).then_some((k, range))
+            (range[1] >= range[0]
+                && room_for_a_story(bottom, range[1])
+                && room_for_a_story(range[0], s.ceiling_z))
+            .then_some((k, range))
         })
     })
 }
@@ -236,6 +246,23 @@ mod tests {
         let mut walls = vec![facade(vec![0, 1, 2])];
         split_stories(&mut walls, &[true], &mut h);
         assert_eq!(h.stories.len(), 3);
+    }
+
+    #[test]
+    fn openings_in_a_parapet_make_no_story() {
+        // A one-story building whose facade runs on 1.2 m over its
+        // ceiling, with vents in the parapet.
+        let mut h = Horizontal {
+            stories: vec![story(0, 3.0)],
+            ..Horizontal::default()
+        };
+        let mut w = facade(vec![0]);
+        w.runs = vec![[0.0, 4.2]];
+        w.openings.retain(|o| o.z_max < 3.0);
+        w.openings
+            .push(Opening::window_along_x([2.0, 2.6], [3.5, 3.9]));
+        split_stories(&mut [w], &[true], &mut h);
+        assert_eq!(h.stories.len(), 1);
     }
 
     #[test]

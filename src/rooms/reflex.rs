@@ -47,12 +47,12 @@ pub fn split(
                 let x = axes.extent(part)[axis];
                 x[1] - x[0] >= MIN_PART
             };
-            (parts.len() >= 2
-                && parts.iter().all(wide)
-                && parts.iter().any(seen)
-                && !parts.iter().all(seen)
-                && unseen(p, beams, axes, e, axis, at))
-            .then(|| (line_inside(p, axes, e, axis, at), parts))
+            if parts.len() < 2 || !parts.iter().all(wide) {
+                return None;
+            }
+            let shown: Vec<bool> = parts.iter().map(seen).collect();
+            (shown.contains(&true) && shown.contains(&false) && unseen(p, beams, axes, e, axis, at))
+                .then(|| (line_inside(p, axes, e, axis, at), parts))
         })
         .min_by(|a, b| a.0.total_cmp(&b.0))
         .map(|(length, parts)| {
