@@ -63,12 +63,7 @@ fn next_above(walls: &[Wall], facades: &[bool], h: &Horizontal) -> Option<[f64; 
     let roof = on_facade(walls, facades)
         .filter_map(|w| w.runs.last().map(|r| r[1]))
         .fold(f64::NEG_INFINITY, f64::max);
-    let spans: Vec<[f64; 2]> = on_facade(walls, facades)
-        .flat_map(|w| &w.openings)
-        .map(|o| [o.z_min, o.z_max])
-        .filter(|z| z[0] + 1e-6 >= top + SLAB[0])
-        .collect();
-    let rows = rows(spans);
+    let rows = rows(on_facade(walls, facades), |z| z[0] + 1e-6 >= top + SLAB[0]);
     let first = rows.first()?;
     let over = rows.get(1).map_or(roof, |next| next[0]);
     let range = [first[1], over - SLAB[0]];
@@ -109,13 +104,9 @@ fn next_split(walls: &[Wall], facades: &[bool], h: &Horizontal) -> Option<(usize
         if s.ceiling_z - bottom <= ROOM_HEIGHT[1] + SLAB[1] {
             return None;
         }
-        let spans: Vec<[f64; 2]> = on_facade(walls, facades)
-            .filter(|w| w.stories.contains(&k))
-            .flat_map(|w| &w.openings)
-            .map(|o| [o.z_min, o.z_max])
-            .filter(|z| z[0] >= bottom && z[1] <= s.ceiling_z)
-            .collect();
-        rows(spans).windows(2).find_map(|pair| {
+        let on_story = on_facade(walls, facades).filter(|w| w.stories.contains(&k));
+        let rows = rows(on_story, |z| z[0] >= bottom && z[1] <= s.ceiling_z);
+        rows.windows(2).find_map(|pair| {
             let range = [pair[0][1], pair[1][0] - SLAB[0]];
             (range[1] >= range[0]
                 && room_for_a_story(bottom, range[1])
@@ -134,9 +125,18 @@ fn on_facade<'w>(walls: &'w [Wall], facades: &'w [bool]) -> impl Iterator<Item =
         .map(|(w, _)| w)
 }
 
-/// Height spans merged where they overlap: the rows of openings, lowest
-/// first, each `[lowest sill, highest head]`.
-fn rows(mut spans: Vec<[f64; 2]>) -> Vec<[f64; 2]> {
+/// The rows of the openings of `walls` whose heights `keep` takes: their
+/// height spans merged where they overlap, lowest first, each `[lowest
+/// sill, highest head]`.
+fn rows<'w>(
+    walls: impl Iterator<Item = &'w Wall>,
+    keep: impl Fn(&[f64; 2]) -> bool,
+) -> Vec<[f64; 2]> {
+    let mut spans: Vec<[f64; 2]> = walls
+        .flat_map(|w| &w.openings)
+        .map(|o| [o.z_min, o.z_max])
+        .filter(|z| keep(z))
+        .collect();
     spans.sort_by(|a, b| a[0].total_cmp(&b[0]));
     let mut rows: Vec<[f64; 2]> = Vec::new();
     for z in spans {
@@ -156,6 +156,14 @@ mod tests {
 
     fn story(index: usize, ceiling_z: f64) -> PlanStory {
         PlanStory::seen_ceiling(index, ceiling_z)
+    }
+
+    /// Only the ground story's ceiling seen, at 3 m.
+    fn ground_story_only() -> Horizontal {
+        Horizontal {
+            stories: vec![story(0, 3.0)],
+            ..Horizontal::default()
+        }
     }
 
     /// A facade 9.8 m tall on `stories`, with a row of windows (sills
@@ -222,11 +230,7 @@ mod tests {
 
     #[test]
     fn rows_of_windows_over_the_highest_ceiling_seen_are_stories() {
-        // Only the ground story's ceiling was seen.
-        let mut h = Horizontal {
-            stories: vec![story(0, 3.0)],
-            ..Horizontal::default()
-        };
+        let mut h = ground_story_only();
         let mut walls = vec![facade(vec![0]), partition()];
         split_stories(&mut walls, &[true, false], &mut h);
         let ranges: Vec<[f64; 2]> = h.stories.iter().map(|s| s.ceiling_range()).collect();
@@ -252,10 +256,7 @@ mod tests {
     fn openings_in_a_parapet_make_no_story() {
         // A one-story building whose facade runs on 1.2 m over its
         // ceiling, with vents in the parapet.
-        let mut h = Horizontal {
-            stories: vec![story(0, 3.0)],
-            ..Horizontal::default()
-        };
+        let mut h = ground_story_only();
         let mut w = facade(vec![0]);
         w.runs = vec![[0.0, 4.2]];
         w.openings.retain(|o| o.z_max < 3.0);
@@ -267,10 +268,7 @@ mod tests {
 
     #[test]
     fn openings_in_walls_seen_from_inside_tell_no_story() {
-        let mut h = Horizontal {
-            stories: vec![story(0, 3.0)],
-            ..Horizontal::default()
-        };
+        let mut h = ground_story_only();
         let mut walls = vec![facade(vec![0])];
         split_stories(&mut walls, &[false], &mut h);
         assert_eq!(h.stories.len(), 1);

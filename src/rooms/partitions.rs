@@ -40,7 +40,7 @@ const TWO_ROOMS: f64 = 1.75;
 
 /// The part of the plane (within `e`, grown) on one side of the line
 /// at `at` across `axis`: below it, or above.
-pub(super) fn half(axes: Axes, e: [[f64; 2]; 2], axis: usize, at: f64, below: bool) -> Polygon {
+fn half(axes: Axes, e: [[f64; 2]; 2], axis: usize, at: f64, below: bool) -> Polygon {
     let mut r = e.map(|[lo, hi]| [lo - 1.0, hi + 1.0]);
     if below {
         r[axis][1] = at;
@@ -157,12 +157,7 @@ pub fn cut(
             let Some(at) = nearest_stretch(&stretches, [lo, hi], regular, typical / 2.0) else {
                 continue;
             };
-            // Largest first: an L-shaped piece may leave two parts a side.
-            let side = |below| {
-                let mut parts = p.intersection(&half(axes, e, axis, at, below)).0;
-                parts.sort_by(|a, b| b.unsigned_area().total_cmp(&a.unsigned_area()));
-                parts
-            };
+            let side = |below| side(&p, axes, e, axis, at, below);
             let (a, b) = (side(true), side(false));
             if a.first().is_some_and(&seen) && b.first().is_some_and(&seen) {
                 tracing::debug!("piece cut at {at:.2} across axis {axis} (regular {regular:.2})");
@@ -220,9 +215,47 @@ fn nearest_stretch(
         .map(|(_, at)| at)
 }
 
-/// How long the line at `at` across `axis` runs inside `p`, metres.
-pub(super) fn line_inside(p: &Polygon, axes: Axes, e: [[f64; 2]; 2], axis: usize, at: f64) -> f64 {
+/// The parts of `p` on one side of the line at `at` across `axis`
+/// (below it, or above), largest first: an L-shaped piece may leave two.
+pub(super) fn side(
+    p: &Polygon,
+    axes: Axes,
+    e: [[f64; 2]; 2],
+    axis: usize,
+    at: f64,
+    below: bool,
+) -> Vec<Polygon> {
+    let mut parts = p.intersection(&half(axes, e, axis, at, below)).0;
+    parts.sort_by(|a, b| b.unsigned_area().total_cmp(&a.unsigned_area()));
+    parts
+}
+
+/// Where the line at `at` across `axis` (over `e`, `p`'s extent) runs
+/// inside `p`.
+pub(super) fn chords(
+    p: &Polygon,
+    axes: Axes,
+    e: [[f64; 2]; 2],
+    axis: usize,
+    at: f64,
+) -> MultiLineString {
     p.clip(&line(axes, e, axis, at), false)
+}
+
+/// Whether no beam crossed `chords` (but at their ends or through a
+/// door's width).
+pub(super) fn none_crossed(beams: &Beams, chords: &MultiLineString) -> bool {
+    chords.0.iter().all(|inside| {
+        let (Some(a), Some(z)) = (inside.0.first(), inside.0.last()) else {
+            return true;
+        };
+        bands::allowed(beams, [a.x, a.y], [z.x, z.y])
+    })
+}
+
+/// How long `chords` are, metres.
+pub(super) fn length(chords: &MultiLineString) -> f64 {
+    chords
         .0
         .iter()
         .flat_map(|inside| inside.0.windows(2))
@@ -231,24 +264,9 @@ pub(super) fn line_inside(p: &Polygon, axes: Axes, e: [[f64; 2]; 2], axis: usize
 }
 
 /// Whether no beam crossed the line at `at` across `axis` where it runs
-/// inside `p` (but at its ends or through a door's width).
-pub(super) fn unseen(
-    p: &Polygon,
-    beams: &Beams,
-    axes: Axes,
-    e: [[f64; 2]; 2],
-    axis: usize,
-    at: f64,
-) -> bool {
-    p.clip(&line(axes, e, axis, at), false)
-        .0
-        .iter()
-        .all(|inside| {
-            let (Some(a), Some(z)) = (inside.0.first(), inside.0.last()) else {
-                return true;
-            };
-            bands::allowed(beams, [a.x, a.y], [z.x, z.y])
-        })
+/// inside `p`.
+fn unseen(p: &Polygon, beams: &Beams, axes: Axes, e: [[f64; 2]; 2], axis: usize, at: f64) -> bool {
+    none_crossed(beams, &chords(p, axes, e, axis, at))
 }
 
 #[cfg(test)]

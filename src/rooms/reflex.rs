@@ -8,10 +8,10 @@
 //! to show that it belongs to the room on the other: the scan did not
 //! see it. A hall seen all over, however irregular, stays whole.
 
-use geo::{Area, BooleanOps, Polygon};
+use geo::{Area, Polygon};
 
 use super::free_space::Beams;
-use super::partitions::{half, line_inside, unseen};
+use super::partitions::{chords, length, none_crossed, side};
 use super::shape::{Axes, ring};
 use super::{MIN_AREA, MIN_RETURNS};
 
@@ -40,7 +40,7 @@ pub fn split(
         .filter_map(|(axis, at)| {
             let parts: Vec<Polygon> = [true, false]
                 .into_iter()
-                .flat_map(|below| p.intersection(&half(axes, e, axis, at, below)).0)
+                .flat_map(|below| side(p, axes, e, axis, at, below))
                 .filter(|part| part.unsigned_area() >= MIN_AREA)
                 .collect();
             let wide = |part: &Polygon| {
@@ -51,8 +51,11 @@ pub fn split(
                 return None;
             }
             let shown: Vec<bool> = parts.iter().map(seen).collect();
-            (shown.contains(&true) && shown.contains(&false) && unseen(p, beams, axes, e, axis, at))
-                .then(|| (line_inside(p, axes, e, axis, at), parts))
+            if !(shown.contains(&true) && shown.contains(&false)) {
+                return None;
+            }
+            let chords = chords(p, axes, e, axis, at);
+            none_crossed(beams, &chords).then(|| (length(&chords), parts))
         })
         .min_by(|a, b| a.0.total_cmp(&b.0))
         .map(|(length, parts)| {
