@@ -26,6 +26,12 @@ const MIN_OPENING: f64 = 0.3;
 /// this share of its cells is a hole in it, however near behind the
 /// face its beams ended.
 const HOLE: f64 = 0.2;
+/// A patch narrower than an opening is one seen through at a slant (a
+/// door in a partition seen through a window by a scanner column or
+/// two) when its crossings run at least this high, metres, where the
+/// face was not seen, away from the wall's ends: no wall has such a
+/// slit but its openings. Shorter ones are beams between furniture.
+const SLIT: f64 = 1.0;
 /// Reveals reach this deep behind a wall's face.
 const REVEAL_DEPTH: f64 = 0.6;
 /// Directions tried when asking whether a scanner stands inside walls.
@@ -250,20 +256,25 @@ pub fn classify(walls: &mut [Wall], facades: &[bool], h: &Horizontal) {
 
 /// Whether patch `p` of wall `w` is an opening: its beams ended past the
 /// wall's noise, or (on a wall seen through windows) it is a door-high
-/// hole in the face, at least [`MIN_OPENING`] each way, and not stripes
-/// at the wall's end (beams grazing past its corner).
+/// hole in the face; at least [`MIN_OPENING`] each way, or a slit
+/// ([`SLIT`]); and not stripes at the wall's end (beams grazing past its
+/// corner).
 fn is_opening(p: &mut Patch, w: &Wall, seen: Option<&FaceGrid>, facade: bool, band: f64) -> bool {
     let e = p.extent;
+    let unseen_face =
+        || seen.is_some_and(|s| s.share_of_cells_seen([e[0], e[1]], [e[2], e[3]]) < HOLE);
     // Beams at a grazing angle through a door end on its far jamb, a few
     // centimetres behind the face.
-    let hole = || {
-        !facade
-            && e[3] - e[2] >= MIN_DOOR_HEIGHT - 2.0 * GRID
-            && seen.is_some_and(|s| s.share_of_cells_seen([e[0], e[1]], [e[2], e[3]]) < HOLE)
-    };
+    let hole = || !facade && e[3] - e[2] >= MIN_DOOR_HEIGHT - 2.0 * GRID && unseen_face();
     let at_end = e[0] - w.u[0] <= GRID || w.u[1] - e[1] <= GRID;
+    let slit = || {
+        e[3] - e[2] >= SLIT
+            && e[0] - w.u[0] >= MIN_OPENING
+            && w.u[1] - e[1] >= MIN_OPENING
+            && unseen_face()
+    };
     (past_the_noise(&mut p.depths, band) || hole())
-        && e[1] - e[0] >= MIN_OPENING
+        && (!p.narrow() || slit())
         && e[3] - e[2] >= MIN_OPENING
         && !(p.stripes() && at_end)
 }
@@ -275,9 +286,11 @@ fn opening(p: &Patch, w: &Wall, seen: Option<&FaceGrid>) -> Opening {
     let (ua, ub) = (e[0].max(w.u[0]), e[1].min(w.u[1]));
     // The wall was seen just under it (within 25 cm) over most of its
     // width: a sill or threshold, not the edge of the view. Between
-    // stripes no beam came, so there nothing is known to have been seen.
-    let seen_over =
-        |z: [f64; 2]| !p.stripes() && seen.is_some_and(|s| s.share_seen([ua, ub], z) >= 0.5);
+    // stripes no beam came, and of a slit its width was not seen, so
+    // there nothing is known to have been seen.
+    let seen_over = |z: [f64; 2]| {
+        !p.stripes() && !p.narrow() && seen.is_some_and(|s| s.share_seen([ua, ub], z) >= 0.5)
+    };
     let bottom_seen = seen_over([e[2] - 0.25, e[2] - 0.01]);
     // And just over it: `z_max` is its head.
     let head_seen = seen_over([e[3] + 0.01, e[3] + 0.25]);
@@ -617,6 +630,63 @@ mod tests {
             matches!(found.as_slice(), [[a, b]] if (a - 6.05).abs() < 1e-6 && (b - 6.95).abs() < 1e-6),
             "{found:?}"
         );
+    }
+
+    /// The openings of a 6 m partition along y = 0, seen every 10 cm from
+    /// z 0 to 3 m but over `door` (u, 2.1 m high), crossed by one scanner
+    /// column at `column` from `z[0]` to `z[1]`, its beams ending 2 m on.
+    fn openings_of_one_column(door: [f64; 2], column: f64, z: [f64; 2]) -> Vec<Opening> {
+        let mut input = FitInput::default();
+        input.setups.push([2.0, -10.0, 1.5]);
+        for i in 0..=60 {
+            for k in 0..=30 {
+                let (u, h) = (0.1 * i as f64, 0.1 * k as f64);
+                if !((door[0]..=door[1]).contains(&u) && h <= 2.1) {
+                    input.points.push([u, 0.0, h]);
+                }
+            }
+        }
+        input.setup_of = vec![0; input.points.len()];
+        let mut walls = [wall([0.0, 0.0], [6.0, 0.0])];
+        walls[0].inliers = (0..input.points.len() as u32).collect();
+        let u = walls[0].line.u([column, 0.0]);
+        let n = ((z[1] - z[0]) / 0.08).round() as usize;
+        let beams = Beams {
+            interior: vec![true; input.points.len()],
+            in_reveal: Vec::new(),
+            crossings: (0..=n)
+                .map(|k| Crossing {
+                    wall: 0,
+                    u,
+                    z: z[0] + 0.08 * k as f64,
+                    depth: 2.0,
+                })
+                .collect(),
+            band: 0.03,
+        };
+        attach(&input, &mut walls, &beams, &beams.by_wall(1), &[false]);
+        walls[0].openings.clone()
+    }
+
+    #[test]
+    fn a_door_seen_through_by_one_scanner_column_is_an_opening_with_nothing_of_it_seen() {
+        let found = openings_of_one_column([3.0, 3.9], 3.45, [0.2, 2.0]);
+        assert!(
+            matches!(found.as_slice(), [o] if (o.start[0] - 3.45).abs() < 1e-6
+                && o.u_end == o.u_start
+                && !o.bottom_seen && !o.head_seen),
+            "{found:?}"
+        );
+    }
+
+    #[test]
+    fn a_slit_is_no_opening_when_short_where_the_face_was_seen_or_at_the_walls_end() {
+        // Half a metre: beams between furniture.
+        assert!(openings_of_one_column([3.0, 3.9], 3.45, [1.0, 1.5]).is_empty());
+        // Through the face where it was seen: not a hole in it.
+        assert!(openings_of_one_column([3.0, 3.9], 1.55, [0.2, 2.0]).is_empty());
+        // Within 30 cm of its end: beams past its corner.
+        assert!(openings_of_one_column([0.0, 0.9], 0.15, [0.2, 2.0]).is_empty());
     }
 
     #[test]

@@ -108,6 +108,11 @@ impl Patch {
     pub fn stripes(&self) -> bool {
         self.parts > 1 && !self.wide
     }
+
+    /// Narrower than an opening: seen through at a slant, if at all.
+    pub fn narrow(&self) -> bool {
+        self.extent[1] - self.extent[0] < MIN_OPENING
+    }
 }
 
 /// Labels of the 4-connected components of set cells.
