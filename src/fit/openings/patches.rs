@@ -8,6 +8,10 @@ use crate::fit::walls::Wall;
 /// Stripes of crossings this far apart along a wall, or less, are one
 /// opening crossed by a few scanner columns ([`stripes_joined`]).
 const STRIPE_GAP: f64 = 0.35;
+/// The pieces of one scanner column up a wall, this far apart or less,
+/// are one: its rows farther apart than the grid's cells at long range.
+/// Less than an opening's least size lies between them.
+const ROW_GAP: f64 = MIN_OPENING;
 /// The patches of crossings on wall `w`: connected cells of its (u, z)
 /// grid, bounded by the extreme crossings they hold, stripes joined.
 pub(super) fn patches(w: &Wall, crossings: &[&Crossing]) -> Vec<Patch> {
@@ -63,17 +67,27 @@ fn stripes_joined(ext: Vec<[f64; 4]>, depths: Vec<Vec<f32>>) -> Vec<Patch> {
         .collect();
     parts.sort_by(|a, b| a.extent[0].total_cmp(&b.extent[0]));
     let narrow = |e: &[f64; 4]| e[1] - e[0] < MIN_OPENING;
+    // One scanner column's rows, farther apart than the grid's cells.
+    let parts = joined_where(parts, |o, e| {
+        let column = e[0] - o[1] <= GRID && o[0] - e[1] <= GRID;
+        let gap = o[2].max(e[2]) - o[3].min(e[3]);
+        narrow(o) && narrow(e) && column && gap <= ROW_GAP
+    });
+    joined_where(parts, |o, e| {
+        let shared = o[3].min(e[3]) - o[2].max(e[2]);
+        (narrow(o) || narrow(e))
+            && e[0] - o[1] <= STRIPE_GAP
+            && shared >= 0.5 * (o[3] - o[2]).min(e[3] - e[2])
+    })
+}
+
+/// `parts` (sorted along the wall) with each joined to the last one
+/// before it that `joins` (its extent, then the part's).
+fn joined_where(parts: Vec<Patch>, joins: impl Fn(&[f64; 4], &[f64; 4]) -> bool) -> Vec<Patch> {
     let mut out: Vec<Patch> = Vec::new();
     for p in parts {
         let e = p.extent;
-        let joins = out.iter().rposition(|o| {
-            let o = o.extent;
-            let shared = o[3].min(e[3]) - o[2].max(e[2]);
-            (narrow(&o) || narrow(&e))
-                && e[0] - o[1] <= STRIPE_GAP
-                && shared >= 0.5 * (o[3] - o[2]).min(e[3] - e[2])
-        });
-        match joins {
+        match out.iter().rposition(|o| joins(&o.extent, &e)) {
             Some(k) => {
                 let o = &mut out[k];
                 let x = o.extent;
@@ -84,7 +98,7 @@ fn stripes_joined(ext: Vec<[f64; 4]>, depths: Vec<Vec<f32>>) -> Vec<Patch> {
                     x[3].max(e[3]),
                 ];
                 o.depths.extend(p.depths);
-                o.parts += 1;
+                o.parts += p.parts;
                 o.wide |= p.wide;
             }
             None => out.push(p),
@@ -175,6 +189,24 @@ mod tests {
         assert_eq!(p.len(), 1);
         assert!((p[0].extent[1] - p[0].extent[0] - 0.69).abs() < 1e-9);
         assert!(p[0].stripes() && p[0].depths.len() == 40);
+    }
+
+    #[test]
+    fn a_scanner_column_whose_rows_are_farther_apart_than_the_cells_is_one_stripe() {
+        // One column through a door at long range, its rows 12 cm apart:
+        // three components up the wall, and another column 50 cm on.
+        let p = joined(&[
+            [10.11, 10.11, 0.68, 1.13],
+            [10.11, 10.11, 1.25, 1.93],
+            [10.11, 10.11, 2.04, 2.04],
+            [10.61, 10.61, 0.66, 2.05],
+        ]);
+        assert_eq!(p.len(), 2);
+        assert_eq!(p[0].extent, [10.11, 10.11, 0.68, 2.04]);
+        assert!(p[0].stripes());
+        // A window over a door is no column: they stay apart.
+        let p = joined(&[[2.0, 2.9, 0.0, 2.1], [2.0, 2.9, 2.3, 2.6]]);
+        assert_eq!(p.len(), 2);
     }
 
     #[test]
