@@ -1,0 +1,159 @@
+//! One wall per physical face: pieces on one line within the noise,
+//! seen from the same side, are joined whatever lies between them, with
+//! a joint line tested from each piece's moments (no points copied).
+
+use rayon::prelude::*;
+
+use super::{Wall, whole};
+use crate::fit::line::Line;
+use crate::fit::{FitInput, Params};
+
+/// Pieces of one face on one line become one wall, whatever lies
+/// between them (windows, doors, stretches no beam reached): groups of
+/// pairwise-collinear pieces seen from the same side are refitted once on
+/// the union of their points, each with the pieces it joined. Gaps that
+/// beams show to be open are cut again later ([`crate::fit::gaps::split_open`]).
+pub(super) fn join_collinear(
+    input: &FitInput,
+    params: &Params,
+    walls: Vec<Wall>,
+) -> Vec<(Wall, Vec<Wall>)> {
+    let mut group: Vec<usize> = (0..walls.len()).collect();
+    fn root(group: &mut [usize], mut i: usize) -> usize {
+        while group[i] != i {
+            group[i] = group[group[i]];
+            i = group[i];
+        }
+        i
+    }
+    let moments: Vec<Moments> = walls
+        .par_iter()
+        .map(|w| Moments::of(input, &w.inliers))
+        .collect();
+    for i in 0..walls.len() {
+        for j in i + 1..walls.len() {
+            if root(&mut group, i) != root(&mut group, j)
+                && collinear(&walls[i], &walls[j], [&moments[i], &moments[j]], params)
+            {
+                let (a, b) = (root(&mut group, i), root(&mut group, j));
+                group[a.max(b)] = a.min(b);
+            }
+        }
+    }
+    let mut members: Vec<Vec<Wall>> = (0..walls.len()).map(|_| Vec::new()).collect();
+    for (i, w) in walls.into_iter().enumerate() {
+        let r = root(&mut group, i);
+        members[r].push(w);
+    }
+    let pts = &input.points;
+    let mut out = Vec::new();
+    for mut set in members.into_iter().filter(|m| !m.is_empty()) {
+        if set.len() == 1 {
+            out.extend(set.pop().map(|w| (w, Vec::new())));
+            continue;
+        }
+        let like = set[0].line;
+        let mut inliers: Vec<u32> = set.iter().flat_map(|w| w.inliers.iter().copied()).collect();
+        inliers.sort_unstable();
+        inliers.dedup();
+        if let Some((line, rms)) = Line::fit(
+            inliers
+                .iter()
+                .map(|&k| [pts[k as usize][0], pts[k as usize][1]]),
+            &like,
+        ) {
+            // One wall (no gap is too long), which keeps its parts.
+            out.extend(whole(input, line, inliers, rms).map(|w| (w, set)));
+        }
+    }
+    out
+}
+
+/// Count, mean and covariance of a piece's points in the plan: what a
+/// joint line fit needs, without the points.
+struct Moments {
+    n: f64,
+    mean: [f64; 2],
+    /// `[xx, xy, yy]`, per point.
+    cov: [f64; 3],
+}
+
+impl Moments {
+    fn of(input: &FitInput, inliers: &[u32]) -> Moments {
+        let n = inliers.len().max(1) as f64;
+        let xy = |i: &u32| [input.points[*i as usize][0], input.points[*i as usize][1]];
+        let mut mean = [0.0; 2];
+        for p in inliers.iter().map(xy) {
+            mean = [mean[0] + p[0] / n, mean[1] + p[1] / n];
+        }
+        let mut cov = [0.0; 3];
+        for p in inliers.iter().map(xy) {
+            let (dx, dy) = (p[0] - mean[0], p[1] - mean[1]);
+            cov = [
+                cov[0] + dx * dx / n,
+                cov[1] + dx * dy / n,
+                cov[2] + dy * dy / n,
+            ];
+        }
+        Moments { n, mean, cov }
+    }
+
+    /// Mean squared distance of the points to `line`.
+    fn msd(&self, line: &Line) -> f64 {
+        let [a, b] = line.n;
+        a * a * self.cov[0]
+            + 2.0 * a * b * self.cov[1]
+            + b * b * self.cov[2]
+            + line.dist(self.mean).powi(2)
+    }
+
+    /// The total least squares line of both sets of points.
+    fn joint(a: &Moments, b: &Moments, like: &Line) -> Line {
+        let n = a.n + b.n;
+        let mean = [
+            (a.n * a.mean[0] + b.n * b.mean[0]) / n,
+            (a.n * a.mean[1] + b.n * b.mean[1]) / n,
+        ];
+        let part = |m: &Moments, k: usize, i: usize, j: usize| {
+            m.n / n * (m.cov[k] + (m.mean[i] - mean[i]) * (m.mean[j] - mean[j]))
+        };
+        let (cxx, cxy, cyy) = (
+            part(a, 0, 0, 0) + part(b, 0, 0, 0),
+            part(a, 1, 0, 1) + part(b, 1, 0, 1),
+            part(a, 2, 1, 1) + part(b, 2, 1, 1),
+        );
+        let phi = 0.5 * (2.0 * cxy).atan2(cxx - cyy);
+        let mut normal = [-phi.sin(), phi.cos()];
+        if normal[0] * like.n[0] + normal[1] * like.n[1] < 0.0 {
+            normal = [-normal[0], -normal[1]];
+        }
+        Line {
+            n: normal,
+            d: normal[0] * mean[0] + normal[1] * mean[1],
+        }
+    }
+}
+
+/// Seen from the same side and on one line within the noise: one line
+/// fitted to both strays from each piece's points by at most two sigma
+/// more than the piece's own line does (a piece's own direction is too
+/// uncertain to extrapolate).
+fn collinear(a: &Wall, b: &Wall, m: [&Moments; 2], params: &Params) -> bool {
+    let dot = a.line.n[0] * b.line.n[0] + a.line.n[1] * b.line.n[1];
+    if dot < 2f64.to_radians().cos() {
+        return false;
+    }
+    let (ma, mb) = (
+        a.line.at((a.u[0] + a.u[1]) / 2.0),
+        b.line.at((b.u[0] + b.u[1]) / 2.0),
+    );
+    const COARSE: f64 = 0.3;
+    if a.line.dist(mb).abs() > COARSE || b.line.dist(ma).abs() > COARSE {
+        return false;
+    }
+    let joint = Moments::joint(m[0], m[1], &a.line);
+    let tolerance = (2.0 * params.noise).max(params.cell / 2.0);
+    [(a, m[0]), (b, m[1])]
+        .iter()
+        .all(|(w, m)| (m.msd(&joint) - m.msd(&w.line)).max(0.0).sqrt() <= tolerance)
+}
