@@ -53,20 +53,20 @@ pub(super) fn patches(w: &Wall, crossings: &[&Crossing]) -> Vec<Patch> {
 /// component narrower than an opening joins its neighbour along the wall
 /// when no more than [`STRIPE_GAP`] lies between them and they share
 /// most of their heights. Wide patches (windows seen face on) never join
-/// one another: the pier between two windows stays.
+/// one another: the pier between two windows stays. First, the pieces of
+/// one column up the wall join ([`ROW_GAP`]).
 fn stripes_joined(ext: Vec<[f64; 4]>, depths: Vec<Vec<f32>>) -> Vec<Patch> {
     let mut parts: Vec<Patch> = ext
         .into_iter()
         .zip(depths)
         .map(|(extent, depths)| Patch {
-            wide: extent[1] - extent[0] >= MIN_OPENING,
+            wide: !narrow(&extent),
             extent,
             depths,
             parts: 1,
         })
         .collect();
     parts.sort_by(|a, b| a.extent[0].total_cmp(&b.extent[0]));
-    let narrow = |e: &[f64; 4]| e[1] - e[0] < MIN_OPENING;
     // One scanner column's rows, farther apart than the grid's cells.
     let parts = joined_where(parts, |o, e| {
         let column = e[0] - o[1] <= GRID && o[0] - e[1] <= GRID;
@@ -125,8 +125,13 @@ impl Patch {
 
     /// Narrower than an opening: seen through at a slant, if at all.
     pub fn narrow(&self) -> bool {
-        self.extent[1] - self.extent[0] < MIN_OPENING
+        narrow(&self.extent)
     }
+}
+
+/// Crossings over `[u_min, u_max, ..]` narrower than an opening.
+fn narrow(e: &[f64; 4]) -> bool {
+    e[1] - e[0] < MIN_OPENING
 }
 
 /// Labels of the 4-connected components of set cells.
