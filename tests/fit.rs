@@ -265,6 +265,28 @@ fn stories_whose_windows_are_all_covered_are_told_by_the_facades_rows_of_windows
     }
 }
 
+/// Generated 5 and 104 each have an interior door that the beams reach
+/// only through a window, at a slant: one or two scanner columns, or a
+/// patch under 30 cm wide, up a partition. It is an opening, a door.
+#[test]
+fn interior_doors_seen_through_a_slit_are_openings() {
+    for seed in [5, 104] {
+        for realism in [false, true] {
+            let b = Building::generated(seed);
+            let b = if realism { realistic(b, 13.7) } else { b };
+            let (input, truth) = small_scan(b, 1);
+            let s = score(&fit(&input, Method::Default), &truth);
+            let o = &s.openings;
+            let case = format!("generated {seed}, realism {realism}");
+            assert!(o.recall >= 0.999, "{case}: recall {:.3}", o.recall);
+            assert!(o.doors_matched >= 1, "{case}");
+            assert_eq!(o.doors_as_door, o.doors_matched, "{case}");
+            assert!(o.facade_precision >= 0.95, "{case}");
+            assert_complete_and_honest(&case, &s);
+        }
+    }
+}
+
 /// The failure class of the second real room scan: from inside a room
 /// with an opening, the wall with the opening is the room's side, not the
 /// parallel wall behind it in the next room.
