@@ -502,4 +502,21 @@ mod tests {
         assert!(file.contains("'thickness 0.150 m, assumed'"));
         assert!(file.contains("IFCQUANTITYAREA('NetFloorArea',$,$,18.5,$)"));
     }
+
+    #[test]
+    fn a_door_seen_through_by_one_scanner_column_is_written_with_a_positive_width() {
+        use crate::fit::{OpeningKind, PlanWall};
+        let mut slit = crate::fit::Opening::window_along_x([1.5, 1.5], [0.0, 2.0]);
+        slit.kind = OpeningKind::Door;
+        let wall = PlanWall {
+            openings: vec![slit],
+            ..PlanWall::plain(0, [0.0, 0.0], [5.0, 0.0], [0.0, -1.0])
+        };
+        let plan = crate::suggest::one_story_plan(vec![wall], Vec::new());
+        let file = render(&plan, "slit.ifc");
+        well_formed(&file);
+        let door = file.lines().find(|l| l.contains("=IFCDOOR(")).unwrap();
+        // OverallHeight, then OverallWidth: an IfcPositiveLengthMeasure.
+        assert!(door.contains(",2.0,0.001,"), "{door}");
+    }
 }
