@@ -299,9 +299,7 @@ impl Ifc<'_> {
                 shape.into(),
                 Param::Null,
                 (z[1] - z[0]).into(),
-                // Positive, as IFC asks: a door seen through by one
-                // scanner column has no width crossed (protocol/plan.md).
-                (u[1] - u[0]).max(1e-3).into(),
+                (u[1] - u[0]).max(super::MIN_LENGTH).into(),
                 Param::Enum(kind),
                 Param::Null,
                 Param::Null,

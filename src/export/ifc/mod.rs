@@ -13,6 +13,11 @@ use step::{Data, Header, Param, Ref, reals};
 
 use crate::fit::{FloorSource, Plan};
 
+/// IFC's lengths of solids and their profiles are positive: none is
+/// written shorter than this, metres (a door seen through by one scanner
+/// column has no width crossed, protocol/plan.md).
+const MIN_LENGTH: f64 = 1e-3;
+
 /// The file for `plan`, named `name` in its header.
 pub fn render(plan: &Plan, name: &str) -> String {
     let mut ifc = Ifc::new(plan);
@@ -307,7 +312,7 @@ impl<'a> Ifc<'a> {
                 profile.into(),
                 self.identity.into(),
                 self.up.into(),
-                height.max(1e-3).into(),
+                height.max(MIN_LENGTH).into(),
             ],
         );
         self.data.add(
@@ -336,8 +341,8 @@ impl<'a> Ifc<'a> {
                 Param::Enum("AREA"),
                 Param::Null,
                 at.into(),
-                (u[1] - u[0]).abs().max(1e-3).into(),
-                (v[1] - v[0]).abs().max(1e-3).into(),
+                (u[1] - u[0]).abs().max(MIN_LENGTH).into(),
+                (v[1] - v[0]).abs().max(MIN_LENGTH).into(),
             ],
         )
     }

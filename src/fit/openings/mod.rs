@@ -266,13 +266,9 @@ fn is_opening(p: &mut Patch, w: &Wall, seen: Option<&FaceGrid>, facade: bool, ba
     // Beams at a grazing angle through a door end on its far jamb, a few
     // centimetres behind the face.
     let hole = || !facade && e[3] - e[2] >= MIN_DOOR_HEIGHT - 2.0 * GRID && unseen_face();
-    let at_end = e[0] - w.u[0] <= GRID || w.u[1] - e[1] <= GRID;
-    let slit = || {
-        e[3] - e[2] >= SLIT
-            && e[0] - w.u[0] >= MIN_OPENING
-            && w.u[1] - e[1] >= MIN_OPENING
-            && unseen_face()
-    };
+    let from_ends = (e[0] - w.u[0]).min(w.u[1] - e[1]);
+    let at_end = from_ends <= GRID;
+    let slit = || e[3] - e[2] >= SLIT && from_ends >= MIN_OPENING && unseen_face();
     (past_the_noise(&mut p.depths, band) || hole())
         && (!p.narrow() || slit())
         && e[3] - e[2] >= MIN_OPENING
