@@ -287,6 +287,28 @@ fn interior_doors_seen_through_a_slit_are_openings() {
     }
 }
 
+/// Generated 18's partition is fitted up to its door's near jamb, and
+/// generated 109's side wall, seen from inside, up to a window by the
+/// corner: the beams through them cross the wall's line past its fitted
+/// end, short of the wall that line runs into. They are openings, and
+/// the wall runs over them. (Nothing under the window was seen, so the
+/// plan cannot tell it from a door: its kind is not asserted.)
+#[test]
+fn openings_just_past_a_walls_fitted_end_are_found() {
+    for (seed, realism) in [(18, false), (109, false), (109, true)] {
+        let b = Building::generated(seed);
+        let b = if realism { realistic(b, 13.7) } else { b };
+        let (input, truth) = small_scan(b, 1);
+        let s = score(&fit(&input, Method::Default), &truth);
+        let (o, w) = (&s.openings, &s.overall);
+        let case = format!("generated {seed}, realism {realism}");
+        assert!(o.recall >= 0.999, "{case}: recall {:.3}", o.recall);
+        assert!(o.facade_precision >= 0.95, "{case}");
+        assert_eq!(o.doors_as_door, o.doors_matched, "{case}");
+        assert!(w.recall >= 0.98 && w.precision >= 0.98, "{case}: walls");
+    }
+}
+
 /// The failure class of the second real room scan: from inside a room
 /// with an opening, the wall with the opening is the room's side, not the
 /// parallel wall behind it in the next room.

@@ -257,9 +257,13 @@ fn fit_bulk(input: &FitInput, params: &Params, laps: &Laps) -> Option<Plan> {
     // One opening per hole changes no wall: the crossings, grouped by
     // wall once, serve the openings and the unseen stretches, and which
     // walls are facades serves the openings and their kinds.
-    let crossings = beams.by_wall(kept.len());
+    let mut crossings = beams.by_wall(kept.len());
     let facades = openings::facades(&kept, &beams);
     openings::attach(input, &mut kept, &beams, &crossings, &facades);
+    let past_ends = openings::attach_past_ends(input, &mut kept, &beams, &facades, OPENING_SAMPLES);
+    for c in &past_ends {
+        crossings[c.wall as usize].push(c);
+    }
     openings::one_per_hole(&mut kept);
     window_rows::split_stories(&mut kept, &facades, &mut horizontal);
     laps.go_on()?;

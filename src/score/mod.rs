@@ -368,6 +368,9 @@ pub fn score(plan: &Plan, truth: &Truth) -> Score {
     }
 }
 
+/// Plan openings narrower than this, metres, have no direction to test.
+const MIN_DIRECTED: f64 = 0.01;
+
 /// A plan opening is a truth opening when it lies in the truth's wall
 /// (within its thickness and 20 cm, at most 5° off) and the two overlap by
 /// half the shorter along the wall and in height.
@@ -379,7 +382,9 @@ fn opening_matches(t: &TruthOpening, o: &Opening) -> bool {
     let depth = |p: [f64; 2]| (p[0] - t.start[0]) * t.inward[0] + (p[1] - t.start[1]) * t.inward[1];
     let od = [o.end[0] - o.start[0], o.end[1] - o.start[1]];
     let lo = od[0].hypot(od[1]);
-    if lo <= 0.0 || (od[0] * d[0] + od[1] * d[1]).abs() / lo < 5f64.to_radians().cos() {
+    // An opening seen through by one scanner column has no width, and so
+    // no direction of its own: its depth and place along the wall tell.
+    if lo >= MIN_DIRECTED && (od[0] * d[0] + od[1] * d[1]).abs() / lo < 5f64.to_radians().cos() {
         return false;
     }
     let mid = [(o.start[0] + o.end[0]) / 2.0, (o.start[1] + o.end[1]) / 2.0];
@@ -477,4 +482,43 @@ fn score_openings(plan: &Plan, truth: &Truth) -> OpeningScore {
     s.max_seen_sill_cm = percentile(&mut seen_sills, 1.0);
     s.max_seen_head_cm = percentile(&mut seen_heads, 1.0);
     s
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::fit::plan::OpeningKind;
+
+    #[test]
+    fn an_opening_seen_through_by_one_column_matches_the_window_it_lies_in() {
+        // A window along y = 0 from x 1 to 2, its wall 0.3 m thick.
+        let t = TruthOpening {
+            story: 0,
+            kind: OpeningClass::Window,
+            exterior: true,
+            start: [1.0, 0.0],
+            end: [2.0, 0.0],
+            z_min: 0.9,
+            z_max: 2.2,
+            thickness: 0.3,
+            inward: [0.0, 1.0],
+            transmits: true,
+        };
+        let column = |x: f64, y: f64| Opening {
+            kind: OpeningKind::Window,
+            bottom_seen: false,
+            head_seen: false,
+            u_start: 0.0,
+            u_end: 0.0,
+            start: [x, y],
+            end: [x, y + 1e-15],
+            z_min: 1.0,
+            z_max: 2.1,
+        };
+        // On the wall's inner face, within the window: no direction to
+        // test, so its place decides.
+        assert!(opening_matches(&t, &column(1.9, 0.3)));
+        assert!(!opening_matches(&t, &column(2.2, 0.3)));
+        assert!(!opening_matches(&t, &column(1.9, 0.8)));
+    }
 }

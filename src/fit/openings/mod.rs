@@ -4,7 +4,10 @@
 //! points explained are wall inliers, reveals of openings, and points on
 //! ceilings and floors. `patches.rs` makes a wall's crossings patches.
 
+mod past_ends;
 mod patches;
+
+pub use past_ends::attach as attach_past_ends;
 
 use rayon::prelude::*;
 
@@ -210,7 +213,7 @@ pub fn attach(
         .zip(crossings)
         .zip(facades)
         .for_each(|((w, crossings), &facade)| {
-            let patches = patches(w, crossings);
+            let patches = patches(w, w.u, crossings);
             let seen = (!patches.is_empty()).then(|| FaceGrid::of(input, w, GRID));
             w.openings = patches
                 .into_iter()

@@ -12,13 +12,14 @@ const STRIPE_GAP: f64 = 0.35;
 /// are one: its rows farther apart than the grid's cells at long range.
 /// Less than an opening's least size lies between them.
 const ROW_GAP: f64 = MIN_OPENING;
-/// The patches of crossings on wall `w`: connected cells of its (u, z)
-/// grid, bounded by the extreme crossings they hold, stripes joined.
-pub(super) fn patches(w: &Wall, crossings: &[&Crossing]) -> Vec<Patch> {
-    let nu = ((w.length() / GRID).ceil() as usize).max(1);
+/// The patches of crossings on wall `w` over `u` (its own, or a stretch
+/// of its line past an end): connected cells of its (u, z) grid, bounded
+/// by the extreme crossings they hold, stripes joined.
+pub(super) fn patches(w: &Wall, u: [f64; 2], crossings: &[&Crossing]) -> Vec<Patch> {
+    let nu = (((u[1] - u[0]) / GRID).ceil() as usize).max(1);
     let nz = (((w.z_max() - w.z_min()) / GRID).ceil() as usize).max(1);
     let cell = |c: &Crossing| {
-        let iu = (((c.u - w.u[0]) / GRID).max(0.0) as usize).min(nu - 1);
+        let iu = (((c.u - u[0]) / GRID).max(0.0) as usize).min(nu - 1);
         let iz = (((c.z - w.z_min()) / GRID).max(0.0) as usize).min(nz - 1);
         iz * nu + iu
     };
