@@ -123,8 +123,10 @@ pub fn run(cli: Cli) -> Result<(), Failure> {
     }
 }
 
-/// Logs on stderr: `default` is the level without -q or -v.
+/// Logs on stderr: `default` is the level without -q or -v. Colours only
+/// on a terminal: a file or the systemd journal gets plain text.
 pub fn init_logging(global: &Global, format: LogFormat, default: &str) {
+    use std::io::IsTerminal;
     use tracing_subscriber::EnvFilter;
     let level = match (global.quiet, global.verbose) {
         (true, _) => "error",
@@ -137,6 +139,7 @@ pub fn init_logging(global: &Global, format: LogFormat, default: &str) {
     let builder = tracing_subscriber::fmt()
         .with_env_filter(filter)
         .with_writer(std::io::stderr)
+        .with_ansi(std::io::stderr().is_terminal())
         .with_target(false);
     match format {
         LogFormat::Json => builder.json().init(),

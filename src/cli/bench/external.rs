@@ -104,7 +104,8 @@ fn one(building: &Path, size: usize, seed: u64) -> anyhow::Result<Row> {
         "--replay",
     ])
     .arg(&scan);
-    let (_fake, mut out) = spawn(fake)?;
+    let logs = [work.join("fake-scanner.log"), work.join("serve.log")];
+    let (_fake, mut out) = spawn(fake, &logs[0])?;
     let scanner = announced(&mut out, "listening on ")?;
 
     let mut serve = Command::new(&exe);
@@ -117,7 +118,7 @@ fn one(building: &Path, size: usize, seed: u64) -> anyhow::Result<Row> {
         .arg("--config")
         .arg(&config);
     let started = Instant::now();
-    let (daemon, mut out) = spawn(serve)?;
+    let (daemon, mut out) = spawn(serve, &logs[1])?;
     let client_at = announced(&mut out, "client protocol on ")?;
     let page = announced(&mut out, "page on http://")?;
     let page = page.trim_end_matches('/').to_string();
@@ -127,6 +128,12 @@ fn one(building: &Path, size: usize, seed: u64) -> anyhow::Result<Row> {
     let watched = watch(&client_at)?;
     let complete_at = watched.complete - started;
     let (received, stored) = final_counts(&page)?;
+    if stored == 0 {
+        bail!(
+            "the scan ended with {received} points received and none stored\n{}",
+            logs.iter().map(|l| tail(l, 20)).collect::<String>()
+        );
+    }
     // The last point came after the last STATUS if none showed them all.
     let last_point_by = if watched.received == received {
         watched.last_point_by
@@ -197,14 +204,24 @@ fn simulated(exe: &Path, building: &Path, size: usize, seed: u64) -> anyhow::Res
     Ok(scan)
 }
 
-fn spawn(mut command: Command) -> anyhow::Result<(Running, BufReader<ChildStdout>)> {
+/// Starts `command` with its log (stderr) to the file `log`.
+fn spawn(mut command: Command, log: &Path) -> anyhow::Result<(Running, BufReader<ChildStdout>)> {
+    let log = std::fs::File::create(log).with_context(|| format!("creating {}", log.display()))?;
     let mut child = command
         .stdout(Stdio::piped())
-        .stderr(Stdio::null())
+        .stderr(log)
         .spawn()
         .context("starting fenestra")?;
     let out = child.stdout.take().ok_or_else(|| anyhow!("no stdout"))?;
     Ok((Running(child), BufReader::new(out)))
+}
+
+/// The last `lines` lines of the log at `path`, headed by its name.
+fn tail(path: &Path, lines: usize) -> String {
+    let text = std::fs::read_to_string(path).unwrap_or_default();
+    let all: Vec<&str> = text.lines().collect();
+    let from = all.len().saturating_sub(lines);
+    format!("--- {}\n{}\n", path.display(), all[from..].join("\n"))
 }
 
 /// What follows `prefix` on the first stdout line that starts with it.
