@@ -195,6 +195,27 @@ fn rooms_close_where_the_walls_are_complete() {
     }
 }
 
+/// i_corner_stripe's east room is seen only through the narrow window
+/// at its corner, beside the west room: two pieces beside each other
+/// along the facade tell the building's room width, so the east room is
+/// one room along it and runs to its partition, not a strip as far again
+/// as its returns (b_hallway's two rows of rooms, side by side across,
+/// tell none: `rooms::partitions` tests it).
+#[test]
+fn a_room_seen_through_its_corner_window_runs_to_its_partition() {
+    for realism in [false, true] {
+        let b = building("i_corner_stripe");
+        let b = if realism { realistic(b, 13.7) } else { b };
+        let (input, truth) = small_scan(b, 1);
+        let r = score(&fit(&input, Method::Default), &truth).rooms;
+        assert!(
+            r.recall >= 0.999 && r.precision >= 0.999,
+            "realism {realism}: {r:?}"
+        );
+        assert!(r.median_area_error.is_some_and(|e| e <= 0.05), "{r:?}");
+    }
+}
+
 /// Scanner realism (noise by range and incidence, mixed pixels, glass
 /// returns and ghosts, bowed and leaning walls, registration error) on
 /// every fixture, turned by a non-integer angle.

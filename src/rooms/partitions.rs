@@ -73,23 +73,25 @@ pub struct Widths {
     pub axes: Axes,
     /// The median width of the pieces that are no corridors, if any.
     typical: [Option<f64>; 2],
-    /// How many pieces that is of.
-    pieces: usize,
+    /// Whether enough pieces tell it ([`told`]).
+    told: [bool; 2],
 }
 
 impl Widths {
     /// Of every story's pieces.
     pub fn of<'p>(pieces: impl Iterator<Item = &'p Polygon>, axes: Axes) -> Widths {
         let mut widths = [Vec::new(), Vec::new()];
+        let mut extents = Vec::new();
         for p in pieces {
             let e = axes.extent(p);
             let w = e.map(|[lo, hi]| hi - lo);
             if w[0] >= CORRIDOR && w[1] >= CORRIDOR {
                 widths[0].push(w[0]);
                 widths[1].push(w[1]);
+                extents.push(e);
             }
         }
-        let pieces = widths[0].len();
+        let told = [0, 1].map(|k| told(&extents, k));
         let typical = widths.map(|mut w| {
             // The lower median: a row merged into one piece is wider
             // than any room, and must not set the width.
@@ -100,7 +102,7 @@ impl Widths {
         Widths {
             axes,
             typical,
-            pieces,
+            told,
         }
     }
 
@@ -110,9 +112,23 @@ impl Widths {
     /// tell a room's width: where there are two, both may be rows of rooms.
     pub fn one_room(&self, p: &Polygon) -> [bool; 2] {
         let e = self.axes.extent(p);
-        let told = self.pieces >= MIN_TOLD;
-        [0, 1].map(|k| told && self.typical[k].is_some_and(|t| e[k][1] - e[k][0] < TWO_ROOMS * t))
+        [0, 1].map(|k| {
+            self.told[k] && self.typical[k].is_some_and(|t| e[k][1] - e[k][0] < TWO_ROOMS * t)
+        })
     }
+}
+
+/// Whether pieces of these `extents` tell a room's width along `axis`:
+/// [`MIN_TOLD`] of them, or two beside each other along it (sharing
+/// less than half the narrower's extent there). Two side by side across
+/// it have the one length of a row, which may be of several rooms.
+fn told(extents: &[[[f64; 2]; 2]], axis: usize) -> bool {
+    let beside = |a: &[[f64; 2]; 2], b: &[[f64; 2]; 2]| {
+        let (a, b) = (a[axis], b[axis]);
+        let shared = a[1].min(b[1]) - a[0].max(b[0]);
+        shared < 0.5 * (a[1] - a[0]).min(b[1] - b[0])
+    };
+    extents.len() >= MIN_TOLD || matches!(extents, [a, b] if beside(a, b))
 }
 
 /// Piece `p`, cut where unseen partitions stand: along an axis it is at
@@ -373,8 +389,17 @@ mod tests {
         let piece = |width: f64| rectangle([0.0, width], [0.0, 8.0]);
         assert_eq!(w.one_room(&piece(8.0)), [true, true]);
         assert_eq!(w.one_room(&piece(12.0)), [false, true]);
-        // Two pieces may both be rows of rooms: they tell no width.
+        // Two pieces may both be rows of rooms: side by side across an
+        // axis (one length, a row's) they tell no width along it.
         assert_eq!(widths(&[5.0, 6.0]).one_room(&piece(8.0)), [false, false]);
+        // Beside each other along x, they tell the width along x.
+        let axes = Axes { axis: [1.0, 0.0] };
+        let pair = [
+            rectangle([0.0, 5.0], [0.0, 8.0]),
+            rectangle([5.2, 11.2], [0.0, 8.0]),
+        ];
+        let w = Widths::of(pair.iter(), axes);
+        assert_eq!(w.one_room(&piece(8.0)), [true, false]);
     }
 
     #[test]
