@@ -195,6 +195,26 @@ fn rooms_close_where_the_walls_are_complete() {
     }
 }
 
+/// Generated 11's and 38's partitions have a door by their end, seen as
+/// stripes of a few scanner columns there with its lintel seen over it:
+/// a door, not beams grazing past the wall's end.
+#[test]
+fn doors_by_a_partitions_end_are_openings() {
+    for seed in [11, 38] {
+        let (input, truth) = small_scan(Building::generated(seed), 1);
+        let s = score(&fit(&input, Method::Default), &truth);
+        let o = &s.openings;
+        assert!(o.recall >= 0.94, "generated {seed}: recall {:.3}", o.recall);
+        assert!(
+            o.doors_matched >= 2,
+            "generated {seed}: {} doors",
+            o.doors_matched
+        );
+        assert_eq!(o.doors_as_door, o.doors_matched, "generated {seed}");
+        assert!(o.facade_precision >= 0.95, "generated {seed}");
+    }
+}
+
 /// i_corner_stripe's east room is seen only through the narrow window
 /// at its corner, beside the west room: two pieces beside each other
 /// along the facade tell the building's room width, so the east room is

@@ -270,7 +270,17 @@ fn is_opening(p: &mut Patch, w: &Wall, seen: Option<&FaceGrid>, facade: bool, ba
     // centimetres behind the face.
     let hole = || !facade && e[3] - e[2] >= MIN_DOOR_HEIGHT - 2.0 * GRID && unseen_face();
     let from_ends = (e[0] - w.u[0]).min(w.u[1] - e[1]);
-    let at_end = from_ends <= GRID;
+    // Beams that graze past a partition's end cross no face over them; a
+    // door by its end (a slit's height or more, no taller than a door's
+    // head) has its lintel seen. A facade's end may be seen past the
+    // building's corner in mixed pixels, over and under.
+    let door_high = (SLIT..=MAX_DOOR_HEAD).contains(&(e[3] - e[2]));
+    let lintel = || {
+        !facade
+            && door_high
+            && seen.is_some_and(|s| s.share_seen([e[0], e[1]], [e[3] + 0.01, e[3] + 0.25]) >= 0.5)
+    };
+    let at_end = from_ends <= GRID && !lintel();
     let slit = || e[3] - e[2] >= SLIT && from_ends >= MIN_OPENING && unseen_face();
     (past_the_noise(&mut p.depths, band) || hole())
         && (!p.narrow() || slit())
@@ -632,15 +642,21 @@ mod tests {
     }
 
     /// The openings of a 6 m partition along y = 0, seen every 10 cm from
-    /// z 0 to 3 m but over `door` (u, 2.1 m high), crossed by one scanner
-    /// column at `column` from `z[0]` to `z[1]`, its beams ending 2 m on.
-    fn openings_of_one_column(door: [f64; 2], column: f64, z: [f64; 2]) -> Vec<Opening> {
+    /// z 0 to 3 m but over `door` (u, 2.1 m high; over it too unless
+    /// `lintel`), crossed by scanner columns at `columns` from `z[0]` to
+    /// `z[1]`, their beams ending 2 m on.
+    fn openings_of_columns(
+        door: [f64; 2],
+        columns: &[f64],
+        z: [f64; 2],
+        lintel: bool,
+    ) -> Vec<Opening> {
         let mut input = FitInput::default();
         input.setups.push([2.0, -10.0, 1.5]);
         for i in 0..=60 {
             for k in 0..=30 {
                 let (u, h) = (0.1 * i as f64, 0.1 * k as f64);
-                if !((door[0]..=door[1]).contains(&u) && h <= 2.1) {
+                if !((door[0]..=door[1]).contains(&u) && (h <= 2.1 || !lintel)) {
                     input.points.push([u, 0.0, h]);
                 }
             }
@@ -648,23 +664,42 @@ mod tests {
         input.setup_of = vec![0; input.points.len()];
         let mut walls = [wall([0.0, 0.0], [6.0, 0.0])];
         walls[0].inliers = (0..input.points.len() as u32).collect();
-        let u = walls[0].line.u([column, 0.0]);
         let n = ((z[1] - z[0]) / 0.08).round() as usize;
+        let crossing = |column: f64, k: usize| Crossing {
+            wall: 0,
+            u: walls[0].line.u([column, 0.0]),
+            z: z[0] + 0.08 * k as f64,
+            depth: 2.0,
+        };
         let beams = Beams {
             interior: vec![true; input.points.len()],
             in_reveal: Vec::new(),
-            crossings: (0..=n)
-                .map(|k| Crossing {
-                    wall: 0,
-                    u,
-                    z: z[0] + 0.08 * k as f64,
-                    depth: 2.0,
-                })
+            crossings: columns
+                .iter()
+                .flat_map(|&c| (0..=n).map(move |k| (c, k)))
+                .map(|(c, k)| crossing(c, k))
                 .collect(),
             band: 0.03,
         };
         attach(&input, &mut walls, &beams, &beams.by_wall(1), &[false]);
         walls[0].openings.clone()
+    }
+
+    fn openings_of_one_column(door: [f64; 2], column: f64, z: [f64; 2]) -> Vec<Opening> {
+        openings_of_columns(door, &[column], z, true)
+    }
+
+    #[test]
+    fn stripes_at_a_partitions_end_are_a_door_where_its_lintel_was_seen() {
+        // Three columns 30 cm apart through a door at the wall's end.
+        let columns = [0.05, 0.35, 0.65];
+        let found = openings_of_columns([0.0, 0.9], &columns, [0.2, 2.0], true);
+        assert!(
+            matches!(found.as_slice(), [o] if (o.u_end - o.u_start - 0.6).abs() < 1e-6),
+            "{found:?}"
+        );
+        // Nothing seen over them: beams grazing past the wall's end.
+        assert!(openings_of_columns([0.0, 0.9], &columns, [0.2, 2.0], false).is_empty());
     }
 
     #[test]
