@@ -108,8 +108,8 @@ impl Widths {
 
     /// Along which axes piece `p` is one room: narrower than two of the
     /// building's rooms ([`TWO_ROOMS`]), so that no unseen partition is
-    /// to be expected in it (none is cut there). It takes a few pieces to
-    /// tell a room's width: where there are two, both may be rows of rooms.
+    /// to be expected in it (none is cut there), where the pieces tell a
+    /// room's width along that axis ([`told`]).
     pub fn one_room(&self, p: &Polygon) -> [bool; 2] {
         let e = self.axes.extent(p);
         [0, 1].map(|k| {

@@ -13,8 +13,6 @@ use rayon::prelude::*;
 
 use super::face::FaceGrid;
 use super::floors::MIN_SILL;
-#[cfg(test)]
-use super::line::Line;
 use super::plan::{Opening, OpeningKind};
 use super::stories::Horizontal;
 use super::walls::Wall;
@@ -525,14 +523,6 @@ pub fn explained(input: &FitInput, params: &Params, walls: &[Wall], h: &Horizont
 mod tests {
     use super::*;
 
-    fn wall(a: [f64; 2], b: [f64; 2]) -> Wall {
-        let line = Line::fit([a, b].into_iter(), &Line::from_angle(0.0, 0.0))
-            .unwrap()
-            .0;
-        let (ua, ub) = (line.u(a), line.u(b));
-        Wall::bare(line, [ua.min(ub), ua.max(ub)], vec![[0.0, 3.0]])
-    }
-
     #[test]
     fn under_a_floor_known_only_roughly_an_opening_too_low_or_too_tall_for_a_door_is_a_window() {
         use crate::fit::plan::{FloorSource, PlanStory};
@@ -581,7 +571,7 @@ mod tests {
             }
         }
         input.setup_of = vec![0; input.points.len()];
-        let mut w = wall([0.0, 0.0], [4.0, 0.0]);
+        let mut w = Wall::between([0.0, 0.0], [4.0, 0.0]);
         w.inliers = (0..input.points.len() as u32).collect();
         let u0 = w.u[0];
         w.openings = vec![Opening {
@@ -604,7 +594,7 @@ mod tests {
 
     #[test]
     fn a_patch_of_returns_just_behind_a_wall_is_its_noise_not_an_opening() {
-        let mut walls = [wall([0.0, 0.0], [10.0, 0.0])];
+        let mut walls = [Wall::between([0.0, 0.0], [10.0, 0.0])];
         let u0 = walls[0].u[0];
         // Two 1 x 1 m patches of beams past the wall: at u 2 to 3 their
         // returns lie 3.5 cm behind it (just past the 3 cm band: the tail
@@ -662,7 +652,7 @@ mod tests {
             }
         }
         input.setup_of = vec![0; input.points.len()];
-        let mut walls = [wall([0.0, 0.0], [6.0, 0.0])];
+        let mut walls = [Wall::between([0.0, 0.0], [6.0, 0.0])];
         walls[0].inliers = (0..input.points.len() as u32).collect();
         let n = ((z[1] - z[0]) / 0.08).round() as usize;
         let crossing = |column: f64, k: usize| Crossing {
@@ -726,11 +716,11 @@ mod tests {
     #[test]
     fn a_scanner_inside_a_room_with_a_door_is_enclosed_one_outside_is_not() {
         let room = [
-            wall([-3.0, -2.0], [8.0, -2.0]),
-            wall([8.0, -2.0], [8.0, 3.0]),
-            wall([8.0, 3.0], [1.0, 3.0]),
-            wall([-1.0, 3.0], [-3.0, 3.0]),
-            wall([-3.0, 3.0], [-3.0, -2.0]),
+            Wall::between([-3.0, -2.0], [8.0, -2.0]),
+            Wall::between([8.0, -2.0], [8.0, 3.0]),
+            Wall::between([8.0, 3.0], [1.0, 3.0]),
+            Wall::between([-1.0, 3.0], [-3.0, 3.0]),
+            Wall::between([-3.0, 3.0], [-3.0, -2.0]),
         ];
         assert!(enclosed(&room, [0.0, 0.0, 0.0]));
         assert!(!enclosed(&room, [2.0, -10.0, 1.6]));

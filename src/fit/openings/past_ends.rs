@@ -134,8 +134,9 @@ fn crossings(
         .into_par_iter()
         .flat_map_iter(|c| {
             let mut found = Vec::new();
-            let chunk = c * BEAM_CHUNK..((c + 1) * BEAM_CHUNK).min(input.points.len());
-            for i in chunk.step_by(stride) {
+            let end = ((c + 1) * BEAM_CHUNK).min(input.points.len());
+            // Every stride-th point of the scan, as `beams` takes them.
+            for i in ((c * BEAM_CHUNK).next_multiple_of(stride)..end).step_by(stride) {
                 if !beams.interior[i] {
                     continue;
                 }
@@ -243,15 +244,6 @@ fn seen_nowhere(e: [f64; 4], w: &Wall) -> Opening {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::fit::line::Line;
-
-    fn wall(a: [f64; 2], b: [f64; 2]) -> Wall {
-        let line = Line::fit([a, b].into_iter(), &Line::from_angle(0.0, 0.0))
-            .unwrap()
-            .0;
-        let (ua, ub) = (line.u(a), line.u(b));
-        Wall::bare(line, [ua.min(ub), ua.max(ub)], vec![[0.0, 3.0]])
-    }
 
     /// A partition along y = 0 fitted from x 0 to 3 (3 m high), with a
     /// wall across its line at x 5 when `meets`; the beams of a scanner in
@@ -274,9 +266,9 @@ mod tests {
             }
         }
         input.setup_of = vec![0; input.points.len()];
-        let mut walls = vec![wall([0.0, 0.0], [3.0, 0.0])];
+        let mut walls = vec![Wall::between([0.0, 0.0], [3.0, 0.0])];
         if meets {
-            walls.push(wall([5.0, -3.0], [5.0, 3.0]));
+            walls.push(Wall::between([5.0, -3.0], [5.0, 3.0]));
         }
         let beams = Beams {
             interior: vec![true; input.points.len()],

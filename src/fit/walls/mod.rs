@@ -76,6 +76,15 @@ impl Wall {
             unseen: Vec::new(),
         }
     }
+
+    /// A wall from `a` to `b`, 3 m high, with no points yet.
+    pub(crate) fn between(a: [f64; 2], b: [f64; 2]) -> Wall {
+        let line = Line::fit([a, b].into_iter(), &Line::from_angle(0.0, 0.0))
+            .unwrap()
+            .0;
+        let (ua, ub) = (line.u(a), line.u(b));
+        Wall::bare(line, [ua.min(ub), ua.max(ub)], vec![[0.0, 3.0]])
+    }
 }
 
 impl Wall {
