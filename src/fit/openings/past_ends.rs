@@ -1,15 +1,16 @@
 //! Openings just past a wall's fitted end. A partition seen through a
 //! window is often fitted up to the near jamb of its door: the face ends
 //! there, and the beams through the door cross its line beyond the end,
-//! where [`super::crossed`] does not look. Between such an end and the
+//! where [`super::beams`] does not look. Between such an end and the
 //! wall its line runs into, beams across the line show an opening in it;
 //! the wall is taken on over the opening. A wall whose line runs into no
 //! wall nearby may end free in a room, so it gets none.
 
 use rayon::prelude::*;
 
+use super::beams::BEAM_CHUNK;
 use super::patches::patches;
-use super::{BEAM_CHUNK, Beams, Crossing, MIN_OPENING, SLIT};
+use super::{Beams, Crossing, MIN_OPENING, SLIT};
 use crate::fit::FitInput;
 use crate::fit::plan::{Opening, OpeningKind};
 use crate::fit::walls::Wall;
