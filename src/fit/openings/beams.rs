@@ -97,16 +97,27 @@ pub(super) const BEAM_CHUNK: usize = 1 << 15;
 /// Where the beam from `s` to `p` passes through `w`, if it ends beyond
 /// the wall on its far side: `(u, z, depth of p behind the wall)`.
 fn crossed(w: &Wall, s: [f64; 3], p: [f64; 3], band: f64) -> Option<(f64, f64, f64)> {
+    crossed_over(w, w.u, s, p, band)
+}
+
+/// [`crossed`] over `u` along `w`'s line (its own, or past an end).
+pub(super) fn crossed_over(
+    w: &Wall,
+    u: [f64; 2],
+    s: [f64; 3],
+    p: [f64; 3],
+    band: f64,
+) -> Option<(f64, f64, f64)> {
     let (ds, dp) = (w.line.dist([s[0], s[1]]), w.line.dist([p[0], p[1]]));
     if ds.signum() == dp.signum() || dp.abs() <= band {
         return None;
     }
-    let (_, u, z) = w.meets(s, p)?;
+    let (_, at, z) = w.meets(s, p)?;
     // Within one of the wall's height runs: a beam through the gap between
     // two runs (a slab, or between a car and a crown joined on one line)
     // did not pass through the wall.
-    let through = u >= w.u[0] && u <= w.u[1] && w.runs.iter().any(|r| z >= r[0] && z <= r[1]);
-    through.then_some((u, z, dp.abs()))
+    let through = at >= u[0] && at <= u[1] && w.runs.iter().any(|r| z >= r[0] && z <= r[1]);
+    through.then_some((at, z, dp.abs()))
 }
 
 /// The beams through `walls`. With `among`, only the points it marks are

@@ -8,7 +8,7 @@
 
 use rayon::prelude::*;
 
-use super::beams::BEAM_CHUNK;
+use super::beams::{BEAM_CHUNK, crossed_over};
 use super::patches::patches;
 use super::{Beams, Crossing, MIN_OPENING, SLIT};
 use crate::fit::FitInput;
@@ -163,17 +163,12 @@ fn crossings(
 /// fitted end lies nearer, where the line's angle error has moved it
 /// (a tenth of a degree is 0.4 cm over the reach).
 fn crossing(w: &Wall, r: &Reach, s: [f64; 3], p: [f64; 3], band: f64) -> Option<Crossing> {
-    let (ds, dp) = (w.line.dist([s[0], s[1]]), w.line.dist([p[0], p[1]]));
-    if ds.signum() == dp.signum() || dp.abs() <= 2.0 * band {
-        return None;
-    }
-    let (_, u, z) = w.meets(s, p)?;
-    let within = u >= r.u[0] && u <= r.u[1] && w.runs.iter().any(|h| z >= h[0] && z <= h[1]);
-    within.then(|| Crossing {
+    let (u, z, depth) = crossed_over(w, r.u, s, p, 2.0 * band)?;
+    Some(Crossing {
         wall: r.wall as u32,
         u,
         z,
-        depth: dp.abs() as f32,
+        depth: depth as f32,
     })
 }
 
