@@ -91,6 +91,7 @@ fn assert_complete_and_honest(name: &str, s: &Score) {
         "{name}: facade opening precision {:.2}",
         op.facade_precision
     );
+
     assert_eq!(
         op.windows_as_window, op.windows_matched,
         "{name}: windows taken for doors"
@@ -326,6 +327,29 @@ fn interior_doors_seen_through_a_slit_are_openings() {
             assert_complete_and_honest(&case, &s);
         }
     }
+}
+
+/// The score lists every facade opening that matches no truth opening,
+/// with its wall (protocol/score.md): one moved 10 m up a facade is one.
+#[test]
+fn the_score_names_each_extra_facade_opening_and_its_wall() {
+    let (input, truth) = simulate_small("a_office");
+    let mut plan = fit(&input, Method::Default);
+    assert!(score(&plan, &truth).openings.facade_extra.is_empty());
+    // The facade: the wall with the most windows.
+    let w = plan
+        .walls
+        .iter_mut()
+        .max_by_key(|w| w.openings.len())
+        .unwrap();
+    let mut moved = w.openings[0].clone();
+    moved.z_min += 10.0;
+    moved.z_max += 10.0;
+    w.openings.push(moved.clone());
+    let id = w.id;
+    let o = score(&plan, &truth).openings;
+    assert_eq!(o.facade_extra, vec![(id, moved)]);
+    assert_eq!(o.facade_detected - o.facade_precise, 1);
 }
 
 /// Generated 18's partition is fitted up to its door's near jamb, and

@@ -88,6 +88,9 @@ pub struct OpeningScore {
     /// The counted truth openings no plan opening matches, with the
     /// beams through them.
     pub missed: Vec<(TruthOpening, u64)>,
+    /// The plan openings counted in `facade_detected` that match no
+    /// truth opening, with the plan wall each is in.
+    pub facade_extra: Vec<(u32, Opening)>,
 }
 
 #[derive(Debug, Clone, Serialize)]
@@ -454,16 +457,17 @@ fn score_openings(plan: &Plan, truth: &Truth) -> OpeningScore {
         .filter(|w| facade_faces.iter().any(|f| matches(f, w).is_some()))
     {
         s.facade_detected += w.openings.len();
-        s.facade_precise += w
-            .openings
-            .iter()
-            .filter(|o| {
-                truth
-                    .openings
-                    .iter()
-                    .any(|t| opening_matches(&t.opening, o))
-            })
-            .count();
+        for o in &w.openings {
+            if truth
+                .openings
+                .iter()
+                .any(|t| opening_matches(&t.opening, o))
+            {
+                s.facade_precise += 1;
+            } else {
+                s.facade_extra.push((w.id, o.clone()));
+            }
+        }
     }
     s.recall = if s.truth == 0 {
         1.0
