@@ -64,7 +64,15 @@ pub fn attach(
                 .filter_map(|mut p| {
                     is_opening(&mut p, w, seen.as_ref(), facade, beams.band).then_some(p)
                 })
-                .map(|p| opening(&p, w, seen.as_ref()))
+                // Between stripes no beam came, and of a slit its width
+                // was not seen: nothing of its sill or head is known seen.
+                .map(|p| {
+                    opening(
+                        p.extent,
+                        w,
+                        seen.as_ref().filter(|_| !p.stripes() && !p.narrow()),
+                    )
+                })
                 .collect();
             sharpen(input, w);
         });
@@ -122,7 +130,7 @@ fn is_opening(p: &mut Patch, w: &Wall, seen: Option<&FaceGrid>, facade: bool, ba
     let lintel = || {
         !facade
             && door_high
-            && seen.is_some_and(|s| s.share_seen([e[0], e[1]], [e[3] + 0.01, e[3] + 0.25]) >= 0.5)
+            && seen.is_some_and(|s| s.share_seen([e[0], e[1]], just_over(&e)) >= 0.5)
     };
     let at_end = from_ends <= GRID && !lintel();
     let slit = || e[3] - e[2] >= SLIT && from_ends >= MIN_OPENING && unseen_face();
@@ -132,21 +140,17 @@ fn is_opening(p: &mut Patch, w: &Wall, seen: Option<&FaceGrid>, facade: bool, ba
         && !(p.stripes() && at_end)
 }
 
-/// The opening of patch `p` on wall `w`, with what was seen of its sill
-/// and head; a window until [`classify`] says.
-fn opening(p: &Patch, w: &Wall, seen: Option<&FaceGrid>) -> Opening {
-    let e = p.extent;
+/// The opening over extent `e` (`[u_min, u_max, z_min, z_max]`) on wall
+/// `w`, with what `seen` shows of its sill and head (None: nothing of
+/// them can have been seen); a window until [`classify`] says.
+fn opening(e: [f64; 4], w: &Wall, seen: Option<&FaceGrid>) -> Opening {
     let (ua, ub) = (e[0].max(w.u[0]), e[1].min(w.u[1]));
     // The wall was seen just under it (within 25 cm) over most of its
-    // width: a sill or threshold, not the edge of the view. Between
-    // stripes no beam came, and of a slit its width was not seen, so
-    // there nothing is known to have been seen.
-    let seen_over = |z: [f64; 2]| {
-        !p.stripes() && !p.narrow() && seen.is_some_and(|s| s.share_seen([ua, ub], z) >= 0.5)
-    };
+    // width: a sill or threshold, not the edge of the view.
+    let seen_over = |z: [f64; 2]| seen.is_some_and(|s| s.share_seen([ua, ub], z) >= 0.5);
     let bottom_seen = seen_over([e[2] - 0.25, e[2] - 0.01]);
     // And just over it: `z_max` is its head.
-    let head_seen = seen_over([e[3] + 0.01, e[3] + 0.25]);
+    let head_seen = seen_over(just_over(&e));
     Opening {
         kind: OpeningKind::Window,
         bottom_seen,
@@ -158,6 +162,12 @@ fn opening(p: &Patch, w: &Wall, seen: Option<&FaceGrid>) -> Opening {
         z_min: e[2],
         z_max: e[3],
     }
+}
+
+/// The heights just over an opening of extent `e`, where its head or
+/// lintel shows (within 25 cm).
+fn just_over(e: &[f64; 4]) -> [f64; 2] {
+    [e[3] + 0.01, e[3] + 0.25]
 }
 
 /// Seen sills and heads to half the beam spacing: a sill lies between

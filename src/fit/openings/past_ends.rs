@@ -10,9 +10,8 @@ use rayon::prelude::*;
 
 use super::beams::{BEAM_CHUNK, crossed_over};
 use super::patches::patches;
-use super::{Beams, Crossing, MIN_OPENING, SLIT};
+use super::{Beams, Crossing, MIN_OPENING, SLIT, opening};
 use crate::fit::FitInput;
-use crate::fit::plan::{Opening, OpeningKind};
 use crate::fit::walls::Wall;
 
 /// The wall a line runs into stands at most this far past its end,
@@ -217,24 +216,8 @@ fn take_on(w: &mut Wall, e: [f64; 4]) {
         }
     }
     w.u[1] = w.u[1].max(e[1]);
-    w.openings.push(seen_nowhere(e, w));
+    w.openings.push(opening(e, w, None));
     w.openings.sort_by(|a, b| a.u_start.total_cmp(&b.u_start));
-}
-
-/// The opening over `e` in `w`, nothing of its sill or head seen; a
-/// window until [`super::classify`] says.
-fn seen_nowhere(e: [f64; 4], w: &Wall) -> Opening {
-    Opening {
-        kind: OpeningKind::Window,
-        bottom_seen: false,
-        head_seen: false,
-        u_start: e[0] - w.u[0],
-        u_end: e[1] - w.u[0],
-        start: w.line.at(e[0]),
-        end: w.line.at(e[1]),
-        z_min: e[2],
-        z_max: e[3],
-    }
 }
 
 #[cfg(test)]
