@@ -6,7 +6,7 @@ mod common;
 use common::{fenestra, fixture, path_str, stderr};
 use fenestra::building::Building;
 use fenestra::cloud::Scan;
-use fenestra::fit::{FitInput, FloorSource, Method, Plan, fit};
+use fenestra::fit::{FitInput, FloorSource, Method, Plan, ThicknessSource, fit};
 use fenestra::io;
 use fenestra::score::fixture::{realistic, small_scan};
 use fenestra::score::{Score, score};
@@ -371,6 +371,29 @@ fn openings_just_past_a_walls_fitted_end_are_found() {
         assert!(o.facade_precision >= 0.95, "{case}");
         assert_eq!(o.doors_as_door, o.doors_matched, "{case}");
         assert!(w.recall >= 0.98 && w.precision >= 0.98, "{case}: walls");
+    }
+}
+
+/// An exterior wall scanned from the street shows no other face, but
+/// the beams through its windows hit their jambs, sills and heads, which
+/// run back to it: its thickness is measured there. Generated 6 has
+/// windows with blinds and opaque panes, which end their reveals short
+/// or long; generated 73 a 41 cm wall, thicker than the 30 cm default.
+#[test]
+fn an_exterior_walls_thickness_is_measured_from_its_windows_reveals() {
+    for (seed, realism) in [(6, false), (6, true), (73, false), (73, true)] {
+        let b = Building::generated(seed);
+        let b = if realism { realistic(b, 13.7) } else { b };
+        let (input, truth) = small_scan(b, 1);
+        let plan = fit(&input, Method::Default);
+        let t = score(&plan, &truth).thickness;
+        let case = format!("generated {seed}, realism {realism}: {t:?}");
+        assert!(t.measured >= 2, "{case}");
+        assert!(t.max_error_cm.is_some_and(|e| e <= 2.0), "{case}");
+        let revealed = plan.walls.iter().filter_map(|w| w.thickness).filter(|t| {
+            t.source == ThicknessSource::Measured && t.other_face.is_none()
+        });
+        assert!(revealed.count() >= 1, "{case}");
     }
 }
 

@@ -62,6 +62,7 @@ impl Builder {
             base: a,
             dir,
             normal: [-dir[1], dir[0]],
+            thickness: b.exterior_thickness,
         };
         let u_inner = [
             dot2(add(inner[e], scale(a, -1.0)), dir),
@@ -200,6 +201,7 @@ impl Builder {
             base: add(w.start, scale(left, -w.thickness / 2.0)),
             dir,
             normal: left,
+            thickness: w.thickness,
         };
         let z = [story.floor, story.ceiling];
         let holes: Vec<Rect2> = w
@@ -303,6 +305,7 @@ fn boxed(center: [f64; 2], heading_deg: f64, size: [f64; 3], z0: f64) -> Vec<Sha
         ),
         dir,
         normal,
+        thickness: size[1],
     };
     let z = [z0, z0 + size[2]];
     vec![

@@ -101,6 +101,10 @@ pub struct TruthFace {
     pub z_max: f64,
     /// Unit normal pointing to where the face is seen from.
     pub normal: [f64; 2],
+    /// The wall's thickness, face to face, metres (absent in truth files
+    /// written before it).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub thickness: Option<f64>,
 }
 
 /// A window or door: the hole through a wall, on the wall's first face
@@ -167,6 +171,8 @@ pub(super) struct WallFrame {
     pub dir: [f64; 2],
     /// Unit horizontal normal along which `w` is measured.
     pub normal: [f64; 2],
+    /// How deep the wall is along `normal`, face to face.
+    pub thickness: f64,
 }
 
 impl WallFrame {
@@ -273,6 +279,7 @@ impl Builder {
             z_min: z[0],
             z_max: z[1],
             normal: facing,
+            thickness: Some(frame.thickness),
         });
         id
     }

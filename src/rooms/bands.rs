@@ -63,6 +63,8 @@ pub struct Band {
     pub thickness: f64,
     /// The plan wall seen as the other face, which measured `thickness`.
     pub other_face: Option<usize>,
+    /// `thickness` was measured from the wall's openings' reveals.
+    pub revealed: bool,
     /// The face was seen from outside the building.
     pub outer: bool,
     /// At each end of `span`, beams passed on beyond it: the wall ends
@@ -87,6 +89,7 @@ impl Band {
             span: [0.0, length],
             thickness: PARTITION,
             other_face: None,
+            revealed: false,
             outer: false,
             free: [false; 2],
         })
@@ -158,9 +161,11 @@ fn seen_stretches(w: &PlanWall, length: f64) -> Vec<[f64; 2]> {
 
 /// The bands of the walls spanning story `story`, seen from `setups`,
 /// stretched to meet within the convex `region` where the story's
-/// `beams` allow.
+/// `beams` allow. `revealed`: each wall's thickness as its openings'
+/// reveals measured it ([`super::reveals`]), if they did.
 pub fn of_story(
     walls: &[PlanWall],
+    revealed: &[Option<f64>],
     story: usize,
     setups: &[[f64; 3]],
     beams: &Beams,
@@ -194,6 +199,12 @@ pub fn of_story(
         .copied()
         .collect();
     mark_outer(&mut bands, &outside);
+    for b in &mut bands {
+        if let Some(t) = b.wall.and_then(|i| revealed[i]) {
+            b.thickness = t;
+            b.revealed = true;
+        }
+    }
     pair_faces(&mut bands);
     stretch(&mut bands, beams, region, |_| true);
     let fitted = bands.len();
@@ -418,6 +429,7 @@ fn at_open_ends(bands: &[Band], beams: &Beams) -> Vec<Band> {
                     span: [0.0, 0.0],
                     thickness: PARTITION,
                     other_face: None,
+                    revealed: false,
                     outer: false,
                     free: [false; 2],
                 });
@@ -552,9 +564,10 @@ impl Band {
     pub fn thickness(&self, walls: &[PlanWall]) -> Thickness {
         Thickness {
             value: self.thickness,
-            source: match self.other_face {
-                Some(_) => ThicknessSource::Measured,
-                None => ThicknessSource::Assumed,
+            source: if self.other_face.is_some() || self.revealed {
+                ThicknessSource::Measured
+            } else {
+                ThicknessSource::Assumed
             },
             other_face: self.other_face.map(|j| walls[j].id),
         }

@@ -9,6 +9,7 @@ pub mod free_space;
 mod partitions;
 mod raster;
 mod reflex;
+mod reveals;
 mod seen;
 pub mod shape;
 
@@ -60,10 +61,18 @@ pub fn of(plan: &Plan, input: &FitInput, cell_order: Option<f64>) -> (Vec<PlanRo
         .map(|s| [s.floor_z, s.ceiling_z])
         .collect();
     let beams = Beams::of_stories(input, &heights);
+    let revealed: Vec<Option<f64>> = plan
+        .walls
+        .par_iter()
+        .map(|w| reveals::thickness(w, input, cell_order))
+        .collect();
     let mut fitted: Vec<Vec<Band>> = beams
         .par_iter()
         .enumerate()
-        .map(|(k, beams)| bands::of_story(&plan.walls, k, &input.setups, beams, &footprint))
+        .map(|(k, beams)| {
+            let setups = &input.setups;
+            bands::of_story(&plan.walls, &revealed, k, setups, beams, &footprint)
+        })
         .collect();
     bands::stack_ends(&mut fitted);
     let pieces: Vec<(Vec<Polygon>, Vec<Band>)> = fitted
@@ -767,6 +776,7 @@ mod tests {
             span: [0.0, length],
             thickness: 0.3,
             other_face: None,
+            revealed: false,
             outer,
             free: [false; 2],
         }

@@ -4,6 +4,7 @@
 
 pub mod fixture;
 pub mod rooms;
+pub mod thickness;
 
 use serde::Serialize;
 
@@ -103,6 +104,7 @@ pub struct Score {
     pub floors: Vec<FloorScore>,
     pub openings: OpeningScore,
     pub rooms: rooms::RoomScore,
+    pub thickness: thickness::ThicknessScore,
 }
 
 fn len(a: [f64; 2], b: [f64; 2]) -> f64 {
@@ -353,13 +355,16 @@ pub fn score(plan: &Plan, truth: &Truth) -> Score {
             }
         })
         .collect();
-    let rooms = rooms::score(plan, truth, |k| {
+    let plan_story = |k| {
         stories
             .iter()
             .find(|s| s.story == k)
             .and_then(|s| s.plan_story)
-    });
+    };
+    let rooms = rooms::score(plan, truth, plan_story);
+    let thickness = thickness::score(plan, truth, plan_story);
     Score {
+        thickness,
         truth_stories: truth.stories.len(),
         plan_stories: plan.stories.len(),
         rooms,

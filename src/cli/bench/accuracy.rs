@@ -9,6 +9,7 @@ use fenestra::building::Building;
 use fenestra::fit::{self, FloorSource, Method};
 use fenestra::score::fixture::{realistic, small_scan};
 use fenestra::score::{Score, score};
+use fenestra::score::thickness::ThicknessScore;
 
 use crate::cli::Failure;
 
@@ -90,17 +91,23 @@ fn row(name: &str, scan: &str, s: &Score) -> String {
     )
 }
 
-/// Rooms against the truth's (protocol/score.md, "Rooms").
+/// Rooms against the truth's (protocol/score.md, "Rooms"), and the
+/// walls' thickness ("Thickness").
 fn room_row(name: &str, scan: &str, s: &Score) -> String {
-    let r = &s.rooms;
+    let (r, t) = (&s.rooms, &s.thickness);
+    let cm = |e: Option<f64>| e.map_or("-".into(), |e| format!("{e:.1}"));
     format!(
-        "| {name} | {scan} | {} | {} | {:.2} | {:.2} | {} |",
+        "| {name} | {scan} | {} | {} | {:.2} | {:.2} | {} | {}/{} | {} | {} |",
         r.truth_seen,
         r.detected,
         r.recall,
         r.precision,
         r.median_area_error
             .map_or("-".into(), |e| format!("{:.1} %", e * 100.0)),
+        t.measured,
+        t.walls,
+        cm(t.median_error_cm),
+        cm(t.max_error_cm),
     )
 }
 
@@ -117,6 +124,8 @@ pub fn run(args: AccuracyArgs) -> Result<(), Failure> {
     println!("|---|---|---|---|---|---|---|---|---|---|---|---|---|");
     let (mut recalled, mut counted, mut precise, mut detected) = (0.0, 0.0, 0.0, 0.0);
     let mut rooms = Vec::new();
+    let mut thickness = ThicknessScore::default();
+    let mut medians = Vec::new();
     for (name, building) in paths {
         let turned = realistic(building.clone(), args.rotate);
         for (scan, b) in [("clean", building), ("realism", turned)] {
@@ -128,12 +137,20 @@ pub fn run(args: AccuracyArgs) -> Result<(), Failure> {
             detected += o.detected_walls as f64;
             println!("{}", row(&name, scan, &s));
             rooms.push(room_row(&name, scan, &s));
+            let t = &s.thickness;
+            thickness.walls += t.walls;
+            thickness.measured += t.measured;
+            medians.extend(t.median_error_cm);
+            thickness.max_error_cm = [thickness.max_error_cm, t.max_error_cm]
+                .into_iter()
+                .flatten()
+                .reduce(f64::max);
         }
     }
     println!(
-        "\n| fixture | scan | rooms seen | plan rooms | room recall | room precision | median area error |"
+        "\n| fixture | scan | rooms seen | plan rooms | room recall | room precision | median area error | walls with thickness measured | thickness error cm (median) | (max) |"
     );
-    println!("|---|---|---|---|---|---|---|");
+    println!("|---|---|---|---|---|---|---|---|---|---|");
     for r in rooms {
         println!("{r}");
     }
@@ -141,6 +158,18 @@ pub fn run(args: AccuracyArgs) -> Result<(), Failure> {
         "\npooled: recall {:.3} over {counted} faces, precision {:.3} over {detected} walls",
         recalled / counted.max(1.0),
         precise / detected.max(1.0)
+    );
+    medians.sort_by(f64::total_cmp);
+    println!(
+        "thickness: measured on {} of {} walls, error median of the scans' medians {} cm, max {} cm",
+        thickness.measured,
+        thickness.walls,
+        medians
+            .get(medians.len().saturating_sub(1) / 2)
+            .map_or("-".into(), |e| format!("{e:.1}")),
+        thickness
+            .max_error_cm
+            .map_or("-".into(), |e| format!("{e:.1}")),
     );
     Ok(())
 }
