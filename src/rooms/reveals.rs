@@ -54,7 +54,8 @@ pub fn thickness(wall: &PlanWall, input: &FitInput, cell_order: Option<f64>) -> 
     let mut seen = vec![(Vec::new(), Vec::new()); wall.openings.len()];
     for q in stretches.iter().flat_map(|r| &input.points[r.clone()]) {
         let (u, depth) = frame.local(*q);
-        if !(-FACE..=DEEPEST).contains(&depth) {
+        // The face itself (most of the points here) shows no depth.
+        if depth <= FACE || depth > DEEPEST {
             continue;
         }
         for (o, (reveal, inside)) in wall.openings.iter().zip(seen.iter_mut()) {
@@ -114,9 +115,8 @@ fn where_on(o: &Opening, u: f64, z: f64) -> Option<Part> {
 /// them. A reveal seen at a slant comes as a few scanner columns, each a
 /// group at one depth; lone returns past the deepest are strays (mixed
 /// pixels at the reveal's inner edge, things in the room in line with
-/// it). None with too few returns behind the face.
-fn reveal_end(depths: &mut Vec<f64>) -> Option<f64> {
-    depths.retain(|d| *d > FACE);
+/// it). `depths`: behind the face ([`FACE`]). None with too few.
+fn reveal_end(depths: &mut [f64]) -> Option<f64> {
     if depths.len() < MIN_RETURNS {
         return None;
     }
@@ -164,10 +164,10 @@ impl Frame {
         )
     }
 
-    /// The plan box of the wall and the depth behind it.
+    /// The plan box of the wall and the depths sought behind it.
     fn bounds(&self) -> ([f64; 2], [f64; 2]) {
         let corners = [0.0, self.length].map(|u| {
-            [-FACE, DEEPEST].map(|d| {
+            [FACE, DEEPEST].map(|d| {
                 [
                     self.start[0] + u * self.dir[0] - d * self.normal[0],
                     self.start[1] + u * self.dir[1] - d * self.normal[1],
