@@ -390,9 +390,11 @@ fn an_exterior_walls_thickness_is_measured_from_its_windows_reveals() {
         let case = format!("generated {seed}, realism {realism}: {t:?}");
         assert!(t.measured >= 2, "{case}");
         assert!(t.max_error_cm.is_some_and(|e| e <= 2.0), "{case}");
-        let revealed = plan.walls.iter().filter_map(|w| w.thickness).filter(|t| {
-            t.source == ThicknessSource::Measured && t.other_face.is_none()
-        });
+        let revealed = plan
+            .walls
+            .iter()
+            .filter_map(|w| w.thickness)
+            .filter(|t| t.source == ThicknessSource::Measured && t.other_face.is_none());
         assert!(revealed.count() >= 1, "{case}");
     }
 }

@@ -8,8 +8,8 @@ use clap::Args;
 use fenestra::building::Building;
 use fenestra::fit::{self, FloorSource, Method};
 use fenestra::score::fixture::{realistic, small_scan};
-use fenestra::score::{Score, score};
 use fenestra::score::thickness::ThicknessScore;
+use fenestra::score::{Score, score};
 
 use crate::cli::Failure;
 
