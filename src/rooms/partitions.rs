@@ -9,9 +9,12 @@
 //!   (but at its ends or through a door's width).
 //!
 //! A piece is cut in the unseen stretch nearest to each of its regular
-//! divisions, at the stretch's middle, where the story's returns show
-//! both sides; the side made there runs along no wall that was seen
-//! (`wall: null`, inferred).
+//! divisions, where the story's returns show both sides; the side made
+//! there runs along no wall that was seen (`wall: null`, inferred). In
+//! the stretch, a partition meets the walls at its ends at a pier, never
+//! across a window or a door: it is taken at the middle of the pier
+//! nearest the division, or at the stretch's middle where no wall's
+//! openings tell the piers.
 
 use geo::{Area, BooleanOps, Coord, LineString, MultiLineString, Polygon};
 
@@ -143,6 +146,7 @@ pub fn cut(
     p: Polygon,
     beams: &Beams,
     widths: &Widths,
+    openings: &Openings,
     returns: &impl Fn(&Polygon) -> u64,
 ) -> Vec<Polygon> {
     let seen = |p: &Polygon| returns(p) >= MIN_RETURNS;
@@ -153,7 +157,7 @@ pub fn cut(
         return match reflex::split(&p, beams, axes, returns) {
             Some(parts) => parts
                 .into_iter()
-                .flat_map(|part| cut(part, beams, widths, returns))
+                .flat_map(|part| cut(part, beams, widths, openings, returns))
                 .collect(),
             None => vec![p],
         };
@@ -168,21 +172,41 @@ pub fn cut(
             continue;
         }
         let stretches = unseen_stretches(&p, beams, axes, e, axis);
+        let piers = openings.piers(axes, e, axis);
         for i in 1..rooms as usize {
             let regular = lo + i as f64 * (hi - lo) / rooms;
-            let Some(at) = nearest_stretch(&stretches, [lo, hi], regular, typical / 2.0) else {
+            let Some(stretch) = nearest_stretch(&stretches, [lo, hi], regular, typical / 2.0)
+            else {
                 continue;
             };
-            let side = |below| side(&p, axes, e, axis, at, below);
-            let (a, b) = (side(true), side(false));
-            if a.first().is_some_and(&seen) && b.first().is_some_and(&seen) {
-                tracing::debug!("piece cut at {at:.2} across axis {axis} (regular {regular:.2})");
-                return a
-                    .into_iter()
-                    .chain(b)
-                    .flat_map(|part| cut(part, beams, widths, returns))
-                    .collect();
+            let sides = |at: f64| {
+                let side = |below| side(&p, axes, e, axis, at, below);
+                (side(true), side(false))
+            };
+            let both_seen = |(a, b): &(Vec<Polygon>, Vec<Polygon>)| {
+                a.first().is_some_and(&seen) && b.first().is_some_and(&seen)
+            };
+            // Whether to cut is the stretch's to tell, where its pier's.
+            let middle = 0.5 * (stretch[0] + stretch[1]);
+            let at_middle = sides(middle);
+            if !both_seen(&at_middle) {
+                continue;
             }
+            let pier = in_stretch(stretch, &piers, regular);
+            let at_pier = (lo + MIN_SIDE..=hi - MIN_SIDE)
+                .contains(&pier)
+                .then(|| sides(pier))
+                .filter(both_seen);
+            let (at, (a, b)) = match at_pier {
+                Some(parts) => (pier, parts),
+                None => (middle, at_middle),
+            };
+            tracing::debug!("piece cut at {at:.2} across axis {axis} (regular {regular:.2})");
+            return a
+                .into_iter()
+                .chain(b)
+                .flat_map(|part| cut(part, beams, widths, openings, returns))
+                .collect();
         }
     }
     vec![p]
@@ -212,23 +236,103 @@ fn unseen_stretches(
         .collect()
 }
 
-/// The middle of the unseen stretch that comes within `reach` of
-/// `regular`, nearest first, if it leaves [`MIN_SIDE`] to the piece's
-/// ends `[lo, hi]` each side.
+/// The unseen stretch that comes within `reach` of `regular`, nearest
+/// first, if its middle leaves [`MIN_SIDE`] to the piece's ends
+/// `[lo, hi]` each side.
 fn nearest_stretch(
     stretches: &[[f64; 2]],
     [lo, hi]: [f64; 2],
     regular: f64,
     reach: f64,
-) -> Option<f64> {
+) -> Option<[f64; 2]> {
     let off = |b: &[f64; 2]| (b[0] - regular).max(regular - b[1]).max(0.0);
     stretches
         .iter()
         .filter(|b| off(b) <= reach)
-        .map(|b| (off(b), 0.5 * (b[0] + b[1])))
-        .filter(|&(_, at)| (lo + MIN_SIDE..=hi - MIN_SIDE).contains(&at))
-        .min_by(|a, b| a.0.total_cmp(&b.0))
-        .map(|(_, at)| at)
+        .filter(|b| (lo + MIN_SIDE..=hi - MIN_SIDE).contains(&(0.5 * (b[0] + b[1]))))
+        .min_by(|a, b| off(a).total_cmp(&off(b)))
+        .copied()
+}
+
+/// Where in `stretch` a partition stands: at the middle of the pier
+/// nearest `regular` (as far into the stretch as the pier reaches), or
+/// at the stretch's middle where no pier meets it.
+fn in_stretch(stretch: [f64; 2], piers: &[[f64; 2]], regular: f64) -> f64 {
+    let [s0, s1] = stretch;
+    piers
+        .iter()
+        .filter(|&&[a, b]| a < s1 && b > s0)
+        .map(|&[a, b]| {
+            let [from, to] = [a.max(s0), b.min(s1)];
+            // The piers past the walls' last openings have no middle.
+            let middle = if a.is_finite() && b.is_finite() {
+                0.5 * (a + b)
+            } else {
+                0.5 * (from + to)
+            };
+            middle.clamp(from, to)
+        })
+        .min_by(|a, b| (a - regular).abs().total_cmp(&(b - regular).abs()))
+        .unwrap_or(0.5 * (s0 + s1))
+}
+
+/// Half a partition's width and the play of a fitted jamb, metres: a
+/// pier narrower than twice this holds no partition.
+const JAMB: f64 = 0.1;
+
+/// The openings of a story's walls, as plan segments.
+pub struct Openings(pub Vec<[[f64; 2]; 2]>);
+
+impl Openings {
+    /// The openings of `walls` that are on story `z` (they overlap it).
+    pub fn of_story(walls: &[crate::fit::PlanWall], z: [f64; 2]) -> Openings {
+        let on_story = |o: &&crate::fit::Opening| o.z_max > z[0] && o.z_min < z[1];
+        Openings(
+            walls
+                .iter()
+                .flat_map(|w| w.openings.iter().filter(on_story))
+                .map(|o| [o.start, o.end])
+                .collect(),
+        )
+    }
+
+    /// The piers along `axis` of the walls that bound a piece of extent
+    /// `e` across it: the stretches between the openings that run along
+    /// `axis` within a metre of a side of `e` (a wall's face or back),
+    /// `[from, to]` in order; none where those walls have no openings
+    /// (they do not tell).
+    fn piers(&self, axes: Axes, e: [[f64; 2]; 2], axis: usize) -> Vec<[f64; 2]> {
+        let across = 1 - axis;
+        let near_side = |v: f64| {
+            let [lo, hi] = e[across];
+            (v - lo).abs() < 1.0 || (v - hi).abs() < 1.0
+        };
+        let mut spans: Vec<[f64; 2]> = self
+            .0
+            .iter()
+            .map(|s| s.map(|q| axes.uv(q)))
+            .filter(|[a, b]| {
+                let along = (b[axis] - a[axis]).abs();
+                along > 3.0 * (b[across] - a[across]).abs()
+                    && near_side(0.5 * (a[across] + b[across]))
+            })
+            .map(|[a, b]| [a[axis].min(b[axis]) - JAMB, a[axis].max(b[axis]) + JAMB])
+            .collect();
+        if spans.is_empty() {
+            return Vec::new();
+        }
+        spans.sort_by(|a, b| a[0].total_cmp(&b[0]));
+        let mut piers = Vec::new();
+        let mut from = f64::NEG_INFINITY;
+        for [a, b] in spans {
+            if a > from {
+                piers.push([from, a]);
+            }
+            from = from.max(b);
+        }
+        piers.push([from, f64::INFINITY]);
+        piers
+    }
 }
 
 /// The parts of `p` on one side of the line at `at` across `axis`
@@ -333,12 +437,17 @@ mod tests {
     }
 
     fn cuts(input: &FitInput, others: &[f64]) -> Vec<Polygon> {
+        cuts_with(input, others, Openings(Vec::new()))
+    }
+
+    fn cuts_with(input: &FitInput, others: &[f64], openings: Openings) -> Vec<Polygon> {
         let beams = Beams::of_stories(input, &[[0.0, 3.0]]);
         let returns = |_: &Polygon| u64::MAX;
         cut(
             rectangle([0.0, 16.0], [0.0, 8.0]),
             &beams[0],
             &widths(others),
+            &openings,
             &returns,
         )
     }
@@ -364,6 +473,18 @@ mod tests {
         assert_eq!(pieces.len(), 2, "{pieces:?}");
         let e = Axes { axis: [1.0, 0.0] }.extent(&pieces[0]);
         assert!((e[0][1] - 8.0).abs() < 0.06, "{e:?}");
+    }
+
+    #[test]
+    fn in_its_stretch_a_partition_meets_the_facade_at_the_middle_of_a_pier() {
+        // The facade's windows at x 1.5 to 6.7 and 10 to 14.5 leave a pier
+        // from 6.7 to 10 (less a jamb's play each side): its middle, 8.35,
+        // is in the stretch no beam crossed (6.9 to 9.1), off its middle.
+        let windows = Openings(vec![[[1.5, 0.0], [6.7, 0.0]], [[10.0, 0.0], [14.5, 0.0]]]);
+        let pieces = cuts_with(&scan(false), &[5.0, 5.0, 6.0], windows);
+        assert_eq!(pieces.len(), 2, "{pieces:?}");
+        let e = Axes { axis: [1.0, 0.0] }.extent(&pieces[0]);
+        assert!((e[0][1] - 8.35).abs() < 1e-6, "{e:?}");
     }
 
     #[test]
