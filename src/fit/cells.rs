@@ -88,11 +88,11 @@ pub fn into_cell_order(input: FitInput, cell: f64) -> FitInput {
         setup_of,
         setups,
     } = input;
-    let ordered = order.par_iter().map(|k| points[k.2 as usize]).collect();
+    let ordered = order.par_iter().map(|&i| points[i as usize]).collect();
     drop(points);
     FitInput {
         points: ordered,
-        setup_of: order.par_iter().map(|k| setup_of[k.2 as usize]).collect(),
+        setup_of: order.par_iter().map(|&i| setup_of[i as usize]).collect(),
         setups,
     }
 }
@@ -156,19 +156,17 @@ pub fn gather_in_cell_order(
 ) -> FitInput {
     let order = cell_order(n, &point, cell);
     FitInput {
-        points: order.par_iter().map(|k| point(k.2 as usize)).collect(),
-        setup_of: order.par_iter().map(|k| setup_of(k.2 as usize)).collect(),
+        points: order.par_iter().map(|&i| point(i as usize)).collect(),
+        setup_of: order.par_iter().map(|&i| setup_of(i as usize)).collect(),
         setups,
     }
 }
 
-/// The cell and index of each of the `n` points that `point` gives, in
-/// plan-cell order.
-fn cell_order(
-    n: usize,
-    point: impl Fn(usize) -> [f64; 3] + Sync,
-    cell: f64,
-) -> Vec<(i32, i32, u32)> {
+/// The indices of the `n` points that `point` gives, in plan-cell order.
+/// Only the indices are kept once sorted: the copy made in that order is
+/// a refit's peak of memory, and a cell key beside each index would add
+/// 8 bytes a point to it.
+fn cell_order(n: usize, point: impl Fn(usize) -> [f64; 3] + Sync, cell: f64) -> Vec<u32> {
     let keys: Vec<(i32, i32, u32)> = (0..n)
         .into_par_iter()
         .map(|i| {
@@ -200,7 +198,7 @@ fn cell_order(
     // Stable: a stripe is in input order, and a column's points come in
     // runs (scan lines), which a merge sort takes whole.
     stripes.par_iter_mut().for_each(|s| sort_stripe(s));
-    sorted
+    sorted.par_iter().map(|k| k.2).collect()
 }
 
 /// A stripe's keys by cell, stable: a counting sort by row where the

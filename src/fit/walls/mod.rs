@@ -379,21 +379,31 @@ pub(super) fn pieces(
     min_length: f64,
 ) -> Vec<Wall> {
     let pts = &input.points;
-    let mut by_u: Vec<(f64, u32)> = inliers
+    let u_of = |i: u32| line.u([pts[i as usize][0], pts[i as usize][1]]);
+    // Positions from the lowest as f32 (microns along a wall of a
+    // hundred metres): a facade's million inliers, sorted, are the
+    // refit's peak of memory.
+    let lo = inliers
         .iter()
-        .map(|&i| (line.u([pts[i as usize][0], pts[i as usize][1]]), i))
+        .map(|&i| u_of(i))
+        .fold(f64::INFINITY, f64::min);
+    let mut by_u: Vec<(f32, u32)> = inliers
+        .iter()
+        .map(|&i| ((u_of(i) - lo) as f32, i))
         .collect();
+    drop(inliers);
     sort_by_position(
         &mut by_u,
-        |t| t.0,
+        |t| f64::from(t.0),
         |a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)),
     );
+    let gap = max_gap as f32;
     let mut out = Vec::new();
     let mut start = 0;
     for k in 0..by_u.len() {
-        if k + 1 == by_u.len() || by_u[k + 1].0 - by_u[k].0 > max_gap {
+        if k + 1 == by_u.len() || by_u[k + 1].0 - by_u[k].0 > gap {
             let members: Vec<u32> = by_u[start..=k].iter().map(|x| x.1).collect();
-            let u = [by_u[start].0, by_u[k].0];
+            let u = [u_of(by_u[start].1), u_of(by_u[k].1)];
             start = k + 1;
             if u[1] - u[0] < min_length {
                 continue;
@@ -416,17 +426,16 @@ pub(super) fn pieces(
 
 /// Height runs of a wall's points: 10 cm bins, split at empty spans over
 /// `SLAB_GAP`; runs thinner than two bins are stray points, not wall.
-pub(super) fn height_runs(zs: impl Iterator<Item = f64>) -> Vec<[f64; 2]> {
+pub(super) fn height_runs(zs: impl Iterator<Item = f64> + Clone) -> Vec<[f64; 2]> {
     // Heights in bins half a slab gap tall: no gap within a bin splits a
     // run, so the bins' lowest, highest and counts give the runs that a
-    // sort of every height would.
-    let zs: Vec<f64> = zs.collect();
+    // sort of every height would. Two passes, no copy of the heights.
     let (lo, hi) = zs
-        .iter()
-        .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), &z| {
+        .clone()
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), z| {
             (lo.min(z), hi.max(z))
         });
-    if zs.is_empty() {
+    if lo > hi {
         return Vec::new();
     }
     let bin_height = SLAB_GAP / 2.0;
