@@ -280,8 +280,10 @@ fn in_stretch(stretch: [f64; 2], piers: &[[f64; 2]], regular: f64) -> f64 {
 /// pier narrower than twice this holds no partition.
 const JAMB: f64 = 0.1;
 
-/// The openings of a story's walls, as plan segments.
-pub struct Openings(pub Vec<[[f64; 2]; 2]>);
+/// The openings of a story's walls: each its ends in the plan and its
+/// wall's direction (an opening seen through by one scanner column has
+/// no width to tell it).
+pub struct Openings(pub Vec<([[f64; 2]; 2], [f64; 2])>);
 
 impl Openings {
     /// The openings of `walls` that are on story `z` (they overlap it).
@@ -290,8 +292,15 @@ impl Openings {
         Openings(
             walls
                 .iter()
-                .flat_map(|w| w.openings.iter().filter(on_story))
-                .map(|o| [o.start, o.end])
+                .flat_map(|w| {
+                    let d = [w.end[0] - w.start[0], w.end[1] - w.start[1]];
+                    let len = d[0].hypot(d[1]).max(1e-9);
+                    let dir = [d[0] / len, d[1] / len];
+                    w.openings
+                        .iter()
+                        .filter(on_story)
+                        .map(move |o| ([o.start, o.end], dir))
+                })
                 .collect(),
         )
     }
@@ -307,15 +316,14 @@ impl Openings {
             let [lo, hi] = e[across];
             (v - lo).abs() < 1.0 || (v - hi).abs() < 1.0
         };
+        // Walls within 18° of the axis (their direction a vector in the
+        // axes as a point is).
         let mut spans: Vec<[f64; 2]> = self
             .0
             .iter()
-            .map(|s| s.map(|q| axes.uv(q)))
-            .filter(|[a, b]| {
-                let along = (b[axis] - a[axis]).abs();
-                along > 3.0 * (b[across] - a[across]).abs()
-                    && near_side(0.5 * (a[across] + b[across]))
-            })
+            .filter(|(_, dir)| axes.uv(*dir)[axis].abs() > 0.95)
+            .map(|(ends, _)| ends.map(|q| axes.uv(q)))
+            .filter(|[a, b]| near_side(0.5 * (a[across] + b[across])))
             .map(|[a, b]| [a[axis].min(b[axis]) - JAMB, a[axis].max(b[axis]) + JAMB])
             .collect();
         if spans.is_empty() {
@@ -480,7 +488,11 @@ mod tests {
         // The facade's windows at x 1.5 to 6.7 and 10 to 14.5 leave a pier
         // from 6.7 to 10 (less a jamb's play each side): its middle, 8.35,
         // is in the stretch no beam crossed (6.9 to 9.1), off its middle.
-        let windows = Openings(vec![[[1.5, 0.0], [6.7, 0.0]], [[10.0, 0.0], [14.5, 0.0]]]);
+        let along_x = [1.0, 0.0];
+        let windows = Openings(vec![
+            ([[1.5, 0.0], [6.7, 0.0]], along_x),
+            ([[10.0, 0.0], [14.5, 0.0]], along_x),
+        ]);
         let pieces = cuts_with(&scan(false), &[5.0, 5.0, 6.0], windows);
         assert_eq!(pieces.len(), 2, "{pieces:?}");
         let e = Axes { axis: [1.0, 0.0] }.extent(&pieces[0]);
