@@ -144,6 +144,16 @@ pub struct Reach {
     pub end: [f64; 2],
 }
 
+impl PlanWall {
+    /// Unit, from `start` to `end`, and the length between them; None
+    /// for a wall of no length.
+    pub fn along(&self) -> Option<([f64; 2], f64)> {
+        let (dx, dy) = (self.end[0] - self.start[0], self.end[1] - self.start[1]);
+        let length = dx.hypot(dy);
+        (length >= 1e-6).then(|| ([dx / length, dy / length], length))
+    }
+}
+
 #[cfg(test)]
 impl PlanWall {
     /// For tests: a wall of story 0, 3 m high, 1000 inliers, nothing else.

@@ -73,16 +73,13 @@ pub struct Band {
 }
 
 impl Band {
-    fn of(i: usize, w: &PlanWall) -> Option<Band> {
-        let (dx, dy) = (w.end[0] - w.start[0], w.end[1] - w.start[1]);
-        let length = dx.hypot(dy);
-        if length < 1e-6 {
-            return None;
-        }
+    /// Plan wall `i`'s band, as assumed before it meets other walls.
+    pub(super) fn of(i: usize, w: &PlanWall) -> Option<Band> {
+        let (dir, length) = w.along()?;
         Some(Band {
             wall: Some(i),
             origin: w.start,
-            dir: [dx / length, dy / length],
+            dir,
             normal: w.normal,
             length,
             seen: seen_stretches(w, length),

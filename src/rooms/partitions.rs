@@ -193,8 +193,7 @@ pub fn cut(
                 continue;
             }
             let pier = in_stretch(stretch, &piers, regular);
-            let at_pier = (lo + MIN_SIDE..=hi - MIN_SIDE)
-                .contains(&pier)
+            let at_pier = (pier != middle && (lo + MIN_SIDE..=hi - MIN_SIDE).contains(&pier))
                 .then(|| sides(pier))
                 .filter(both_seen);
             let (at, (a, b)) = match at_pier {
@@ -292,10 +291,8 @@ impl Openings {
         Openings(
             walls
                 .iter()
-                .flat_map(|w| {
-                    let d = [w.end[0] - w.start[0], w.end[1] - w.start[1]];
-                    let len = d[0].hypot(d[1]).max(1e-9);
-                    let dir = [d[0] / len, d[1] / len];
+                .filter_map(|w| Some((w, w.along()?.0)))
+                .flat_map(|(w, dir)| {
                     w.openings
                         .iter()
                         .filter(on_story)

@@ -5,6 +5,7 @@
 //! other face itself was never seen (an exterior wall scanned from the
 //! street).
 
+use super::bands::Band;
 use crate::fit::cells::within_box;
 use crate::fit::{FitInput, Opening, OpeningKind, PlanWall};
 
@@ -45,15 +46,17 @@ pub fn thickness(wall: &PlanWall, input: &FitInput, cell_order: Option<f64>) -> 
     if wall.openings.is_empty() {
         return None;
     }
-    let frame = Frame::of(wall)?;
-    let (lo, hi) = frame.bounds();
+    // The wall's band gives its frame: along it, and off its face.
+    let face = Band::of(wall.id as usize, wall)?;
+    let (lo, hi) = behind(&face);
     let stretches = match cell_order {
         Some(cell) => within_box(&input.points, lo, hi, cell),
         None => std::iter::once(0..input.points.len()).collect(),
     };
     let mut seen = vec![(Vec::new(), Vec::new()); wall.openings.len()];
     for q in stretches.iter().flat_map(|r| &input.points[r.clone()]) {
-        let (u, depth) = frame.local(*q);
+        let (u, off) = face.local([q[0], q[1]]);
+        let depth = -off;
         // The face itself (most of the points here) shows no depth.
         if depth <= FACE || depth > DEEPEST {
             continue;
@@ -135,55 +138,24 @@ fn reveal_end(depths: &mut [f64]) -> Option<f64> {
     None
 }
 
-/// A wall's frame: along it from its start, and depth behind its face.
-struct Frame {
-    start: [f64; 2],
-    dir: [f64; 2],
-    normal: [f64; 2],
-    length: f64,
-}
-
-impl Frame {
-    fn of(w: &PlanWall) -> Option<Frame> {
-        let (dx, dy) = (w.end[0] - w.start[0], w.end[1] - w.start[1]);
-        let length = dx.hypot(dy);
-        (length > 1e-6).then(|| Frame {
-            start: w.start,
-            dir: [dx / length, dy / length],
-            normal: w.normal,
-            length,
+/// The plan box of `face` and the depths behind it where reveals are
+/// sought.
+fn behind(face: &Band) -> ([f64; 2], [f64; 2]) {
+    let corners = [0.0, face.length].map(|u| {
+        [FACE, DEEPEST].map(|d| {
+            let q = face.at(u);
+            [q[0] - d * face.normal[0], q[1] - d * face.normal[1]]
         })
-    }
-
-    /// `(u, depth)` of a point.
-    fn local(&self, q: [f64; 3]) -> (f64, f64) {
-        let (x, y) = (q[0] - self.start[0], q[1] - self.start[1]);
-        (
-            x * self.dir[0] + y * self.dir[1],
-            -(x * self.normal[0] + y * self.normal[1]),
-        )
-    }
-
-    /// The plan box of the wall and the depths sought behind it.
-    fn bounds(&self) -> ([f64; 2], [f64; 2]) {
-        let corners = [0.0, self.length].map(|u| {
-            [FACE, DEEPEST].map(|d| {
-                [
-                    self.start[0] + u * self.dir[0] - d * self.normal[0],
-                    self.start[1] + u * self.dir[1] - d * self.normal[1],
-                ]
-            })
-        });
-        let mut lo = [f64::INFINITY; 2];
-        let mut hi = [f64::NEG_INFINITY; 2];
-        for c in corners.iter().flatten() {
-            for k in 0..2 {
-                lo[k] = lo[k].min(c[k]);
-                hi[k] = hi[k].max(c[k]);
-            }
+    });
+    let mut lo = [f64::INFINITY; 2];
+    let mut hi = [f64::NEG_INFINITY; 2];
+    for c in corners.iter().flatten() {
+        for k in 0..2 {
+            lo[k] = lo[k].min(c[k]);
+            hi[k] = hi[k].max(c[k]);
         }
-        (lo, hi)
     }
+    (lo, hi)
 }
 
 #[cfg(test)]

@@ -91,11 +91,15 @@ fn row(name: &str, scan: &str, s: &Score) -> String {
     )
 }
 
+/// `e` to a tenth, or "-".
+fn tenths(e: Option<f64>) -> String {
+    e.map_or("-".into(), |e| format!("{e:.1}"))
+}
+
 /// Rooms against the truth's (protocol/score.md, "Rooms"), and the
 /// walls' thickness ("Thickness").
 fn room_row(name: &str, scan: &str, s: &Score) -> String {
     let (r, t) = (&s.rooms, &s.thickness);
-    let cm = |e: Option<f64>| e.map_or("-".into(), |e| format!("{e:.1}"));
     format!(
         "| {name} | {scan} | {} | {} | {:.2} | {:.2} | {} | {}/{} | {} | {} |",
         r.truth_seen,
@@ -106,8 +110,8 @@ fn room_row(name: &str, scan: &str, s: &Score) -> String {
             .map_or("-".into(), |e| format!("{:.1} %", e * 100.0)),
         t.measured,
         t.walls,
-        cm(t.median_error_cm),
-        cm(t.max_error_cm),
+        tenths(t.median_error_cm),
+        tenths(t.max_error_cm),
     )
 }
 
@@ -164,12 +168,8 @@ pub fn run(args: AccuracyArgs) -> Result<(), Failure> {
         "thickness: measured on {} of {} walls, error median of the scans' medians {} cm, max {} cm",
         thickness.measured,
         thickness.walls,
-        medians
-            .get(medians.len().saturating_sub(1) / 2)
-            .map_or("-".into(), |e| format!("{e:.1}")),
-        thickness
-            .max_error_cm
-            .map_or("-".into(), |e| format!("{e:.1}")),
+        tenths(medians.get(medians.len().saturating_sub(1) / 2).copied()),
+        tenths(thickness.max_error_cm),
     );
     Ok(())
 }

@@ -380,16 +380,13 @@ pub(super) fn pieces(
 ) -> Vec<Wall> {
     let pts = &input.points;
     let u_of = |i: u32| line.u([pts[i as usize][0], pts[i as usize][1]]);
-    // Positions from the lowest as f32 (microns along a wall of a
-    // hundred metres): a facade's million inliers, sorted, are the
+    // Positions from the first inlier's as f32 (microns along a wall of
+    // a hundred metres): a facade's million inliers, sorted, are the
     // refit's peak of memory.
-    let lo = inliers
-        .iter()
-        .map(|&i| u_of(i))
-        .fold(f64::INFINITY, f64::min);
+    let from = inliers.first().map_or(0.0, |&i| u_of(i));
     let mut by_u: Vec<(f32, u32)> = inliers
         .iter()
-        .map(|&i| ((u_of(i) - lo) as f32, i))
+        .map(|&i| ((u_of(i) - from) as f32, i))
         .collect();
     drop(inliers);
     sort_by_position(
