@@ -42,12 +42,33 @@ impl Drop for Driver {
     }
 }
 
-fn free_port() -> u16 {
-    std::net::TcpListener::bind("127.0.0.1:0")
-        .unwrap()
-        .local_addr()
-        .unwrap()
-        .port()
+/// Starts chromedriver on a port of its own choosing (`--port=0`) and
+/// returns it with the port it reports. A port picked here and handed over
+/// could be taken by a daemon of a parallel test first; chromedriver would
+/// then exit while the probe reached that daemon instead.
+fn spawn_chromedriver() -> (Child, u16) {
+    let mut child = Command::new(CHROMEDRIVER)
+        .arg("--port=0")
+        .stdout(Stdio::piped())
+        .spawn()
+        .expect("chromedriver starts");
+    let stdout = child.stdout.take().expect("piped stdout");
+    let (tx, rx) = std::sync::mpsc::channel();
+    // Reads on to the end, so chromedriver never blocks on a full pipe.
+    std::thread::spawn(move || {
+        for line in std::io::BufRead::lines(std::io::BufReader::new(stdout)).map_while(Result::ok) {
+            if let Some(rest) = line.split("started successfully on port ").nth(1) {
+                let _ = tx.send(rest.trim_end_matches('.').trim().parse::<u16>());
+            }
+        }
+    });
+    match rx.recv_timeout(Duration::from_secs(20)) {
+        Ok(Ok(port)) => (child, port),
+        other => {
+            let _ = child.kill();
+            panic!("chromedriver never said its port: {other:?}");
+        }
+    }
 }
 
 impl Driver {
@@ -57,21 +78,8 @@ impl Driver {
             "{CHROMIUM} and {CHROMEDRIVER} are needed: apt-get install chromium chromium-driver \
              (.ci/run does)"
         );
-        let port = free_port();
-        let child = Command::new(CHROMEDRIVER)
-            .arg(format!("--port={port}"))
-            .stdout(Stdio::null())
-            .spawn()
-            .expect("chromedriver starts");
+        let (child, port) = spawn_chromedriver();
         let base = format!("http://127.0.0.1:{port}");
-        let start = Instant::now();
-        while std::net::TcpStream::connect(("127.0.0.1", port)).is_err() {
-            assert!(
-                start.elapsed() < Duration::from_secs(20),
-                "chromedriver never listened"
-            );
-            std::thread::sleep(Duration::from_millis(50));
-        }
         let profile = tempfile::tempdir().unwrap();
         let caps = json!({"capabilities": {"alwaysMatch": {
             "browserName": "chrome",
@@ -198,9 +206,13 @@ fn the_field_page_follows_the_scan_and_survives_a_restart() {
         Process::fake_scanner("a_office", &["--points", "300000", "--rate", "80000"]);
     let state = tempfile::tempdir().unwrap();
     let dir = path_str(state.path()).to_string();
-    let http_at = format!("127.0.0.1:{}", free_port());
-    let (mut daemon, address) = Process::serve_with_http(&at, &http_at, &["--state-dir", &dir]);
+    let (mut daemon, address) = Process::serve(&at, &["--state-dir", &dir]);
     let page = daemon.page.clone().unwrap();
+    // The restarted daemon comes back on the port this one was given.
+    let http_at = page
+        .trim_start_matches("http://")
+        .trim_end_matches('/')
+        .to_string();
     browser.open(&page);
     browser.wait_for(
         "return document.getElementById('link').textContent === 'live'",

@@ -235,12 +235,11 @@ async fn a_plain_geocom_instrument_is_named_as_such() {
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn an_unreachable_scanner_is_a_clear_error() {
-    // A port nothing listens on: bind one, then let it go.
-    let port = std::net::TcpListener::bind("127.0.0.1:0")
-        .unwrap()
-        .local_addr()
-        .unwrap()
-        .port();
+    // A port held bound but never listened on: connections are refused,
+    // and no parallel test can take it meanwhile.
+    let held = tokio::net::TcpSocket::new_v4().unwrap();
+    held.bind("127.0.0.1:0".parse().unwrap()).unwrap();
+    let port = held.local_addr().unwrap().port();
     let mut config = LinkConfig::new(format!("127.0.0.1:{port}"));
     config.max_attempts = 3;
     config.max_backoff = Duration::from_millis(100);
