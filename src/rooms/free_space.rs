@@ -195,9 +195,13 @@ impl<'a> Beams<'a> {
         // Along the beam (s) and along the segment (u).
         let s = (w[0] * e[1] - w[1] * e[0]) / denom;
         let u = (w[0] * d[1] - w[1] * d[0]) / denom;
-        // A beam ending on the wall (within noise) did not cross it.
-        let beyond = (1.0 - s) * d[0].hypot(d[1]);
-        if s < 0.0 || beyond < PAST || !(0.0..=1.0).contains(&u) {
+        // A beam ending on the wall (within noise) did not cross it: it
+        // goes on `(1 - s) |d|` past it (compared squared, without a root).
+        let beyond = 1.0 - s;
+        if s < 0.0 || beyond < 0.0 || !(0.0..=1.0).contains(&u) {
+            return None;
+        }
+        if beyond * beyond * (d[0] * d[0] + d[1] * d[1]) < PAST * PAST {
             return None;
         }
         let z = f[2] + s * (t[2] - f[2]);

@@ -24,13 +24,16 @@ pub(super) struct Refitted {
 pub(super) struct InFlight {
     pub covered: usize,
     halt: Arc<AtomicBool>,
+    /// When it was called off: its winding down delays the refit after it.
+    pub halted_at: Option<Instant>,
 }
 
 impl InFlight {
     /// Calls the refit off at its next stage: a refit over more points has
     /// made it moot.
-    pub fn halt(&self) {
+    pub fn halt(&mut self) {
         self.halt.store(true, Ordering::Relaxed);
+        self.halted_at.get_or_insert_with(Instant::now);
     }
 }
 
@@ -74,7 +77,11 @@ impl Stage {
                 });
             }
         });
-        InFlight { covered, halt }
+        InFlight {
+            covered,
+            halt,
+            halted_at: None,
+        }
     }
 }
 

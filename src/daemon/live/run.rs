@@ -147,7 +147,12 @@ impl Stage {
 
     /// The refit's plan is adopted, unless it was halted first.
     fn refitted(&mut self, r: Refitted, p: &mut Progress) {
-        p.refitting = None;
+        if let Some(at) = p.refitting.take().and_then(|f| f.halted_at) {
+            tracing::debug!(
+                "halted refit wound down in {:.3} s",
+                at.elapsed().as_secs_f64()
+            );
+        }
         if let Some(plan) = r.plan {
             self.adopt(plan, r.covered, r.took);
         }
@@ -158,7 +163,7 @@ impl Stage {
     fn refit_if_due(&mut self, p: &mut Progress, done: &Sender<Refitted>) {
         let everything = (!p.open || p.settle) && self.covered < self.store.len();
         if everything
-            && let Some(f) = &p.refitting
+            && let Some(f) = &mut p.refitting
             && f.covered < self.store.len()
         {
             // Moot: the refit over everything is what is waited for. It
