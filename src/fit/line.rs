@@ -49,11 +49,12 @@ impl Line {
 
     /// Total least squares through the points: the normal is the
     /// eigenvector of the smaller eigenvalue of their covariance. Keeps the
-    /// orientation of `like` so refits do not flip.
-    pub fn fit(points: impl Iterator<Item = [f64; 2]>, like: &Line) -> Option<(Line, f64)> {
+    /// orientation of `like` so refits do not flip. Three passes over
+    /// `points`, not a copy of them: a facade has a million inliers, 16 MB
+    /// mapped and faulted in for every refinement step.
+    pub fn fit(points: impl Iterator<Item = [f64; 2]> + Clone, like: &Line) -> Option<(Line, f64)> {
         let (mut n, mut sx, mut sy) = (0.0, 0.0, 0.0);
-        let pts: Vec<[f64; 2]> = points.collect();
-        for p in &pts {
+        for p in points.clone() {
             n += 1.0;
             sx += p[0];
             sy += p[1];
@@ -63,7 +64,7 @@ impl Line {
         }
         let (mx, my) = (sx / n, sy / n);
         let (mut cxx, mut cxy, mut cyy) = (0.0, 0.0, 0.0);
-        for p in &pts {
+        for p in points.clone() {
             let (dx, dy) = (p[0] - mx, p[1] - my);
             cxx += dx * dx;
             cxy += dx * dy;
@@ -79,7 +80,7 @@ impl Line {
             n: normal,
             d: normal[0] * mx + normal[1] * my,
         };
-        let ss: f64 = pts.iter().map(|p| line.dist(*p).powi(2)).sum();
+        let ss: f64 = points.map(|p| line.dist(p).powi(2)).sum();
         Some((line, (ss / n).sqrt()))
     }
 }
