@@ -193,6 +193,12 @@ pub async fn shutdown_signal() {
 /// Allocations of this size or more are mapped on their own, and handed
 /// back to the system when freed.
 const OWN_MAPPING: libc::c_int = 4 << 20;
+/// Free memory an arena keeps before handing it back. A fixed mapping
+/// threshold leaves glibc's at 128 kB, and a refit's buffers of a few
+/// megabytes were then handed back and faulted in again at every step
+/// (a batch fit under that setting takes a fifth longer). A refit hands
+/// its arenas' memory back once its plan is out.
+const KEPT_FREE: libc::c_int = 64 << 20;
 
 /// A refit's copies are freed by the thread that made them; glibc would
 /// keep that memory in the thread's arena, and raise its mapping
@@ -205,6 +211,9 @@ fn give_back_large_allocations() {
     unsafe {
         if libc::mallopt(libc::M_MMAP_THRESHOLD, OWN_MAPPING) == 0 {
             tracing::debug!("mallopt(M_MMAP_THRESHOLD) refused");
+        }
+        if libc::mallopt(libc::M_TRIM_THRESHOLD, KEPT_FREE) == 0 {
+            tracing::debug!("mallopt(M_TRIM_THRESHOLD) refused");
         }
     }
 }

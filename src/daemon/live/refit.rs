@@ -64,6 +64,7 @@ impl Stage {
                 covered,
                 took,
             });
+            hand_back_free_memory();
             // After the plan, which never waits for these; only when a
             // setup or the scan ends, or a client asks, so a long scan's
             // ingest keeps its cores.
@@ -82,6 +83,17 @@ impl Stage {
             halt,
             halted_at: None,
         }
+    }
+}
+
+/// Hands the free memory of every arena back to the system: what a
+/// refit's buffers left free (`serve` lets arenas keep 64 MB) is not to
+/// add to the peak of what follows.
+fn hand_back_free_memory() {
+    #[cfg(target_env = "gnu")]
+    // SAFETY: a plain call into the allocator, which locks its arenas.
+    unsafe {
+        libc::malloc_trim(0);
     }
 }
 
