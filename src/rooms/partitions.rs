@@ -264,12 +264,11 @@ fn in_stretch(stretch: [f64; 2], piers: &[[f64; 2]], regular: f64) -> f64 {
         .map(|&[a, b]| {
             let [from, to] = [a.max(s0), b.min(s1)];
             // The piers past the walls' last openings have no middle.
-            let middle = if a.is_finite() && b.is_finite() {
-                0.5 * (a + b)
+            if a.is_finite() && b.is_finite() {
+                (0.5 * (a + b)).clamp(from, to)
             } else {
                 0.5 * (from + to)
-            };
-            middle.clamp(from, to)
+            }
         })
         .min_by(|a, b| (a - regular).abs().total_cmp(&(b - regular).abs()))
         .unwrap_or(0.5 * (s0 + s1))
