@@ -123,6 +123,42 @@ fn refine(points: &[[f64; 3]], z: f64, band: f64) -> (f64, Vec<[f64; 3]>) {
     (zs.get(zs.len() / 2).copied().unwrap_or(z), near)
 }
 
+/// The height of an upward plane near `z`: the median of the points
+/// within `band` of it, the band centred again on that median until it
+/// settles, with those points. A floor is seen over metres from one
+/// tripod and is seldom quite level (0.7° across the real room scan):
+/// its heights spread over the band, and the densest part of them
+/// (`refine`) is whichever stretch the beams sampled most, which moves
+/// with the scanner's place and turn; their median over the band, once
+/// centred, does not.
+fn level_at(points: &[[f64; 3]], z: f64, band: f64) -> (f64, Vec<[f64; 3]>) {
+    const SETTLED: f64 = 0.001;
+    let mut z = z;
+    for _ in 0..8 {
+        let mut zs: Vec<f64> = points
+            .iter()
+            .map(|p| p[2])
+            .filter(|v| (v - z).abs() <= band)
+            .collect();
+        if zs.is_empty() {
+            break;
+        }
+        let mid = zs.len() / 2;
+        let m = *zs.select_nth_unstable_by(mid, f64::total_cmp).1;
+        let settled = (m - z).abs() < SETTLED;
+        z = m;
+        if settled {
+            break;
+        }
+    }
+    let near = points
+        .iter()
+        .filter(|p| (p[2] - z).abs() <= band)
+        .copied()
+        .collect();
+    (z, near)
+}
+
 /// Points inside the building that no wall explains, which their
 /// scanner looked up at (`up`) or down at.
 fn looked_at(input: &FitInput, is_wall: &[bool], interior: &[bool], up: bool) -> Vec<[f64; 3]> {
@@ -374,7 +410,7 @@ fn upward_levels(down: &[[f64; 3]], stories: &StoryOf) -> Vec<Vec<Level>> {
             let mut ls: Vec<Level> = peaks(pts, min_cells, 0.3)
                 .into_iter()
                 .map(|z| {
-                    let (z, near) = refine(pts, z, stories.band);
+                    let (z, near) = level_at(pts, z, stories.band);
                     let mut cells: Vec<(i64, i64)> = near
                         .iter()
                         .map(|p| {
@@ -548,6 +584,36 @@ mod tests {
             let k = (n / 2000).max(5).min(n.saturating_sub(1));
             assert_eq!(lowest.get(), sorted.get(k).copied(), "n = {n}");
         }
+    }
+
+    #[test]
+    fn a_floor_not_quite_level_has_one_height_however_its_band_falls() {
+        // 8 m of floor rising 0.7° (10 cm) along x, sampled most round
+        // x = 1 and x = 5, as the real room scan's is: its heights are
+        // bimodal. Where the band starts (the histogram's peak bin) and how
+        // wide it is (three of the walls' sigma) move with the scanner's
+        // turn; the centred median does not follow them, the densest
+        // stretch jumps between the modes.
+        let floor: Vec<[f64; 3]> = (0..8000)
+            .filter_map(|i| {
+                let x = (i % 800) as f64 * 0.01;
+                let dense = (x - 1.0).abs() < 1.0 || (x - 5.0).abs() < 1.0;
+                (dense || i % 4 == 0).then_some([x, 0.01 * (i / 800) as f64, 0.0125 * x])
+            })
+            .collect();
+        let (mut centred, mut densest) = (Vec::new(), Vec::new());
+        for start in [0.02, 0.05, 0.08] {
+            for band in [0.078, 0.11] {
+                centred.push(level_at(&floor, start, band).0);
+                densest.push(refine(&floor, start, band).0);
+            }
+        }
+        let spread = |v: &[f64]| {
+            v.iter().copied().fold(f64::NEG_INFINITY, f64::max)
+                - v.iter().copied().fold(f64::INFINITY, f64::min)
+        };
+        assert!(spread(&centred) < 0.005, "{centred:?}");
+        assert!(spread(&densest) > 0.02, "{densest:?}");
     }
 
     #[test]
