@@ -181,8 +181,14 @@ fn refine_every(
     let mut rms = 0.0;
     let xy = |i: u32| [pts[i as usize][0], pts[i as usize][1]];
     let band = bands.last().copied().unwrap_or(3.0 * params.noise);
+    // The band never widens from one step to the next: where the scan's
+    // noise is as wide as a few cells, twice its band takes in a recess or
+    // a reveal behind the face (the real room's 12 cm one), and least
+    // squares turns the line to run through both.
+    let mut widest = f64::INFINITY;
     for &b in bands {
-        let b = b.max(band);
+        let b = b.max(band).min(widest);
+        widest = b;
         inliers = grid.near_line_every(pts, &line, u, b, params.cell, every);
         // Onto the densest offset first: least squares alone settles
         // between two planes that share the band (a wall and blinds or a
