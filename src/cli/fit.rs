@@ -96,7 +96,13 @@ pub fn read_input(
 }
 
 pub fn run(global: &Global, args: FitArgs) -> Result<(), Failure> {
+    let reading = std::time::Instant::now();
     let input = read_input(global, &args.scans, args.format, args.scanner)?;
+    tracing::debug!(
+        "read {} points in {:.3} s",
+        input.points.len(),
+        reading.elapsed().as_secs_f64()
+    );
     let started = std::time::Instant::now();
     let points = input.points.len();
     let plan = fit::fit_owned(input, args.method);

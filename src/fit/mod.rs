@@ -173,10 +173,12 @@ const OPENING_SAMPLES: usize = 400_000;
 /// batch fit holds them once.
 pub fn fit_owned(input: FitInput, method: Method) -> Plan {
     match method {
-        Method::Default => fit(
-            &cells::into_cell_order(input, Params::default().cell),
-            method,
-        ),
+        Method::Default => {
+            let started = std::time::Instant::now();
+            let ordered = cells::into_cell_order(input, Params::default().cell);
+            tracing::debug!("cell order: {:.3} s", started.elapsed().as_secs_f64());
+            fit(&ordered, method)
+        }
         Method::Paper => fit(&input, method),
     }
 }
@@ -211,7 +213,9 @@ fn with_outliers(
     cell_order: Option<f64>,
     fit: impl FnOnce(&FitInput) -> Option<Plan>,
 ) -> Option<Plan> {
+    let started = std::time::Instant::now();
     let (bulk, outliers) = outliers::without_outliers(input);
+    tracing::debug!("outliers: {:.3} s", started.elapsed().as_secs_f64());
     let bulk = match cell_order {
         Some(cell) => cells::in_cell_order(&bulk, cell),
         None => std::borrow::Cow::Borrowed(&*bulk),
