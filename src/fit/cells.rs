@@ -10,7 +10,7 @@ use std::borrow::Cow;
 use kiddo::{ImmutableKdTree, SquaredEuclidean};
 use rayon::prelude::*;
 
-use super::buckets::by_bucket;
+use super::buckets::{by_bucket, by_bucket_par};
 use super::line::Line;
 use super::{FitInput, Params};
 
@@ -184,7 +184,7 @@ fn cell_order(n: usize, point: impl Fn(usize) -> [f64; 3] + Sync, cell: f64) -> 
         shift += 1;
     }
     let stripe = |k: &(i32, i32, u32)| ((i64::from(k.0) - i64::from(lo)) >> shift) as usize;
-    let (starts, mut sorted) = by_bucket(keys.iter(), STRIPES, stripe, |k| *k);
+    let (starts, mut sorted) = by_bucket_par(&keys, STRIPES, stripe, |k| *k);
     drop(keys);
     let mut stripes = Vec::new();
     let mut rest = sorted.as_mut_slice();
