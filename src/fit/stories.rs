@@ -127,10 +127,10 @@ fn refine(points: &[[f64; 3]], z: f64, band: f64) -> (f64, Vec<[f64; 3]>) {
 /// within `band` of it, the band centred again on that median until it
 /// settles, with those points. A floor is seen over metres from one
 /// tripod and is seldom quite level (0.7° across the real room scan):
-/// its heights spread over the band, and the densest part of them
-/// (`refine`) is whichever stretch the beams sampled most, which moves
-/// with the scanner's place and turn; their median over the band, once
-/// centred, does not.
+/// its heights spread over the band, often in two modes, and the densest
+/// third of them (`refine`) jumps between the modes as the band's start
+/// and width (the peak bin, the walls' noise) move with the scan's turn;
+/// their median over the band, once centred, does not follow the band.
 fn level_at(points: &[[f64; 3]], z: f64, band: f64) -> (f64, Vec<[f64; 3]>) {
     const SETTLED: f64 = 0.001;
     let mut z = z;
