@@ -5,6 +5,7 @@
 
 mod collinear;
 mod noise;
+mod steps;
 
 use fixedbitset::FixedBitSet;
 use rayon::prelude::*;
@@ -557,14 +558,8 @@ pub fn candidates(input: &FitInput, params: &Params, laps: &Laps) -> Option<(Vec
         .filter(|_| !laps.halted())
         .flat_map_iter(|(line, u)| {
             let band = 3.0 * params.noise;
-            let Some((line, inliers, rms)) = refine(
-                input,
-                &grid,
-                params,
-                line,
-                u,
-                &[2.0 * params.cell, 2.0 * band, band],
-            ) else {
+            let bands = [2.0 * params.cell, 2.0 * band, band];
+            let Some((line, inliers, rms)) = refine(input, &grid, params, line, u, &bands) else {
                 tracing::trace!("no points near proposal n {:?} d {:.3}", line.n, line.d);
                 return Vec::new();
             };
@@ -574,7 +569,18 @@ pub fn candidates(input: &FitInput, params: &Params, laps: &Laps) -> Option<(Vec
                 line.d,
                 inliers.len()
             );
-            pieces(input, line, inliers, rms, params.max_gap, MIN_PIECE)
+            let Some(sides) = steps::sides(input, &line, &inliers, params.noise) else {
+                return pieces(input, line, inliers, rms, params.max_gap, MIN_PIECE);
+            };
+            tracing::trace!("stepped n {:?} d {:.3}: sides {sides:?}", line.n, line.d);
+            drop(inliers);
+            sides
+                .into_iter()
+                .filter_map(|u| refine(input, &grid, params, line, u, &bands))
+                .flat_map(|(line, inliers, rms)| {
+                    pieces(input, line, inliers, rms, params.max_gap, MIN_PIECE)
+                })
+                .collect()
         })
         .collect();
     laps.done("refined pieces")?;
