@@ -151,9 +151,56 @@ fn collinear(a: &Wall, b: &Wall, m: [&Moments; 2], params: &Params) -> bool {
     if a.line.dist(mb).abs() > COARSE || b.line.dist(ma).abs() > COARSE {
         return false;
     }
+    if stepped(a, b, params) {
+        return false;
+    }
     let joint = Moments::joint(m[0], m[1], &a.line);
     let tolerance = (2.0 * params.noise).max(params.cell / 2.0);
     [(a, m[0]), (b, m[1])]
         .iter()
         .all(|(w, m)| (m.msd(&joint) - m.msd(&w.line)).max(0.0).sqrt() <= tolerance)
+}
+
+/// Pieces that meet (within a metre) with a step between their lines
+/// where they meet, as deep as [`steps`](super::steps) takes apart: a
+/// face and a recess, not one face. Farther apart, a short piece's
+/// direction is too uncertain to extrapolate.
+fn stepped(a: &Wall, b: &Wall, params: &Params) -> bool {
+    const MEET: f64 = 1.0;
+    let (b0, b1) = (a.line.u(b.line.at(b.u[0])), a.line.u(b.line.at(b.u[1])));
+    let (b0, b1) = (b0.min(b1), b0.max(b1));
+    let junction = if b0 >= a.u[1] {
+        (b0 - a.u[1] <= MEET).then_some(a.u[1])
+    } else if b1 <= a.u[0] {
+        (a.u[0] - b1 <= MEET).then_some(a.u[0])
+    } else {
+        None
+    };
+    junction.is_some_and(|u| {
+        b.line.dist(a.line.at(u)).abs() > (2.0 * params.noise).max(super::steps::MIN_STEP)
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn pieces_meeting_at_a_step_deeper_than_the_noise_are_two_faces() {
+        let params = Params {
+            noise: 0.03,
+            ..Params::default()
+        };
+        let face = Wall::between([-2.5, 0.0], [0.5, 0.0]);
+        // The recess 12 cm behind, from where the face ends.
+        let recess = Wall::between([0.55, 0.12], [2.2, 0.12]);
+        assert!(stepped(&face, &recess, &params));
+        assert!(stepped(&recess, &face, &params));
+        // The same face past a doorway, 2 cm off within the noise.
+        let on = Wall::between([1.3, 0.02], [4.0, 0.02]);
+        assert!(!stepped(&face, &on, &params));
+        // Far apart, a step is not judged from the pieces' own lines.
+        let far = Wall::between([3.0, 0.12], [5.0, 0.12]);
+        assert!(!stepped(&face, &far, &params));
+    }
 }

@@ -17,7 +17,7 @@ const MIN_SIDE: f64 = 1.0;
 /// A step is at least this deep: recesses, pilasters and reveals are;
 /// registration error between setups (a centimetre or two) and a bowed
 /// wall are not.
-const MIN_STEP: f64 = 0.05;
+pub(super) const MIN_STEP: f64 = 0.05;
 
 /// The two sides along `line` (positions along it) of where its inliers
 /// step by more than twice the scan's sigma, and [`MIN_STEP`], from one
