@@ -641,22 +641,43 @@ fn room_scan1_turned(degrees: f64, shift: [f64; 3]) -> FitInput {
     input
 }
 
+/// Whether `q` lies inside the polygon `ring` (even-odd rule).
+fn inside(ring: &[[f64; 2]], q: [f64; 2]) -> bool {
+    let mut inside = false;
+    for (k, a) in ring.iter().enumerate() {
+        let b = ring[(k + 1) % ring.len()];
+        if (a[1] > q[1]) != (b[1] > q[1])
+            && q[0] < a[0] + (q[1] - a[1]) * (b[0] - a[0]) / (b[1] - a[1])
+        {
+            inside = !inside;
+        }
+    }
+    inside
+}
+
 #[test]
-fn room_scan1_turned_and_moved_keeps_its_height() {
+fn room_scan1_turned_and_moved_keeps_its_height_and_its_room() {
     // The judging set's second scan of this room is turned; the floor is
     // not quite level (0.7°), and which stretch of it weighs most must
-    // not move with the turn. 2.94 m within 1 cm. (At 301.9° a wall found
-    // across the room hides a third of the ceiling's returns, and the
-    // height is 2.929 m: the walls, not the floor, still move with the
-    // turn there.)
+    // not move with the turn: 2.94 m within 1 cm. The room holding the
+    // scanner (10.7 by 4.8 m) closes at the y = 3.13 m wall, whose recess
+    // 12 cm deep the Hough line runs through at a slant at 90°. (At 5°,
+    // 61.7° and 301.9° the room still leaks: README, Accuracy.)
+    let shift = [3.0, -2.0, 0.5];
     for degrees in [0.0, 13.7, 33.1, 39.7, 45.0, 90.0, 200.3] {
-        let plan = fit(
-            &room_scan1_turned(degrees, [3.0, -2.0, 0.5]),
-            Method::Default,
-        );
+        let plan = fit(&room_scan1_turned(degrees, shift), Method::Default);
         let st = &plan.stories[0];
         let height = st.ceiling_z - st.floor_z;
         assert!((height - 2.94).abs() <= 0.01, "{degrees}°: height {height}");
+        let room = plan
+            .rooms
+            .iter()
+            .find(|r| inside(&r.polygon, [shift[0], shift[1]]));
+        let area = room.map(|r| r.area);
+        assert!(
+            area.is_some_and(|a| (48.0..51.0).contains(&a)),
+            "{degrees}°: the scanner's room {area:?} m²"
+        );
     }
 }
 
