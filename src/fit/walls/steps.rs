@@ -11,6 +11,11 @@ use crate::fit::line::Line;
 const STRETCH: f64 = 0.5;
 /// A stretch's median needs this many inliers.
 const MIN_PER_STRETCH: usize = 20;
+/// A wall's medians are taken over at most about this many of its
+/// inliers, every k-th: a facade's million would be 8 MB at a refit's
+/// peak of memory, and a median of tens of thousands a stretch is as
+/// good.
+const SAMPLE: usize = 100_000;
 /// Each side of a step runs at least this far: a jamb or an end cap in
 /// the band is no recess.
 const MIN_SIDE: f64 = 1.0;
@@ -44,7 +49,8 @@ pub(super) fn sides(
     }
     let n = ((hi - lo) / STRETCH) as usize + 1;
     let mut offsets: Vec<Vec<f64>> = vec![Vec::new(); n];
-    for &i in inliers {
+    let every = inliers.len().div_ceil(SAMPLE).max(1);
+    for &i in inliers.iter().step_by(every) {
         let (u, d) = at(i);
         offsets[(((u - lo) / STRETCH) as usize).min(n - 1)].push(d);
     }
