@@ -8,6 +8,7 @@ use fenestra::building::Building;
 use fenestra::cloud::Scan;
 use fenestra::fit::{FitInput, FloorSource, Method, Plan, ThicknessSource, fit};
 use fenestra::io;
+use fenestra::raycast::point_in_polygon;
 use fenestra::score::fixture::{realistic, small_scan};
 use fenestra::score::{Score, score};
 use fenestra::simulate::Truth;
@@ -641,20 +642,6 @@ fn room_scan1_turned(degrees: f64, shift: [f64; 3]) -> FitInput {
     input
 }
 
-/// Whether `q` lies inside the polygon `ring` (even-odd rule).
-fn inside(ring: &[[f64; 2]], q: [f64; 2]) -> bool {
-    let mut inside = false;
-    for (k, a) in ring.iter().enumerate() {
-        let b = ring[(k + 1) % ring.len()];
-        if (a[1] > q[1]) != (b[1] > q[1])
-            && q[0] < a[0] + (q[1] - a[1]) * (b[0] - a[0]) / (b[1] - a[1])
-        {
-            inside = !inside;
-        }
-    }
-    inside
-}
-
 #[test]
 fn room_scan1_turned_and_moved_keeps_its_height_and_its_room() {
     // The judging set's second scan of this room is turned; the floor is
@@ -672,7 +659,7 @@ fn room_scan1_turned_and_moved_keeps_its_height_and_its_room() {
         let room = plan
             .rooms
             .iter()
-            .find(|r| inside(&r.polygon, [shift[0], shift[1]]));
+            .find(|r| point_in_polygon([shift[0], shift[1]], &r.polygon));
         let area = room.map(|r| r.area);
         assert!(
             area.is_some_and(|a| (48.0..51.0).contains(&a)),

@@ -176,9 +176,7 @@ fn stepped(a: &Wall, b: &Wall, params: &Params) -> bool {
     } else {
         None
     };
-    junction.is_some_and(|u| {
-        b.line.dist(a.line.at(u)).abs() > (2.0 * params.noise).max(super::steps::MIN_STEP)
-    })
+    junction.is_some_and(|u| super::steps::is_step(b.line.dist(a.line.at(u)).abs(), params.noise))
 }
 
 #[cfg(test)]

@@ -22,7 +22,13 @@ const MIN_SIDE: f64 = 1.0;
 /// A step is at least this deep: recesses, pilasters and reveals are;
 /// registration error between setups (a centimetre or two) and a bowed
 /// wall are not.
-pub(super) const MIN_STEP: f64 = 0.05;
+const MIN_STEP: f64 = 0.05;
+
+/// Whether two faces `depth` apart are a step, not one face within the
+/// noise: twice the scan's sigma, and [`MIN_STEP`].
+pub(super) fn is_step(depth: f64, sigma: f64) -> bool {
+    depth >= (2.0 * sigma).max(MIN_STEP)
+}
 
 /// The two sides along `line` (positions along it) of where its inliers
 /// step by more than twice the scan's sigma, and [`MIN_STEP`], from one
@@ -76,7 +82,7 @@ pub(super) fn sides(
     let level = |j: Option<f64>| j.is_none_or(|j| j <= step / 3.0);
     let boundary = lo + (k + 1) as f64 * STRETCH;
     let sides_long = boundary - lo >= MIN_SIDE && hi - boundary >= MIN_SIDE;
-    (step >= (2.0 * sigma).max(MIN_STEP)
+    (is_step(step, sigma)
         && sides_long
         && level(k.checked_sub(1).and_then(jump))
         && level(jump(k + 1)))
