@@ -196,7 +196,9 @@ impl Daemon {
 }
 
 /// The task that publishes STATUS from the link's and the fitting's
-/// counters, every 250 ms and when the returned `Notify` asks.
+/// counters, every 250 ms (or each client interval, when shorter: a
+/// client asking every 20 ms gets counts that fresh) and when the
+/// returned `Notify` asks.
 fn spawn_status(
     config: &Config,
     link: &Link,
@@ -216,7 +218,7 @@ fn spawn_status(
             folder: link.folder.clone(),
         },
         status_tx,
-        Duration::from_millis(250),
+        Duration::from_millis(250).min(Duration::from_millis(config.clients.status_interval_ms)),
         refresh.clone(),
     ));
     (status, refresh)

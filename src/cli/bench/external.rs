@@ -2,7 +2,7 @@
 //! processes of its own. A simulated scan is written to a PTX file (kept
 //! for the next run), `fenestra fake-scanner --replay` sends it at full
 //! speed into `fenestra serve --state-dir` (journal on disk), and a client
-//! of the client protocol watches STATUS (every 20 ms) and the plans until
+//! of the client protocol watches STATUS and the plans until
 //! the complete one. Everything is timed from outside: the daemon's
 //! uptime at the complete plan, the last point to that plan, the plan
 //! latency from the daemon's own `/metrics` histogram, and the daemon's
@@ -127,7 +127,7 @@ fn one(building: &Path, size: usize, seed: u64) -> anyhow::Result<Row> {
 
     let watched = watch(&client_at)?;
     let complete_at = watched.complete - started;
-    let (received, stored) = final_counts(&page)?;
+    let (received, stored) = final_counts(&page, watched.version)?;
     if stored == 0 {
         bail!(
             "the scan ended with {received} points received and none stored\n{}",
@@ -245,6 +245,8 @@ struct Watched {
     /// When a STATUS first showed that count: the last point came before.
     last_point_by: Instant,
     complete: Instant,
+    /// The complete plan's version.
+    version: u64,
 }
 
 /// Watches STATUS and PLAN (as deltas) until the complete plan.
@@ -274,6 +276,7 @@ fn watch(address: &str) -> anyhow::Result<Watched> {
                     received,
                     last_point_by: since,
                     complete: now,
+                    version: m["version"].as_u64().unwrap_or(0),
                 });
             }
             _ => {}
@@ -282,21 +285,22 @@ fn watch(address: &str) -> anyhow::Result<Watched> {
     bail!("no complete plan within {} s", LIMIT.as_secs())
 }
 
-/// Points received and stored once STATUS has caught up with the end of
-/// the scan (it is rebuilt every 20 ms): the same twice running.
-fn final_counts(page: &str) -> anyhow::Result<(u64, u64)> {
+/// Points received and stored as of the complete plan `version`: STATUS
+/// is republished every 250 ms, so an earlier one may still be showing
+/// the scan's first frames.
+fn final_counts(page: &str, version: u64) -> anyhow::Result<(u64, u64)> {
     let mut last = None;
     for _ in 0..200 {
         let status: Value = serde_json::from_str(&http_get(page, "/api/status")?)?;
         let count = |key: &str| status[key].as_u64().unwrap_or(0);
         let now = (count("points_received"), count("points_stored"));
-        if now.0 > 0 && last == Some(now) {
+        if count("plan_version") >= version {
             return Ok(now);
         }
         last = Some(now);
         std::thread::sleep(Duration::from_millis(50));
     }
-    bail!("STATUS never settled: {last:?}")
+    bail!("STATUS never reached plan {version}: {last:?}")
 }
 
 /// The body of `GET path` from the daemon's HTTP listener at `host`.
