@@ -4,6 +4,7 @@
 //! like building structure.
 
 mod collinear;
+mod growth;
 mod noise;
 mod steps;
 
@@ -18,6 +19,9 @@ use super::plan::{Opening, PlanWall};
 use super::{FitInput, Params};
 use collinear::join_collinear;
 use noise::{measured_noise, robust_sigma};
+
+/// A line where a wall may be, and the span along it to look in.
+type Proposal = (Line, [f64; 2]);
 
 /// Beyond the inlier band, up to this far in front of a wall, a plane has
 /// free space; a tree crown or a bush has more foliage.
@@ -538,7 +542,7 @@ fn on_own_points(input: &FitInput, params: &Params, walls: Vec<(Wall, f64)>) -> 
 pub fn candidates(input: &FitInput, params: &Params, laps: &Laps) -> Option<(Vec<Wall>, Params)> {
     let grid = Grid::build(&input.points, params.cell);
     laps.done("grid")?;
-    let proposals: Vec<(Line, [f64; 2])> = grid
+    let proposals: Vec<Proposal> = grid
         .hough(params)
         .into_iter()
         .map(|(line, u)| (line, [u[0] - 2.0 * params.cell, u[1] + 2.0 * params.cell]))
@@ -552,37 +556,20 @@ pub fn candidates(input: &FitInput, params: &Params, laps: &Laps) -> Option<(Vec
         ..params.clone()
     };
     laps.done("noise")?;
-    // Each proposal on its own core; the walls come back in proposal order.
-    let mut walls: Vec<Wall> = proposals
+    // Each proposal on its own core; the walls come back in proposal
+    // order, then those of the stretches found past their ends.
+    let (walls, onward): (Vec<Vec<Wall>>, Vec<Vec<Proposal>>) = proposals
         .into_par_iter()
         .filter(|_| !laps.halted())
-        .flat_map_iter(|(line, u)| {
-            let band = 3.0 * params.noise;
-            let bands = [2.0 * params.cell, 2.0 * band, band];
-            let Some((line, inliers, rms)) = refine(input, &grid, params, line, u, &bands) else {
-                tracing::trace!("no points near proposal n {:?} d {:.3}", line.n, line.d);
-                return Vec::new();
-            };
-            tracing::trace!(
-                "refined n {:?} d {:.3}: {} inliers",
-                line.n,
-                line.d,
-                inliers.len()
-            );
-            let Some(sides) = steps::sides(input, &line, &inliers, params.noise) else {
-                return pieces(input, line, inliers, rms, params.max_gap, MIN_PIECE);
-            };
-            tracing::trace!("stepped n {:?} d {:.3}: sides {sides:?}", line.n, line.d);
-            drop(inliers);
-            sides
-                .into_iter()
-                .filter_map(|u| refine(input, &grid, params, line, u, &bands))
-                .flat_map(|(line, inliers, rms)| {
-                    pieces(input, line, inliers, rms, params.max_gap, MIN_PIECE)
-                })
-                .collect()
-        })
+        .map(|(line, u)| proposal_pieces(input, &grid, params, line, u))
+        .unzip();
+    let onward: Vec<Vec<Wall>> = onward
+        .into_par_iter()
+        .flatten()
+        .filter(|_| !laps.halted())
+        .map(|(line, u)| proposal_pieces(input, &grid, params, line, u).0)
         .collect();
+    let mut walls: Vec<Wall> = walls.into_iter().chain(onward).flatten().collect();
     laps.done("refined pieces")?;
     for w in &mut walls {
         w.face_observers(input);
@@ -599,6 +586,48 @@ pub fn candidates(input: &FitInput, params: &Params, laps: &Laps) -> Option<(Vec
         .collect();
     laps.done("free space")?;
     Some((walls, params.clone()))
+}
+
+/// The pieces of wall a proposal finds (refined, taken apart at a step,
+/// run on past its ends), and the stretches past its ends that its line
+/// does not fit, as proposals.
+fn proposal_pieces(
+    input: &FitInput,
+    grid: &Grid,
+    params: &Params,
+    line: Line,
+    u: [f64; 2],
+) -> (Vec<Wall>, Vec<Proposal>) {
+    let band = 3.0 * params.noise;
+    let bands = [2.0 * params.cell, 2.0 * band, band];
+    let Some((line, inliers, rms)) = refine(input, grid, params, line, u, &bands) else {
+        tracing::trace!("no points near proposal n {:?} d {:.3}", line.n, line.d);
+        return (Vec::new(), Vec::new());
+    };
+    tracing::trace!(
+        "refined n {:?} d {:.3}: {} inliers",
+        line.n,
+        line.d,
+        inliers.len()
+    );
+    let refined = match steps::sides(input, &line, &inliers, params.noise) {
+        None => vec![(line, inliers, rms)],
+        Some(sides) => {
+            tracing::trace!("stepped n {:?} d {:.3}: sides {sides:?}", line.n, line.d);
+            drop(inliers);
+            sides
+                .into_iter()
+                .filter_map(|u| refine(input, grid, params, line, u, &bands))
+                .collect()
+        }
+    };
+    let mut walls = Vec::new();
+    let mut onward = Vec::new();
+    for (line, mut inliers, rms) in refined {
+        onward.extend(growth::grow(input, grid, params, &line, &mut inliers, band));
+        walls.extend(pieces(input, line, inliers, rms, params.max_gap, MIN_PIECE));
+    }
+    (walls, onward)
 }
 
 /// Stretches of the planarity test, metres along the wall.
@@ -1019,7 +1048,7 @@ mod tests {
             }
         }
         let (input, params, grid) = gridded(input, 0.001);
-        let proposals: Vec<(Line, [f64; 2])> = grid.hough(&params);
+        let proposals: Vec<Proposal> = grid.hough(&params);
         assert!(proposals.len() >= 4, "{} proposals", proposals.len());
         let halt = std::sync::atomic::AtomicBool::new(false);
         let laps = Laps::new(&halt);

@@ -4,7 +4,7 @@
 
 use rayon::prelude::*;
 
-use super::refine_every;
+use super::{Proposal, refine_every};
 use crate::fit::cells::Grid;
 use crate::fit::laps::Laps;
 use crate::fit::line::Line;
@@ -38,7 +38,7 @@ pub(super) fn measured_noise(
     input: &FitInput,
     grid: &Grid,
     params: &Params,
-    proposals: &[(Line, [f64; 2])],
+    proposals: &[Proposal],
     laps: &Laps,
 ) -> f64 {
     let every = input.points.len().div_ceil(NOISE_SAMPLE).max(1);
@@ -52,7 +52,7 @@ pub(super) fn noise_of(
     input: &FitInput,
     grid: &Grid,
     params: &Params,
-    proposals: &[(Line, [f64; 2])],
+    proposals: &[Proposal],
     laps: &Laps,
     every: u32,
 ) -> f64 {

@@ -1,0 +1,236 @@
+//! A refined wall runs on past the stretch its proposal covered. A
+//! proposal is made of vertical cells, and where a wall is seen only
+//! sparsely or only in a band under the ceiling (above the furniture
+//! across a room) its cells are not vertical and propose nothing; the
+//! line fitted to its well-seen stretch says where the rest of it lies.
+
+use super::super::cells::Grid;
+use super::super::line::Line;
+use super::super::{FitInput, Params};
+use super::Proposal;
+
+/// Points past a wall's end continue it where they stand as face over
+/// this many stretches of [`BIN`] along it: half a metre of wall. The
+/// face of a wall crossing the line, or a post on it, covers one or two.
+const MIN_BINS: usize = 5;
+const BIN: f64 = 0.1;
+/// A stretch is face where its points rise this far, metres: the floor
+/// and the ceiling along the line are level, and go on everywhere.
+const FACE_RISE: f64 = 0.2;
+/// Grown points lie within the heights of the wall's own, this much to
+/// spare, metres: the story above has its own walls on the same line.
+const Z_SPARE: f64 = 0.3;
+/// Steps per end, at most (each goes on by up to the longest gap).
+const MAX_STEPS: usize = 64;
+
+/// Adds to `inliers` (the points within `band` of `line`) those that
+/// continue the wall past either end, seen from the side most of it was
+/// and at its heights: step by step, each step taking the face up to the
+/// longest gap a wall may have (`params.max_gap`) beyond the end so far,
+/// while there is face enough about the line. Face enough off it, to one
+/// side of the band, is a stretch of wall this line does not fit (its
+/// angle, from a short stretch, a little off; or a wall of its own): it
+/// is returned as a proposal, a line through it and the span to look in.
+pub(super) fn grow(
+    input: &FitInput,
+    grid: &Grid,
+    params: &Params,
+    line: &Line,
+    inliers: &mut Vec<u32>,
+    band: f64,
+) -> Vec<Proposal> {
+    let pts = &input.points;
+    let u_of = |i: u32| line.u([pts[i as usize][0], pts[i as usize][1]]);
+    let Some(front) = seen_from_front(input, line, inliers) else {
+        return Vec::new();
+    };
+    let mut onward = Vec::new();
+    let extent = |key: &dyn Fn(u32) -> f64| {
+        inliers
+            .iter()
+            .map(|&i| key(i))
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| {
+                (a.min(v), b.max(v))
+            })
+    };
+    let (lo, hi) = extent(&u_of);
+    let (z_lo, z_hi) = extent(&|i| pts[i as usize][2]);
+    let (z_lo, z_hi) = (z_lo - Z_SPARE, z_hi + Z_SPARE);
+    for sign in [1.0, -1.0] {
+        let mut end = if sign > 0.0 { hi } else { lo };
+        for _ in 0..MAX_STEPS {
+            let reach = end + sign * params.max_gap;
+            let window = [end.min(reach), end.max(reach)];
+            let mut more = grid.near_line(pts, line, window, band, params.cell);
+            more.retain(|&i| {
+                let s = input.setups[input.setup_of[i as usize] as usize];
+                let z = pts[i as usize][2];
+                sign * (u_of(i) - end) > 0.0
+                    && (z_lo..=z_hi).contains(&z)
+                    && (line.dist([s[0], s[1]]) > 0.0) == front
+            });
+            let last = bin_count(params) - 1;
+            let bin = |i: u32| (((u_of(i) - end) * sign / BIN) as usize).min(last);
+            let mut rise = vec![(f64::INFINITY, f64::NEG_INFINITY); last + 1];
+            for &i in &more {
+                let (r, z) = (&mut rise[bin(i)], pts[i as usize][2]);
+                *r = (r.0.min(z), r.1.max(z));
+            }
+            let face: Vec<bool> = rise.iter().map(|r| r.1 - r.0 >= FACE_RISE).collect();
+            if face.iter().filter(|&&f| f).count() < MIN_BINS {
+                break;
+            }
+            more.retain(|&i| face[bin(i)]);
+            let off = median_offset(input, line, &more);
+            tracing::trace!(
+                "growing n {:?} d {:.3} past {end:.2}: {} points, median {off:.4} of band {band:.4}",
+                line.n,
+                line.d,
+                more.len()
+            );
+            if off.abs() > band / 3.0 {
+                let shifted = Line {
+                    d: line.d + off,
+                    ..*line
+                };
+                onward.push((shifted, window));
+                break;
+            }
+            end = sign
+                * more
+                    .iter()
+                    .map(|&i| sign * u_of(i))
+                    .fold(f64::NEG_INFINITY, f64::max);
+            inliers.extend(more);
+        }
+    }
+    onward
+}
+
+/// The median distance of `points` from `line`. A step's points lie
+/// about the line (within a third of the band, the wall's own sigma),
+/// not along one edge of the band: a line a degree or two off the
+/// wall's (through a face and its recess) leaves the wall as it runs on.
+fn median_offset(input: &FitInput, line: &Line, points: &[u32]) -> f64 {
+    let mut off: Vec<f64> = points
+        .iter()
+        .map(|&i| line.dist([input.points[i as usize][0], input.points[i as usize][1]]))
+        .collect();
+    let mid = off.len() / 2;
+    *off.select_nth_unstable_by(mid, f64::total_cmp).1
+}
+
+/// Bins of [`BIN`] over a step of the longest gap.
+fn bin_count(params: &Params) -> usize {
+    (params.max_gap / BIN).ceil() as usize + 1
+}
+
+/// Whether most of `inliers` were seen from the side `line`'s normal
+/// points to; None without any.
+fn seen_from_front(input: &FitInput, line: &Line, inliers: &[u32]) -> Option<bool> {
+    if inliers.is_empty() {
+        return None;
+    }
+    let front = inliers
+        .iter()
+        .filter(|&&i| {
+            let s = input.setups[input.setup_of[i as usize] as usize];
+            line.dist([s[0], s[1]]) > 0.0
+        })
+        .count();
+    Some(2 * front >= inliers.len())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::fit::cells::into_cell_order;
+
+    /// A wall on y = `far_offset` from x = 3 to 8 seen only in a band
+    /// under the ceiling (z 2.0 to 2.5, sparse), behind a well-seen stretch
+    /// on y = 0 from x = 0 to 3 (the inliers); past it the floor along the
+    /// line, and the face of a wall crossing it at x = 9.
+    fn scene(far_offset: f64) -> (FitInput, Vec<u32>, Grid) {
+        let mut points = Vec::new();
+        for i in 0..150 {
+            for k in 0..50 {
+                points.push([i as f64 * 0.02, 0.0, k as f64 * 0.05]);
+            }
+        }
+        let near = points.len();
+        for i in 0..100 {
+            for k in 0..5 {
+                points.push([3.0 + i as f64 * 0.05, far_offset, 2.0 + k as f64 * 0.1]);
+            }
+        }
+        for i in 0..75 {
+            points.push([8.1 + i as f64 * 0.02, 0.01, 0.0]);
+        }
+        for k in 0..50 {
+            points.push([9.0, 0.02, k as f64 * 0.05]);
+        }
+        let n = points.len();
+        let input = FitInput {
+            points,
+            setup_of: vec![0; n],
+            setups: vec![[4.0, -6.0, 1.5]],
+        };
+        // Cell order, with the stretch seen well marked by its heights.
+        let input = into_cell_order(input, Params::default().cell);
+        let inliers = (0..n as u32)
+            .filter(|&i| {
+                let p = input.points[i as usize];
+                p[0] < 3.0 - 1e-9 && p[1] == 0.0
+            })
+            .collect::<Vec<_>>();
+        assert_eq!(inliers.len(), near);
+        let grid = Grid::build(&input.points, Params::default().cell);
+        (input, inliers, grid)
+    }
+
+    fn reach(input: &FitInput, inliers: &[u32]) -> f64 {
+        inliers
+            .iter()
+            .map(|&i| input.points[i as usize][0])
+            .fold(f64::NEG_INFINITY, f64::max)
+    }
+
+    #[test]
+    fn a_wall_runs_on_where_it_is_seen_only_under_the_ceiling_but_not_along_the_floor() {
+        let (input, mut inliers, grid) = scene(0.0);
+        let params = Params {
+            noise: 0.03,
+            ..Params::default()
+        };
+        // The line's normal faces the setup (y < 0).
+        let line = Line::from_angle(-std::f64::consts::FRAC_PI_2, 0.0);
+        let onward = grow(&input, &grid, &params, &line, &mut inliers, 0.09);
+        assert!(onward.is_empty(), "{onward:?}");
+        let to = reach(&input, &inliers);
+        // On to the far stretch's end; not along the floor past it, nor
+        // to the face of the wall across the line at x = 9.
+        assert!((to - 7.95).abs() < 1e-6, "reaches x = {to}");
+        assert_eq!(inliers.len(), 150 * 50 + 100 * 5);
+    }
+
+    #[test]
+    fn a_stretch_off_the_line_is_proposed_not_taken() {
+        // The far stretch 6 cm off the line: within the band, along its edge.
+        let (input, mut inliers, grid) = scene(0.06);
+        let params = Params {
+            noise: 0.03,
+            ..Params::default()
+        };
+        let line = Line::from_angle(-std::f64::consts::FRAC_PI_2, 0.0);
+        let before = inliers.len();
+        let onward = grow(&input, &grid, &params, &line, &mut inliers, 0.09);
+        assert_eq!(inliers.len(), before);
+        let [(proposed, span)] = onward.as_slice() else {
+            panic!("one proposal: {onward:?}");
+        };
+        // Through the stretch, over the step past the wall's end.
+        assert!((proposed.dist([5.0, 0.06]).abs()) < 0.005, "{proposed:?}");
+        let xs = [proposed.at(span[0])[0], proposed.at(span[1])[0]];
+        assert!(xs[0].min(xs[1]) < 3.0 && xs[0].max(xs[1]) > 4.9, "{xs:?}");
+    }
+}
