@@ -7,11 +7,13 @@
 use super::super::cells::Grid;
 use super::super::line::Line;
 use super::super::{FitInput, Params};
-use super::Proposal;
+use super::{MIN_INLIERS, Proposal, concentrated_offsets};
 
 /// Points past a wall's end continue it where they stand as face over
-/// this many stretches of [`BIN`] along it: half a metre of wall. The
-/// face of a wall crossing the line, or a post on it, covers one or two.
+/// this many stretches of [`BIN`] along it (half a metre of wall), and
+/// are as many as a wall's least ([`MIN_INLIERS`]). The face of a wall
+/// crossing the line, or a post on it, covers one or two; a few returns
+/// past a corner are no wall.
 const MIN_BINS: usize = 5;
 const BIN: f64 = 0.1;
 /// A stretch is face where its points rise this far, metres: the floor
@@ -20,17 +22,20 @@ const FACE_RISE: f64 = 0.2;
 /// Grown points lie within the heights of the wall's own, this much to
 /// spare, metres: the story above has its own walls on the same line.
 const Z_SPARE: f64 = 0.3;
+/// A wall's last stretch past its end is at least this fraction of its
+/// typical one's density there (the inverse).
+const TAIL: f64 = 10.0;
 /// Steps per end, at most (each goes on by up to the longest gap).
 const MAX_STEPS: usize = 64;
-
 /// Adds to `inliers` (the points within `band` of `line`) those that
 /// continue the wall past either end, seen from the side most of it was
 /// and at its heights: step by step, each step taking the face up to the
 /// longest gap a wall may have (`params.max_gap`) beyond the end so far,
-/// while there is face enough about the line. Face enough off it, to one
-/// side of the band, is a stretch of wall this line does not fit (its
-/// angle, from a short stretch, a little off; or a wall of its own): it
-/// is returned as a proposal, a line through it and the span to look in.
+/// while there is face enough about the line, gathered as a plane's points are (not spread over the band as
+/// foliage is). Face enough off it, to one side of the band, is a
+/// stretch of wall this line does not fit (its angle, from a short
+/// stretch, a little off; or a wall of its own): it is returned as a
+/// proposal, a line through it and the span of that face.
 pub(super) fn grow(
     input: &FitInput,
     grid: &Grid,
@@ -40,7 +45,8 @@ pub(super) fn grow(
     band: f64,
 ) -> Vec<Proposal> {
     let pts = &input.points;
-    let u_of = |i: u32| line.u([pts[i as usize][0], pts[i as usize][1]]);
+    let xy = |i: u32| [pts[i as usize][0], pts[i as usize][1]];
+    let u_of = |i: u32| line.u(xy(i));
     let Some(front) = seen_from_front(input, line, inliers) else {
         return Vec::new();
     };
@@ -69,31 +75,37 @@ pub(super) fn grow(
                     && (z_lo..=z_hi).contains(&z)
                     && (line.dist([s[0], s[1]]) > 0.0) == front
             });
-            let last = bin_count(params) - 1;
-            let bin = |i: u32| (((u_of(i) - end) * sign / BIN) as usize).min(last);
-            let mut rise = vec![(f64::INFINITY, f64::NEG_INFINITY); last + 1];
-            for &i in &more {
-                let (r, z) = (&mut rise[bin(i)], pts[i as usize][2]);
-                *r = (r.0.min(z), r.1.max(z));
-            }
-            let face: Vec<bool> = rise.iter().map(|r| r.1 - r.0 >= FACE_RISE).collect();
-            if face.iter().filter(|&&f| f).count() < MIN_BINS {
+            let bins = bin_count(params);
+            let bin = |i: u32| (((u_of(i) - end) * sign / BIN) as usize).min(bins - 1);
+            let more = face(&more, bin, |i| pts[i as usize][2], bins);
+            if more.len() < MIN_INLIERS {
                 break;
             }
-            more.retain(|&i| face[bin(i)]);
-            let off = median_offset(input, line, &more);
+            let offsets: Vec<f64> = more.iter().map(|&i| line.dist(xy(i))).collect();
+            let off = median(offsets.clone());
             tracing::trace!(
                 "growing n {:?} d {:.3} past {end:.2}: {} points, median {off:.4} of band {band:.4}",
                 line.n,
                 line.d,
                 more.len()
             );
+            if !concentrated_offsets(offsets.iter().map(|d| d - off), band) {
+                break;
+            }
             if off.abs() > band / 3.0 {
                 let shifted = Line {
                     d: line.d + off,
                     ..*line
                 };
-                onward.push((shifted, window));
+                // Over the face found, not the window: past a corner the
+                // ground goes on along the line.
+                let (lo, hi) = more
+                    .iter()
+                    .map(|&i| u_of(i))
+                    .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), u| {
+                        (a.min(u), b.max(u))
+                    });
+                onward.push((shifted, [lo, hi]));
                 break;
             }
             end = sign
@@ -107,17 +119,51 @@ pub(super) fn grow(
     onward
 }
 
-/// The median distance of `points` from `line`. A step's points lie
-/// about the line (within a third of the band, the wall's own sigma),
-/// not along one edge of the band: a line a degree or two off the
-/// wall's (through a face and its recess) leaves the wall as it runs on.
-fn median_offset(input: &FitInput, line: &Line, points: &[u32]) -> f64 {
-    let mut off: Vec<f64> = points
-        .iter()
-        .map(|&i| line.dist([input.points[i as usize][0], input.points[i as usize][1]]))
+/// The median of `values`. A step's points lie about the line (their
+/// median within a third of the band, the wall's own sigma), not along
+/// one edge of the band: a line a degree or two off the wall's (through
+/// a face and its recess) leaves the wall as it runs on.
+fn median(mut values: Vec<f64>) -> f64 {
+    let mid = values.len() / 2;
+    *values.select_nth_unstable_by(mid, f64::total_cmp).1
+}
+
+/// The points of a step that stand as face: in stretches of [`BIN`]
+/// (`bin` of a point, of `bins`) where they rise [`FACE_RISE`], up to the
+/// last such stretch at least a tenth as dense as the step's median one
+/// (past a corner a few mixed pixels and clutter go on along the line);
+/// none if fewer than [`MIN_BINS`] stretches are face.
+fn face(
+    points: &[u32],
+    bin: impl Fn(u32) -> usize,
+    z: impl Fn(u32) -> f64,
+    bins: usize,
+) -> Vec<u32> {
+    let mut rise = vec![(f64::INFINITY, f64::NEG_INFINITY, 0usize); bins];
+    for &i in points {
+        let r = &mut rise[bin(i)];
+        *r = (r.0.min(z(i)), r.1.max(z(i)), r.2 + 1);
+    }
+    let is_face: Vec<bool> = rise.iter().map(|r| r.1 - r.0 >= FACE_RISE).collect();
+    let counts: Vec<usize> = (0..bins)
+        .filter(|&b| is_face[b])
+        .map(|b| rise[b].2)
         .collect();
-    let mid = off.len() / 2;
-    *off.select_nth_unstable_by(mid, f64::total_cmp).1
+    if counts.len() < MIN_BINS {
+        return Vec::new();
+    }
+    let typical = median(counts.iter().map(|&c| c as f64).collect());
+    let Some(last) = (0..bins)
+        .rev()
+        .find(|&b| is_face[b] && TAIL * rise[b].2 as f64 >= typical)
+    else {
+        return Vec::new();
+    };
+    points
+        .iter()
+        .copied()
+        .filter(|&i| is_face[bin(i)] && bin(i) <= last)
+        .collect()
 }
 
 /// Bins of [`BIN`] over a step of the longest gap.
@@ -146,11 +192,11 @@ mod tests {
     use super::*;
     use crate::fit::cells::into_cell_order;
 
-    /// A wall on y = `far_offset` from x = 3 to 8 seen only in a band
+    /// A wall on y = `far_offset` (of each point) from x = 3 to 8 seen only in a band
     /// under the ceiling (z 2.0 to 2.5, sparse), behind a well-seen stretch
     /// on y = 0 from x = 0 to 3 (the inliers); past it the floor along the
     /// line, and the face of a wall crossing it at x = 9.
-    fn scene(far_offset: f64) -> (FitInput, Vec<u32>, Grid) {
+    fn scene(far_offset: impl Fn(usize) -> f64) -> (FitInput, Vec<u32>, Grid) {
         let mut points = Vec::new();
         for i in 0..150 {
             for k in 0..50 {
@@ -160,7 +206,11 @@ mod tests {
         let near = points.len();
         for i in 0..100 {
             for k in 0..5 {
-                points.push([3.0 + i as f64 * 0.05, far_offset, 2.0 + k as f64 * 0.1]);
+                points.push([
+                    3.0 + i as f64 * 0.05,
+                    far_offset(5 * i + k),
+                    2.0 + k as f64 * 0.1,
+                ]);
             }
         }
         for i in 0..75 {
@@ -197,7 +247,7 @@ mod tests {
 
     #[test]
     fn a_wall_runs_on_where_it_is_seen_only_under_the_ceiling_but_not_along_the_floor() {
-        let (input, mut inliers, grid) = scene(0.0);
+        let (input, mut inliers, grid) = scene(|_| 0.0);
         let params = Params {
             noise: 0.03,
             ..Params::default()
@@ -216,7 +266,7 @@ mod tests {
     #[test]
     fn a_stretch_off_the_line_is_proposed_not_taken() {
         // The far stretch 6 cm off the line: within the band, along its edge.
-        let (input, mut inliers, grid) = scene(0.06);
+        let (input, mut inliers, grid) = scene(|_| 0.06);
         let params = Params {
             noise: 0.03,
             ..Params::default()
@@ -228,9 +278,26 @@ mod tests {
         let [(proposed, span)] = onward.as_slice() else {
             panic!("one proposal: {onward:?}");
         };
-        // Through the stretch, over the step past the wall's end.
+        // Through the stretch, over its face in the first step past the
+        // wall's end.
         assert!((proposed.dist([5.0, 0.06]).abs()) < 0.005, "{proposed:?}");
         let xs = [proposed.at(span[0])[0], proposed.at(span[1])[0]];
-        assert!(xs[0].min(xs[1]) < 3.0 && xs[0].max(xs[1]) > 4.9, "{xs:?}");
+        let (from, to) = (xs[0].min(xs[1]), xs[0].max(xs[1]));
+        assert!((from - 3.0).abs() < 0.01 && to > 4.9, "{xs:?}");
+    }
+
+    #[test]
+    fn foliage_along_the_line_past_the_end_is_neither_taken_nor_proposed() {
+        // Spread evenly over the band, as a hedge's leaves are.
+        let (input, mut inliers, grid) = scene(|k| ((k * 37) % 19) as f64 * 0.01 - 0.09);
+        let params = Params {
+            noise: 0.03,
+            ..Params::default()
+        };
+        let line = Line::from_angle(-std::f64::consts::FRAC_PI_2, 0.0);
+        let before = inliers.len();
+        let onward = grow(&input, &grid, &params, &line, &mut inliers, 0.09);
+        assert_eq!(inliers.len(), before);
+        assert!(onward.is_empty(), "{onward:?}");
     }
 }

@@ -324,18 +324,20 @@ fn direction_measured(input: &FitInput, w: &Wall) -> bool {
 /// 1.25 of its sigma; points spread evenly over it, as foliage tangent to
 /// a line is, put a third there with an RMS of √3 sigma.
 fn concentrated(input: &FitInput, w: &Wall, band: f64) -> bool {
+    let xy = |i: u32| [input.points[i as usize][0], input.points[i as usize][1]];
+    concentrated_offsets(w.inliers.iter().map(|&i| w.line.dist(xy(i))), band)
+}
+
+/// [`concentrated`], of points at `offsets` from a line.
+fn concentrated_offsets(offsets: impl Iterator<Item = f64>, band: f64) -> bool {
     let inner = band / 3.0;
     // Over the band only: panes set back in the reveals, blinds and the
     // jambs beside a face are inliers of a wider refit but not the face.
     let (mut n, mut squares, mut near) = (0usize, 0.0, 0usize);
-    for &i in &w.inliers {
-        let p = input.points[i as usize];
-        let d = w.line.dist([p[0], p[1]]);
-        if d.abs() <= band {
-            n += 1;
-            squares += d * d;
-            near += usize::from(d.abs() <= inner);
-        }
+    for d in offsets.filter(|d| d.abs() <= band) {
+        n += 1;
+        squares += d * d;
+        near += usize::from(d.abs() <= inner);
     }
     if n == 0 {
         return false;
@@ -559,15 +561,15 @@ pub fn candidates(input: &FitInput, params: &Params, laps: &Laps) -> Option<(Vec
     // Each proposal on its own core; the walls come back in proposal
     // order, then those of the stretches found past their ends.
     let (walls, onward): (Vec<Vec<Wall>>, Vec<Vec<Proposal>>) = proposals
-        .into_par_iter()
+        .par_iter()
         .filter(|_| !laps.halted())
-        .map(|(line, u)| proposal_pieces(input, &grid, params, line, u))
+        .map(|&p| proposal_pieces(input, &grid, params, p))
         .unzip();
     let onward: Vec<Vec<Wall>> = onward
         .into_par_iter()
         .flatten()
         .filter(|_| !laps.halted())
-        .map(|(line, u)| proposal_pieces(input, &grid, params, line, u).0)
+        .map(|p| proposal_pieces(input, &grid, params, p).0)
         .collect();
     let mut walls: Vec<Wall> = walls.into_iter().chain(onward).flatten().collect();
     laps.done("refined pieces")?;
@@ -595,8 +597,7 @@ fn proposal_pieces(
     input: &FitInput,
     grid: &Grid,
     params: &Params,
-    line: Line,
-    u: [f64; 2],
+    (line, u): Proposal,
 ) -> (Vec<Wall>, Vec<Proposal>) {
     let band = 3.0 * params.noise;
     let bands = [2.0 * params.cell, 2.0 * band, band];
