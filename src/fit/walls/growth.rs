@@ -7,7 +7,8 @@
 use super::super::cells::Grid;
 use super::super::line::Line;
 use super::super::{FitInput, Params};
-use super::{MIN_INLIERS, Proposal, concentrated_offsets};
+use super::judge::concentrated_offsets;
+use super::{MIN_INLIERS, Proposal};
 
 /// Points past a wall's end continue it where they stand as face over
 /// this many stretches of [`BIN`] along it (half a metre of wall), and
