@@ -4,11 +4,11 @@
 //! across a room) its cells are not vertical and propose nothing; the
 //! line fitted to its well-seen stretch says where the rest of it lies.
 
-use super::super::cells::Grid;
-use super::super::line::Line;
-use super::super::{FitInput, Params};
 use super::judge::concentrated_offsets;
 use super::{MIN_INLIERS, Proposal};
+use crate::fit::cells::Grid;
+use crate::fit::line::Line;
+use crate::fit::{FitInput, Params};
 
 /// Points past a wall's end continue it where they stand as face over
 /// this many stretches of [`BIN`] along it (half a metre of wall), and
@@ -23,20 +23,20 @@ const FACE_RISE: f64 = 0.2;
 /// Grown points lie within the heights of the wall's own, this much to
 /// spare, metres: the story above has its own walls on the same line.
 const Z_SPARE: f64 = 0.3;
-/// A wall's last stretch past its end is at least this fraction of its
-/// typical one's density there (the inverse).
+/// A wall's last stretch of face past its end is at least a `TAIL`-th as
+/// dense as its typical one there.
 const TAIL: f64 = 10.0;
 /// Steps per end, at most (each goes on by up to the longest gap).
 const MAX_STEPS: usize = 64;
+
 /// Adds to `inliers` (the points within `band` of `line`) those that
-/// continue the wall past either end, seen from the side most of it was
-/// and at its heights: step by step, each step taking the face up to the
-/// longest gap a wall may have (`params.max_gap`) beyond the end so far,
-/// while there is face enough about the line, gathered as a plane's points are (not spread over the band as
-/// foliage is). Face enough off it, to one side of the band, is a
-/// stretch of wall this line does not fit (its angle, from a short
-/// stretch, a little off; or a wall of its own): it is returned as a
-/// proposal, a line through it and the span of that face.
+/// continue the wall past either end: step by step ([`step`]), each
+/// taking the face up to the longest gap a wall may have
+/// (`params.max_gap`) beyond the end so far. Face off the line, to one
+/// side of the band, is a stretch of wall this line does not fit (its
+/// angle, from a short stretch, a little off; or a wall of its own): it
+/// is returned as a proposal, a line through it and the span of that
+/// face.
 pub(super) fn grow(
     input: &FitInput,
     grid: &Grid,
@@ -46,78 +46,124 @@ pub(super) fn grow(
     band: f64,
 ) -> Vec<Proposal> {
     let pts = &input.points;
-    let xy = |i: u32| [pts[i as usize][0], pts[i as usize][1]];
-    let u_of = |i: u32| line.u(xy(i));
     let Some(front) = seen_from_front(input, line, inliers) else {
         return Vec::new();
     };
-    let mut onward = Vec::new();
-    let extent = |key: &dyn Fn(u32) -> f64| {
-        inliers
-            .iter()
-            .map(|&i| key(i))
-            .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| {
-                (a.min(v), b.max(v))
-            })
+    let (lo, hi) = span(inliers.iter().map(|&i| line.u(xy(pts, i))));
+    let (z_lo, z_hi) = span(inliers.iter().map(|&i| pts[i as usize][2]));
+    let along = Along {
+        input,
+        grid,
+        params,
+        line,
+        band,
+        front,
+        z: [z_lo - Z_SPARE, z_hi + Z_SPARE],
     };
-    let (lo, hi) = extent(&u_of);
-    let (z_lo, z_hi) = extent(&|i| pts[i as usize][2]);
-    let (z_lo, z_hi) = (z_lo - Z_SPARE, z_hi + Z_SPARE);
+    let mut onward = Vec::new();
     for sign in [1.0, -1.0] {
         let mut end = if sign > 0.0 { hi } else { lo };
         for _ in 0..MAX_STEPS {
-            let reach = end + sign * params.max_gap;
-            let window = [end.min(reach), end.max(reach)];
-            let mut more = grid.near_line(pts, line, window, band, params.cell);
-            more.retain(|&i| {
-                let s = input.setups[input.setup_of[i as usize] as usize];
-                let z = pts[i as usize][2];
-                sign * (u_of(i) - end) > 0.0
-                    && (z_lo..=z_hi).contains(&z)
-                    && (line.dist([s[0], s[1]]) > 0.0) == front
-            });
-            let bins = bin_count(params);
-            let bin = |i: u32| (((u_of(i) - end) * sign / BIN) as usize).min(bins - 1);
-            let more = face(&more, bin, |i| pts[i as usize][2], bins);
-            if more.len() < MIN_INLIERS {
-                break;
+            match along.step(end, sign) {
+                Step::More(more) => {
+                    let (a, b) = span(more.iter().map(|&i| line.u(xy(pts, i))));
+                    end = if sign > 0.0 { b } else { a };
+                    inliers.extend(more);
+                }
+                Step::Onward(proposal) => {
+                    onward.push(proposal);
+                    break;
+                }
+                Step::Done => break,
             }
-            let offsets: Vec<f64> = more.iter().map(|&i| line.dist(xy(i))).collect();
-            let off = median(offsets.clone());
-            tracing::trace!(
-                "growing n {:?} d {:.3} past {end:.2}: {} points, median {off:.4} of band {band:.4}",
-                line.n,
-                line.d,
-                more.len()
-            );
-            if !concentrated_offsets(offsets.iter().map(|d| d - off), band) {
-                break;
-            }
-            if off.abs() > band / 3.0 {
-                let shifted = Line {
-                    d: line.d + off,
-                    ..*line
-                };
-                // Over the face found, not the window: past a corner the
-                // ground goes on along the line.
-                let (lo, hi) = more
-                    .iter()
-                    .map(|&i| u_of(i))
-                    .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), u| {
-                        (a.min(u), b.max(u))
-                    });
-                onward.push((shifted, [lo, hi]));
-                break;
-            }
-            end = sign
-                * more
-                    .iter()
-                    .map(|&i| sign * u_of(i))
-                    .fold(f64::NEG_INFINITY, f64::max);
-            inliers.extend(more);
         }
     }
     onward
+}
+
+/// A wall's line and what a step along it looks for: points within
+/// `band`, seen from the side most of the wall was (`front`), at its
+/// heights `z`.
+struct Along<'a> {
+    input: &'a FitInput,
+    grid: &'a Grid,
+    params: &'a Params,
+    line: &'a Line,
+    band: f64,
+    front: bool,
+    z: [f64; 2],
+}
+
+/// What a step past a wall's end finds.
+enum Step {
+    /// Face about the line: the wall goes on.
+    More(Vec<u32>),
+    /// Face off the line: a wall of its own, maybe.
+    Onward(Proposal),
+    /// No face, or no plane's (foliage spreads over the band).
+    Done,
+}
+
+impl Along<'_> {
+    /// The step from `end` in direction `sign`: the face ([`face`]) up to
+    /// the longest gap further, if it holds a wall's least points and
+    /// they gather as a plane's.
+    fn step(&self, end: f64, sign: f64) -> Step {
+        let (input, line) = (self.input, self.line);
+        let pts = &input.points;
+        let u_of = |i: u32| line.u(xy(pts, i));
+        let reach = end + sign * self.params.max_gap;
+        let window = [end.min(reach), end.max(reach)];
+        let mut near = self
+            .grid
+            .near_line(pts, line, window, self.band, self.params.cell);
+        near.retain(|&i| {
+            let s = input.setups[input.setup_of[i as usize] as usize];
+            sign * (u_of(i) - end) > 0.0
+                && (self.z[0]..=self.z[1]).contains(&pts[i as usize][2])
+                && (line.dist([s[0], s[1]]) > 0.0) == self.front
+        });
+        let bins = (self.params.max_gap / BIN).ceil() as usize + 1;
+        let bin = |i: u32| (((u_of(i) - end) * sign / BIN) as usize).min(bins - 1);
+        let more = face(&near, bin, |i| pts[i as usize][2], bins);
+        if more.len() < MIN_INLIERS {
+            return Step::Done;
+        }
+        let offsets: Vec<f64> = more.iter().map(|&i| line.dist(xy(pts, i))).collect();
+        let off = median(offsets.clone());
+        tracing::trace!(
+            "growing n {:?} d {:.3} past {end:.2}: {} points, median {off:.4} of band {:.4}",
+            line.n,
+            line.d,
+            more.len(),
+            self.band
+        );
+        if !concentrated_offsets(offsets.iter().map(|d| d - off), self.band) {
+            return Step::Done;
+        }
+        if off.abs() <= self.band / 3.0 {
+            return Step::More(more);
+        }
+        let shifted = Line {
+            d: line.d + off,
+            ..*line
+        };
+        // Over the face found, not the window: past a corner the ground
+        // goes on along the line.
+        let (a, b) = span(more.iter().map(|&i| u_of(i)));
+        Step::Onward((shifted, [a, b]))
+    }
+}
+
+fn xy(points: &[[f64; 3]], i: u32) -> [f64; 2] {
+    [points[i as usize][0], points[i as usize][1]]
+}
+
+/// The least and the greatest of `values`.
+fn span(values: impl Iterator<Item = f64>) -> (f64, f64) {
+    values.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| {
+        (a.min(v), b.max(v))
+    })
 }
 
 /// The median of `values`. A step's points lie about the line (their
@@ -167,11 +213,6 @@ fn face(
         .collect()
 }
 
-/// Bins of [`BIN`] over a step of the longest gap.
-fn bin_count(params: &Params) -> usize {
-    (params.max_gap / BIN).ceil() as usize + 1
-}
-
 /// Whether most of `inliers` were seen from the side `line`'s normal
 /// points to; None without any.
 fn seen_from_front(input: &FitInput, line: &Line, inliers: &[u32]) -> Option<bool> {
@@ -193,11 +234,13 @@ mod tests {
     use super::*;
     use crate::fit::cells::into_cell_order;
 
-    /// A wall on y = `far_offset` (of each point) from x = 3 to 8 seen only in a band
-    /// under the ceiling (z 2.0 to 2.5, sparse), behind a well-seen stretch
-    /// on y = 0 from x = 0 to 3 (the inliers); past it the floor along the
-    /// line, and the face of a wall crossing it at x = 9.
-    fn scene(far_offset: impl Fn(usize) -> f64) -> (FitInput, Vec<u32>, Grid) {
+    /// A wall on y = `far_offset` (of each point) from x = 3 to 8 seen
+    /// only in a band under the ceiling (z 2.0 to 2.5, sparse), behind a
+    /// well-seen stretch on y = 0 from x = 0 to 3 (the inliers); past it
+    /// the floor along the line, and the face of a wall crossing it at
+    /// x = 9. The wall on y = 0 grown there (noise 3 cm, band 9 cm): its
+    /// inliers before and after, what it proposes, and the points.
+    fn grown(far_offset: impl Fn(usize) -> f64) -> (Vec<u32>, Vec<u32>, Vec<Proposal>, FitInput) {
         let mut points = Vec::new();
         for i in 0..150 {
             for k in 0..50 {
@@ -236,7 +279,15 @@ mod tests {
             .collect::<Vec<_>>();
         assert_eq!(inliers.len(), near);
         let grid = Grid::build(&input.points, Params::default().cell);
-        (input, inliers, grid)
+        let params = Params {
+            noise: 0.03,
+            ..Params::default()
+        };
+        // The line's normal faces the setup (y < 0).
+        let line = Line::from_angle(-std::f64::consts::FRAC_PI_2, 0.0);
+        let mut after = inliers.clone();
+        let onward = grow(&input, &grid, &params, &line, &mut after, 0.09);
+        (inliers, after, onward, input)
     }
 
     fn reach(input: &FitInput, inliers: &[u32]) -> f64 {
@@ -248,14 +299,7 @@ mod tests {
 
     #[test]
     fn a_wall_runs_on_where_it_is_seen_only_under_the_ceiling_but_not_along_the_floor() {
-        let (input, mut inliers, grid) = scene(|_| 0.0);
-        let params = Params {
-            noise: 0.03,
-            ..Params::default()
-        };
-        // The line's normal faces the setup (y < 0).
-        let line = Line::from_angle(-std::f64::consts::FRAC_PI_2, 0.0);
-        let onward = grow(&input, &grid, &params, &line, &mut inliers, 0.09);
+        let (_, inliers, onward, input) = grown(|_| 0.0);
         assert!(onward.is_empty(), "{onward:?}");
         let to = reach(&input, &inliers);
         // On to the far stretch's end; not along the floor past it, nor
@@ -267,15 +311,8 @@ mod tests {
     #[test]
     fn a_stretch_off_the_line_is_proposed_not_taken() {
         // The far stretch 6 cm off the line: within the band, along its edge.
-        let (input, mut inliers, grid) = scene(|_| 0.06);
-        let params = Params {
-            noise: 0.03,
-            ..Params::default()
-        };
-        let line = Line::from_angle(-std::f64::consts::FRAC_PI_2, 0.0);
-        let before = inliers.len();
-        let onward = grow(&input, &grid, &params, &line, &mut inliers, 0.09);
-        assert_eq!(inliers.len(), before);
+        let (before, after, onward, _) = grown(|_| 0.06);
+        assert_eq!(after, before);
         let [(proposed, span)] = onward.as_slice() else {
             panic!("one proposal: {onward:?}");
         };
@@ -290,15 +327,8 @@ mod tests {
     #[test]
     fn foliage_along_the_line_past_the_end_is_neither_taken_nor_proposed() {
         // Spread evenly over the band, as a hedge's leaves are.
-        let (input, mut inliers, grid) = scene(|k| ((k * 37) % 19) as f64 * 0.01 - 0.09);
-        let params = Params {
-            noise: 0.03,
-            ..Params::default()
-        };
-        let line = Line::from_angle(-std::f64::consts::FRAC_PI_2, 0.0);
-        let before = inliers.len();
-        let onward = grow(&input, &grid, &params, &line, &mut inliers, 0.09);
-        assert_eq!(inliers.len(), before);
+        let (before, after, onward, _) = grown(|k| ((k * 37) % 19) as f64 * 0.01 - 0.09);
+        assert_eq!(after, before);
         assert!(onward.is_empty(), "{onward:?}");
     }
 }
