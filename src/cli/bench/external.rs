@@ -286,7 +286,7 @@ fn watch(address: &str) -> anyhow::Result<Watched> {
 }
 
 /// Points received and stored as of the complete plan `version`: STATUS
-/// is republished every 250 ms, so an earlier one may still be showing
+/// is rebuilt on a timer, and one from before that plan may still show
 /// the scan's first frames.
 fn final_counts(page: &str, version: u64) -> anyhow::Result<(u64, u64)> {
     let mut last = None;
