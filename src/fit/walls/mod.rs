@@ -1,7 +1,7 @@
 //! Walls of the default method: Hough proposals refined by least squares on
-//! the points, split where unseen stretches are too long, cut into height
-//! runs at slabs, merged when collinear, and kept only when they behave
-//! like building structure.
+//! the points, taken apart at a step, run on past their ends, split where
+//! unseen stretches are too long, cut into height runs at slabs, merged
+//! when collinear, and kept only when they behave like building structure.
 
 mod collinear;
 mod growth;
