@@ -7,6 +7,8 @@ use std::cmp::Ordering;
 
 use rayon::prelude::*;
 
+use super::order_stats::span;
+
 /// A stable counting sort: the `value` of each of `items` by its bucket
 /// (below `buckets`), and where each bucket begins (`buckets + 1`
 /// offsets).
@@ -112,11 +114,7 @@ pub fn sort_by_position<T: Copy + Default>(
     cmp: impl Fn(&T, &T) -> Ordering,
 ) {
     const PER_BUCKET: usize = 4;
-    let (lo, hi) = items
-        .iter()
-        .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), t| {
-            (lo.min(position(t)), hi.max(position(t)))
-        });
+    let (lo, hi) = span(items.iter().map(&position));
     let buckets = (items.len() / PER_BUCKET).max(1);
     let scale = buckets as f64 / (hi - lo);
     if items.len() < 2 * PER_BUCKET || !scale.is_finite() {

@@ -19,6 +19,7 @@ mod laps;
 pub mod line;
 mod obstacles;
 mod openings;
+mod order_stats;
 mod outliers;
 mod paper;
 pub mod plan;

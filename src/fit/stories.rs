@@ -14,6 +14,7 @@ use rayon::prelude::*;
 use super::buckets::by_bucket;
 use super::floors::{Evidence, Level, ROOM_HEIGHT};
 use super::line::Line;
+use super::order_stats::median;
 use super::plan::{PlanCeiling, PlanStory};
 use super::walls::Wall;
 use super::{FitInput, Params};
@@ -140,11 +141,9 @@ fn level_at(points: &[[f64; 3]], z: f64, band: f64) -> (f64, Vec<[f64; 3]>) {
             .map(|p| p[2])
             .filter(|v| (v - z).abs() <= band)
             .collect();
-        if zs.is_empty() {
+        let Some(m) = median(&mut zs) else {
             break;
-        }
-        let mid = zs.len() / 2;
-        let m = *zs.select_nth_unstable_by(mid, f64::total_cmp).1;
+        };
         let settled = (m - z).abs() < SETTLED;
         z = m;
         if settled {

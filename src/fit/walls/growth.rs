@@ -8,6 +8,7 @@ use super::judge::concentrated_offsets;
 use super::{MIN_INLIERS, Proposal};
 use crate::fit::cells::Grid;
 use crate::fit::line::Line;
+use crate::fit::order_stats::{median, span};
 use crate::fit::{FitInput, Params};
 
 /// Points past a wall's end continue it where they stand as face over
@@ -129,8 +130,12 @@ impl Along<'_> {
         if more.len() < MIN_INLIERS {
             return Step::Done;
         }
-        let offsets: Vec<f64> = more.iter().map(|&i| line.dist(xy(pts, i))).collect();
-        let off = median(offsets.clone());
+        let mut offsets: Vec<f64> = more.iter().map(|&i| line.dist(xy(pts, i))).collect();
+        // A step's points lie about the line (their median within a third
+        // of the band, the wall's own sigma), not along one edge of the
+        // band: a line a degree or two off the wall's (through a face and
+        // its recess) leaves the wall as it runs on.
+        let off = median(&mut offsets).unwrap_or(0.0);
         tracing::trace!(
             "growing n {:?} d {:.3} past {end:.2}: {} points, median {off:.4} of band {:.4}",
             line.n,
@@ -159,22 +164,6 @@ fn xy(points: &[[f64; 3]], i: u32) -> [f64; 2] {
     [points[i as usize][0], points[i as usize][1]]
 }
 
-/// The least and the greatest of `values`.
-fn span(values: impl Iterator<Item = f64>) -> (f64, f64) {
-    values.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| {
-        (a.min(v), b.max(v))
-    })
-}
-
-/// The median of `values`. A step's points lie about the line (their
-/// median within a third of the band, the wall's own sigma), not along
-/// one edge of the band: a line a degree or two off the wall's (through
-/// a face and its recess) leaves the wall as it runs on.
-fn median(mut values: Vec<f64>) -> f64 {
-    let mid = values.len() / 2;
-    *values.select_nth_unstable_by(mid, f64::total_cmp).1
-}
-
 /// The points of a step that stand as face: in stretches of [`BIN`]
 /// (`bin` of a point, of `bins`) where they rise [`FACE_RISE`], up to the
 /// last such stretch at least a tenth as dense as the step's median one
@@ -192,14 +181,14 @@ fn face(
         *r = (r.0.min(z(i)), r.1.max(z(i)), r.2 + 1);
     }
     let is_face: Vec<bool> = rise.iter().map(|r| r.1 - r.0 >= FACE_RISE).collect();
-    let counts: Vec<usize> = (0..bins)
+    let mut counts: Vec<f64> = (0..bins)
         .filter(|&b| is_face[b])
-        .map(|b| rise[b].2)
+        .map(|b| rise[b].2 as f64)
         .collect();
     if counts.len() < MIN_BINS {
         return Vec::new();
     }
-    let typical = median(counts.iter().map(|&c| c as f64).collect());
+    let typical = median(&mut counts).unwrap_or(0.0);
     let Some(last) = (0..bins)
         .rev()
         .find(|&b| is_face[b] && TAIL * rise[b].2 as f64 >= typical)

@@ -9,6 +9,7 @@ use super::refine::refine_every;
 use crate::fit::cells::Grid;
 use crate::fit::laps::Laps;
 use crate::fit::line::Line;
+use crate::fit::order_stats::median;
 use crate::fit::{FitInput, Params};
 
 /// A robust sigma of the distances of points to a line (scaled MAD).
@@ -20,11 +21,7 @@ pub(super) fn robust_sigma(input: &FitInput, line: &Line, inliers: &[u32]) -> f6
                 .abs()
         })
         .collect();
-    if d.is_empty() {
-        return f64::INFINITY;
-    }
-    let mid = d.len() / 2;
-    1.4826 * *d.select_nth_unstable_by(mid, f64::total_cmp).1
+    median(&mut d).map_or(f64::INFINITY, |m| 1.4826 * m)
 }
 
 /// The noise is a statistic: half a million returns measure it as well

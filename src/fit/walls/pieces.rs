@@ -5,6 +5,7 @@ use super::Wall;
 use crate::fit::FitInput;
 use crate::fit::buckets::sort_by_position;
 use crate::fit::line::Line;
+use crate::fit::order_stats::span;
 
 /// Gaps in height longer than this separate runs (a slab between stories).
 const SLAB_GAP: f64 = 0.4;
@@ -86,11 +87,7 @@ pub(super) fn height_runs(zs: impl Iterator<Item = f64> + Clone) -> Vec<[f64; 2]
     // Heights in bins half a slab gap tall: no gap within a bin splits a
     // run, so the bins' lowest, highest and counts give the runs that a
     // sort of every height would. Two passes, no copy of the heights.
-    let (lo, hi) = zs
-        .clone()
-        .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), z| {
-            (lo.min(z), hi.max(z))
-        });
+    let (lo, hi) = span(zs.clone());
     if lo > hi {
         return Vec::new();
     }

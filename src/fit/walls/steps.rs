@@ -6,6 +6,7 @@
 
 use crate::fit::FitInput;
 use crate::fit::line::Line;
+use crate::fit::order_stats::{median, span};
 
 /// Stretches along the line whose median offsets are compared.
 const STRETCH: f64 = 0.5;
@@ -44,12 +45,7 @@ pub(super) fn sides(
         let p = input.points[i as usize];
         (line.u([p[0], p[1]]), line.dist([p[0], p[1]]))
     };
-    let (lo, hi) = inliers
-        .iter()
-        .map(|&i| at(i).0)
-        .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), u| {
-            (lo.min(u), hi.max(u))
-        });
+    let (lo, hi) = span(inliers.iter().map(|&i| at(i).0));
     if hi - lo < 2.0 * MIN_SIDE {
         return None;
     }
@@ -63,10 +59,11 @@ pub(super) fn sides(
     let medians: Vec<Option<f64>> = offsets
         .into_iter()
         .map(|mut d| {
-            (d.len() >= MIN_PER_STRETCH).then(|| {
-                let mid = d.len() / 2;
-                *d.select_nth_unstable_by(mid, f64::total_cmp).1
-            })
+            if d.len() >= MIN_PER_STRETCH {
+                median(&mut d)
+            } else {
+                None
+            }
         })
         .collect();
     let jump = |k: usize| match (
