@@ -647,14 +647,16 @@ fn room_scan1_turned_and_moved_keeps_its_height_and_its_room() {
     // The judging set's second scan of this room is turned; the floor is
     // not quite level (0.7°), and which stretch of it weighs most must
     // not move with the turn: 2.94 m within 1 cm. The room holding the
-    // scanner (10.7 by 4.8 m) closes at the y = 3.13 m wall, whose recess
-    // 12 cm deep the Hough line runs through at a slant at 90°. At 5° the
-    // walls run on to their far stretches, seen only above the furniture,
-    // that no Hough line proposes. (At 61.7° the room closes or not with
-    // the last digits of the points, at 118.4° a piece notches it, and at
-    // 301.9° a row of cabinets cuts it: README, Accuracy.)
+    // scanner closes at the y = 3.08 m wall, whose window recess 12 cm
+    // deep, and the cabinets before the y = -1.48 m wall, share the
+    // walls' bands: the face lines keep to the faces, and the room's
+    // width across them (4.59 to 4.62 m) to 3 cm. At 5° the walls run
+    // on to their far stretches, seen only above the furniture, that no
+    // Hough line proposes; at 0° the room is not cut on the line through
+    // the scanner, which no beam can cross. (At 118.4° a diagonal through
+    // clutter, run on 9 m, lets the room leak: README, Accuracy.)
     let shift = [3.0, -2.0, 0.5];
-    for degrees in [0.0, 5.0, 13.7, 33.1, 39.7, 45.0, 90.0, 200.3] {
+    for degrees in [0.0, 5.0, 13.7, 33.1, 39.7, 45.0, 61.7, 90.0, 200.3, 301.9] {
         let plan = fit(&room_scan1_turned(degrees, shift), Method::Default);
         let st = &plan.stories[0];
         let height = st.ceiling_z - st.floor_z;
@@ -663,10 +665,32 @@ fn room_scan1_turned_and_moved_keeps_its_height_and_its_room() {
             .rooms
             .iter()
             .find(|r| point_in_polygon([shift[0], shift[1]], &r.polygon));
-        let area = room.map(|r| r.area);
+        let Some(room) = room else {
+            panic!("{degrees}°: no room holds the scanner");
+        };
+        // The polygon's extent in the scan's own frame.
+        let (s, c) = degrees.to_radians().sin_cos();
+        let back = |p: &[f64; 2]| {
+            let (x, y) = (p[0] - shift[0], p[1] - shift[1]);
+            [c * x + s * y, -s * x + c * y]
+        };
+        let extent = |k: usize| {
+            let v = room.polygon.iter().map(|p| back(p)[k]);
+            v.clone().fold(f64::NEG_INFINITY, f64::max) - v.fold(f64::INFINITY, f64::min)
+        };
+        let (long, across) = (extent(0), extent(1));
         assert!(
-            area.is_some_and(|a| (48.0..51.0).contains(&a)),
-            "{degrees}°: the scanner's room {area:?} m²"
+            (10.6..10.73).contains(&long),
+            "{degrees}°: {long:.3} m long"
+        );
+        assert!(
+            (4.58..4.63).contains(&across),
+            "{degrees}°: {across:.3} m across"
+        );
+        assert!(
+            (47.0..49.0).contains(&room.area),
+            "{degrees}°: {} m²",
+            room.area
         );
     }
 }

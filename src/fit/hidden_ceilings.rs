@@ -42,8 +42,11 @@ pub fn infer(input: &FitInput, walls: &[Wall], beams: &Beams, h: &mut Horizontal
         .map(|(_, p)| p[2])
         .collect();
     zs.par_sort_unstable_by(f64::total_cmp);
+    // Of walls seen enough to count: a roof's edge or a gable caught in
+    // a few returns reaches metres above any ceiling.
     let top_of_walls = walls
         .iter()
+        .filter(|w| w.inliers.len() >= MIN_RETURNS)
         .filter_map(|w| w.runs.last().map(|r| r[1]))
         .fold(f64::NEG_INFINITY, f64::max);
     // Under the lowest story, then between two stories too far apart

@@ -25,6 +25,10 @@ pub struct Beams<'a> {
     z: [f64; 2],
 }
 
+/// A tripod's legs spread about a metre: no wall stands closer than
+/// this to the scanner's centre, metres.
+const TRIPOD: f64 = 0.5;
+
 /// Azimuth bins per setup: a tenth of a degree each, on average.
 const BINS: usize = 3600;
 
@@ -103,6 +107,28 @@ impl<'a> Beams<'a> {
                 }
             })
             .collect()
+    }
+
+    /// Whether a scanner of this story stood within [`TRIPOD`] of the
+    /// segment `a`-`b`: its beams leave from it on every side and tell
+    /// nothing of a line through it, and no wall stands where a tripod
+    /// did.
+    pub fn stood_near(&self, a: [f64; 2], b: [f64; 2]) -> bool {
+        let (e, len2) = (
+            [b[0] - a[0], b[1] - a[1]],
+            (b[0] - a[0]).powi(2) + (b[1] - a[1]).powi(2),
+        );
+        self.setups.iter().any(|(s, _)| {
+            let f = self.input.setups[*s];
+            let w = [f[0] - a[0], f[1] - a[1]];
+            let t = if len2 > 0.0 {
+                ((w[0] * e[0] + w[1] * e[1]) / len2).clamp(0.0, 1.0)
+            } else {
+                0.0
+            };
+            (self.z[0]..=self.z[1]).contains(&f[2])
+                && (w[0] - t * e[0]).hypot(w[1] - t * e[1]) < TRIPOD
+        })
     }
 
     /// The returns whose beams are aimed within the angle that `a`-`b`
@@ -225,6 +251,23 @@ mod tests {
             .collect();
         assert!(p.windows(2).all(|w| w[0] < w[1]), "{p:?}");
         assert!(p[0] == 0.0 && p[719] < 4.0);
+    }
+
+    #[test]
+    fn a_line_through_where_a_scanner_stood_on_the_story_is_not_free_space() {
+        // The scanner's beams all leave from it: of a line through it
+        // they tell nothing.
+        let input = FitInput {
+            setups: vec![[0.0, 0.0, 1.5], [20.0, 0.0, 4.5]],
+            points: vec![[5.0, 1.0, 1.0], [25.0, 1.0, 4.0]],
+            setup_of: vec![0, 1],
+        };
+        let beams = Beams::of_stories(&input, &[[0.0, 3.0]]).remove(0);
+        assert!(beams.stood_near([0.0, -3.0], [0.0, 3.0]));
+        assert!(beams.stood_near([0.3, -3.0], [0.3, 3.0]));
+        assert!(!beams.stood_near([1.0, -3.0], [1.0, 3.0]));
+        // The scanner of the story above stood on the same plan line.
+        assert!(!beams.stood_near([20.0, -3.0], [20.0, 3.0]));
     }
 
     proptest! {

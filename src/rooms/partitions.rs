@@ -367,13 +367,14 @@ pub(super) fn chords(
 }
 
 /// Whether no beam crossed `chords` (but at their ends or through a
-/// door's width).
+/// door's width), and no scanner stood on them.
 pub(super) fn none_crossed(beams: &Beams, chords: &MultiLineString) -> bool {
     chords.0.iter().all(|inside| {
         let (Some(a), Some(z)) = (inside.0.first(), inside.0.last()) else {
             return true;
         };
-        bands::allowed(beams, [a.x, a.y], [z.x, z.y])
+        let (a, z) = ([a.x, a.y], [z.x, z.y]);
+        !beams.stood_near(a, z) && bands::allowed(beams, a, z)
     })
 }
 

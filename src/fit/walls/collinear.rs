@@ -4,6 +4,7 @@
 
 use rayon::prelude::*;
 
+use super::face::face_line;
 use super::{Wall, whole};
 use crate::fit::line::Line;
 use crate::fit::{FitInput, Params};
@@ -56,11 +57,12 @@ pub(super) fn join_collinear(
         let mut inliers: Vec<u32> = set.iter().flat_map(|w| w.inliers.iter().copied()).collect();
         inliers.sort_unstable();
         inliers.dedup();
-        if let Some((line, rms)) = Line::fit(
+        if let Some((line, rms)) = face_line(
             inliers
                 .iter()
                 .map(|&k| [pts[k as usize][0], pts[k as usize][1]]),
             &like,
+            params.noise,
         ) {
             // One wall (no gap is too long), which keeps its parts.
             out.extend(whole(input, line, inliers, rms).map(|w| (w, set)));

@@ -60,6 +60,28 @@ fn is_wall_like(input: &FitInput, params: &Params, w: &Wall, band: f64) -> bool 
         && w.inliers.len() >= MIN_INLIERS
         && direction_measured(input, w)
         && concentrated(input, w, band)
+        && !through_a_scanner(input, w)
+}
+
+/// No wall runs closer than this past a scanner's centre, metres: the
+/// tripod's head is that wide, and scanners see nothing nearer than a
+/// few decimetres.
+const SCANNER: f64 = 0.2;
+
+/// Whether the wall's line runs through a scanner that stood within its
+/// extent and its heights. A plane through the scanner is seen edge on:
+/// what lies on it are the scanner's own columns, one azimuth from floor
+/// to ceiling (where the sweep overlaps itself, twice as dense as the
+/// rest), not a wall.
+fn through_a_scanner(input: &FitInput, w: &Wall) -> bool {
+    let (lo, hi) = (
+        w.runs.first().map_or(f64::INFINITY, |r| r[0]),
+        w.runs.last().map_or(f64::NEG_INFINITY, |r| r[1]),
+    );
+    input.setups.iter().any(|s| {
+        let (u, d) = (w.line.u([s[0], s[1]]), w.line.dist([s[0], s[1]]));
+        d.abs() < SCANNER && (w.u[0]..=w.u[1]).contains(&u) && (lo..=hi).contains(&s[2])
+    })
 }
 
 /// Inliers closer than this along a wall belong to one station: a scanner
@@ -395,6 +417,23 @@ mod tests {
         assert!(wall.length() > 1.6 && wall.inliers.len() >= MIN_INLIERS);
         assert!(!direction_measured(&input, &wall));
         assert!(!is_wall_like(&input, &Params::default(), &wall, 0.01));
+    }
+
+    #[test]
+    fn the_scanners_own_columns_through_it_are_no_wall() {
+        // A plane of points through the scanner's centre, floor to
+        // ceiling: where its sweep overlapped itself. The same plane half
+        // a metre away from the scanner is a wall beside it.
+        let at: Vec<[f64; 2]> = (0..40).map(|k| [1.0 + k as f64 * 0.1, 5.0]).collect();
+        let (mut input, wall) = columns(&at);
+        assert!(!through_a_scanner(&input, &wall));
+        input.setups[0] = [2.5, 5.02, 1.4];
+        assert!(through_a_scanner(&input, &wall));
+        input.setups[0] = [2.5, 5.5, 1.4];
+        assert!(!through_a_scanner(&input, &wall));
+        // Above the wall's heights: a scanner on the floor above.
+        input.setups[0] = [2.5, 5.02, 4.0];
+        assert!(!through_a_scanner(&input, &wall));
     }
 
     #[test]

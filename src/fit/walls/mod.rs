@@ -4,6 +4,7 @@
 //! when collinear, and kept only when they behave like building structure.
 
 mod collinear;
+mod face;
 mod growth;
 mod judge;
 mod noise;

@@ -1,7 +1,9 @@
-//! Least squares on the points near a proposed line: the band shrinking
-//! to the wall's own, onto the densest offset before each fit, on the
-//! points seen from the face's own side.
+//! The face line of the points near a proposed line: least squares with
+//! the band shrinking to the wall's own, onto the densest offset before
+//! each fit, on the points seen from the face's own side; the face line
+//! in the wall's own band.
 
+use super::face::face_line;
 use crate::fit::cells::Grid;
 use crate::fit::line::Line;
 use crate::fit::{FitInput, Params};
@@ -10,8 +12,8 @@ use crate::fit::{FitInput, Params};
 /// sweep's step is 0.5°).
 const MAX_TURN: f64 = 0.0873; // 5 degrees
 
-/// Least squares on the points near `line`, the band shrinking from a few
-/// cells to `band`.
+/// The face line of the points near `line`, the band shrinking from a few
+/// cells to `band` (least squares before the last).
 pub(super) fn refine(
     input: &FitInput,
     grid: &Grid,
@@ -44,7 +46,7 @@ pub(super) fn refine_every(
     // a reveal behind the face (the real room's 12 cm one), and least
     // squares turns the line to run through both.
     let mut widest = f64::INFINITY;
-    for &b in bands {
+    for (k, &b) in bands.iter().enumerate() {
         let b = b.max(band).min(widest);
         widest = b;
         inliers = grid.near_line_every(pts, &line, u, b, params.cell, every);
@@ -54,7 +56,16 @@ pub(super) fn refine_every(
         line.d += densest_offset(inliers.iter().map(|&i| line.dist(xy(i))), b, params.noise);
         inliers.retain(|&i| line.dist(xy(i)).abs() <= b);
         one_side(input, &line, &mut inliers);
-        let (l, r) = Line::fit(inliers.iter().map(|&i| xy(i)), &line)?;
+        // Least squares while the band is wider than the wall's own: the
+        // stretches' medians of a band holding both faces of a partition
+        // (10 cm apart, each seen over its own stretches) lie on one face
+        // here and the other there, and their slopes tilt the line.
+        let near = inliers.iter().map(|&i| xy(i));
+        let (l, r) = if k + 1 == bands.len() {
+            face_line(near, &line, params.noise)?
+        } else {
+            Line::fit(near, &line)?
+        };
         // A short face with a jamb or an end cap in its band: the points
         // form an L, and their principal direction can swing towards the
         // perpendicular. Such a turn is not taken; the band narrows first.
