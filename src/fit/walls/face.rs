@@ -1,13 +1,16 @@
-//! The line of a wall's face: Theil–Sen through the medians of its
-//! half-metre stretches.
+//! The line of a wall's face: least squares, or where another surface
+//! shares the band, Theil–Sen through the medians of its half-metre
+//! stretches.
 //!
 //! Least squares over the points lets the densest stretch (the one nearest
 //! the scanner) and whatever shares the band there (a window's recess, a
-//! door's reveal, a cabinet) set the angle. On the real room's 10.7 m long
-//! walls that turned the lines by 0.4 to 0.8°, their far ends 5 to 8 cm off
-//! the face, by an amount that changed with the scan's orientation. Each
-//! stretch counts once here, and a stretch that is mostly recess is an
-//! outlier among the slopes.
+//! cabinet) set the angle. On the real room's 10.7 m long walls that
+//! turned the lines by 0.4 to 0.8°, their far ends 5 to 8 cm off the face,
+//! by an amount that changed with the scan's orientation. In Theil–Sen
+//! each stretch counts once, and a stretch that is mostly recess is an
+//! outlier among the slopes. Where no stretch lies off the face, least
+//! squares stands: where walls bow, taking Theil–Sen's line moved window
+//! heads by centimetres (README, Accuracy).
 
 use crate::fit::line::Line;
 use crate::fit::order_stats::median;

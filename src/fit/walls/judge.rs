@@ -63,16 +63,16 @@ fn is_wall_like(input: &FitInput, params: &Params, w: &Wall, band: f64) -> bool 
         && !through_a_scanner(input, w)
 }
 
-/// No wall runs closer than this past a scanner's centre, metres: the
-/// tripod's head is that wide, and scanners see nothing nearer than a
-/// few decimetres.
+/// No wall's line runs closer than this past a scanner's centre, metres:
+/// the scanner's head is that wide. (A wall may stand nearer than a
+/// partition that no beam saw may be put, `rooms::free_space`: a wall
+/// fitted 0.3 m from a scanner was seen there.)
 const SCANNER: f64 = 0.2;
 
 /// Whether the wall's line runs through a scanner that stood within its
 /// extent and its heights. A plane through the scanner is seen edge on:
 /// what lies on it are the scanner's own columns, one azimuth from floor
-/// to ceiling (where the sweep overlaps itself, twice as dense as the
-/// rest), not a wall.
+/// to ceiling, not a wall.
 fn through_a_scanner(input: &FitInput, w: &Wall) -> bool {
     let (lo, hi) = (
         w.runs.first().map_or(f64::INFINITY, |r| r[0]),
