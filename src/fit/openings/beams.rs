@@ -18,6 +18,9 @@ pub struct Crossing {
     pub z: f64,
     /// How far behind the wall the beam's return lies.
     pub depth: f32,
+    /// The return's own height: on a head's soffit or a sill's top,
+    /// where the beam ended in the reveal, the opening's edge.
+    pub end_z: f32,
 }
 
 pub struct Beams {
@@ -163,6 +166,7 @@ pub fn beams(
                             u,
                             z,
                             depth: depth as f32,
+                            end_z: p[2] as f32,
                         });
                     }
                 }

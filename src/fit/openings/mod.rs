@@ -74,7 +74,7 @@ pub fn attach(
                     )
                 })
                 .collect();
-            sharpen(input, w);
+            sharpen(input, w, crossings);
         });
 }
 
@@ -173,8 +173,17 @@ fn just_over(e: &[f64; 4]) -> [f64; 2] {
 /// Seen sills and heads to half the beam spacing: a sill lies between
 /// the lowest crossing (`z_min`) and the highest return of the wall just
 /// under it, a head between the highest crossing and the lowest return
-/// just over it (within 25 cm, away from the jambs); each goes midway.
-fn sharpen(input: &FitInput, w: &mut Wall) {
+/// just over it (within 25 cm, away from the jambs); each goes midway,
+/// or to the reveal's edge where beams ended on it.
+///
+/// A beam rising through a window passes its outer face lower than its
+/// inner one, so the lintel's depth hides the top of the opening from
+/// the highest crossing (by the depth times the beam's slope: 15 cm for
+/// a 30 cm wall seen at 27°). But the beams that end on the head's
+/// soffit end at the head's height, and those that end on the jambs
+/// below it: the highest return in the reveal, above every crossing, is
+/// the head; the lowest, below them, the sill.
+fn sharpen(input: &FitInput, w: &mut Wall, crossings: &[&Crossing]) {
     const NEAR: f64 = 0.25;
     /// Openings are looked up in bins this long along the wall, metres.
     const BIN: f64 = 0.5;
@@ -193,16 +202,18 @@ fn sharpen(input: &FitInput, w: &mut Wall) {
             b.push(k);
         }
     }
+    // Each opening's k at `u` (from the wall's start), away from its jambs.
+    let inside = |k: usize, u: f64| {
+        let o = &w.openings[k];
+        u >= o.u_start + GRID / 2.0 && u <= o.u_end - GRID / 2.0
+    };
     let mut under = vec![f64::NEG_INFINITY; w.openings.len()];
     let mut over = vec![f64::INFINITY; w.openings.len()];
     for &i in &w.inliers {
         let p = input.points[i as usize];
         let u = w.line.u([p[0], p[1]]) - w.u[0];
-        for &k in &by_bin[bin(u)] {
+        for &k in by_bin[bin(u)].iter().filter(|&&k| inside(k, u)) {
             let o = &w.openings[k];
-            if u < o.u_start + GRID / 2.0 || u > o.u_end - GRID / 2.0 {
-                continue;
-            }
             if (o.z_min - NEAR..o.z_min).contains(&p[2]) {
                 under[k] = under[k].max(p[2]);
             } else if p[2] > o.z_max && p[2] <= o.z_max + NEAR {
@@ -210,12 +221,30 @@ fn sharpen(input: &FitInput, w: &mut Wall) {
             }
         }
     }
+    let mut reveal_top = vec![f64::NEG_INFINITY; w.openings.len()];
+    let mut reveal_bottom = vec![f64::INFINITY; w.openings.len()];
+    for c in crossings
+        .iter()
+        .filter(|c| f64::from(c.depth) <= REVEAL_DEPTH)
+    {
+        let (u, z) = (c.u - w.u[0], f64::from(c.end_z));
+        for &k in by_bin[bin(u)].iter().filter(|&&k| inside(k, u)) {
+            let o = &w.openings[k];
+            if z > o.z_max && z <= o.z_max + NEAR {
+                reveal_top[k] = reveal_top[k].max(z);
+            } else if z < o.z_min && z >= o.z_min - NEAR {
+                reveal_bottom[k] = reveal_bottom[k].min(z);
+            }
+        }
+    }
     for (k, o) in w.openings.iter_mut().enumerate() {
         if o.bottom_seen && under[k].is_finite() {
-            o.z_min = (o.z_min + under[k]) / 2.0;
+            o.z_min = ((o.z_min + under[k]) / 2.0)
+                .min(reveal_bottom[k])
+                .max(under[k]);
         }
         if o.head_seen && over[k].is_finite() {
-            o.z_max = (o.z_max + over[k]) / 2.0;
+            o.z_max = ((o.z_max + over[k]) / 2.0).max(reveal_top[k]).min(over[k]);
         }
     }
 }
@@ -441,11 +470,68 @@ mod tests {
             z_min: 0.86,
             z_max: 2.18,
         }];
-        sharpen(&input, &mut w);
+        sharpen(&input, &mut w, &[]);
         let o = &w.openings[0];
         // Midway between 0.86 and the row at 0.82; 2.18 and the row at 2.26.
         assert!((o.z_min - 0.84).abs() < 1e-9, "{}", o.z_min);
         assert!((o.z_max - 2.22).abs() < 1e-9, "{}", o.z_max);
+    }
+
+    #[test]
+    fn a_head_hidden_by_its_lintel_is_where_beams_ended_on_the_soffit() {
+        // A window from 0.95 to 2.40 m in a face seen in rows 8 cm apart
+        // (rows at 0.90 m under it and 2.42 m over it), the beams rising:
+        // the highest one through it crossed the face at 2.20 m, the
+        // lintel's depth hiding the rest, the lowest at 1.10 m. Beams
+        // ended on the soffit at 2.40 m, 0.1 to 0.3 m in, and on the
+        // sill's top at 0.95 m: the head and the sill, where the rows
+        // would put them midway (2.31 and 1.00 m).
+        let mut input = FitInput::default();
+        input.setups.push([2.0, -10.0, 1.5]);
+        for i in 0..40 {
+            for k in 0..40 {
+                let z = 0.02 + 0.08 * k as f64;
+                let u = 0.1 * i as f64;
+                if !((1.0..=2.0).contains(&u) && (0.95..=2.4).contains(&z)) {
+                    input.points.push([u, 0.0, z]);
+                }
+            }
+        }
+        input.setup_of = vec![0; input.points.len()];
+        let mut w = Wall::between([0.0, 0.0], [4.0, 0.0]);
+        w.inliers = (0..input.points.len() as u32).collect();
+        let u0 = w.u[0];
+        let at = |x: f64| w.line.u([x, 0.0]);
+        w.openings = vec![Opening {
+            kind: OpeningKind::Window,
+            bottom_seen: true,
+            head_seen: true,
+            u_start: at(1.0).min(at(2.0)) - u0,
+            u_end: at(1.0).max(at(2.0)) - u0,
+            start: [1.0, 0.0],
+            end: [2.0, 0.0],
+            z_min: 1.10,
+            z_max: 2.20,
+        }];
+        let reveal = |x: f64, z: f64, end_z: f32, depth: f32| Crossing {
+            wall: 0,
+            u: at(x),
+            z,
+            depth,
+            end_z,
+        };
+        let crossings = [
+            reveal(1.3, 2.15, 2.40, 0.3),
+            reveal(1.6, 2.18, 2.40, 0.1),
+            // A jamb, below the head; the room beyond, over it.
+            reveal(1.9, 2.12, 2.25, 0.2),
+            reveal(1.5, 2.19, 2.80, 4.0),
+            reveal(1.4, 1.12, 0.95, 0.2),
+        ];
+        sharpen(&input, &mut w, &crossings.iter().collect::<Vec<_>>());
+        let o = &w.openings[0];
+        assert!((o.z_max - 2.40).abs() < 1e-6, "head {}", o.z_max);
+        assert!((o.z_min - 0.95).abs() < 1e-6, "sill {}", o.z_min);
     }
 
     #[test]
@@ -461,6 +547,7 @@ mod tests {
                 u: u0 + from + 0.05 + 0.1 * (k % 10) as f64,
                 z: 1.05 + 0.1 * (k / 10) as f64,
                 depth,
+                end_z: 1.05 + 0.1 * (k / 10) as f32,
             })
         };
         let beams = Beams {
@@ -516,6 +603,7 @@ mod tests {
             u: walls[0].line.u([column, 0.0]),
             z: z[0] + 0.08 * k as f64,
             depth: 2.0,
+            end_z: (z[0] + 0.08 * k as f64) as f32,
         };
         let beams = Beams {
             interior: vec![true; input.points.len()],

@@ -168,6 +168,7 @@ fn crossing(w: &Wall, r: &Reach, s: [f64; 3], p: [f64; 3], band: f64) -> Option<
         u,
         z,
         depth: depth as f32,
+        end_z: p[2] as f32,
     })
 }
 
