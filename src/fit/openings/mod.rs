@@ -74,7 +74,7 @@ pub fn attach(
                     )
                 })
                 .collect();
-            sharpen(input, w, crossings);
+            sharpen(input, w, crossings, beams.band);
         });
 }
 
@@ -182,8 +182,9 @@ fn just_over(e: &[f64; 4]) -> [f64; 2] {
 /// a 30 cm wall seen at 27°). But the beams that end on the head's
 /// soffit end at the head's height, and those that end on the jambs
 /// below it: the highest return in the reveal, above every crossing, is
-/// the head; the lowest, below them, the sill.
-fn sharpen(input: &FitInput, w: &mut Wall, crossings: &[&Crossing]) {
+/// the head; the lowest, below them, the sill. A seen sill is the lowest
+/// clear crossing's: returns just past the band are the face's.
+fn sharpen(input: &FitInput, w: &mut Wall, crossings: &[&Crossing], band: f64) {
     const NEAR: f64 = 0.25;
     /// Openings are looked up in bins this long along the wall, metres.
     const BIN: f64 = 0.5;
@@ -203,21 +204,50 @@ fn sharpen(input: &FitInput, w: &mut Wall, crossings: &[&Crossing]) {
         }
     }
     // Each opening's k at `u` (from the wall's start), away from its jambs.
-    let inside = |k: usize, u: f64| {
-        let o = &w.openings[k];
-        u >= o.u_start + GRID / 2.0 && u <= o.u_end - GRID / 2.0
-    };
-    let mut under = vec![f64::NEG_INFINITY; w.openings.len()];
-    let mut over = vec![f64::INFINITY; w.openings.len()];
-    for &i in &w.inliers {
-        let p = input.points[i as usize];
-        let u = w.line.u([p[0], p[1]]) - w.u[0];
+    let spans: Vec<[f64; 2]> = w
+        .openings
+        .iter()
+        .map(|o| [o.u_start + GRID / 2.0, o.u_end - GRID / 2.0])
+        .collect();
+    let inside = |k: usize, u: f64| (spans[k][0]..=spans[k][1]).contains(&u);
+    // A crossing whose return lies within twice the band behind the wall
+    // is the face's own noise tail, not a beam through the opening: one
+    // such under a sill ran the opening 13 cm on down (generated 12 with
+    // realism). A seen sill is the clear crossings' lowest, and the
+    // tail's returns count as the face's.
+    let in_tail = |c: &&&Crossing| f64::from(c.depth) <= 2.0 * band;
+    let mut lowest = vec![f64::INFINITY; w.openings.len()];
+    for c in crossings.iter().filter(|c| !in_tail(c)) {
+        let u = c.u - w.u[0];
         for &k in by_bin[bin(u)].iter().filter(|&&k| inside(k, u)) {
             let o = &w.openings[k];
-            if (o.z_min - NEAR..o.z_min).contains(&p[2]) {
-                under[k] = under[k].max(p[2]);
-            } else if p[2] > o.z_max && p[2] <= o.z_max + NEAR {
-                over[k] = over[k].min(p[2]);
+            if (o.z_min..=o.z_max).contains(&c.z) {
+                lowest[k] = lowest[k].min(c.z);
+            }
+        }
+    }
+    for (o, lowest) in w.openings.iter_mut().zip(lowest) {
+        if o.bottom_seen && lowest < o.z_max {
+            o.z_min = o.z_min.max(lowest);
+        }
+    }
+    let mut under = vec![f64::NEG_INFINITY; w.openings.len()];
+    let mut over = vec![f64::INFINITY; w.openings.len()];
+    let face = w.inliers.iter().map(|&i| {
+        let p = input.points[i as usize];
+        (w.line.u([p[0], p[1]]), p[2], false)
+    });
+    // The tail counts under a sill only: over a head, the returns just
+    // behind the face are the soffit's outer edge.
+    let tails = crossings.iter().filter(in_tail).map(|c| (c.u, c.z, true));
+    for (u, z, tail) in face.chain(tails) {
+        let u = u - w.u[0];
+        for &k in by_bin[bin(u)].iter().filter(|&&k| inside(k, u)) {
+            let o = &w.openings[k];
+            if (o.z_min - NEAR..o.z_min).contains(&z) {
+                under[k] = under[k].max(z);
+            } else if !tail && z > o.z_max && z <= o.z_max + NEAR {
+                over[k] = over[k].min(z);
             }
         }
     }
@@ -232,7 +262,7 @@ fn sharpen(input: &FitInput, w: &mut Wall, crossings: &[&Crossing]) {
             let o = &w.openings[k];
             if z > o.z_max && z <= o.z_max + NEAR {
                 reveal_top[k] = reveal_top[k].max(z);
-            } else if z < o.z_min && z >= o.z_min - NEAR {
+            } else if z < o.z_min && z >= o.z_min - NEAR && !in_tail(&c) {
                 reveal_bottom[k] = reveal_bottom[k].min(z);
             }
         }
@@ -470,11 +500,58 @@ mod tests {
             z_min: 0.86,
             z_max: 2.18,
         }];
-        sharpen(&input, &mut w, &[]);
+        sharpen(&input, &mut w, &[], 0.03);
         let o = &w.openings[0];
         // Midway between 0.86 and the row at 0.82; 2.18 and the row at 2.26.
         assert!((o.z_min - 0.84).abs() < 1e-9, "{}", o.z_min);
         assert!((o.z_max - 2.22).abs() < 1e-9, "{}", o.z_max);
+    }
+
+    #[test]
+    fn a_return_just_past_the_band_under_a_sill_is_the_face_not_the_window() {
+        // A window from 1.0 to 2.2 m, its beams ending 3 m behind; a face
+        // return 3.5 cm behind (the band is 3 cm: a bow, a lean, noise)
+        // 10 cm under the sill made the opening's lowest crossing.
+        let mut input = FitInput::default();
+        input.setups.push([2.0, -10.0, 1.5]);
+        for i in 0..40 {
+            for k in 0..40 {
+                let z = 0.02 + 0.08 * k as f64;
+                let u = 0.1 * i as f64;
+                if !((1.0..=2.0).contains(&u) && (1.0..=2.2).contains(&z)) {
+                    input.points.push([u, 0.0, z]);
+                }
+            }
+        }
+        input.setup_of = vec![0; input.points.len()];
+        let mut w = Wall::between([0.0, 0.0], [4.0, 0.0]);
+        w.inliers = (0..input.points.len() as u32).collect();
+        let u0 = w.u[0];
+        let at = |x: f64| w.line.u([x, 0.0]);
+        w.openings = vec![Opening {
+            kind: OpeningKind::Window,
+            bottom_seen: true,
+            head_seen: false,
+            u_start: at(1.0).min(at(2.0)) - u0,
+            u_end: at(1.0).max(at(2.0)) - u0,
+            start: [1.0, 0.0],
+            end: [2.0, 0.0],
+            z_min: 0.90,
+            z_max: 2.18,
+        }];
+        let beam = |x: f64, z: f64, depth: f32| Crossing {
+            wall: 0,
+            u: at(x),
+            z,
+            depth,
+            end_z: z as f32,
+        };
+        let mut crossings = vec![beam(1.5, 0.90, 0.035)];
+        crossings.extend((0..20).map(|k| beam(1.2 + 0.03 * k as f64, 1.02 + 0.06 * k as f64, 3.0)));
+        sharpen(&input, &mut w, &crossings.iter().collect::<Vec<_>>(), 0.03);
+        // Midway between the row at 0.98 and the lowest clear crossing.
+        let o = &w.openings[0];
+        assert!((o.z_min - 1.0).abs() < 1e-6, "sill {}", o.z_min);
     }
 
     #[test]
@@ -528,7 +605,7 @@ mod tests {
             reveal(1.5, 2.19, 2.80, 4.0),
             reveal(1.4, 1.12, 0.95, 0.2),
         ];
-        sharpen(&input, &mut w, &crossings.iter().collect::<Vec<_>>());
+        sharpen(&input, &mut w, &crossings.iter().collect::<Vec<_>>(), 0.03);
         let o = &w.openings[0];
         assert!((o.z_max - 2.40).abs() < 1e-6, "head {}", o.z_max);
         assert!((o.z_min - 0.95).abs() < 1e-6, "sill {}", o.z_min);
