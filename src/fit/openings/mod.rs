@@ -185,41 +185,83 @@ fn just_over(e: &[f64; 4]) -> [f64; 2] {
 /// the head; the lowest, below them, the sill. A seen sill is the lowest
 /// clear crossing's: returns just past the band are the face's.
 fn sharpen(input: &FitInput, w: &mut Wall, crossings: &[&Crossing], band: f64) {
-    const NEAR: f64 = 0.25;
-    /// Openings are looked up in bins this long along the wall, metres.
-    const BIN: f64 = 0.5;
     if w.openings.is_empty() {
         return;
     }
-    let bins = ((w.length() / BIN).ceil() as usize).max(1);
-    let bin = |u: f64| ((u / BIN).max(0.0) as usize).min(bins - 1);
-    let mut by_bin: Vec<Vec<usize>> = vec![Vec::new(); bins];
-    for (k, o) in w.openings.iter().enumerate() {
-        for b in by_bin
-            .iter_mut()
-            .take(bin(o.u_end) + 1)
-            .skip(bin(o.u_start))
-        {
-            b.push(k);
-        }
-    }
-    // Each opening's k at `u` (from the wall's start), away from its jambs.
-    let spans: Vec<[f64; 2]> = w
-        .openings
-        .iter()
-        .map(|o| [o.u_start + GRID / 2.0, o.u_end - GRID / 2.0])
-        .collect();
-    let inside = |k: usize, u: f64| (spans[k][0]..=spans[k][1]).contains(&u);
+    let at = OpeningsAlong::of(w);
     // A crossing whose return lies within twice the band behind the wall
     // is the face's own noise tail, not a beam through the opening: one
     // such under a sill ran the opening 13 cm on down (generated 12 with
-    // realism). A seen sill is the clear crossings' lowest, and the
-    // tail's returns count as the face's.
-    let in_tail = |c: &&&Crossing| f64::from(c.depth) <= 2.0 * band;
+    // realism).
+    let tail = |c: &Crossing| f64::from(c.depth) <= 2.0 * band;
+    sills_from_clear_crossings(w, &at, crossings, tail);
+    let (under, over) = face_around(input, w, &at, crossings, tail);
+    let (top, bottom) = reveal_edges(w, &at, crossings, tail);
+    for (k, o) in w.openings.iter_mut().enumerate() {
+        if o.bottom_seen && under[k].is_finite() {
+            o.z_min = ((o.z_min + under[k]) / 2.0).min(bottom[k]).max(under[k]);
+        }
+        if o.head_seen && over[k].is_finite() {
+            o.z_max = ((o.z_max + over[k]) / 2.0).max(top[k]).min(over[k]);
+        }
+    }
+}
+
+/// Within 25 cm of a sill or head, returns tell where it is.
+const NEAR: f64 = 0.25;
+
+/// A wall's openings by position along it.
+struct OpeningsAlong {
+    /// Openings over each bin of [`OpeningsAlong::BIN`].
+    bins: Vec<Vec<usize>>,
+    /// Each opening's span from the wall's start, away from its jambs.
+    spans: Vec<[f64; 2]>,
+}
+
+impl OpeningsAlong {
+    /// Openings are looked up in bins this long along the wall, metres.
+    const BIN: f64 = 0.5;
+
+    fn of(w: &Wall) -> OpeningsAlong {
+        let n = ((w.length() / Self::BIN).ceil() as usize).max(1);
+        let mut bins = vec![Vec::new(); n];
+        for (k, o) in w.openings.iter().enumerate() {
+            for b in &mut bins[Self::bin(o.u_start, n)..=Self::bin(o.u_end, n)] {
+                b.push(k);
+            }
+        }
+        let spans = w
+            .openings
+            .iter()
+            .map(|o| [o.u_start + GRID / 2.0, o.u_end - GRID / 2.0])
+            .collect();
+        OpeningsAlong { bins, spans }
+    }
+
+    /// The bin of `u` of `n`.
+    fn bin(u: f64, n: usize) -> usize {
+        ((u / Self::BIN).max(0.0) as usize).min(n - 1)
+    }
+
+    /// The openings at `u` from the wall's start, away from their jambs.
+    fn at(&self, u: f64) -> impl Iterator<Item = usize> + '_ {
+        self.bins[Self::bin(u, self.bins.len())]
+            .iter()
+            .copied()
+            .filter(move |&k| (self.spans[k][0]..=self.spans[k][1]).contains(&u))
+    }
+}
+
+/// Each seen sill raised to its opening's lowest clear crossing.
+fn sills_from_clear_crossings(
+    w: &mut Wall,
+    at: &OpeningsAlong,
+    crossings: &[&Crossing],
+    tail: impl Fn(&Crossing) -> bool,
+) {
     let mut lowest = vec![f64::INFINITY; w.openings.len()];
-    for c in crossings.iter().filter(|c| !in_tail(c)) {
-        let u = c.u - w.u[0];
-        for &k in by_bin[bin(u)].iter().filter(|&&k| inside(k, u)) {
+    for c in crossings.iter().filter(|c| !tail(c)) {
+        for k in at.at(c.u - w.u[0]) {
             let o = &w.openings[k];
             if (o.z_min..=o.z_max).contains(&c.z) {
                 lowest[k] = lowest[k].min(c.z);
@@ -231,52 +273,67 @@ fn sharpen(input: &FitInput, w: &mut Wall, crossings: &[&Crossing], band: f64) {
             o.z_min = o.z_min.max(lowest);
         }
     }
+}
+
+/// Per opening, the face's highest return just under it and lowest just
+/// over it. The tail counts under a sill only: over a head, the returns
+/// just behind the face are the soffit's outer edge.
+fn face_around(
+    input: &FitInput,
+    w: &Wall,
+    at: &OpeningsAlong,
+    crossings: &[&Crossing],
+    tail: impl Fn(&Crossing) -> bool,
+) -> (Vec<f64>, Vec<f64>) {
     let mut under = vec![f64::NEG_INFINITY; w.openings.len()];
     let mut over = vec![f64::INFINITY; w.openings.len()];
     let face = w.inliers.iter().map(|&i| {
         let p = input.points[i as usize];
         (w.line.u([p[0], p[1]]), p[2], false)
     });
-    // The tail counts under a sill only: over a head, the returns just
-    // behind the face are the soffit's outer edge.
-    let tails = crossings.iter().filter(in_tail).map(|c| (c.u, c.z, true));
-    for (u, z, tail) in face.chain(tails) {
-        let u = u - w.u[0];
-        for &k in by_bin[bin(u)].iter().filter(|&&k| inside(k, u)) {
+    let tails = crossings
+        .iter()
+        .filter(|c| tail(c))
+        .map(|c| (c.u, c.z, true));
+    for (u, z, in_tail) in face.chain(tails) {
+        for k in at.at(u - w.u[0]) {
             let o = &w.openings[k];
             if (o.z_min - NEAR..o.z_min).contains(&z) {
                 under[k] = under[k].max(z);
-            } else if !tail && z > o.z_max && z <= o.z_max + NEAR {
+            } else if !in_tail && z > o.z_max && z <= o.z_max + NEAR {
                 over[k] = over[k].min(z);
             }
         }
     }
-    let mut reveal_top = vec![f64::NEG_INFINITY; w.openings.len()];
-    let mut reveal_bottom = vec![f64::INFINITY; w.openings.len()];
+    (under, over)
+}
+
+/// Per opening, the highest return on its reveal over every crossing
+/// (the soffit) and the lowest under them (the sill's top), within
+/// [`NEAR`].
+fn reveal_edges(
+    w: &Wall,
+    at: &OpeningsAlong,
+    crossings: &[&Crossing],
+    tail: impl Fn(&Crossing) -> bool,
+) -> (Vec<f64>, Vec<f64>) {
+    let mut top = vec![f64::NEG_INFINITY; w.openings.len()];
+    let mut bottom = vec![f64::INFINITY; w.openings.len()];
     for c in crossings
         .iter()
         .filter(|c| f64::from(c.depth) <= REVEAL_DEPTH)
     {
-        let (u, z) = (c.u - w.u[0], f64::from(c.end_z));
-        for &k in by_bin[bin(u)].iter().filter(|&&k| inside(k, u)) {
+        let z = f64::from(c.end_z);
+        for k in at.at(c.u - w.u[0]) {
             let o = &w.openings[k];
             if z > o.z_max && z <= o.z_max + NEAR {
-                reveal_top[k] = reveal_top[k].max(z);
-            } else if z < o.z_min && z >= o.z_min - NEAR && !in_tail(&c) {
-                reveal_bottom[k] = reveal_bottom[k].min(z);
+                top[k] = top[k].max(z);
+            } else if z < o.z_min && z >= o.z_min - NEAR && !tail(c) {
+                bottom[k] = bottom[k].min(z);
             }
         }
     }
-    for (k, o) in w.openings.iter_mut().enumerate() {
-        if o.bottom_seen && under[k].is_finite() {
-            o.z_min = ((o.z_min + under[k]) / 2.0)
-                .min(reveal_bottom[k])
-                .max(under[k]);
-        }
-        if o.head_seen && over[k].is_finite() {
-            o.z_max = ((o.z_max + over[k]) / 2.0).max(reveal_top[k]).min(over[k]);
-        }
-    }
+    (top, bottom)
 }
 
 /// Whether the beams through a patch of a wall, whose returns lie
@@ -469,37 +526,56 @@ mod tests {
         );
     }
 
-    #[test]
-    fn a_seen_sill_and_head_lie_midway_between_the_last_crossing_and_the_wall() {
-        // A face along y = 0 seen in rows 8 cm apart, and beams through a
-        // window from 0.86 to 2.18 m (its true sill 0.84, head 2.22).
+    /// A face along y = 0 from x = 0 to 4 m seen in rows 8 cm apart
+    /// (z = 0.02 + 0.08 k), but where a window over x = 1 to 2 m and
+    /// `hole` leaves it open; the wall with the opening given, its sill
+    /// and head seen, as the crossings put them (`z`).
+    fn window_in_a_face(hole: [f64; 2], z: [f64; 2], head_seen: bool) -> (FitInput, Wall) {
         let mut input = FitInput::default();
         input.setups.push([2.0, -10.0, 1.5]);
         for i in 0..40 {
             for k in 0..40 {
-                let z = 0.02 + 0.08 * k as f64;
-                let u = 0.1 * i as f64;
-                let hole = (1.0..=2.0).contains(&u) && (0.84..=2.22).contains(&z);
-                if !hole {
-                    input.points.push([u, 0.0, z]);
+                let (u, h) = (0.1 * i as f64, 0.02 + 0.08 * k as f64);
+                if !((1.0..=2.0).contains(&u) && (hole[0]..=hole[1]).contains(&h)) {
+                    input.points.push([u, 0.0, h]);
                 }
             }
         }
         input.setup_of = vec![0; input.points.len()];
         let mut w = Wall::between([0.0, 0.0], [4.0, 0.0]);
         w.inliers = (0..input.points.len() as u32).collect();
-        let u0 = w.u[0];
+        let (a, b) = (w.line.u([1.0, 0.0]), w.line.u([2.0, 0.0]));
         w.openings = vec![Opening {
             kind: OpeningKind::Window,
             bottom_seen: true,
-            head_seen: true,
-            u_start: w.line.u([1.0, 0.0]).min(w.line.u([2.0, 0.0])) - u0,
-            u_end: w.line.u([1.0, 0.0]).max(w.line.u([2.0, 0.0])) - u0,
+            head_seen,
+            u_start: a.min(b) - w.u[0],
+            u_end: a.max(b) - w.u[0],
             start: [1.0, 0.0],
             end: [2.0, 0.0],
-            z_min: 0.86,
-            z_max: 2.18,
+            z_min: z[0],
+            z_max: z[1],
         }];
+        (input, w)
+    }
+
+    /// A beam through `w` at `x`, crossing it at `z`, its return `depth`
+    /// behind it at height `end_z`.
+    fn beam(w: &Wall, x: f64, z: f64, end_z: f64, depth: f32) -> Crossing {
+        Crossing {
+            wall: 0,
+            u: w.line.u([x, 0.0]),
+            z,
+            depth,
+            end_z: end_z as f32,
+        }
+    }
+
+    #[test]
+    fn a_seen_sill_and_head_lie_midway_between_the_last_crossing_and_the_wall() {
+        // Beams through a window from 0.86 to 2.18 m (its true sill 0.84,
+        // head 2.22).
+        let (input, mut w) = window_in_a_face([0.84, 2.22], [0.86, 2.18], true);
         sharpen(&input, &mut w, &[], 0.03);
         let o = &w.openings[0];
         // Midway between 0.86 and the row at 0.82; 2.18 and the row at 2.26.
@@ -512,42 +588,12 @@ mod tests {
         // A window from 1.0 to 2.2 m, its beams ending 3 m behind; a face
         // return 3.5 cm behind (the band is 3 cm: a bow, a lean, noise)
         // 10 cm under the sill made the opening's lowest crossing.
-        let mut input = FitInput::default();
-        input.setups.push([2.0, -10.0, 1.5]);
-        for i in 0..40 {
-            for k in 0..40 {
-                let z = 0.02 + 0.08 * k as f64;
-                let u = 0.1 * i as f64;
-                if !((1.0..=2.0).contains(&u) && (1.0..=2.2).contains(&z)) {
-                    input.points.push([u, 0.0, z]);
-                }
-            }
-        }
-        input.setup_of = vec![0; input.points.len()];
-        let mut w = Wall::between([0.0, 0.0], [4.0, 0.0]);
-        w.inliers = (0..input.points.len() as u32).collect();
-        let u0 = w.u[0];
-        let at = |x: f64| w.line.u([x, 0.0]);
-        w.openings = vec![Opening {
-            kind: OpeningKind::Window,
-            bottom_seen: true,
-            head_seen: false,
-            u_start: at(1.0).min(at(2.0)) - u0,
-            u_end: at(1.0).max(at(2.0)) - u0,
-            start: [1.0, 0.0],
-            end: [2.0, 0.0],
-            z_min: 0.90,
-            z_max: 2.18,
-        }];
-        let beam = |x: f64, z: f64, depth: f32| Crossing {
-            wall: 0,
-            u: at(x),
-            z,
-            depth,
-            end_z: z as f32,
-        };
-        let mut crossings = vec![beam(1.5, 0.90, 0.035)];
-        crossings.extend((0..20).map(|k| beam(1.2 + 0.03 * k as f64, 1.02 + 0.06 * k as f64, 3.0)));
+        let (input, mut w) = window_in_a_face([1.0, 2.2], [0.90, 2.18], false);
+        let mut crossings = vec![beam(&w, 1.5, 0.90, 0.90, 0.035)];
+        crossings.extend((0..20).map(|k| {
+            let z = 1.02 + 0.06 * k as f64;
+            beam(&w, 1.2 + 0.03 * k as f64, z, z, 3.0)
+        }));
         sharpen(&input, &mut w, &crossings.iter().collect::<Vec<_>>(), 0.03);
         // Midway between the row at 0.98 and the lowest clear crossing.
         let o = &w.openings[0];
@@ -556,54 +602,20 @@ mod tests {
 
     #[test]
     fn a_head_hidden_by_its_lintel_is_where_beams_ended_on_the_soffit() {
-        // A window from 0.95 to 2.40 m in a face seen in rows 8 cm apart
-        // (rows at 0.90 m under it and 2.42 m over it), the beams rising:
-        // the highest one through it crossed the face at 2.20 m, the
-        // lintel's depth hiding the rest, the lowest at 1.10 m. Beams
-        // ended on the soffit at 2.40 m, 0.1 to 0.3 m in, and on the
-        // sill's top at 0.95 m: the head and the sill, where the rows
-        // would put them midway (2.31 and 1.00 m).
-        let mut input = FitInput::default();
-        input.setups.push([2.0, -10.0, 1.5]);
-        for i in 0..40 {
-            for k in 0..40 {
-                let z = 0.02 + 0.08 * k as f64;
-                let u = 0.1 * i as f64;
-                if !((1.0..=2.0).contains(&u) && (0.95..=2.4).contains(&z)) {
-                    input.points.push([u, 0.0, z]);
-                }
-            }
-        }
-        input.setup_of = vec![0; input.points.len()];
-        let mut w = Wall::between([0.0, 0.0], [4.0, 0.0]);
-        w.inliers = (0..input.points.len() as u32).collect();
-        let u0 = w.u[0];
-        let at = |x: f64| w.line.u([x, 0.0]);
-        w.openings = vec![Opening {
-            kind: OpeningKind::Window,
-            bottom_seen: true,
-            head_seen: true,
-            u_start: at(1.0).min(at(2.0)) - u0,
-            u_end: at(1.0).max(at(2.0)) - u0,
-            start: [1.0, 0.0],
-            end: [2.0, 0.0],
-            z_min: 1.10,
-            z_max: 2.20,
-        }];
-        let reveal = |x: f64, z: f64, end_z: f32, depth: f32| Crossing {
-            wall: 0,
-            u: at(x),
-            z,
-            depth,
-            end_z,
-        };
+        // A window from 0.95 to 2.40 m (rows at 0.90 m under it and 2.42 m
+        // over it), the beams rising: the highest one through it crossed
+        // the face at 2.20 m, the lintel's depth hiding the rest, the
+        // lowest at 1.10 m. Beams ended on the soffit at 2.40 m, 0.1 to
+        // 0.3 m in, and on the sill's top at 0.95 m: the head and the
+        // sill, where the rows would put them midway (2.31 and 1.00 m).
+        let (input, mut w) = window_in_a_face([0.95, 2.4], [1.10, 2.20], true);
         let crossings = [
-            reveal(1.3, 2.15, 2.40, 0.3),
-            reveal(1.6, 2.18, 2.40, 0.1),
+            beam(&w, 1.3, 2.15, 2.40, 0.3),
+            beam(&w, 1.6, 2.18, 2.40, 0.1),
             // A jamb, below the head; the room beyond, over it.
-            reveal(1.9, 2.12, 2.25, 0.2),
-            reveal(1.5, 2.19, 2.80, 4.0),
-            reveal(1.4, 1.12, 0.95, 0.2),
+            beam(&w, 1.9, 2.12, 2.25, 0.2),
+            beam(&w, 1.5, 2.19, 2.80, 4.0),
+            beam(&w, 1.4, 1.12, 0.95, 0.2),
         ];
         sharpen(&input, &mut w, &crossings.iter().collect::<Vec<_>>(), 0.03);
         let o = &w.openings[0];
