@@ -1,6 +1,7 @@
 //! Free space: the beams of one story, from the scanner to each return,
 //! in plan. Where beams crossed, no wall stands.
 
+use geo::{Distance, Euclidean};
 use rayon::prelude::*;
 
 use crate::fit::FitInput;
@@ -114,20 +115,14 @@ impl<'a> Beams<'a> {
     /// nothing of a line through it, and no wall stands where a tripod
     /// did.
     pub fn stood_near(&self, a: [f64; 2], b: [f64; 2]) -> bool {
-        let (e, len2) = (
-            [b[0] - a[0], b[1] - a[1]],
-            (b[0] - a[0]).powi(2) + (b[1] - a[1]).powi(2),
+        let segment = geo::Line::new(
+            geo::coord! { x: a[0], y: a[1] },
+            geo::coord! { x: b[0], y: b[1] },
         );
         self.setups.iter().any(|(s, _)| {
             let f = self.input.setups[*s];
-            let w = [f[0] - a[0], f[1] - a[1]];
-            let t = if len2 > 0.0 {
-                ((w[0] * e[0] + w[1] * e[1]) / len2).clamp(0.0, 1.0)
-            } else {
-                0.0
-            };
             (self.z[0]..=self.z[1]).contains(&f[2])
-                && (w[0] - t * e[0]).hypot(w[1] - t * e[1]) < TRIPOD
+                && Euclidean.distance(&geo::Point::new(f[0], f[1]), &segment) < TRIPOD
         })
     }
 

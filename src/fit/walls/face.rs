@@ -13,7 +13,7 @@
 //! heads by centimetres (README, Accuracy).
 
 use crate::fit::line::Line;
-use crate::fit::order_stats::median;
+use crate::fit::order_stats::{median, weighted_median};
 
 /// Length of a stretch along the wall.
 const STRETCH: f64 = 0.5;
@@ -120,14 +120,7 @@ fn theil_sen(knots: &[[f64; 2]]) -> Option<(f64, f64)> {
             }
         }
     }
-    slopes.sort_unstable_by(|a, b| a.0.total_cmp(&b.0));
-    let half = 0.5 * slopes.iter().map(|s| s.1).sum::<f64>();
-    let mut below = 0.0;
-    let b = slopes.iter().find(|s| {
-        below += s.1;
-        below >= half
-    })?;
-    let b = b.0;
+    let b = weighted_median(&mut slopes)?;
     let mut intercepts: Vec<f64> = knots.iter().map(|k| k[1] - b * k[0]).collect();
     Some((median(&mut intercepts)?, b))
 }

@@ -74,13 +74,11 @@ const SCANNER: f64 = 0.2;
 /// what lies on it are the scanner's own columns, one azimuth from floor
 /// to ceiling, not a wall.
 fn through_a_scanner(input: &FitInput, w: &Wall) -> bool {
-    let (lo, hi) = (
-        w.runs.first().map_or(f64::INFINITY, |r| r[0]),
-        w.runs.last().map_or(f64::NEG_INFINITY, |r| r[1]),
-    );
     input.setups.iter().any(|s| {
         let (u, d) = (w.line.u([s[0], s[1]]), w.line.dist([s[0], s[1]]));
-        d.abs() < SCANNER && (w.u[0]..=w.u[1]).contains(&u) && (lo..=hi).contains(&s[2])
+        d.abs() < SCANNER
+            && (w.u[0]..=w.u[1]).contains(&u)
+            && (w.z_min()..=w.z_max()).contains(&s[2])
     })
 }
 

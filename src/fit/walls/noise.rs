@@ -9,7 +9,7 @@ use super::refine::refine_every;
 use crate::fit::cells::Grid;
 use crate::fit::laps::Laps;
 use crate::fit::line::Line;
-use crate::fit::order_stats::median;
+use crate::fit::order_stats::{median, weighted_median};
 use crate::fit::{FitInput, Params};
 
 /// A robust sigma of the distances of points to a line (scaled MAD).
@@ -55,7 +55,7 @@ pub(super) fn noise_of(
     every: u32,
 ) -> f64 {
     const PROBE_BAND: f64 = 0.08;
-    let mut sigmas: Vec<(f64, usize)> = proposals
+    let mut sigmas: Vec<(f64, f64)> = proposals
         .par_iter()
         .filter(|_| !laps.halted())
         .filter_map(|(line, u)| {
@@ -69,22 +69,10 @@ pub(super) fn noise_of(
                 every,
             )?;
             let n = inliers.len() * every as usize;
-            (n >= 50).then(|| (robust_sigma(input, &refined, &inliers), n))
+            (n >= 50).then(|| (robust_sigma(input, &refined, &inliers), n as f64))
         })
         .collect();
-    if sigmas.is_empty() {
-        return params.noise;
-    }
-    sigmas.sort_by(|a, b| a.0.total_cmp(&b.0));
-    let total: usize = sigmas.iter().map(|s| s.1).sum();
-    let mut acc = 0;
-    for (sigma, n) in &sigmas {
-        acc += n;
-        if 2 * acc >= total {
-            return sigma.max(params.noise);
-        }
-    }
-    params.noise
+    weighted_median(&mut sigmas).map_or(params.noise, |sigma| sigma.max(params.noise))
 }
 
 #[cfg(test)]
