@@ -34,6 +34,14 @@ const MIN_SIDE: f64 = 2.0;
 /// building's axes.
 const RECTANGLE: f64 = 0.9;
 
+/// The narrowest stretch an unseen partition stands in, metres. No beam
+/// crossed the lines from the window of the room on one side to the
+/// window of the room on the other (a beam towards the partition would
+/// have seen it), so the stretch spans the pier between them: the
+/// partition's width and each reveal's clearance from it (a frame and
+/// its plaster, 40 cm or more), with a jamb's play each side.
+const MIN_SHADOW: f64 = 2.0 * 0.4 + 0.12 + 2.0 * JAMB;
+
 /// Pieces that tell the building's room width, at least.
 const MIN_TOLD: usize = 3;
 /// A piece this many typical widths wide may be two rooms (2.75 three,
@@ -236,8 +244,9 @@ fn unseen_stretches(
 }
 
 /// The unseen stretch that comes within `reach` of `regular`, nearest
-/// first, if its middle leaves [`MIN_SIDE`] to the piece's ends
-/// `[lo, hi]` each side.
+/// first, if it is as wide as a pier between two rooms' windows
+/// ([`MIN_SHADOW`]) and its middle leaves [`MIN_SIDE`] to the piece's
+/// ends `[lo, hi]` each side.
 fn nearest_stretch(
     stretches: &[[f64; 2]],
     [lo, hi]: [f64; 2],
@@ -247,7 +256,7 @@ fn nearest_stretch(
     let off = |b: &[f64; 2]| (b[0] - regular).max(regular - b[1]).max(0.0);
     stretches
         .iter()
-        .filter(|b| off(b) <= reach)
+        .filter(|b| off(b) <= reach && b[1] - b[0] >= MIN_SHADOW)
         .filter(|b| (lo + MIN_SIDE..=hi - MIN_SIDE).contains(&(0.5 * (b[0] + b[1]))))
         .min_by(|a, b| off(a).total_cmp(&off(b)))
         .copied()
@@ -494,6 +503,16 @@ mod tests {
         assert_eq!(pieces.len(), 2, "{pieces:?}");
         let e = Axes { axis: [1.0, 0.0] }.extent(&pieces[0]);
         assert!((e[0][1] - 8.35).abs() < 1e-6, "{e:?}");
+    }
+
+    #[test]
+    fn no_partition_stands_in_a_stretch_narrower_than_a_pier_between_two_rooms_windows() {
+        // Such a stretch is the shadow of a pier between two windows of
+        // one room.
+        let piece = [0.0, 16.0];
+        assert_eq!(nearest_stretch(&[[7.6, 8.4]], piece, 8.0, 4.0), None);
+        let wider = [[7.6, 8.4], [6.9, 9.1]];
+        assert_eq!(nearest_stretch(&wider, piece, 8.0, 4.0), Some([6.9, 9.1]));
     }
 
     #[test]
