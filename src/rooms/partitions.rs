@@ -4,7 +4,9 @@
 //! one piece. Two cues close them again:
 //!
 //! - regularity: rooms along a facade are of a kind, so a piece as wide
-//!   as several of the building's rooms is that many rooms;
+//!   as several of the building's rooms is that many rooms (rooms along
+//!   a facade are a few metres wide, so a story seen as one piece is
+//!   cut too);
 //! - free space: a partition stands only on a line that no beam crossed
 //!   (but at its ends or through a door's width).
 //!
@@ -41,6 +43,14 @@ const RECTANGLE: f64 = 0.9;
 /// partition's width and each reveal's clearance from it (a frame and
 /// its plaster, 40 cm or more), with a jamb's play each side.
 const MIN_SHADOW: f64 = 2.0 * 0.4 + 0.12 + 2.0 * JAMB;
+
+/// The building's typical room is at most this wide along its longest
+/// wall (the facade, from the street), metres. Cellular offices and the
+/// rooms of homes are 3 to 6 m wide along a facade; pieces that tell a
+/// wider typical width are rows merged where no partition was seen (most
+/// of a story's, or a story seen as one piece). An open-plan floor shows
+/// no partition either: its cuts are inferred, and say so.
+const WIDEST_TYPICAL: f64 = 8.0;
 
 /// Pieces that tell the building's room width, at least.
 const MIN_TOLD: usize = 3;
@@ -103,12 +113,13 @@ impl Widths {
             }
         }
         let told = [0, 1].map(|k| told(&extents, k));
-        let typical = widths.map(|mut w| {
+        let mut typical = widths.map(|mut w| {
             // The lower median: a row merged into one piece is wider
             // than any room, and must not set the width.
             w.sort_by(f64::total_cmp);
             w.get(w.len().saturating_sub(1) / 2).copied()
         });
+        typical[0] = typical[0].map(|t| t.min(WIDEST_TYPICAL));
         tracing::debug!("typical room widths {typical:?}");
         Widths {
             axes,
@@ -455,10 +466,15 @@ mod tests {
     }
 
     fn cuts_with(input: &FitInput, others: &[f64], openings: Openings) -> Vec<Polygon> {
+        cuts_of(16.0, input, others, openings)
+    }
+
+    /// The cuts of a piece `width` m wide along x and 8 m deep.
+    fn cuts_of(width: f64, input: &FitInput, others: &[f64], openings: Openings) -> Vec<Polygon> {
         let beams = Beams::of_stories(input, &[[0.0, 3.0]]);
         let returns = |_: &Polygon| u64::MAX;
         cut(
-            rectangle([0.0, 16.0], [0.0, 8.0]),
+            rectangle([0.0, width], [0.0, 8.0]),
             &beams[0],
             &widths(others),
             &openings,
@@ -522,14 +538,16 @@ mod tests {
 
     #[test]
     fn a_piece_too_narrow_for_two_of_the_buildings_rooms_stays_whole() {
-        // 16 m against rooms of 9.5: 1.68 of them.
-        assert_eq!(cuts(&scan(false), &[9.0, 9.5, 16.0]).len(), 1);
+        // 13 m against rooms of 7.5: 1.73 of them.
+        let pieces = cuts_of(13.0, &scan(false), &[7.0, 7.5, 13.0], Openings(Vec::new()));
+        assert_eq!(pieces.len(), 1);
     }
 
     #[test]
     fn two_rooms_side_by_side_may_be_less_than_twice_the_typical_width() {
-        // 16 m against rooms of 9: 1.78 of them, two rooms.
-        assert_eq!(cuts(&scan(false), &[8.5, 9.0, 16.0]).len(), 2);
+        // 13 m against rooms of 7.2: 1.81 of them, two rooms.
+        let pieces = cuts_of(13.0, &scan(false), &[7.0, 7.2, 13.0], Openings(Vec::new()));
+        assert_eq!(pieces.len(), 2);
     }
 
     #[test]
@@ -549,6 +567,16 @@ mod tests {
         ];
         let w = Widths::of(pair.iter(), axes);
         assert_eq!(w.one_room(&piece(8.0)), [true, false]);
+    }
+
+    #[test]
+    fn a_story_seen_as_one_piece_holds_rooms_of_at_most_the_widest_typical_width() {
+        // Along the longest wall; across it, rooms run as deep as the
+        // building.
+        let one = widths(&[19.4]);
+        assert_eq!(one.typical, [Some(WIDEST_TYPICAL), Some(8.0)]);
+        // 16 m of 8: cut where no beam crossed (6.9 to 9.1).
+        assert_eq!(cuts(&scan(false), &[16.0]).len(), 2);
     }
 
     #[test]
