@@ -85,7 +85,9 @@ pub fn read_input(
             match scanner {
                 Some(p) => input.setups[first..].fill(p),
                 None => tracing::warn!(
-                    "{}: {} records no scanner position; assuming the origin (pass --scanner x,y,z)",
+                    "{}: {} records no scanner position; assuming the origin (pass --scanner x,y,z): \
+                     the side each wall was seen from, its openings and the rooms follow from \
+                     where the beams came from, and no wall is taken through a scanner",
                     path.display(),
                     format.name()
                 ),
