@@ -39,6 +39,12 @@ const HOLE: f64 = 0.2;
 /// face was not seen, away from the wall's ends: no wall has such a
 /// slit but its openings. Shorter ones are beams between furniture.
 const SLIT: f64 = 1.0;
+/// Whether a crossing's return lies within twice the band behind the
+/// wall: the face's own noise tail, not a beam through an opening.
+fn tail(c: &Crossing, band: f64) -> bool {
+    f64::from(c.depth) <= 2.0 * band
+}
+
 /// Openings of each wall from the beams that crossed it: connected
 /// cells of its (u, z) grid, bounded by the extreme crossings they hold
 /// (sills and heads to the beam spacing, not the cell). Their kinds come
@@ -57,7 +63,16 @@ pub fn attach(
         .zip(crossings)
         .zip(facades)
         .for_each(|((w, crossings), &facade)| {
-            let patches = patches(w, w.u, crossings);
+            // Openings from the beams that went through: the face's own
+            // tail along a facade seen from a second setup (registration
+            // error between setups, 3 to 4 cm) ran a door 1 m wide on to
+            // 2.2 m and its head 50 cm up (generated 37 with realism).
+            let through: Vec<&Crossing> = crossings
+                .iter()
+                .copied()
+                .filter(|c| !tail(c, beams.band))
+                .collect();
+            let patches = patches(w, w.u, &through);
             let seen = (!patches.is_empty()).then(|| FaceGrid::of(input, w, GRID));
             w.openings = patches
                 .into_iter()
@@ -189,11 +204,9 @@ fn sharpen(input: &FitInput, w: &mut Wall, crossings: &[&Crossing], band: f64) {
         return;
     }
     let at = OpeningsAlong::of(w);
-    // A crossing whose return lies within twice the band behind the wall
-    // is the face's own noise tail, not a beam through the opening: one
-    // such under a sill ran the opening 13 cm on down (generated 12 with
-    // realism).
-    let tail = |c: &Crossing| f64::from(c.depth) <= 2.0 * band;
+    // One crossing of the face's tail under a sill ran the opening 13 cm
+    // on down (generated 12 with realism).
+    let tail = |c: &Crossing| tail(c, band);
     sills_from_clear_crossings(w, &at, crossings, tail);
     let (under, over) = face_around(input, w, &at, crossings, tail);
     let (top, bottom) = reveal_edges(w, &at, crossings, tail);
