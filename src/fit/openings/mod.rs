@@ -212,9 +212,11 @@ fn sharpen(input: &FitInput, w: &mut Wall, crossings: &[&Crossing], band: f64) {
     let (top, bottom) = reveal_edges(w, &at, crossings, tail);
     for (k, o) in w.openings.iter_mut().enumerate() {
         if o.bottom_seen && under[k].is_finite() {
+            o.bottom_seen = o.z_min.min(bottom[k]) - under[k] <= BRACKET;
             o.z_min = ((o.z_min + under[k]) / 2.0).min(bottom[k]).max(under[k]);
         }
         if o.head_seen && over[k].is_finite() {
+            o.head_seen = over[k] - o.z_max.max(top[k]) <= BRACKET;
             o.z_max = ((o.z_max + over[k]) / 2.0).max(top[k]).min(over[k]);
         }
     }
@@ -222,6 +224,11 @@ fn sharpen(input: &FitInput, w: &mut Wall, crossings: &[&Crossing], band: f64) {
 
 /// Within 25 cm of a sill or head, returns tell where it is.
 const NEAR: f64 = 0.25;
+/// A sill or head is seen where the beams and the face bracket it this
+/// closely, metres: put midway, it is then within 5 cm. A wider bracket
+/// (a partition's door seen at a slant, 16 cm between its last crossing
+/// and the face over it) leaves it where it is put, but not seen.
+const BRACKET: f64 = 0.1;
 
 /// A wall's openings by position along it.
 struct OpeningsAlong {
@@ -594,6 +601,17 @@ mod tests {
         // Midway between 0.86 and the row at 0.82; 2.18 and the row at 2.26.
         assert!((o.z_min - 0.84).abs() < 1e-9, "{}", o.z_min);
         assert!((o.z_max - 2.22).abs() < 1e-9, "{}", o.z_max);
+    }
+
+    #[test]
+    fn a_head_the_beams_and_the_face_bracket_loosely_is_not_seen() {
+        // The highest crossing at 2.18 m, the face over it from 2.42 m:
+        // 24 cm apart, so midway may be 12 cm off. The sill's bracket is
+        // 4 cm.
+        let (input, mut w) = window_in_a_face([0.84, 2.34], [0.86, 2.18], true);
+        sharpen(&input, &mut w, &[], 0.03);
+        let o = &w.openings[0];
+        assert!(o.bottom_seen && !o.head_seen, "{o:?}");
     }
 
     #[test]
