@@ -63,14 +63,16 @@ pub fn attach(
         .zip(crossings)
         .zip(facades)
         .for_each(|((w, crossings), &facade)| {
-            // Openings from the beams that went through: the face's own
-            // tail along a facade seen from a second setup (registration
-            // error between setups, 3 to 4 cm) ran a door 1 m wide on to
-            // 2.2 m and its head 50 cm up (generated 37 with realism).
+            // A facade's openings from the beams that went through: its
+            // own tail, seen from a second setup (registration error
+            // between setups, 3 to 4 cm), ran a door 1 m wide on to 2.2 m
+            // and its head 50 cm up (generated 37 with realism). On other
+            // walls a shallow patch may be a door seen at a grazing angle
+            // (`is_opening`'s hole), so all their crossings count.
             let through: Vec<&Crossing> = crossings
                 .iter()
                 .copied()
-                .filter(|c| !tail(c, beams.band))
+                .filter(|c| !facade || !tail(c, beams.band))
                 .collect();
             let patches = patches(w, w.u, &through);
             let seen = (!patches.is_empty()).then(|| FaceGrid::of(input, w, GRID));
