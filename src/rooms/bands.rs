@@ -497,6 +497,11 @@ pub fn allowed(beams: &Beams, a: [f64; 2], z: [f64; 2]) -> bool {
     !blocked(&crossed_until(beams, a, z, blocked))
 }
 
+/// Whether no beam crossed `a`-`z` (but at its ends, or at lone edges).
+pub fn uncrossed(beams: &Beams, a: [f64; 2], z: [f64; 2]) -> bool {
+    crossed_until(beams, a, z, |at| !at.is_empty()).is_empty()
+}
+
 /// Where beams cross `a`-`z`, from `a` (metres, sorted): not within
 /// [`END_MARGIN`] of its ends, nor at lone edges; or some of them, once
 /// they are `decided` (which must stay true as crossings are added: the

@@ -30,6 +30,10 @@ pub struct Beams<'a> {
 /// this to the scanner's centre, metres.
 const TRIPOD: f64 = 0.5;
 
+/// A scanner looks along a line within this angle of it, radians: its
+/// beams beside the line run 1.7 times as far along it as across (30°).
+const ALONG: f64 = std::f64::consts::FRAC_PI_6;
+
 /// Azimuth bins per setup: a tenth of a degree each, on average.
 const BINS: usize = 3600;
 
@@ -123,6 +127,22 @@ impl<'a> Beams<'a> {
             let f = self.input.setups[*s];
             (self.z[0]..=self.z[1]).contains(&f[2])
                 && Euclidean.distance(&geo::Point::new(f[0], f[1]), &segment) < TRIPOD
+        })
+    }
+
+    /// Whether a scanner whose beams reached this story looked along the
+    /// segment `a`-`b`: its middle lies within [`ALONG`] of the segment's
+    /// direction, seen from the scanner. Such beams run beside the line,
+    /// and that none crossed it tells where their fan ends across it;
+    /// beams that run into a line tell only how far they went.
+    pub fn looked_along(&self, a: [f64; 2], b: [f64; 2]) -> bool {
+        let d = [b[0] - a[0], b[1] - a[1]];
+        let m = [0.5 * (a[0] + b[0]), 0.5 * (a[1] + b[1])];
+        self.setups.iter().any(|(s, _)| {
+            let f = self.input.setups[*s];
+            let v = [m[0] - f[0], m[1] - f[1]];
+            let cos = (d[0] * v[0] + d[1] * v[1]).abs() / (d[0].hypot(d[1]) * v[0].hypot(v[1]));
+            cos >= ALONG.cos()
         })
     }
 
@@ -246,6 +266,24 @@ mod tests {
             .collect();
         assert!(p.windows(2).all(|w| w[0] < w[1]), "{p:?}");
         assert!(p[0] == 0.0 && p[719] < 4.0);
+    }
+
+    #[test]
+    fn a_scanner_looks_along_the_lines_its_beams_run_beside_not_those_they_run_into() {
+        // A tripod 10 m in front of a facade at y = 0: a partition's line
+        // across the facade in front of it, and one 6 m aside, points at
+        // it; the back wall's line runs across its beams.
+        let input = FitInput {
+            setups: vec![[8.0, -10.0, 1.5]],
+            points: vec![[8.0, 8.0, 1.5]],
+            setup_of: vec![0],
+        };
+        let beams = &Beams::of_stories(&input, &[[0.0, 3.0]])[0];
+        assert!(beams.looked_along([8.0, 0.0], [8.0, 8.0]));
+        assert!(beams.looked_along([14.0, 0.0], [14.0, 8.0]));
+        assert!(!beams.looked_along([0.0, 8.0], [16.0, 8.0]));
+        // 10 m aside, it is seen 36° off its direction: too far across.
+        assert!(!beams.looked_along([18.0, 0.0], [18.0, 8.0]));
     }
 
     #[test]

@@ -228,12 +228,12 @@ fn story_rooms(
     ];
     let axes = widths.axes;
     let returns = |p: &Polygon| seen::Returns::over(p, input, in_cell_order, z, building_z, axes);
-    let count = |p: &Polygon| returns(p).map_or(0, |r| r.points);
+    let seen = partitions::Seen::of(&pieces, |p: &Polygon| returns(p).map_or(0, |r| r.points));
     let openings = partitions::Openings::of_story(&plan.walls, [story.floor_z, story.ceiling_z]);
     // Each piece on its own core: cut, and its returns.
     let pieces = pieces
         .into_par_iter()
-        .flat_map_iter(|p| partitions::cut(p, beams, widths, &openings, &count))
+        .flat_map_iter(|p| partitions::cut(p, beams, widths, &openings, &seen))
         .filter_map(|p| returns(&p).map(|r| (p, r)))
         .collect::<Vec<_>>();
     pieces

@@ -10,6 +10,11 @@
 //! - free space: a partition stands only on a line that no beam crossed
 //!   (but at its ends or through a door's width).
 //!
+//! A cut needs returns on both sides, or one side seen as densely as the
+//! story's rooms: beams that filled a room and stopped at a line no beam
+//! crossed stopped at its partition, and the room beyond it, whose
+//! windows let nothing in, is not seen (and gets no polygon).
+//!
 //! A piece is cut in the unseen stretch nearest to each of its regular
 //! divisions, where the story's returns show both sides; the side made
 //! there runs along no wall that was seen (`wall: null`, inferred). In
@@ -19,6 +24,7 @@
 //! openings tell the piers.
 
 use geo::{Area, BooleanOps, Coord, LineString, MultiLineString, Polygon};
+use rayon::prelude::*;
 
 use super::MIN_RETURNS;
 use super::bands;
@@ -51,6 +57,13 @@ const MIN_SHADOW: f64 = 2.0 * 0.4 + 0.12 + 2.0 * JAMB;
 /// of a story's, or a story seen as one piece). An open-plan floor shows
 /// no partition either: its cuts are inferred, and say so.
 const WIDEST_TYPICAL: f64 = 8.0;
+
+/// A side of a cut is seen densely, as a room beams filled through a
+/// clear window, with at least this share of the returns per square
+/// metre of the story's median piece. A side seen more sparsely (through
+/// blinds, or at a grazing angle across a large room) may be part of a
+/// room that runs on unseen.
+const WELL_SEEN: f64 = 0.5;
 
 /// Pieces that tell the building's room width, at least.
 const MIN_TOLD: usize = 3;
@@ -153,12 +166,60 @@ fn told(extents: &[[[f64; 2]; 2]], axis: usize) -> bool {
     extents.len() >= MIN_TOLD || matches!(extents, [a, b] if beside(a, b))
 }
 
+/// How densely a story's pieces were seen.
+pub struct Seen<F> {
+    /// The story's returns over a polygon.
+    pub returns: F,
+    /// Returns per square metre of a side seen densely ([`WELL_SEEN`]).
+    dense: f64,
+}
+
+impl<F: Fn(&Polygon) -> u64 + Sync> Seen<F> {
+    /// Of the story's `pieces`, by their `returns`.
+    pub fn of(pieces: &[Polygon], returns: F) -> Seen<F> {
+        let mut densities: Vec<f64> = pieces
+            .par_iter()
+            .map(|p| (returns(p), p.unsigned_area()))
+            .filter(|&(n, _)| n >= MIN_RETURNS)
+            .map(|(n, area)| n as f64 / area)
+            .collect();
+        densities.sort_by(f64::total_cmp);
+        let median = densities
+            .get(densities.len().saturating_sub(1) / 2)
+            .copied();
+        Seen {
+            returns,
+            dense: WELL_SEEN * median.unwrap_or(f64::INFINITY),
+        }
+    }
+
+    /// Whether a cut into `a` and `b` (their largest parts) has a
+    /// partition to show for it: both sides seen, or one seen densely
+    /// where the cut bounds the fan of beams that filled it (`fan`, see
+    /// [`bound_a_fan`]).
+    fn shows_a_partition(
+        &self,
+        a: Option<&Polygon>,
+        b: Option<&Polygon>,
+        fan: impl FnOnce() -> bool,
+    ) -> bool {
+        let count = |p: Option<&Polygon>| p.map(|p| ((self.returns)(p), p.unsigned_area()));
+        let seen = |c: Option<(u64, f64)>| c.is_some_and(|(n, _)| n >= MIN_RETURNS);
+        let dense = |c: Option<(u64, f64)>| {
+            c.is_some_and(|(n, area)| n >= MIN_RETURNS && n as f64 >= self.dense * area)
+        };
+        let (a, b) = (count(a), count(b));
+        (seen(a) && seen(b)) || ((dense(a) || dense(b)) && fan())
+    }
+}
+
 /// Piece `p`, cut where unseen partitions stand: along an axis it is at
 /// least [`TWO_ROOMS`] of the building's typical widths on, it holds as
 /// many rooms as that width goes into it (counted up from a quarter
 /// short); it is cut at the middle of the unseen stretch nearest to one
-/// of their regular divisions (within half a width), where `returns`
-/// show both sides ([`MIN_RETURNS`]), and each side is cut again.
+/// of their regular divisions (within half a width), where the sides
+/// show a partition there ([`Seen::shows_a_partition`]), and each side
+/// is cut again.
 /// A piece that is not a rectangle is not a row of rooms: it is split at
 /// an inner corner where it can be ([`reflex`]), and its parts are cut.
 pub fn cut(
@@ -166,17 +227,16 @@ pub fn cut(
     beams: &Beams,
     widths: &Widths,
     openings: &Openings,
-    returns: &impl Fn(&Polygon) -> u64,
+    seen: &Seen<impl Fn(&Polygon) -> u64 + Sync>,
 ) -> Vec<Polygon> {
-    let seen = |p: &Polygon| returns(p) >= MIN_RETURNS;
     let axes = widths.axes;
     let e = axes.extent(&p);
     let boxed = (e[0][1] - e[0][0]) * (e[1][1] - e[1][0]);
     if p.unsigned_area() < RECTANGLE * boxed {
-        return match reflex::split(&p, beams, axes, returns) {
+        return match reflex::split(&p, beams, axes, &seen.returns) {
             Some(parts) => parts
                 .into_iter()
-                .flat_map(|part| cut(part, beams, widths, openings, returns))
+                .flat_map(|part| cut(part, beams, widths, openings, seen))
                 .collect(),
             None => vec![p],
         };
@@ -187,7 +247,9 @@ pub fn cut(
         };
         let [lo, hi] = e[axis];
         let rooms = ((hi - lo) / typical + (2.0 - TWO_ROOMS)).floor();
-        if rooms < 2.0 {
+        // A corridor is no row of rooms: it runs on to the walls that end it.
+        let corridor = e[1 - axis][1] - e[1 - axis][0] < CORRIDOR;
+        if rooms < 2.0 || corridor {
             continue;
         }
         let stretches = unseen_stretches(&p, beams, axes, e, axis);
@@ -202,19 +264,20 @@ pub fn cut(
                 let side = |below| side(&p, axes, e, axis, at, below);
                 (side(true), side(false))
             };
-            let both_seen = |(a, b): &(Vec<Polygon>, Vec<Polygon>)| {
-                a.first().is_some_and(&seen) && b.first().is_some_and(&seen)
+            let shown = |at: f64, (a, b): &(Vec<Polygon>, Vec<Polygon>)| {
+                let chords = || chords(&p, axes, e, axis, at);
+                seen.shows_a_partition(a.first(), b.first(), || bound_a_fan(beams, &chords()))
             };
             // Whether to cut is the stretch's to tell, where its pier's.
             let middle = 0.5 * (stretch[0] + stretch[1]);
             let at_middle = sides(middle);
-            if !both_seen(&at_middle) {
+            if !shown(middle, &at_middle) {
                 continue;
             }
             let pier = in_stretch(stretch, &piers, regular);
             let at_pier = (pier != middle && (lo + MIN_SIDE..=hi - MIN_SIDE).contains(&pier))
                 .then(|| sides(pier))
-                .filter(both_seen);
+                .filter(|parts| shown(pier, parts));
             let (at, (a, b)) = match at_pier {
                 Some(parts) => (pier, parts),
                 None => (middle, at_middle),
@@ -223,7 +286,7 @@ pub fn cut(
             return a
                 .into_iter()
                 .chain(b)
-                .flat_map(|part| cut(part, beams, widths, openings, returns))
+                .flat_map(|part| cut(part, beams, widths, openings, seen))
                 .collect();
         }
     }
@@ -389,12 +452,28 @@ pub(super) fn chords(
 /// Whether no beam crossed `chords` (but at their ends or through a
 /// door's width), and no scanner stood on them.
 pub(super) fn none_crossed(beams: &Beams, chords: &MultiLineString) -> bool {
-    chords.0.iter().all(|inside| {
-        let (Some(a), Some(z)) = (inside.0.first(), inside.0.last()) else {
-            return true;
-        };
-        let (a, z) = ([a.x, a.y], [z.x, z.y]);
+    every_chord(chords, |a, z| {
         !beams.stood_near(a, z) && bands::allowed(beams, a, z)
+    })
+}
+
+/// Whether `test` holds of every chord's ends.
+fn every_chord(chords: &MultiLineString, test: impl Fn([f64; 2], [f64; 2]) -> bool) -> bool {
+    chords
+        .0
+        .iter()
+        .all(|inside| match (inside.0.first(), inside.0.last()) {
+            (Some(a), Some(z)) => test([a.x, a.y], [z.x, z.y]),
+            _ => true,
+        })
+}
+
+/// Whether `chords` bound a fan of beams beside them: a scanner looked
+/// along them, no beam crossed them at all (but at their ends), and no
+/// scanner stood on them.
+fn bound_a_fan(beams: &Beams, chords: &MultiLineString) -> bool {
+    every_chord(chords, |a, z| {
+        beams.looked_along(a, z) && !beams.stood_near(a, z) && bands::uncrossed(beams, a, z)
     })
 }
 
@@ -471,15 +550,36 @@ mod tests {
 
     /// The cuts of a piece `width` m wide along x and 8 m deep.
     fn cuts_of(width: f64, input: &FitInput, others: &[f64], openings: Openings) -> Vec<Polygon> {
+        let seen = Seen::of(&[], |_: &Polygon| u64::MAX);
+        cuts_seen(width, input, others, openings, &seen)
+    }
+
+    fn cuts_seen(
+        width: f64,
+        input: &FitInput,
+        others: &[f64],
+        openings: Openings,
+        seen: &Seen<impl Fn(&Polygon) -> u64 + Sync>,
+    ) -> Vec<Polygon> {
         let beams = Beams::of_stories(input, &[[0.0, 3.0]]);
-        let returns = |_: &Polygon| u64::MAX;
-        cut(
-            rectangle([0.0, width], [0.0, 8.0]),
-            &beams[0],
-            &widths(others),
-            &openings,
-            &returns,
-        )
+        let piece = rectangle([0.0, width], [0.0, 8.0]);
+        cut(piece, &beams[0], &widths(others), &openings, seen)
+    }
+
+    /// A story whose returns lie `density` per m² over x < 8 and none
+    /// past it, beside two rooms seen at 40 per m².
+    fn seen_west_of_8(density: f64) -> Seen<impl Fn(&Polygon) -> u64 + Sync> {
+        let returns = move |p: &Polygon| {
+            let west = p.intersection(&rectangle([-100.0, 8.0], [-100.0, 100.0]));
+            let beside = p.intersection(&rectangle([100.0, 200.0], [-100.0, 100.0]));
+            (density * west.unsigned_area() + 40.0 * beside.unsigned_area()) as u64
+        };
+        let story = [
+            rectangle([0.0, 16.0], [0.0, 8.0]),
+            rectangle([100.0, 108.0], [0.0, 8.0]),
+            rectangle([108.2, 116.0], [0.0, 8.0]),
+        ];
+        Seen::of(&story, returns)
     }
 
     #[test]
@@ -529,6 +629,32 @@ mod tests {
         assert_eq!(nearest_stretch(&[[7.6, 8.4]], piece, 8.0, 4.0), None);
         let wider = [[7.6, 8.4], [6.9, 9.1]];
         assert_eq!(nearest_stretch(&wider, piece, 8.0, 4.0), Some([6.9, 9.1]));
+    }
+
+    #[test]
+    fn a_room_seen_densely_ends_where_no_beam_crossed_and_the_room_beyond_was_not_seen() {
+        // The beams filled the west room (40 returns per m², as the rooms
+        // beside) and stopped short of x = 8; the east room's windows let
+        // nothing in.
+        let none = Openings(Vec::new());
+        let pieces = cuts_seen(
+            16.0,
+            &scan(false),
+            &[7.5, 8.0, 16.0],
+            none,
+            &seen_west_of_8(40.0),
+        );
+        assert_eq!(pieces.len(), 2, "{pieces:?}");
+        // Seen at 10 per m², through blinds: the room may run on unseen.
+        let none = Openings(Vec::new());
+        let pieces = cuts_seen(
+            16.0,
+            &scan(false),
+            &[7.5, 8.0, 16.0],
+            none,
+            &seen_west_of_8(10.0),
+        );
+        assert_eq!(pieces.len(), 1, "{pieces:?}");
     }
 
     #[test]
