@@ -6,6 +6,8 @@
 //! that far: rooms side by side along a facade run as deep as one
 //! another (the regularity of floor plans).
 
+use std::f64::consts::FRAC_1_SQRT_2;
+
 use geo::{Area, BooleanOps, Polygon};
 
 use super::shape::{self, Axes, polygon};
@@ -59,18 +61,25 @@ impl Returns {
         // One pass: the story's returns are counted, and the extent taken
         // over every story's.
         let mut points = 0;
-        let returns = stretches
-            .iter()
-            .flat_map(|r| &input.points[r.clone()])
-            .filter(|q| stacked.holds(**q))
-            .inspect(|q| points += u64::from((z[0]..=z[1]).contains(&q[2])));
-        let seen = extent(returns.map(|q| axes.uv([q[0], q[1]])));
+        let mut seen = Told::default();
+        for i in stretches.iter().flat_map(|r| r.clone()) {
+            let q = input.points[i];
+            if !stacked.holds(q) {
+                continue;
+            }
+            points += u64::from((z[0]..=z[1]).contains(&q[2]));
+            seen.add(axes.uv([q[0], q[1]]), || {
+                let scanner = input.setups.get(input.setup_of[i] as usize);
+                let beyond = scanner.and_then(|&f| stacked.faced_from_beyond(q, f));
+                beyond.map_or([true; 2], |edge| telling(axes, edge))
+            });
+        }
         if points == 0 {
             return None;
         }
         Some(Returns {
             points,
-            seen: seen?,
+            seen: seen.extent()?,
             piece: extent(p.exterior().0.iter().map(|c| axes.uv([c.x, c.y])))?,
         })
     }
@@ -140,6 +149,48 @@ pub fn shown(
         .max_by(|a, b| a.unsigned_area().total_cmp(&b.unsigned_area()))
 }
 
+/// Along which axes a return on a wall's face, seen from beyond the
+/// room's edge along `edge` (a unit direction), tells how far the room
+/// was seen: across that edge only, where it shows the room reaching
+/// the wall. Along it such returns lie anywhere (a corridor wall's far
+/// face seen along the corridor, its noise past the wall's thickness).
+fn telling(axes: Axes, edge: [f64; 2]) -> [bool; 2] {
+    let along_u = (edge[0] * axes.axis[0] + edge[1] * axes.axis[1]).abs() >= FRAC_1_SQRT_2;
+    [!along_u, along_u]
+}
+
+/// The range of returns along each axis where they tell it ([`telling`];
+/// or, where none does, of them all).
+#[derive(Default)]
+struct Told {
+    told: [Option<Range>; 2],
+    all: [Option<Range>; 2],
+}
+
+impl Told {
+    /// A return at `q`, along which axes it tells (asked only where it
+    /// would widen what is told: most returns lie within).
+    fn add(&mut self, q: [f64; 2], tells: impl FnOnce() -> [bool; 2]) {
+        let wider = |r: Option<Range>, x: f64| r.is_none_or(|r| x < r.min || x > r.max);
+        let widens = [0, 1].map(|k| wider(self.told[k], q[k]));
+        let tells = if widens.iter().any(|&w| w) {
+            tells()
+        } else {
+            [false; 2]
+        };
+        for k in 0..2 {
+            Range::extend(&mut self.all[k], q[k]);
+            if widens[k] && tells[k] {
+                Range::extend(&mut self.told[k], q[k]);
+            }
+        }
+    }
+
+    fn extent(&self) -> Option<[Range; 2]> {
+        Some([self.told[0].or(self.all[0])?, self.told[1].or(self.all[1])?])
+    }
+}
+
 /// The range of `points` along each axis; None without any.
 fn extent(points: impl Iterator<Item = [f64; 2]>) -> Option<[Range; 2]> {
     let mut r: [Option<Range>; 2] = [None, None];
@@ -187,6 +238,21 @@ mod tests {
         assert!((alone.unsigned_area() - 4.0 * 3.0).abs() < 1e-6);
         let with = shown(p, r, axes, beside(&pieces, 1), [false; 2]).unwrap();
         assert!((with.unsigned_area() - 4.0 * 7.9).abs() < 1e-6);
+    }
+
+    #[test]
+    fn returns_from_beyond_an_edge_tell_how_far_the_room_was_seen_only_across_it() {
+        let axes = Axes { axis: [1.0, 0.0] };
+        // On the room's near wall (a reveal): across it, x tells.
+        assert_eq!(telling(axes, [0.0, 1.0]), [true, false]);
+        // Along a corridor wall's far face: x does not.
+        assert_eq!(telling(axes, [-1.0, 0.0]), [false, true]);
+        let mut told = Told::default();
+        told.add([1.5, 0.3], || [true; 2]);
+        told.add([5.0, 2.0], || [true; 2]);
+        told.add([17.5, 4.9], || [false, true]);
+        let e = told.extent().unwrap();
+        assert_eq!((e[0].min, e[0].max, e[1].max), (1.5, 5.0, 4.9));
     }
 
     #[test]

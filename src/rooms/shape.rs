@@ -1,8 +1,8 @@
 //! Between the plan's `[x, y]` rings and `geo`'s polygons.
 
 use geo::{
-    BoundingRect, Buffer, Contains, Coord, LineString, MultiPolygon, Orient, Polygon,
-    orient::Direction,
+    BoundingRect, Buffer, Contains, Coord, Distance, Euclidean, LineString, MultiPolygon, Orient,
+    Polygon, orient::Direction,
 };
 
 use super::raster::{Cell, Raster};
@@ -64,11 +64,18 @@ impl Axes {
     }
 }
 
+/// How far a room's catchment reaches past its edges, metres: its walls'
+/// faces, within a few noise sigmas.
+const GROWN: f64 = 0.1;
+
 /// A room grown by 10 cm (its walls' faces inside), for counting the
 /// returns in it.
 pub struct Catchment {
     grown: MultiPolygon,
     raster: Raster,
+    /// The room itself, counterclockwise: what lies between it and
+    /// `grown` is its walls' faces.
+    room: Polygon,
     lo: [f64; 2],
     hi: [f64; 2],
     /// Heights counted.
@@ -78,7 +85,7 @@ pub struct Catchment {
 impl Catchment {
     /// The returns of `p` between heights `z`, and on its walls' faces.
     pub fn new(p: &Polygon, z: [f64; 2]) -> Catchment {
-        let grown = p.buffer(0.1);
+        let grown = p.buffer(GROWN);
         let (lo, hi) = match grown.bounding_rect() {
             Some(r) => ([r.min().x, r.min().y], [r.max().x, r.max().y]),
             None => ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]),
@@ -87,6 +94,7 @@ impl Catchment {
         Catchment {
             grown,
             raster,
+            room: p.orient(Direction::Default),
             lo,
             hi,
             z,
@@ -98,6 +106,35 @@ impl Catchment {
         (self.lo, self.hi)
     }
 
+    /// Of `q`, a return the catchment holds of a beam from `scanner`:
+    /// the direction of the room's edge nearest it, if `q` lies on the
+    /// room's walls' faces (outside the room) and the beam came from
+    /// beyond that edge, so that it hit the wall's other face or its
+    /// openings' reveals, not the face the room sees.
+    pub fn faced_from_beyond(&self, q: [f64; 3], scanner: [f64; 3]) -> Option<[f64; 2]> {
+        let c = Coord { x: q[0], y: q[1] };
+        let rings = std::iter::once(self.room.exterior()).chain(self.room.interiors());
+        let (gap, edge) = rings
+            .flat_map(|r| r.lines())
+            .map(|l| (Euclidean.distance(&geo::Point(c), &l), l))
+            .min_by(|a, b| a.0.total_cmp(&b.0))?;
+        let d = edge.end - edge.start;
+        let len = d.x.hypot(d.y);
+        // Rings counterclockwise, holes clockwise: the room is on the
+        // left of every edge.
+        let left = |p: Coord| {
+            let r = p - edge.start;
+            d.x * r.y - d.y * r.x > 0.0
+        };
+        let beyond = gap <= GROWN
+            && !left(c)
+            && !left(Coord {
+                x: scanner[0],
+                y: scanner[1],
+            });
+        (beyond && len > 0.0).then(|| [d.x / len, d.y / len])
+    }
+
     pub fn holds(&self, q: [f64; 3]) -> bool {
         (self.z[0]..=self.z[1]).contains(&q[2])
             && (self.lo[0]..=self.hi[0]).contains(&q[0])
@@ -107,5 +144,29 @@ impl Catchment {
                 Cell::Outside => false,
                 Cell::Boundary => self.grown.contains(&Coord { x: q[0], y: q[1] }),
             }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_return_on_a_walls_face_is_the_rooms_only_if_its_beam_came_from_the_room() {
+        // A room 10 x 4.85 m under a corridor wall whose corridor face is
+        // at y = 5 (15 cm assumed thick), seen from a tripod at the
+        // corridor's end: a noisy return 8 cm short of that face, in the
+        // room's catchment, came from beyond the room's top edge.
+        let room = polygon(&[[0.3, 0.3], [10.0, 0.3], [10.0, 4.85], [0.3, 4.85]]);
+        let c = Catchment::new(&room, [0.0, 3.0]);
+        let corridor_end = [-4.0, 6.0, 1.5];
+        let spill = [8.0, 4.92, 1.5];
+        assert!(c.holds(spill));
+        let d = c.faced_from_beyond(spill, corridor_end).unwrap();
+        assert!(d[1].abs() < 1e-9, "{d:?}");
+        // The facade's inner face under it, seen across the room.
+        assert_eq!(c.faced_from_beyond([4.0, 0.25, 1.0], corridor_end), None);
+        // Inside the room, any beam's return is the room's.
+        assert_eq!(c.faced_from_beyond([5.0, 2.0, 2.9], corridor_end), None);
     }
 }
