@@ -16,7 +16,7 @@
 //! windows let nothing in, is not seen (and gets no polygon).
 //!
 //! A piece is cut in the unseen stretch nearest to each of its regular
-//! divisions, where the story's returns show both sides; the side made
+//! divisions, where the story's returns show a partition (above); the side made
 //! there runs along no wall that was seen (`wall: null`, inferred). In
 //! the stretch, a partition meets the walls at its ends at a pier, never
 //! across a window or a door: it is taken at the middle of the pier
@@ -636,25 +636,19 @@ mod tests {
         // The beams filled the west room (40 returns per m², as the rooms
         // beside) and stopped short of x = 8; the east room's windows let
         // nothing in.
-        let none = Openings(Vec::new());
-        let pieces = cuts_seen(
-            16.0,
-            &scan(false),
-            &[7.5, 8.0, 16.0],
-            none,
-            &seen_west_of_8(40.0),
-        );
-        assert_eq!(pieces.len(), 2, "{pieces:?}");
+        let pieces = |density: f64| {
+            let seen = seen_west_of_8(density);
+            cuts_seen(
+                16.0,
+                &scan(false),
+                &[7.5, 8.0, 16.0],
+                Openings(Vec::new()),
+                &seen,
+            )
+        };
+        assert_eq!(pieces(40.0).len(), 2);
         // Seen at 10 per m², through blinds: the room may run on unseen.
-        let none = Openings(Vec::new());
-        let pieces = cuts_seen(
-            16.0,
-            &scan(false),
-            &[7.5, 8.0, 16.0],
-            none,
-            &seen_west_of_8(10.0),
-        );
-        assert_eq!(pieces.len(), 1, "{pieces:?}");
+        assert_eq!(pieces(10.0).len(), 1);
     }
 
     #[test]
