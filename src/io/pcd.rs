@@ -94,12 +94,7 @@ fn scalar(ty: &str, size: u64) -> Option<Scalar> {
 
 fn parse_header<R: Read>(lines: &mut Lines<R>) -> Result<Header, FileError> {
     let origin = lines.origin().clone();
-    let mut names: Vec<String> = Vec::new();
-    let mut sizes: Vec<u64> = Vec::new();
-    let mut types: Vec<String> = Vec::new();
-    let mut counts: Option<Vec<u64>> = None;
-    let (mut width, mut height, mut points) = (None, None, None);
-    let mut viewpoint = Pose::identity();
+    let mut keys = HeaderKeys::default();
     loop {
         let Some((n, line)) = lines.next_line()? else {
             return Err(origin.at_line(lines.line_number() + 1, "file ends before the DATA line"));
@@ -123,118 +118,130 @@ fn parse_header<R: Read>(lines: &mut Lines<R>) -> Result<Header, FileError> {
             .iter()
             .map(|v| String::from_utf8_lossy(v).into_owned())
             .collect();
-        let ints = |values: &[String]| -> Result<Vec<u64>, FileError> {
+        let at = |m: String| origin.at_line(n, m);
+        if key == "DATA" {
+            let encoding = match values.first().map(String::as_str) {
+                Some("ascii") => Encoding::Ascii,
+                Some("binary") => Encoding::Binary,
+                Some("binary_compressed") => Encoding::Compressed,
+                other => return Err(at(format!("unknown DATA encoding {other:?}"))),
+            };
+            return keys.header(encoding).map_err(at);
+        }
+        keys.take(&key, values).map_err(at)?;
+    }
+}
+
+/// The header's keywords before its DATA line, as given.
+#[derive(Default)]
+struct HeaderKeys {
+    names: Vec<String>,
+    sizes: Vec<u64>,
+    types: Vec<String>,
+    counts: Option<Vec<u64>>,
+    width: Option<u64>,
+    height: Option<u64>,
+    points: Option<u64>,
+    viewpoint: Option<Pose>,
+}
+
+impl HeaderKeys {
+    /// One keyword line; the error says what was wrong with it.
+    fn take(&mut self, key: &str, values: Vec<String>) -> Result<(), String> {
+        let ints = |values: &[String]| -> Result<Vec<u64>, String> {
             values
                 .iter()
-                .map(|v| {
-                    parse_u64(v.as_bytes()).map_err(|m| origin.at_line(n, format!("{key}: {m}")))
-                })
+                .map(|v| parse_u64(v.as_bytes()).map_err(|m| format!("{key}: {m}")))
                 .collect()
         };
-        let one = |values: &[String]| -> Result<u64, FileError> {
+        let one = |values: &[String]| -> Result<u64, String> {
             match ints(values)?.as_slice() {
                 [v] => Ok(*v),
-                _ => Err(origin.at_line(n, format!("{key} takes one whole number"))),
+                _ => Err(format!("{key} takes one whole number")),
             }
         };
-        match key.as_str() {
+        match key {
             "VERSION" => {}
-            "FIELDS" | "COLUMNS" => names = values,
-            "SIZE" => sizes = ints(&values)?,
-            "TYPE" => types = values,
-            "COUNT" => counts = Some(ints(&values)?),
-            "WIDTH" => width = Some(one(&values)?),
-            "HEIGHT" => height = Some(one(&values)?),
-            "POINTS" => points = Some(one(&values)?),
-            "VIEWPOINT" => {
-                let v: Result<Vec<f64>, String> =
-                    values.iter().map(|v| parse_f64(v.as_bytes())).collect();
-                match v
-                    .map_err(|m| origin.at_line(n, format!("VIEWPOINT: {m}")))?
-                    .as_slice()
-                {
-                    [tx, ty, tz, qw, qx, qy, qz] => {
-                        viewpoint = Pose::from_quaternion(*qw, *qx, *qy, *qz, [*tx, *ty, *tz]);
-                    }
-                    _ => {
-                        return Err(
-                            origin.at_line(n, "VIEWPOINT takes 7 numbers: tx ty tz qw qx qy qz")
-                        );
-                    }
-                }
-            }
-            "DATA" => {
-                let encoding = match values.first().map(String::as_str) {
-                    Some("ascii") => Encoding::Ascii,
-                    Some("binary") => Encoding::Binary,
-                    Some("binary_compressed") => Encoding::Compressed,
-                    other => {
-                        return Err(origin.at_line(n, format!("unknown DATA encoding {other:?}")));
-                    }
-                };
-                let counts = counts.unwrap_or_else(|| vec![1; names.len()]);
-                if sizes.len() != names.len()
-                    || types.len() != names.len()
-                    || counts.len() != names.len()
-                {
-                    return Err(origin.at_line(
-                        n,
-                        format!(
-                            "FIELDS has {} entries but SIZE {}, TYPE {}, COUNT {}",
-                            names.len(),
-                            sizes.len(),
-                            types.len(),
-                            counts.len()
-                        ),
-                    ));
-                }
-                let mut fields = Vec::new();
-                for i in 0..names.len() {
-                    let scalar = scalar(&types[i], sizes[i]).ok_or_else(|| {
-                        origin.at_line(
-                            n,
-                            format!(
-                                "field {}: no PCD type {} of size {}",
-                                names[i], types[i], sizes[i]
-                            ),
-                        )
-                    })?;
-                    if counts[i] == 0 || counts[i] > 1 << 16 {
-                        return Err(origin.at_line(
-                            n,
-                            format!("field {}: COUNT {} out of range", names[i], counts[i]),
-                        ));
-                    }
-                    fields.push(Field {
-                        name: names[i].clone(),
-                        scalar,
-                        count: counts[i] as usize,
-                    });
-                }
-                let grid = match (width, height) {
-                    (Some(w), Some(h)) => w.checked_mul(h),
-                    (Some(w), None) => Some(w),
-                    _ => None,
-                };
-                let points = match (points, grid) {
-                    (Some(p), Some(g)) if p != g => {
-                        return Err(origin
-                            .at_line(n, format!("POINTS {p} differs from WIDTH × HEIGHT = {g}")));
-                    }
-                    (Some(p), _) | (None, Some(p)) => p,
-                    (None, None) => {
-                        return Err(origin.at_line(n, "header gives neither POINTS nor WIDTH"));
-                    }
-                };
-                return Ok(Header {
-                    fields,
-                    points,
-                    viewpoint,
-                    encoding,
-                });
-            }
-            _ => return Err(origin.at_line(n, format!("unknown PCD header keyword {key:?}"))),
+            "FIELDS" | "COLUMNS" => self.names = values,
+            "SIZE" => self.sizes = ints(&values)?,
+            "TYPE" => self.types = values,
+            "COUNT" => self.counts = Some(ints(&values)?),
+            "WIDTH" => self.width = Some(one(&values)?),
+            "HEIGHT" => self.height = Some(one(&values)?),
+            "POINTS" => self.points = Some(one(&values)?),
+            "VIEWPOINT" => self.viewpoint = Some(viewpoint(&values)?),
+            _ => return Err(format!("unknown PCD header keyword {key:?}")),
         }
+        Ok(())
+    }
+
+    /// The header, at its DATA line.
+    fn header(self, encoding: Encoding) -> Result<Header, String> {
+        let names = &self.names;
+        let counts = self.counts.unwrap_or_else(|| vec![1; names.len()]);
+        let (sizes, types) = (&self.sizes, &self.types);
+        if sizes.len() != names.len() || types.len() != names.len() || counts.len() != names.len() {
+            return Err(format!(
+                "FIELDS has {} entries but SIZE {}, TYPE {}, COUNT {}",
+                names.len(),
+                sizes.len(),
+                types.len(),
+                counts.len()
+            ));
+        }
+        let mut fields = Vec::new();
+        for i in 0..names.len() {
+            let scalar = scalar(&types[i], sizes[i]).ok_or_else(|| {
+                format!(
+                    "field {}: no PCD type {} of size {}",
+                    names[i], types[i], sizes[i]
+                )
+            })?;
+            if counts[i] == 0 || counts[i] > 1 << 16 {
+                return Err(format!(
+                    "field {}: COUNT {} out of range",
+                    names[i], counts[i]
+                ));
+            }
+            fields.push(Field {
+                name: names[i].clone(),
+                scalar,
+                count: counts[i] as usize,
+            });
+        }
+        let grid = match (self.width, self.height) {
+            (Some(w), Some(h)) => w.checked_mul(h),
+            (Some(w), None) => Some(w),
+            _ => None,
+        };
+        let points = match (self.points, grid) {
+            (Some(p), Some(g)) if p != g => {
+                return Err(format!("POINTS {p} differs from WIDTH × HEIGHT = {g}"));
+            }
+            (Some(p), _) | (None, Some(p)) => p,
+            (None, None) => return Err("header gives neither POINTS nor WIDTH".into()),
+        };
+        Ok(Header {
+            fields,
+            points,
+            viewpoint: self.viewpoint.unwrap_or_else(Pose::identity),
+            encoding,
+        })
+    }
+}
+
+/// VIEWPOINT's `tx ty tz qw qx qy qz`.
+fn viewpoint(values: &[String]) -> Result<Pose, String> {
+    let v: Vec<f64> = values
+        .iter()
+        .map(|v| parse_f64(v.as_bytes()))
+        .collect::<Result<_, _>>()
+        .map_err(|m| format!("VIEWPOINT: {m}"))?;
+    match v.as_slice() {
+        [tx, ty, tz, qw, qx, qy, qz] => {
+            Ok(Pose::from_quaternion(*qw, *qx, *qy, *qz, [*tx, *ty, *tz]))
+        }
+        _ => Err("VIEWPOINT takes 7 numbers: tx ty tz qw qx qy qz".into()),
     }
 }
 
@@ -602,4 +609,35 @@ fn compress(data: &[u8]) -> Vec<u8> {
         }
         out
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn header_error(text: &str) -> String {
+        let mut lines = Lines::new(text.as_bytes(), Origin::new("h.pcd"));
+        match parse_header(&mut lines) {
+            Ok(_) => panic!("{text:?} parsed"),
+            Err(e) => e.to_string(),
+        }
+    }
+
+    #[test]
+    fn a_bad_header_line_is_named_by_its_number_and_what_it_held() {
+        let start = "# .PCD v0.7\nVERSION 0.7\nFIELDS x y z\nSIZE 4 4 4\nTYPE F F F\n";
+        let e = header_error(&format!("{start}COLOUR 3\n"));
+        assert!(e.contains("line 6") && e.contains("\"COLOUR\""), "{e}");
+        let e = header_error(&format!("{start}WIDTH 3 4\n"));
+        assert!(
+            e.contains("line 6") && e.contains("WIDTH takes one whole number"),
+            "{e}"
+        );
+        let e = header_error(&format!("{start}VIEWPOINT 0 0 0 1 0 0\n"));
+        assert!(e.contains("line 6") && e.contains("7 numbers"), "{e}");
+        let e = header_error(&format!("{start}WIDTH 3\nDATA zip\n"));
+        assert!(e.contains("line 7") && e.contains("\"zip\""), "{e}");
+        let e = header_error(&format!("{start}COUNT 1 1\nWIDTH 3\nDATA ascii\n"));
+        assert!(e.contains("line 8") && e.contains("COUNT 2"), "{e}");
+    }
 }
