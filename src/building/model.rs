@@ -312,16 +312,22 @@ impl Building {
     }
 
     fn validate(&self) -> Result<(), (String, String)> {
-        let fail = |field: String, msg: String| Err((field, msg));
         if let Some(r) = &self.realism {
             r.validate()?;
         }
+        self.validate_footprint()?;
+        self.validate_stories()?;
+        self.validate_openings()?;
+        self.validate_interior()?;
+        self.validate_setups()
+    }
+
+    /// At least a triangle, counterclockwise, each edge longer than two
+    /// wall thicknesses, and a plausible thickness.
+    fn validate_footprint(&self) -> Result<(), (String, String)> {
         let n = self.footprint.len();
         if n < 3 {
-            return fail(
-                "footprint".into(),
-                format!("needs at least 3 vertices, has {n}"),
-            );
+            return fail("footprint", format!("needs at least 3 vertices, has {n}"));
         }
         let area2: f64 = (0..n)
             .map(|i| {
@@ -330,41 +336,45 @@ impl Building {
             })
             .sum();
         if area2 <= 0.0 {
-            return fail(
-                "footprint".into(),
-                "vertices must run counter-clockwise".into(),
-            );
+            return fail("footprint", "vertices must run counter-clockwise");
         }
         for i in 0..n {
             if self.edge_length(i) <= 2.0 * self.exterior_thickness {
                 return fail(
                     format!("footprint[{i}]"),
-                    "edge shorter than twice the wall thickness".into(),
+                    "edge shorter than twice the wall thickness",
                 );
             }
         }
         if !(0.01..=2.0).contains(&self.exterior_thickness) {
-            return fail("exterior_thickness".into(), "must be 0.01 to 2 m".into());
+            return fail("exterior_thickness", "must be 0.01 to 2 m");
         }
+        Ok(())
+    }
+
+    /// Stories, each above the one below.
+    fn validate_stories(&self) -> Result<(), (String, String)> {
         if self.stories.is_empty() {
-            return fail("stories".into(), "at least one story".into());
+            return fail("stories", "at least one story");
         }
         for (k, s) in self.stories.iter().enumerate() {
             if s.ceiling <= s.floor {
-                return fail(
-                    format!("stories[{k}]"),
-                    "ceiling must be above floor".into(),
-                );
+                return fail(format!("stories[{k}]"), "ceiling must be above floor");
             }
             if let Some(next) = self.stories.get(k + 1)
                 && next.floor <= s.ceiling
             {
                 return fail(
                     format!("stories[{}]", k + 1),
-                    "floor must be above the ceiling below (the slab)".into(),
+                    "floor must be above the ceiling below (the slab)",
                 );
             }
         }
+        Ok(())
+    }
+
+    /// Windows and doors in walls and stories that exist.
+    fn validate_openings(&self) -> Result<(), (String, String)> {
         let stories = self.stories.len();
         for (i, w) in self.windows.iter().enumerate() {
             let f = format!("windows[{i}]");
@@ -374,7 +384,7 @@ impl Building {
                     return fail(f, format!("story {s} does not exist"));
                 }
                 if w.head >= self.stories[s].ceiling - self.stories[s].floor {
-                    return fail(f, "head must be below the ceiling".into());
+                    return fail(f, "head must be below the ceiling");
                 }
             }
         }
@@ -385,11 +395,17 @@ impl Building {
                 return fail(f, format!("story {} does not exist", d.story));
             }
         }
+        Ok(())
+    }
+
+    /// Interior walls with their doors, and furniture.
+    fn validate_interior(&self) -> Result<(), (String, String)> {
+        let stories = self.stories.len();
         for (i, w) in self.interior_walls.iter().enumerate() {
             let f = format!("interior_walls[{i}]");
             let len = (w.end[0] - w.start[0]).hypot(w.end[1] - w.start[1]);
             if len < 0.1 || w.thickness <= 0.0 {
-                return fail(f, "needs a length of at least 0.1 m and a thickness".into());
+                return fail(f, "needs a length of at least 0.1 m and a thickness");
             }
             if let Some(s) = w.stories.iter().find(|s| **s >= stories) {
                 return fail(f, format!("story {s} does not exist"));
@@ -407,26 +423,28 @@ impl Building {
             if f.story >= stories || f.size.iter().any(|s| *s <= 0.0) {
                 return fail(
                     format!("furniture[{i}]"),
-                    "needs an existing story and a positive size".into(),
+                    "needs an existing story and a positive size",
                 );
             }
         }
+        Ok(())
+    }
+
+    /// Scanner setups with sane steps, fields of view and noise.
+    fn validate_setups(&self) -> Result<(), (String, String)> {
         if self.setups.is_empty() {
-            return fail("setups".into(), "at least one scanner setup".into());
+            return fail("setups", "at least one scanner setup");
         }
         for (i, s) in self.setups.iter().enumerate() {
             let f = format!("setups[{i}]");
             if !(s.h_step > 0.0005 && s.v_step > 0.0005) {
-                return fail(f, "angular steps must exceed 0.0005 degrees".into());
+                return fail(f, "angular steps must exceed 0.0005 degrees");
             }
             if !(s.h_fov[0] < s.h_fov[1] && s.h_fov[1] - s.h_fov[0] <= 360.0) {
-                return fail(
-                    f,
-                    "h_fov must be [min, max] spanning at most 360 degrees".into(),
-                );
+                return fail(f, "h_fov must be [min, max] spanning at most 360 degrees");
             }
             if !(-90.0 <= s.v_fov[0] && s.v_fov[0] < s.v_fov[1] && s.v_fov[1] <= 90.0) {
-                return fail(f, "v_fov must be [min, max] within -90..90 degrees".into());
+                return fail(f, "v_fov must be [min, max] within -90..90 degrees");
             }
             if !(s.noise >= 0.0
                 && (0.0..0.5).contains(&s.outliers)
@@ -435,7 +453,7 @@ impl Building {
             {
                 return fail(
                     f,
-                    "noise >= 0, outliers in 0..0.5, max_range > min_range >= 0".into(),
+                    "noise >= 0, outliers in 0..0.5, max_range > min_range >= 0",
                 );
             }
         }
@@ -485,5 +503,49 @@ impl Building {
             return Err((field.into(), "needs 0 <= sill < head".into()));
         }
         Ok(())
+    }
+}
+
+/// A model error: the field at fault, and what is wrong with it.
+fn fail(field: impl Into<String>, msg: impl Into<String>) -> Result<(), (String, String)> {
+    Err((field.into(), msg.into()))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const HALLWAY: &str = include_str!("../../fixtures/buildings/b_hallway.toml");
+
+    /// The field a model fails on once `from` is replaced by `to`.
+    fn invalid_field(from: &str, to: &str) -> String {
+        assert!(HALLWAY.contains(from), "{from:?}");
+        match Building::parse(&HALLWAY.replacen(from, to, 1), "b.toml") {
+            Err(BuildingError::Invalid { field, .. }) => field,
+            other => panic!("{from:?} to {to:?}: {other:?}"),
+        }
+    }
+
+    #[test]
+    fn a_model_names_the_field_it_fails_on() {
+        assert!(Building::parse(HALLWAY, "b.toml").is_ok());
+        let clockwise = "footprint = [[0.0, 0.0], [0.0, 12.0], [30.0, 12.0], [30.0, 0.0]]";
+        let footprint = "footprint = [[0.0, 0.0], [30.0, 0.0], [30.0, 12.0], [0.0, 12.0]]";
+        assert_eq!(invalid_field(footprint, clockwise), "footprint");
+        assert_eq!(
+            invalid_field("ceiling = 3.0", "ceiling = -1.0"),
+            "stories[0]"
+        );
+        assert_eq!(invalid_field("story = 0", "story = 4"), "doors[0]");
+        assert_eq!(
+            invalid_field("stories = [0]", "stories = [2]"),
+            "windows[0]"
+        );
+        let past_its_end = "{ from = 24.0, to = 31.0 }";
+        assert_eq!(
+            invalid_field("{ from = 24.0, to = 25.0 }", past_its_end),
+            "interior_walls[0].doors[2]"
+        );
+        assert_eq!(invalid_field("h_step = 0.1", "h_step = 0.0"), "setups[0]");
     }
 }
