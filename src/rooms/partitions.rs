@@ -126,12 +126,9 @@ impl Widths {
             }
         }
         let told = [0, 1].map(|k| told(&extents, k));
-        let mut typical = widths.map(|mut w| {
-            // The lower median: a row merged into one piece is wider
-            // than any room, and must not set the width.
-            w.sort_by(f64::total_cmp);
-            w.get(w.len().saturating_sub(1) / 2).copied()
-        });
+        // The lower median: a row merged into one piece is wider than any
+        // room, and must not set the width.
+        let mut typical = widths.map(lower_median);
         typical[0] = typical[0].map(|t| t.min(WIDEST_TYPICAL));
         tracing::debug!("typical room widths {typical:?}");
         Widths {
@@ -151,6 +148,13 @@ impl Widths {
             self.told[k] && self.typical[k].is_some_and(|t| e[k][1] - e[k][0] < TWO_ROOMS * t)
         })
     }
+}
+
+/// The lower median of `values` (the smaller middle one of an even
+/// count), if any.
+fn lower_median(mut values: Vec<f64>) -> Option<f64> {
+    values.sort_by(f64::total_cmp);
+    values.get(values.len().saturating_sub(1) / 2).copied()
 }
 
 /// Whether pieces of these `extents` tell a room's width along `axis`:
@@ -177,16 +181,13 @@ pub struct Seen<F> {
 impl<F: Fn(&Polygon) -> u64 + Sync> Seen<F> {
     /// Of the story's `pieces`, by their `returns`.
     pub fn of(pieces: &[Polygon], returns: F) -> Seen<F> {
-        let mut densities: Vec<f64> = pieces
+        let densities: Vec<f64> = pieces
             .par_iter()
             .map(|p| (returns(p), p.unsigned_area()))
             .filter(|&(n, _)| n >= MIN_RETURNS)
             .map(|(n, area)| n as f64 / area)
             .collect();
-        densities.sort_by(f64::total_cmp);
-        let median = densities
-            .get(densities.len().saturating_sub(1) / 2)
-            .copied();
+        let median = lower_median(densities);
         Seen {
             returns,
             dense: WELL_SEEN * median.unwrap_or(f64::INFINITY),
@@ -206,7 +207,7 @@ impl<F: Fn(&Polygon) -> u64 + Sync> Seen<F> {
         let count = |p: Option<&Polygon>| p.map(|p| ((self.returns)(p), p.unsigned_area()));
         let seen = |c: Option<(u64, f64)>| c.is_some_and(|(n, _)| n >= MIN_RETURNS);
         let dense = |c: Option<(u64, f64)>| {
-            c.is_some_and(|(n, area)| n >= MIN_RETURNS && n as f64 >= self.dense * area)
+            seen(c) && c.is_some_and(|(n, area)| n as f64 >= self.dense * area)
         };
         let (a, b) = (count(a), count(b));
         (seen(a) && seen(b)) || ((dense(a) || dense(b)) && fan())

@@ -69,12 +69,18 @@ pub fn attach(
             // and its head 50 cm up (generated 37 with realism). On other
             // walls a shallow patch may be a door seen at a grazing angle
             // (`is_opening`'s hole), so all their crossings count.
-            let through: Vec<&Crossing> = crossings
-                .iter()
-                .copied()
-                .filter(|c| !facade || !tail(c, beams.band))
-                .collect();
-            let patches = patches(w, w.u, &through);
+            let through: Vec<&Crossing>;
+            let considered = if facade {
+                through = crossings
+                    .iter()
+                    .copied()
+                    .filter(|c| !tail(c, beams.band))
+                    .collect();
+                &through
+            } else {
+                crossings
+            };
+            let patches = patches(w, w.u, considered);
             let seen = (!patches.is_empty()).then(|| FaceGrid::of(input, w, GRID));
             w.openings = patches
                 .into_iter()
