@@ -130,6 +130,54 @@ fn ply_coordinates_of_the_wrong_type_are_refused() {
 }
 
 #[test]
+fn a_ply_header_that_does_not_give_points_says_what_it_lacks() {
+    let dir = tempfile::tempdir().unwrap();
+    let head = "ply\nformat ascii 1.0\n";
+    let xyz = "property float x\nproperty float y\nproperty float z\n";
+    let cases = [
+        (
+            format!("{head}element face 1\nproperty list uchar int vertex_indices\nend_header\n"),
+            "line 5",
+            "PLY header has no vertex element",
+        ),
+        (
+            format!(
+                "{head}element vertex 1\nproperty float x\nproperty float y\nend_header\n1 2\n"
+            ),
+            "line 3",
+            "vertex has no property z",
+        ),
+        (
+            format!(
+                "{head}element vertex 1\nproperty list uchar float x\nproperty float y\nproperty float z\nend_header\n"
+            ),
+            "line 3",
+            "vertex property x is a list",
+        ),
+        (
+            format!(
+                "{head}element camera 2\nproperty float k\nelement vertex 1\n{xyz}end_header\n0.5\n"
+            ),
+            "line 11",
+            "file ends inside element camera",
+        ),
+        (
+            format!(
+                "ply\nformat binary_little_endian 1.0\nelement face 1\nproperty list uchar int vertex_indices\nelement vertex 1\n{xyz}end_header\n"
+            ),
+            "",
+            "element face before vertex has list properties",
+        ),
+    ];
+    for (k, (text, line, message)) in cases.iter().enumerate() {
+        let path = dir.path().join(format!("header{k}.ply"));
+        std::fs::write(&path, text).unwrap();
+        let err = rejected(&path);
+        assert!(err.contains(line) && err.contains(message), "{err}");
+    }
+}
+
+#[test]
 fn corrupt_lzf_block_names_its_offset() {
     let dir = tempfile::tempdir().unwrap();
     let path = written(dir.path(), "bad.pcd", Format::PcdCompressed);

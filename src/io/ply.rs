@@ -72,18 +72,18 @@ fn scalar(name: &str) -> Option<Scalar> {
     })
 }
 
-impl<R: Read + Send> PlyReader<R> {
-    pub fn new(read: R, origin: Origin, total: Option<u64>) -> Result<PlyReader<R>, FileError> {
-        let mut lines = Lines::new(read, origin.clone());
-        let (encoding, elements, vertex_line) = parse_header(&mut lines)?;
-        let at = |msg: String| origin.at_line(vertex_line, msg);
-        let vi = elements
-            .iter()
-            .position(|e| e.name == "vertex")
-            .ok_or_else(|| {
-                origin.at_line(lines.line_number(), "PLY header has no vertex element")
-            })?;
-        let vertex = &elements[vi];
+/// Which vertex properties hold the coordinates, the intensity and the
+/// colour (indices into the vertex element's properties).
+struct Fields {
+    xyz: [usize; 3],
+    intensity: Option<usize>,
+    rgb: Option<[usize; 3]>,
+}
+
+impl Fields {
+    /// Of `vertex`; an error (at the vertex element's line, by `at`) if it
+    /// lacks a coordinate or has one that is not floating point.
+    fn of(vertex: &Element, at: impl Fn(String) -> FileError) -> Result<Fields, FileError> {
         let find = |names: &[&str]| {
             vertex
                 .properties
@@ -103,7 +103,6 @@ impl<R: Read + Send> PlyReader<R> {
                 None => return Err(at(format!("vertex property {axis} is a list"))),
             }
         }
-        let intensity = find(&INTENSITY_NAMES);
         let rgb = match (
             find(&["red", "r"]),
             find(&["green", "g"]),
@@ -112,84 +111,136 @@ impl<R: Read + Send> PlyReader<R> {
             (Some(r), Some(g), Some(b)) => Some([r, g, b]),
             _ => None,
         };
-        let remaining = vertex.count;
+        Ok(Fields {
+            xyz,
+            intensity: find(&INTENSITY_NAMES),
+            rgb,
+        })
+    }
+}
+
+impl<R: Read + Send> PlyReader<R> {
+    pub fn new(read: R, origin: Origin, total: Option<u64>) -> Result<PlyReader<R>, FileError> {
+        let mut lines = Lines::new(read, origin.clone());
+        let (encoding, elements, vertex_line) = parse_header(&mut lines)?;
+        let vi = elements
+            .iter()
+            .position(|e| e.name == "vertex")
+            .ok_or_else(|| {
+                origin.at_line(lines.line_number(), "PLY header has no vertex element")
+            })?;
+        let (before, vertex) = (&elements[..vi], &elements[vi]);
+        let fields = Fields::of(vertex, |msg| origin.at_line(vertex_line, msg))?;
         let source = match encoding {
-            Encoding::Ascii => {
-                for e in &elements[..vi] {
-                    for _ in 0..e.count {
-                        if lines.next_line()?.is_none() {
-                            return Err(origin.at_line(
-                                lines.line_number() + 1,
-                                format!("file ends inside element {}", e.name),
-                            ));
-                        }
-                    }
-                }
-                let layout = Layout {
-                    xyz,
-                    intensity,
-                    rgb,
-                    fields: vertex.properties.len(),
-                };
-                Source::Ascii { lines, layout }
-            }
+            Encoding::Ascii => ascii_source(lines, &origin, before, vertex, fields)?,
             Encoding::Binary { big_endian } => {
-                let (rest, inner, consumed) = lines.into_rest();
-                let mut body = Body::new(rest, inner, origin.clone(), consumed);
-                for e in &elements[..vi] {
-                    let size = fixed_size(e).ok_or_else(|| {
-                        origin.unsupported(format!(
-                            "element {} before vertex has list properties; \
-                             only fixed-size elements can precede vertex in binary PLY",
-                            e.name
-                        ))
-                    })?;
-                    let bytes = e
-                        .count
-                        .checked_mul(size as u64)
-                        .ok_or_else(|| origin.at_byte(body.offset(), "element size overflows"))?;
-                    let mut skip = vec![0u8; 1 << 16];
-                    let mut left = bytes;
-                    while left > 0 {
-                        let n = left.min(skip.len() as u64) as usize;
-                        body.read_exact(&mut skip[..n], &format!("element {}", e.name))?;
-                        left -= n as u64;
-                    }
-                }
-                let record = fixed_size(vertex)
-                    .ok_or_else(|| origin.unsupported("vertex element has list properties"))?;
-                let offsets: Vec<usize> = vertex
-                    .properties
-                    .iter()
-                    .scan(0, |off, (_, t)| {
-                        let here = *off;
-                        *off += t.map_or(0, Scalar::size);
-                        Some(here)
-                    })
-                    .collect();
-                let typed = |i: usize| (offsets[i], vertex.properties[i].1.unwrap_or(Scalar::U8));
-                let layout = VertexLayout {
-                    record,
-                    xyz: xyz.map(typed),
-                    intensity: intensity.map(typed),
-                    rgb: rgb.map(|c| c.map(typed)),
-                };
-                Source::Binary {
-                    body,
-                    layout,
-                    big_endian,
-                    buf: Vec::new(),
-                }
+                binary_source(lines, &origin, before, vertex, fields, big_endian)?
             }
         };
         Ok(PlyReader {
             source,
-            remaining,
+            remaining: vertex.count,
             total,
             batcher: Batcher::new(default_setup(Pose::identity())),
             skipped: SkipCounts::default(),
         })
     }
+}
+
+/// The vertex lines of an ASCII body, past the lines of the elements
+/// `before` them.
+fn ascii_source<R: Read>(
+    mut lines: Lines<R>,
+    origin: &Origin,
+    before: &[Element],
+    vertex: &Element,
+    fields: Fields,
+) -> Result<Source<R>, FileError> {
+    for e in before {
+        for _ in 0..e.count {
+            if lines.next_line()?.is_none() {
+                return Err(origin.at_line(
+                    lines.line_number() + 1,
+                    format!("file ends inside element {}", e.name),
+                ));
+            }
+        }
+    }
+    let layout = Layout {
+        xyz: fields.xyz,
+        intensity: fields.intensity,
+        rgb: fields.rgb,
+        fields: vertex.properties.len(),
+    };
+    Ok(Source::Ascii { lines, layout })
+}
+
+/// The vertex records of a binary body, past the records of the elements
+/// `before` them (which must be of fixed size, as the vertex's must).
+fn binary_source<R: Read>(
+    lines: Lines<R>,
+    origin: &Origin,
+    before: &[Element],
+    vertex: &Element,
+    fields: Fields,
+    big_endian: bool,
+) -> Result<Source<R>, FileError> {
+    let (rest, inner, consumed) = lines.into_rest();
+    let mut body = Body::new(rest, inner, origin.clone(), consumed);
+    for e in before {
+        skip_element(&mut body, origin, e)?;
+    }
+    let record = fixed_size(vertex)
+        .ok_or_else(|| origin.unsupported("vertex element has list properties"))?;
+    let offsets: Vec<usize> = vertex
+        .properties
+        .iter()
+        .scan(0, |off, (_, t)| {
+            let here = *off;
+            *off += t.map_or(0, Scalar::size);
+            Some(here)
+        })
+        .collect();
+    let typed = |i: usize| (offsets[i], vertex.properties[i].1.unwrap_or(Scalar::U8));
+    let layout = VertexLayout {
+        record,
+        xyz: fields.xyz.map(typed),
+        intensity: fields.intensity.map(typed),
+        rgb: fields.rgb.map(|c| c.map(typed)),
+    };
+    Ok(Source::Binary {
+        body,
+        layout,
+        big_endian,
+        buf: Vec::new(),
+    })
+}
+
+/// Reads past the records of element `e` in a binary body.
+fn skip_element<R: Read>(
+    body: &mut Body<R>,
+    origin: &Origin,
+    e: &Element,
+) -> Result<(), FileError> {
+    let size = fixed_size(e).ok_or_else(|| {
+        origin.unsupported(format!(
+            "element {} before vertex has list properties; \
+             only fixed-size elements can precede vertex in binary PLY",
+            e.name
+        ))
+    })?;
+    let bytes = e
+        .count
+        .checked_mul(size as u64)
+        .ok_or_else(|| origin.at_byte(body.offset(), "element size overflows"))?;
+    let mut skip = vec![0u8; 1 << 16];
+    let mut left = bytes;
+    while left > 0 {
+        let n = left.min(skip.len() as u64) as usize;
+        body.read_exact(&mut skip[..n], &format!("element {}", e.name))?;
+        left -= n as u64;
+    }
+    Ok(())
 }
 
 fn fixed_size(e: &Element) -> Option<usize> {
