@@ -85,19 +85,99 @@ fn heading_deg(pose: &crate::cloud::Pose) -> f64 {
         .to_degrees()
 }
 
+/// What the returns hit, counted return by return.
+struct Counts {
+    /// Returns per wall face.
+    per_face: Vec<u64>,
+    /// Returns per surface class, and `outlier`.
+    by_class: BTreeMap<String, u64>,
+    /// Beams through each opening.
+    beams: Vec<u64>,
+    /// Returns in each room's catchment.
+    in_room: Vec<u64>,
+}
+
+/// The jambs, panes and blinds of a room's windows show the opening, not
+/// the room behind it.
+fn shows_room(class: Option<SurfaceClass>) -> bool {
+    !matches!(
+        class,
+        Some(
+            SurfaceClass::Reveal
+                | SurfaceClass::Glass
+                | SurfaceClass::Facade
+                | SurfaceClass::Blinds
+        )
+    )
+}
+
+impl Counts {
+    fn new(sim: &Simulation, rooms: usize) -> Counts {
+        Counts {
+            per_face: vec![0; sim.geometry.faces.len()],
+            by_class: SurfaceClass::ALL
+                .iter()
+                .map(|c| (c.name().to_string(), 0))
+                .chain([("outlier".to_string(), 0)])
+                .collect(),
+            beams: vec![0; sim.geometry.openings.len()],
+            in_room: vec![0; rooms],
+        }
+    }
+
+    /// Counts the return of `label` at `hit`, from a scanner at `origin`.
+    fn add(
+        &mut self,
+        sim: &Simulation,
+        catchments: &[Catchment],
+        origin: [f64; 3],
+        hit: [f64; 3],
+        label: Label,
+    ) {
+        for (o, b) in sim.geometry.openings.iter().zip(self.beams.iter_mut()) {
+            *b += u64::from(crosses(o, origin, hit));
+        }
+        let class = match label {
+            Label::Outlier => None,
+            Label::Surface(s) => {
+                let info = sim.geometry.surfaces[s as usize];
+                if let Some(f) = info.face {
+                    self.per_face[f as usize] += 1;
+                }
+                Some(info.class)
+            }
+        };
+        if shows_room(class) {
+            for (c, n) in catchments.iter().zip(self.in_room.iter_mut()) {
+                *n += u64::from(c.holds(hit));
+            }
+        }
+        let class = class.map_or("outlier", |c| c.name());
+        *self.by_class.entry(class.to_string()).or_default() += 1;
+    }
+}
+
+impl TruthSetup {
+    /// Of the setup of `sweep`, which gave `points` returns.
+    fn of(sweep: &SetupSweep, points: u64) -> TruthSetup {
+        let s = &sweep.setup;
+        let t = s.recorded_pose.translation;
+        TruthSetup {
+            id: s.index as u32,
+            position: s.config.position,
+            heading_deg: s.config.heading,
+            recorded_position: [t.x, t.y, t.z],
+            recorded_heading_deg: heading_deg(&s.recorded_pose),
+            columns: s.columns,
+            rows: s.rows,
+            points,
+            missing: s.cells() as u64 - points,
+        }
+    }
+}
+
 impl Truth {
     pub fn of(sim: &Simulation, sweeps: &[SetupSweep]) -> Truth {
-        let faces = &sim.geometry.faces;
-        let mut per_face = vec![0u64; faces.len()];
-        let mut returns: BTreeMap<String, u64> = SurfaceClass::ALL
-            .iter()
-            .map(|c| (c.name().to_string(), 0))
-            .chain([("outlier".to_string(), 0)])
-            .collect();
-        let mut setups = Vec::new();
-        let mut points = 0;
-        let openings = &sim.geometry.openings;
-        let mut beams = vec![0u64; openings.len()];
         let rooms = sim.building.rooms();
         let catchments: Vec<Catchment> = rooms
             .iter()
@@ -106,102 +186,53 @@ impl Truth {
                 Catchment::new(&polygon(&r.polygon), [s.floor - 0.1, s.ceiling + 0.1])
             })
             .collect();
-        let mut in_room = vec![0u64; rooms.len()];
+        let mut counts = Counts::new(sim, rooms.len());
+        let mut setups = Vec::new();
         for sweep in sweeps {
-            let mut count = 0;
-            let origin = sweep.setup.config.position;
+            let mut points = 0;
             for r in sweep.returns() {
-                count += 1;
+                points += 1;
                 let hit = sweep.setup.true_pose.apply(r.local);
-                for (o, b) in openings.iter().zip(beams.iter_mut()) {
-                    *b += u64::from(crosses(o, origin, hit));
-                }
-                let class = match r.label {
-                    Label::Outlier => None,
-                    Label::Surface(s) => {
-                        let info = sim.geometry.surfaces[s as usize];
-                        if let Some(f) = info.face {
-                            per_face[f as usize] += 1;
-                        }
-                        Some(info.class)
-                    }
-                };
-                // The jambs, panes and blinds of a room's windows show the
-                // opening, not the room behind it.
-                let shows_room = !matches!(
-                    class,
-                    Some(
-                        SurfaceClass::Reveal
-                            | SurfaceClass::Glass
-                            | SurfaceClass::Facade
-                            | SurfaceClass::Blinds
-                    )
-                );
-                if shows_room {
-                    for (c, n) in catchments.iter().zip(in_room.iter_mut()) {
-                        *n += u64::from(c.holds(hit));
-                    }
-                }
-                let class = class.map_or("outlier", |c| c.name());
-                *returns.entry(class.to_string()).or_default() += 1;
+                counts.add(sim, &catchments, sweep.setup.config.position, hit, r.label);
             }
-            points += count;
-            let s = &sweep.setup;
-            let t = s.recorded_pose.translation;
-            setups.push(TruthSetup {
-                id: s.index as u32,
-                position: s.config.position,
-                heading_deg: s.config.heading,
-                recorded_position: [t.x, t.y, t.z],
-                recorded_heading_deg: heading_deg(&s.recorded_pose),
-                columns: s.columns,
-                rows: s.rows,
-                points: count,
-                missing: s.cells() as u64 - count,
-            });
+            setups.push(TruthSetup::of(sweep, points));
         }
         Truth {
             building: sim.building.name.clone(),
             seed: sim.seed,
             step_scale: sim.step_scale(),
-            stories: sim
-                .building
-                .stories
-                .iter()
-                .enumerate()
-                .map(|(index, s)| TruthStory {
-                    index,
-                    floor_z: s.floor,
-                    ceiling_z: s.ceiling,
-                })
-                .collect(),
-            openings: openings
-                .iter()
-                .zip(&beams)
+            stories: stories(sim),
+            openings: (sim.geometry.openings.iter().zip(&counts.beams))
                 .map(|(o, &beams)| TruthOpeningSeen {
                     opening: o.clone(),
                     beams,
                 })
                 .collect(),
-            walls: faces
-                .iter()
-                .zip(&per_face)
+            walls: (sim.geometry.faces.iter().zip(&counts.per_face))
                 .map(|(f, &n)| TruthWall {
                     face: f.clone(),
                     returns: n,
                     seen: n > 0,
                 })
                 .collect(),
-            rooms: rooms
-                .into_iter()
-                .zip(in_room)
+            rooms: (rooms.into_iter().zip(counts.in_room))
                 .map(|(room, returns)| TruthRoom { room, returns })
                 .collect(),
-            returns,
-            points,
+            returns: counts.by_class,
+            points: setups.iter().map(|s| s.points).sum(),
             setups,
         }
     }
+}
+
+fn stories(sim: &Simulation) -> Vec<TruthStory> {
+    (sim.building.stories.iter().enumerate())
+        .map(|(index, s)| TruthStory {
+            index,
+            floor_z: s.floor,
+            ceiling_z: s.ceiling,
+        })
+        .collect()
 }
 
 /// The segment from `a` to `b` crosses the opening's middle plane inside it.
