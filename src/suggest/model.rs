@@ -20,7 +20,7 @@ use std::collections::HashSet;
 use crate::building::openings::{Rect2, subtract};
 use crate::fit::footprint::{area, ray_span};
 use crate::fit::{FitInput, Plan};
-use crate::raycast::{Bvh, Primitive, Ray, Shape};
+use crate::raycast::{Bvh, Hit, Primitive, Ray, Shape};
 
 /// The share of an unseen facade's rays taken to go on inside it.
 pub const UNSEEN_OPEN: f64 = 0.25;
@@ -182,7 +182,8 @@ impl Model {
         Some((t0, e0?, t1, e1))
     }
 
-    /// What one ray of solid angle `omega` from outside shows, weighted.
+    /// What one ray of solid angle `omega` from outside shows, weighted,
+    /// with the footprint side it entered by.
     pub fn cast(
         &self,
         o: [f64; 3],
@@ -195,8 +196,7 @@ impl Model {
             return;
         };
         let (lo, hi) = (self.stories[0][0], self.stories[self.stories.len() - 1][1]);
-        let z_in = o[2] + t_in * d[2];
-        if !(lo..=hi).contains(&z_in) {
+        if !(lo..=hi).contains(&(o[2] + t_in * d[2])) {
             return;
         }
         let ray = Ray {
@@ -205,96 +205,33 @@ impl Model {
             id,
         };
         let hit = self.bvh.closest(&ray, 1e-6, t_out + 0.05);
-        let area = |t: f64, cos: f64| t * t * omega / cos.abs().max(0.2);
-        let story = |t: f64| self.story_at(o[2] + t * d[2]);
-        let mut weight = 1.0;
+        let view = View {
+            model: self,
+            o,
+            d,
+            omega,
+        };
+        let mut push = |seen, weight| out.push((seen, weight, e_in));
         match hit {
             Some(h) if h.t < t_in - 0.3 => return,
             Some(h) if h.t <= t_in + 0.3 && self.bvh.primitive(&h).surface < SLAB => {
-                // The facade, from outside: seen already unless its back.
-                let w = self.bvh.primitive(&h).surface as usize;
-                if self.facing(w, d) {
-                    out.push((
-                        Seen::Wall {
-                            face: Face::WallBack(w, story(h.t)),
-                            m2: area(h.t, h.cos_incidence),
-                        },
-                        1.0,
-                        e_in,
-                    ));
+                if let Some(seen) = view.facade_from_outside(&h) {
+                    push(seen, 1.0);
                 }
                 return;
             }
             _ => {}
         }
-        let entry = [o[0] + t_in * d[0], o[1] + t_in * d[1], z_in];
-        let outer = match self.edge_wall[e_in] {
-            // Through one of the facade's known openings: all goes on.
-            Some(w) if covers(&self.walls[w], entry) => None,
-            // A stretch of a known facade that no beam reached.
-            Some(w) => Some(self.facing(w, d).then_some(Face::WallBack(w, story(t_in)))),
-            None => Some(Some(Face::EdgeOuter(e_in, story(t_in)))),
-        };
-        if let Some(face) = outer {
-            // Not seen from outside: new, and partly open.
-            if let Some(face) = face {
-                let cos = horizontal_cos(&self.hull, e_in, d);
-                let m2 = area(t_in, cos);
-                out.push((Seen::Wall { face, m2 }, 1.0, e_in));
-            }
-            weight = UNSEEN_OPEN;
+        let (entered, weight) = view.entering(t_in, e_in);
+        if let Some(seen) = entered {
+            push(seen, 1.0);
         }
-        let end = match hit {
-            Some(h) if h.t < t_out => h,
-            _ => {
-                let cos = horizontal_cos(&self.hull, e_out, d);
-                let face = match self.edge_wall[e_out] {
-                    Some(w) if !self.facing(w, d) => return,
-                    Some(w) => Face::WallBack(w, story(t_out)),
-                    None => Face::EdgeInner(e_out, story(t_out)),
-                };
-                out.push((
-                    Seen::Wall {
-                        face,
-                        m2: area(t_out, cos),
-                    },
-                    weight,
-                    e_in,
-                ));
-                return;
-            }
+        let seen = match hit {
+            Some(h) if h.t < t_out => view.inside(&h),
+            _ => view.leaving(t_out, e_out),
         };
-        let prim = self.bvh.primitive(&end);
-        let m2 = area(end.t, end.cos_incidence);
-        match prim.surface {
-            OBSTACLE => {}
-            SLAB => {
-                let p = [
-                    o[0] + end.t * d[0],
-                    o[1] + end.t * d[1],
-                    o[2] + end.t * d[2],
-                ];
-                let story = self.stories.iter().position(|s| (p[2] - s[1]).abs() < 1e-6);
-                if let Some(k) = story
-                    && d[2] > 0.0
-                    && !self.ceiling_cells[k].contains(&cell(p[0], p[1]))
-                {
-                    out.push((Seen::Ceiling { m2 }, weight, e_in));
-                }
-            }
-            w => {
-                let w = w as usize;
-                if self.facing(w, d) {
-                    out.push((
-                        Seen::Wall {
-                            face: Face::WallBack(w, story(end.t)),
-                            m2,
-                        },
-                        weight,
-                        e_in,
-                    ));
-                }
-            }
+        if let Some(seen) = seen {
+            push(seen, weight);
         }
     }
 
@@ -303,6 +240,100 @@ impl Model {
     fn facing(&self, w: usize, d: [f64; 3]) -> bool {
         let n = self.walls[w].normal;
         n[0] * d[0] + n[1] * d[1] > 0.0
+    }
+}
+
+/// One ray of [`Model::cast`]: from `o` along `d`, of solid angle `omega`.
+struct View<'m> {
+    model: &'m Model,
+    o: [f64; 3],
+    d: [f64; 3],
+    omega: f64,
+}
+
+impl View<'_> {
+    /// The area the ray covers `t` along it, on a surface at `cos` to it.
+    fn area(&self, t: f64, cos: f64) -> f64 {
+        t * t * self.omega / cos.abs().max(0.2)
+    }
+
+    /// The story of the point `t` along the ray.
+    fn story(&self, t: f64) -> usize {
+        self.model.story_at(self.o[2] + t * self.d[2])
+    }
+
+    /// The facade the ray hit from outside: seen already, unless its back.
+    fn facade_from_outside(&self, h: &Hit) -> Option<Seen> {
+        let w = self.model.bvh.primitive(h).surface as usize;
+        self.model.facing(w, self.d).then(|| Seen::Wall {
+            face: Face::WallBack(w, self.story(h.t)),
+            m2: self.area(h.t, h.cos_incidence),
+        })
+    }
+
+    /// The ray entering the footprint at side `e_in`, `t_in` along it:
+    /// what it shows there, and the weight of what it shows beyond (a
+    /// side no beam reached is new, and only partly open).
+    fn entering(&self, t_in: f64, e_in: usize) -> (Option<Seen>, f64) {
+        let m = self.model;
+        let entry = [
+            self.o[0] + t_in * self.d[0],
+            self.o[1] + t_in * self.d[1],
+            self.o[2] + t_in * self.d[2],
+        ];
+        let outer = match m.edge_wall[e_in] {
+            // Through one of the facade's known openings: all goes on.
+            Some(w) if covers(&m.walls[w], entry) => return (None, 1.0),
+            // A stretch of a known facade that no beam reached.
+            Some(w) => m
+                .facing(w, self.d)
+                .then_some(Face::WallBack(w, self.story(t_in))),
+            None => Some(Face::EdgeOuter(e_in, self.story(t_in))),
+        };
+        let seen = outer.map(|face| Seen::Wall {
+            face,
+            m2: self.area(t_in, horizontal_cos(&m.hull, e_in, self.d)),
+        });
+        (seen, UNSEEN_OPEN)
+    }
+
+    /// The ray leaving the footprint at side `e_out`, `t_out` along it,
+    /// without a hit inside: that side's inner face, or the back of its
+    /// wall where that was not seen.
+    fn leaving(&self, t_out: f64, e_out: usize) -> Option<Seen> {
+        let m = self.model;
+        let face = match m.edge_wall[e_out] {
+            Some(w) if !m.facing(w, self.d) => return None,
+            Some(w) => Face::WallBack(w, self.story(t_out)),
+            None => Face::EdgeInner(e_out, self.story(t_out)),
+        };
+        Some(Seen::Wall {
+            face,
+            m2: self.area(t_out, horizontal_cos(&m.hull, e_out, self.d)),
+        })
+    }
+
+    /// What the ray hit inside: a ceiling not seen yet, or a wall's side
+    /// not seen; nothing of an obstacle.
+    fn inside(&self, end: &Hit) -> Option<Seen> {
+        let m = self.model;
+        let m2 = self.area(end.t, end.cos_incidence);
+        match m.bvh.primitive(end).surface {
+            OBSTACLE => None,
+            SLAB => {
+                let p = [0, 1, 2].map(|k| self.o[k] + end.t * self.d[k]);
+                let story = m.stories.iter().position(|s| (p[2] - s[1]).abs() < 1e-6)?;
+                (self.d[2] > 0.0 && !m.ceiling_cells[story].contains(&cell(p[0], p[1])))
+                    .then_some(Seen::Ceiling { m2 })
+            }
+            w => {
+                let w = w as usize;
+                m.facing(w, self.d).then(|| Seen::Wall {
+                    face: Face::WallBack(w, self.story(end.t)),
+                    m2,
+                })
+            }
+        }
     }
 }
 
