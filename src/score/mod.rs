@@ -270,11 +270,37 @@ fn score_walls(
 }
 
 pub fn score(plan: &Plan, truth: &Truth) -> Score {
+    let (stories, all_truth, all_walls) = story_scores(plan, truth);
+    let overall = pooled(&stories, &all_truth, &all_walls);
+    let plan_story = |k| {
+        stories
+            .iter()
+            .find(|s| s.story == k)
+            .and_then(|s| s.plan_story)
+    };
+    Score {
+        thickness: thickness::score(plan, truth, plan_story),
+        truth_stories: truth.stories.len(),
+        plan_stories: plan.stories.len(),
+        rooms: rooms::score(plan, truth, plan_story),
+        floors: floor_scores(plan, truth, &stories),
+        stories,
+        overall,
+        explained: plan.points.explained as f64 / plan.points.total.max(1) as f64,
+        openings: score_openings(plan, truth),
+    }
+}
+
+/// Each truth story's walls scored against the plan story with the
+/// nearest ceiling (within a metre), and every face and wall so scored.
+fn story_scores<'a>(
+    plan: &'a Plan,
+    truth: &'a Truth,
+) -> (Vec<StoryScore>, Vec<&'a TruthWall>, Vec<&'a PlanWall>) {
     let mut stories = Vec::new();
     let mut all_truth: Vec<&TruthWall> = Vec::new();
     let mut all_walls: Vec<&PlanWall> = Vec::new();
     for ts in &truth.stories {
-        // The plan's story with the nearest ceiling, within half a story.
         let matched = plan
             .stories
             .iter()
@@ -300,17 +326,20 @@ pub fn score(plan: &Plan, truth: &Truth) -> Score {
             &walls,
         ));
     }
-    // Overall: pooled over stories (a wall spanning two stories counts in both).
-    let mut overall = score_walls(usize::MAX, None, None, &all_truth, &all_walls);
-    // Pieces are counted within a story: a wall spanning three stories is
-    // one wall, not three pieces of each face.
+    (stories, all_truth, all_walls)
+}
+
+/// The walls' score over every story: matched as one (a wall spanning
+/// two stories counts in both), but recall, precision and pieces pooled
+/// from the stories', where a face is recalled by a wall of its own story
+/// only and a wall over three stories is one wall, not three pieces.
+fn pooled(stories: &[StoryScore], all_truth: &[&TruthWall], all_walls: &[&PlanWall]) -> StoryScore {
+    let mut overall = score_walls(usize::MAX, None, None, all_truth, all_walls);
     let (pieces, recalled) = stories.iter().fold((0.0, 0.0), |(p, r), s| {
         let rec = s.recall * s.truth_walls as f64;
         (p + s.fragmentation.unwrap_or(0.0) * rec, r + rec)
     });
     overall.fragmentation = (recalled > 0.0).then(|| pieces / recalled);
-    // Recall and precision within each story, pooled: a face is recalled
-    // by a wall of its own story only.
     let (counted, detected) = stories.iter().fold((0.0, 0.0), |(c, d), s| {
         (c + s.truth_walls as f64, d + s.detected_walls as f64)
     });
@@ -334,10 +363,15 @@ pub fn score(plan: &Plan, truth: &Truth) -> Score {
         .iter()
         .filter_map(|s| s.ceiling_error.map(f64::abs))
         .reduce(f64::max);
-    let floors = truth
+    overall
+}
+
+/// Each truth story's floor against its plan story's.
+fn floor_scores(plan: &Plan, truth: &Truth, stories: &[StoryScore]) -> Vec<FloorScore> {
+    truth
         .stories
         .iter()
-        .zip(&stories)
+        .zip(stories)
         .map(|(ts, ss)| {
             let ps = ss
                 .plan_story
@@ -354,26 +388,7 @@ pub fn score(plan: &Plan, truth: &Truth) -> Score {
                 }),
             }
         })
-        .collect();
-    let plan_story = |k| {
-        stories
-            .iter()
-            .find(|s| s.story == k)
-            .and_then(|s| s.plan_story)
-    };
-    let rooms = rooms::score(plan, truth, plan_story);
-    let thickness = thickness::score(plan, truth, plan_story);
-    Score {
-        thickness,
-        truth_stories: truth.stories.len(),
-        plan_stories: plan.stories.len(),
-        rooms,
-        stories,
-        overall,
-        explained: plan.points.explained as f64 / plan.points.total.max(1) as f64,
-        floors,
-        openings: score_openings(plan, truth),
-    }
+        .collect()
 }
 
 /// Plan openings narrower than this, metres, have no direction to test.
