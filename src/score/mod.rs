@@ -166,48 +166,57 @@ fn raster(segments: &[([f64; 2], [f64; 2])]) -> std::collections::HashSet<(i64, 
     out
 }
 
-fn score_walls(
-    story: usize,
-    plan_story: Option<usize>,
-    ceiling_error: Option<f64>,
-    truth: &[&TruthWall],
-    walls: &[&PlanWall],
-) -> StoryScore {
-    let counted: Vec<&&TruthWall> = truth.iter().filter(|t| t.returns >= MIN_RETURNS).collect();
-    let (mut offsets, mut angles) = (Vec::new(), Vec::new());
-    let (mut recalled, mut pieces) = (0, 0);
-    let mut missed = Vec::new();
-    for t in &counted {
-        let matched: Vec<(&&PlanWall, Match)> = walls
-            .iter()
-            .filter_map(|w| matches(&t.face, w).map(|m| (w, m)))
-            .collect();
-        let best = matched
-            .iter()
-            .map(|m| m.1)
-            .min_by(|a, b| a.0.total_cmp(&b.0));
-        if let Some((o, a, _)) = best {
-            recalled += 1;
+/// The faces of a story the plan's walls recall, and how.
+#[derive(Default)]
+struct Recalled {
+    faces: usize,
+    /// Plan walls seen from a recalled face's side, over its length.
+    pieces: usize,
+    offsets_cm: Vec<f64>,
+    angles_deg: Vec<f64>,
+    /// Faces no wall recalls: their ends, and their returns.
+    missed: Vec<([f64; 4], u64)>,
+}
+
+impl Recalled {
+    fn of(counted: &[&&TruthWall], walls: &[&PlanWall]) -> Recalled {
+        let mut r = Recalled::default();
+        for t in counted {
+            let matched: Vec<(&&PlanWall, Match)> = walls
+                .iter()
+                .filter_map(|w| matches(&t.face, w).map(|m| (w, m)))
+                .collect();
+            let best = matched
+                .iter()
+                .map(|m| m.1)
+                .min_by(|a, b| a.0.total_cmp(&b.0));
+            let Some((o, a, _)) = best else {
+                let (a, b) = (t.face.start, t.face.end);
+                r.missed.push(([a[0], a[1], b[0], b[1]], t.returns));
+                continue;
+            };
+            r.faces += 1;
             // Pieces of this face: walls seen from its side (the other face
             // of a thin wall is within the offset too, and is another face).
             let facing = |w: &PlanWall| {
                 w.normal[0] * t.face.normal[0] + w.normal[1] * t.face.normal[1] > 0.0
             };
-            pieces += matched.iter().filter(|m| facing(m.0)).count().max(1);
-            offsets.push(o * 100.0);
-            angles.push(a);
-        } else {
-            let (a, b) = (t.face.start, t.face.end);
-            missed.push(([a[0], a[1], b[0], b[1]], t.returns));
+            r.pieces += matched.iter().filter(|m| facing(m.0)).count().max(1);
+            r.offsets_cm.push(o * 100.0);
+            r.angles_deg.push(a);
         }
+        r
     }
-    let extra: Vec<u32> = walls
-        .iter()
-        .filter(|w| !truth.iter().any(|t| matches(&t.face, w).is_some()))
-        .map(|w| w.id)
-        .collect();
-    let precise = walls.len() - extra.len();
-    // Coverage: the union of matched overlaps over each seen face's length.
+}
+
+/// `part` over `whole`, and 1 of nothing.
+fn share(part: f64, whole: f64) -> f64 {
+    if whole > 0.0 { part / whole } else { 1.0 }
+}
+
+/// The union of the walls' overlaps with each seen face, over the seen
+/// faces' length.
+fn coverage(truth: &[&TruthWall], walls: &[&PlanWall]) -> f64 {
     let (mut covered, mut visible) = (0.0, 0.0);
     for t in truth.iter().filter(|t| t.seen) {
         let mut spans: Vec<[f64; 2]> = walls
@@ -225,6 +234,11 @@ fn score_walls(
         }
         visible += len(t.face.start, t.face.end);
     }
+    share(covered, visible)
+}
+
+/// The intersection over union of the faces' and the walls' rasters.
+fn raster_iou(counted: &[&&TruthWall], walls: &[&PlanWall]) -> f64 {
     let a = raster(
         &counted
             .iter()
@@ -233,38 +247,40 @@ fn score_walls(
     );
     let b = raster(&walls.iter().map(|w| (w.start, w.end)).collect::<Vec<_>>());
     let union = a.union(&b).count();
+    share(a.intersection(&b).count() as f64, union as f64)
+}
+
+fn score_walls(
+    story: usize,
+    plan_story: Option<usize>,
+    ceiling_error: Option<f64>,
+    truth: &[&TruthWall],
+    walls: &[&PlanWall],
+) -> StoryScore {
+    let counted: Vec<&&TruthWall> = truth.iter().filter(|t| t.returns >= MIN_RETURNS).collect();
+    let mut r = Recalled::of(&counted, walls);
+    let extra: Vec<u32> = walls
+        .iter()
+        .filter(|w| !truth.iter().any(|t| matches(&t.face, w).is_some()))
+        .map(|w| w.id)
+        .collect();
+    let precise = walls.len() - extra.len();
     StoryScore {
         story,
         plan_story,
         ceiling_error,
         truth_walls: counted.len(),
         detected_walls: walls.len(),
-        recall: if counted.is_empty() {
-            1.0
-        } else {
-            recalled as f64 / counted.len() as f64
-        },
-        precision: if walls.is_empty() {
-            1.0
-        } else {
-            precise as f64 / walls.len() as f64
-        },
-        median_offset_cm: percentile(&mut offsets.clone(), 0.5),
-        p90_offset_cm: percentile(&mut offsets, 0.9),
-        median_angle_deg: percentile(&mut angles.clone(), 0.5),
-        p90_angle_deg: percentile(&mut angles, 0.9),
-        coverage: if visible > 0.0 {
-            covered / visible
-        } else {
-            1.0
-        },
-        iou: if union == 0 {
-            1.0
-        } else {
-            a.intersection(&b).count() as f64 / union as f64
-        },
-        fragmentation: (recalled > 0).then(|| pieces as f64 / recalled as f64),
-        missed,
+        recall: share(r.faces as f64, counted.len() as f64),
+        precision: share(precise as f64, walls.len() as f64),
+        median_offset_cm: percentile(&mut r.offsets_cm.clone(), 0.5),
+        p90_offset_cm: percentile(&mut r.offsets_cm, 0.9),
+        median_angle_deg: percentile(&mut r.angles_deg.clone(), 0.5),
+        p90_angle_deg: percentile(&mut r.angles_deg, 0.9),
+        coverage: coverage(truth, walls),
+        iou: raster_iou(&counted, walls),
+        fragmentation: (r.faces > 0).then(|| r.pieces as f64 / r.faces as f64),
+        missed: r.missed,
         extra,
     }
 }
@@ -347,16 +363,8 @@ fn pooled(stories: &[StoryScore], all_truth: &[&TruthWall], all_walls: &[&PlanWa
         .iter()
         .map(|s| s.precision * s.detected_walls as f64)
         .sum();
-    overall.recall = if counted > 0.0 {
-        recalled / counted
-    } else {
-        1.0
-    };
-    overall.precision = if detected > 0.0 {
-        precise / detected
-    } else {
-        1.0
-    };
+    overall.recall = share(recalled, counted);
+    overall.precision = share(precise, detected);
     overall.truth_walls = counted as usize;
     overall.detected_walls = detected as usize;
     overall.ceiling_error = stories
