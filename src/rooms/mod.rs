@@ -61,34 +61,8 @@ pub fn of(plan: &Plan, input: &FitInput, cell_order: Option<f64>) -> (Vec<PlanRo
         .map(|s| [s.floor_z, s.ceiling_z])
         .collect();
     let beams = Beams::of_stories(input, &heights);
-    let revealed: Vec<Option<f64>> = plan
-        .walls
-        .par_iter()
-        .map(|w| reveals::thickness(w, input, cell_order))
-        .collect();
-    let mut fitted: Vec<Vec<Band>> = beams
-        .par_iter()
-        .enumerate()
-        .map(|(k, beams)| {
-            let setups = &input.setups;
-            bands::of_story(&plan.walls, &revealed, k, setups, beams, &footprint)
-        })
-        .collect();
-    bands::stack_ends(&mut fitted);
-    let pieces: Vec<(Vec<Polygon>, Vec<Band>)> = fitted
-        .par_iter()
-        .enumerate()
-        .map(|(k, own)| {
-            let mut bands = own.clone();
-            // Inferred walls stack as partitions do.
-            let around = [k.wrapping_sub(1), k + 1]
-                .into_iter()
-                .filter_map(|j| fitted.get(j));
-            let inferred = around.flatten().filter(|b| b.wall.is_none());
-            bands.extend(bands::stacked(inferred, own, &beams[k]));
-            (story_pieces(k, &footprint, &bands), bands)
-        })
-        .collect();
+    let fitted = story_bands(plan, input, cell_order, &beams, &footprint);
+    let pieces = story_pieces_and_bands(&fitted, &beams, &footprint);
     let axes = shape::Axes::of(&footprint);
     let fitting = Fitting {
         plan,
@@ -108,21 +82,88 @@ pub fn of(plan: &Plan, input: &FitInput, cell_order: Option<f64>) -> (Vec<PlanRo
     let mut rooms = Vec::new();
     for (k, (story, bands)) in stories.into_iter().enumerate() {
         rooms.extend(story);
-        for b in bands {
-            let Some(wall) = b.wall else { continue };
-            let t = b.thickness(&plan.walls);
-            let c = &mut closure[wall];
-            c.thickness = Some(c.thickness.map_or(t, |kept| bands::preferred(kept, t)));
-            // Walls borrowed from the story above or below are not on it.
-            if plan.walls[wall].stories.contains(&plan.stories[k].index) {
-                c.reach.push(Reach {
-                    story: plan.stories[k].index,
-                    start: b.at(b.span[0]),
-                    end: b.at(b.span[1]),
-                });
-            }
+        close_walls(plan, k, bands, &mut closure);
+    }
+    let rooms = numbered(rooms);
+    tracing::debug!(
+        "{} rooms: {:.3} s",
+        rooms.len(),
+        clock.elapsed().as_secs_f64()
+    );
+    (rooms, closure)
+}
+
+/// Each story's bands: the plan's walls on it, as thick as their reveals
+/// tell (or as the walls they pair with), run on to where they meet, their
+/// ends stacked across the stories.
+fn story_bands(
+    plan: &Plan,
+    input: &FitInput,
+    cell_order: Option<f64>,
+    beams: &[Beams],
+    footprint: &[[f64; 2]],
+) -> Vec<Vec<Band>> {
+    let revealed: Vec<Option<f64>> = plan
+        .walls
+        .par_iter()
+        .map(|w| reveals::thickness(w, input, cell_order))
+        .collect();
+    let mut fitted: Vec<Vec<Band>> = beams
+        .par_iter()
+        .enumerate()
+        .map(|(k, beams)| {
+            let setups = &input.setups;
+            bands::of_story(&plan.walls, &revealed, k, setups, beams, footprint)
+        })
+        .collect();
+    bands::stack_ends(&mut fitted);
+    fitted
+}
+
+/// Each story's pieces, with its bands and the inferred walls of the
+/// stories above and below (inferred walls stack as partitions do).
+fn story_pieces_and_bands(
+    fitted: &[Vec<Band>],
+    beams: &[Beams],
+    footprint: &[[f64; 2]],
+) -> Vec<(Vec<Polygon>, Vec<Band>)> {
+    fitted
+        .par_iter()
+        .enumerate()
+        .map(|(k, own)| {
+            let mut bands = own.clone();
+            let around = [k.wrapping_sub(1), k + 1]
+                .into_iter()
+                .filter_map(|j| fitted.get(j));
+            let inferred = around.flatten().filter(|b| b.wall.is_none());
+            bands.extend(bands::stacked(inferred, own, &beams[k]));
+            (story_pieces(k, footprint, &bands), bands)
+        })
+        .collect()
+}
+
+/// What story `k`'s `bands` take their walls to be: the thickness (the
+/// best told over the stories) and the run on the story.
+fn close_walls(plan: &Plan, k: usize, bands: Vec<Band>, closure: &mut [Closure]) {
+    for b in bands {
+        let Some(wall) = b.wall else { continue };
+        let t = b.thickness(&plan.walls);
+        let c = &mut closure[wall];
+        c.thickness = Some(c.thickness.map_or(t, |kept| bands::preferred(kept, t)));
+        // Walls borrowed from the story above or below are not on it.
+        if plan.walls[wall].stories.contains(&plan.stories[k].index) {
+            c.reach.push(Reach {
+                story: plan.stories[k].index,
+                start: b.at(b.span[0]),
+                end: b.at(b.span[1]),
+            });
         }
     }
+}
+
+/// `rooms` in order of story, then of their first corners' rounded y and
+/// x, numbered in that order.
+fn numbered(mut rooms: Vec<PlanRoom>) -> Vec<PlanRoom> {
     rooms.sort_by(|a, b| {
         let key = |r: &PlanRoom| {
             (
@@ -136,12 +177,7 @@ pub fn of(plan: &Plan, input: &FitInput, cell_order: Option<f64>) -> (Vec<PlanRo
     for (i, r) in rooms.iter_mut().enumerate() {
         r.id = i as u32;
     }
-    tracing::debug!(
-        "{} rooms: {:.3} s",
-        rooms.len(),
-        clock.elapsed().as_secs_f64()
-    );
-    (rooms, closure)
+    rooms
 }
 
 /// Story `k`'s pieces: the footprint less the bands, inside the building.
