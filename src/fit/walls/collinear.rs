@@ -100,6 +100,11 @@ impl Moments {
         Moments { n, mean, cov }
     }
 
+    /// The same points' spread, weighing as one point in a joint line.
+    fn weighed_once(&self) -> Moments {
+        Moments { n: 1.0, ..*self }
+    }
+
     /// Mean squared distance of the points to `line`.
     fn msd(&self, line: &Line) -> f64 {
         let [a, b] = line.n;
@@ -136,10 +141,15 @@ impl Moments {
     }
 }
 
-/// Seen from the same side and on one line within the noise: one line
-/// fitted to both strays from each piece's points by at most two sigma
-/// more than the piece's own line does (a piece's own direction is too
-/// uncertain to extrapolate).
+/// Seen from the same side and on one line within the noise: a line
+/// fitted to both, each piece weighing the same, strays from each piece's
+/// points by at most two sigma more than the piece's own line does (a
+/// piece's own direction is too uncertain to extrapolate). Weighed by
+/// their points, the joint line is the larger piece's own, and a short
+/// piece seen far along a wall that bows (through a door, beyond a
+/// partition) lies off it by more than the noise: by that line, each may
+/// stray as much again as a flat wall may bow between them
+/// ([`flatness`]), no more.
 fn collinear(a: &Wall, b: &Wall, m: [&Moments; 2], params: &Params) -> bool {
     let dot = a.line.n[0] * b.line.n[0] + a.line.n[1] * b.line.n[1];
     if dot < 2f64.to_radians().cos() {
@@ -156,11 +166,34 @@ fn collinear(a: &Wall, b: &Wall, m: [&Moments; 2], params: &Params) -> bool {
     if stepped(a, b, params) {
         return false;
     }
-    let joint = Moments::joint(m[0], m[1], &a.line);
     let tolerance = (2.0 * params.noise).max(params.cell / 2.0);
-    [(a, m[0]), (b, m[1])]
-        .iter()
-        .all(|(w, m)| (m.msd(&joint) - m.msd(&w.line)).max(0.0).sqrt() <= tolerance)
+    let within = |joint: &Line, slack: f64| {
+        [(a, m[0]), (b, m[1])]
+            .iter()
+            .all(|(w, m)| (m.msd(joint) - m.msd(&w.line)).max(0.0).sqrt() <= tolerance + slack)
+    };
+    let apart = (a.line.u(mb) - a.line.u(ma)).abs();
+    within(
+        &Moments::joint(&m[0].weighed_once(), &m[1].weighed_once(), &a.line),
+        0.0,
+    ) && within(&Moments::joint(m[0], m[1], &a.line), flatness(apart))
+}
+
+/// How far a finished wall may lie off a straight line between two points
+/// `apart` metres apart along it, metres: DIN 18202 (2019), table 3, line
+/// 6 (finished walls: 5 mm at 1 m, 10 mm at 4 m, 20 mm at 10 m, 25 mm at
+/// 15 m and beyond), between those lengths linearly.
+fn flatness(apart: f64) -> f64 {
+    const LIMITS: [(f64, f64); 4] = [(1.0, 0.005), (4.0, 0.010), (10.0, 0.020), (15.0, 0.025)];
+    let mut below = (0.0, 0.0);
+    for (at, limit) in LIMITS {
+        if apart <= at {
+            let share = (apart - below.0) / (at - below.0);
+            return below.1 + share * (limit - below.1);
+        }
+        below = (at, limit);
+    }
+    below.1
 }
 
 /// Pieces that meet (within a metre) with a step between their lines
@@ -184,6 +217,43 @@ fn stepped(a: &Wall, b: &Wall, params: &Params) -> bool {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// A piece's points along y = `y` over `x`, `n` of them, alternating
+    /// 1 cm either side, and its wall.
+    fn piece(input: &mut FitInput, x: [f64; 2], y: f64, n: usize) -> (Wall, Moments) {
+        let first = input.points.len() as u32;
+        for k in 0..n {
+            let along = x[0] + (x[1] - x[0]) * k as f64 / (n - 1) as f64;
+            let noise = if k % 2 == 0 { 0.01 } else { -0.01 };
+            input.points.push([along, y + noise, 1.5]);
+            input.setup_of.push(0);
+        }
+        let inliers: Vec<u32> = (first..input.points.len() as u32).collect();
+        let moments = Moments::of(input, &inliers);
+        (Wall::between([x[0], y], [x[1], y]), moments)
+    }
+
+    #[test]
+    fn a_short_piece_far_along_a_bowed_wall_joins_it_a_parallel_face_does_not() {
+        let params = Params {
+            noise: 0.01,
+            ..Params::default()
+        };
+        let mut input = FitInput {
+            setups: vec![[4.0, -8.0, 1.5]],
+            ..FitInput::default()
+        };
+        // 8 m of the wall seen in the room, and 1.6 m of it through a door
+        // in the partition beyond, 3 cm off the first piece's line where
+        // the wall bows back (the noise allows 2.5 cm, the bow 1.8 more).
+        let (long, long_m) = piece(&mut input, [0.0, 8.0], 0.0, 15_000);
+        let (short, short_m) = piece(&mut input, [11.0, 12.6], 0.03, 190);
+        assert!(collinear(&long, &short, [&long_m, &short_m], &params));
+        assert!(collinear(&short, &long, [&short_m, &long_m], &params));
+        // A face 8 cm behind is another face.
+        let (behind, behind_m) = piece(&mut input, [11.0, 12.6], 0.08, 190);
+        assert!(!collinear(&long, &behind, [&long_m, &behind_m], &params));
+    }
 
     #[test]
     fn pieces_meeting_at_a_step_deeper_than_the_noise_are_two_faces() {
