@@ -178,6 +178,48 @@ fn a_ply_header_that_does_not_give_points_says_what_it_lacks() {
 }
 
 #[test]
+fn a_pcd_without_a_coordinate_or_whose_sizes_disagree_says_where() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("xy.pcd");
+    std::fs::write(
+        &path,
+        "VERSION .7\nFIELDS x y\nSIZE 4 4\nTYPE F F\nCOUNT 1 1\nWIDTH 1\nHEIGHT 1\n\
+         VIEWPOINT 0 0 0 1 0 0 0\nPOINTS 1\nDATA ascii\n1 2\n",
+    )
+    .unwrap();
+    let err = rejected(&path);
+    assert!(
+        err.contains("line 10") && err.contains("PCD has no field z"),
+        "{err}"
+    );
+
+    // The binary_compressed sizes: compressed, then uncompressed, after DATA.
+    let path = written(dir.path(), "sizes.pcd", Format::PcdCompressed);
+    let good = std::fs::read(&path).unwrap();
+    let data = good
+        .windows(22)
+        .position(|w| w == b"DATA binary_compressed")
+        .unwrap()
+        + 23;
+    let with = |at: usize, value: u32| {
+        let mut bytes = good.clone();
+        bytes[at..at + 4].copy_from_slice(&value.to_le_bytes());
+        std::fs::write(&path, &bytes).unwrap();
+        rejected(&path)
+    };
+    let err = with(data + 4, 12);
+    assert!(
+        err.contains(&format!("byte {}", data + 4)) && err.contains("uncompressed size 12 differs"),
+        "{err}"
+    );
+    let err = with(data, 1);
+    assert!(
+        err.contains(&format!("byte {data}")) && err.contains("compressed size 1 cannot hold"),
+        "{err}"
+    );
+}
+
+#[test]
 fn corrupt_lzf_block_names_its_offset() {
     let dir = tempfile::tempdir().unwrap();
     let path = written(dir.path(), "bad.pcd", Format::PcdCompressed);

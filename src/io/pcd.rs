@@ -245,33 +245,94 @@ fn viewpoint(values: &[String]) -> Result<Pose, String> {
     }
 }
 
+/// The fields that hold the coordinates, the intensity and the colour,
+/// by index; an error (at `line`) if a coordinate is missing.
+fn channels_of(
+    fields: &[Field],
+    origin: &Origin,
+    line: u64,
+) -> Result<Vec<(usize, Channel)>, FileError> {
+    let mut channels = Vec::new();
+    for (i, f) in fields.iter().enumerate() {
+        let ch = match f.name.as_str() {
+            "x" => Channel::Xyz(0),
+            "y" => Channel::Xyz(1),
+            "z" => Channel::Xyz(2),
+            "intensity" => Channel::Intensity,
+            "rgb" | "rgba" if f.scalar.size() == 4 => Channel::Rgb,
+            _ => continue,
+        };
+        channels.push((i, ch));
+    }
+    for axis in 0..3 {
+        if !channels
+            .iter()
+            .any(|(_, c)| matches!(c, Channel::Xyz(a) if *a == axis))
+        {
+            return Err(origin.at_line(line, format!("PCD has no field {}", ["x", "y", "z"][axis])));
+        }
+    }
+    Ok(channels)
+}
+
+/// A `binary_compressed` body: its sizes checked against the header's
+/// `points` of `record` bytes each, its one LZF block unpacked.
+fn compressed_source<R: Read>(
+    lines: Lines<R>,
+    origin: &Origin,
+    points: u64,
+    record: usize,
+) -> Result<Source<R>, FileError> {
+    let (rest, inner, consumed) = lines.into_rest();
+    let mut body = Body::new(rest, inner, origin.clone(), consumed);
+    let mut sizes = [0u8; 8];
+    body.read_exact(&mut sizes, "the binary_compressed sizes")?;
+    let compressed = u32::from_le_bytes([sizes[0], sizes[1], sizes[2], sizes[3]]) as u64;
+    let uncompressed = u32::from_le_bytes([sizes[4], sizes[5], sizes[6], sizes[7]]) as u64;
+    let expected = points.saturating_mul(record as u64);
+    if uncompressed != expected {
+        return Err(origin.at_byte(
+            consumed + 4,
+            format!(
+                "uncompressed size {uncompressed} differs from {points} points × {record} bytes = {expected}"
+            ),
+        ));
+    }
+    if uncompressed > compressed.saturating_mul(LZF_MAX_RATIO) + 64 {
+        return Err(origin.at_byte(
+            consumed,
+            format!("compressed size {compressed} cannot hold {uncompressed} bytes"),
+        ));
+    }
+    let offset = body.offset();
+    let packed = body.read_vec(compressed, "the LZF block")?;
+    let data = if uncompressed == 0 {
+        Vec::new()
+    } else {
+        lzf::decompress(&packed, uncompressed as usize).map_err(|e| {
+            origin.at_byte(
+                offset,
+                format!("corrupt LZF block of {compressed} bytes: {e}"),
+            )
+        })?
+    };
+    if data.len() as u64 != uncompressed {
+        return Err(origin.at_byte(
+            offset,
+            format!(
+                "LZF block holds {} bytes, header says {uncompressed}",
+                data.len()
+            ),
+        ));
+    }
+    Ok(Source::Compressed { data, offset })
+}
+
 impl<R: Read + Send> PcdReader<R> {
     pub fn new(read: R, origin: Origin, total: Option<u64>) -> Result<PcdReader<R>, FileError> {
         let mut lines = Lines::new(read, origin.clone());
         let header = parse_header(&mut lines)?;
-        let mut channels = Vec::new();
-        for (i, f) in header.fields.iter().enumerate() {
-            let ch = match f.name.as_str() {
-                "x" => Channel::Xyz(0),
-                "y" => Channel::Xyz(1),
-                "z" => Channel::Xyz(2),
-                "intensity" => Channel::Intensity,
-                "rgb" | "rgba" if f.scalar.size() == 4 => Channel::Rgb,
-                _ => continue,
-            };
-            channels.push((i, ch));
-        }
-        for axis in 0..3 {
-            if !channels
-                .iter()
-                .any(|(_, c)| matches!(c, Channel::Xyz(a) if *a == axis))
-            {
-                return Err(origin.at_line(
-                    lines.line_number(),
-                    format!("PCD has no field {}", ["x", "y", "z"][axis]),
-                ));
-            }
-        }
+        let channels = channels_of(&header.fields, &origin, lines.line_number())?;
         let record: usize = header.fields.iter().map(Field::bytes).sum();
         let source = match header.encoding {
             Encoding::Ascii => Source::Ascii(lines),
@@ -282,54 +343,7 @@ impl<R: Read + Send> PcdReader<R> {
                     buf: Vec::new(),
                 }
             }
-            Encoding::Compressed => {
-                let (rest, inner, consumed) = lines.into_rest();
-                let mut body = Body::new(rest, inner, origin.clone(), consumed);
-                let mut sizes = [0u8; 8];
-                body.read_exact(&mut sizes, "the binary_compressed sizes")?;
-                let compressed =
-                    u32::from_le_bytes([sizes[0], sizes[1], sizes[2], sizes[3]]) as u64;
-                let uncompressed =
-                    u32::from_le_bytes([sizes[4], sizes[5], sizes[6], sizes[7]]) as u64;
-                let expected = header.points.saturating_mul(record as u64);
-                if uncompressed != expected {
-                    return Err(origin.at_byte(
-                        consumed + 4,
-                        format!(
-                            "uncompressed size {uncompressed} differs from {} points × {record} bytes = {expected}",
-                            header.points
-                        ),
-                    ));
-                }
-                if uncompressed > compressed.saturating_mul(LZF_MAX_RATIO) + 64 {
-                    return Err(origin.at_byte(
-                        consumed,
-                        format!("compressed size {compressed} cannot hold {uncompressed} bytes"),
-                    ));
-                }
-                let offset = body.offset();
-                let packed = body.read_vec(compressed, "the LZF block")?;
-                let data = if uncompressed == 0 {
-                    Vec::new()
-                } else {
-                    lzf::decompress(&packed, uncompressed as usize).map_err(|e| {
-                        origin.at_byte(
-                            offset,
-                            format!("corrupt LZF block of {compressed} bytes: {e}"),
-                        )
-                    })?
-                };
-                if data.len() as u64 != uncompressed {
-                    return Err(origin.at_byte(
-                        offset,
-                        format!(
-                            "LZF block holds {} bytes, header says {uncompressed}",
-                            data.len()
-                        ),
-                    ));
-                }
-                Source::Compressed { data, offset }
-            }
+            Encoding::Compressed => compressed_source(lines, &origin, header.points, record)?,
         };
         Ok(PcdReader {
             source,
