@@ -362,6 +362,35 @@ impl FakeScanner {
             }
             rpc::CSV_GET_INSTRUMENT_NO => ok(vec![self.config.serial.to_string()]),
             rpc::CSV_GET_INSTRUMENT_NAME => ok(vec![string(&self.config.name)]),
+            rpc::BAP_MEAS_DISTANCE_ANGLE => {
+                s.distance = self.measure(s);
+                match s.distance {
+                    Some(dist) => ok(vec![
+                        s.double(s.hz),
+                        s.double(s.v),
+                        s.double(dist),
+                        args.0.first().cloned().unwrap_or_else(|| "0".into()),
+                    ]),
+                    None => (rpc::TMC_DIST_ERROR, vec![]),
+                }
+            }
+            rpc::AUT_MAKE_POSITIONING => match (args.num(0), args.num(1)) {
+                (Some(hz), Some(v)) => {
+                    s.hz = hz.rem_euclid(std::f64::consts::TAU);
+                    s.v = v;
+                    s.distance = None;
+                    ok(vec![])
+                }
+                _ => (rpc::GRC_IVPARAM, vec![]),
+            },
+            _ => return self.theodolite(rpc_no, args, s),
+        })
+    }
+
+    /// The theodolite's calls (TMC): angles, the measured distance, the
+    /// coordinate and the station; `None` for others.
+    fn theodolite(&self, rpc_no: u32, args: &Args, s: &mut Shared) -> Option<(u32, Vec<String>)> {
+        Some(match rpc_no {
             rpc::TMC_GET_ANGLE5 => ok(vec![s.double(s.hz), s.double(s.v)]),
             rpc::TMC_GET_ANGLE1 => ok(vec![
                 s.double(s.hz),
@@ -419,27 +448,6 @@ impl FakeScanner {
                 ])
             }
             rpc::TMC_SET_STATION => set_station(args, s),
-            rpc::BAP_MEAS_DISTANCE_ANGLE => {
-                s.distance = self.measure(s);
-                match s.distance {
-                    Some(dist) => ok(vec![
-                        s.double(s.hz),
-                        s.double(s.v),
-                        s.double(dist),
-                        args.0.first().cloned().unwrap_or_else(|| "0".into()),
-                    ]),
-                    None => (rpc::TMC_DIST_ERROR, vec![]),
-                }
-            }
-            rpc::AUT_MAKE_POSITIONING => match (args.num(0), args.num(1)) {
-                (Some(hz), Some(v)) => {
-                    s.hz = hz.rem_euclid(std::f64::consts::TAU);
-                    s.v = v;
-                    s.distance = None;
-                    ok(vec![])
-                }
-                _ => (rpc::GRC_IVPARAM, vec![]),
-            },
             _ => return None,
         })
     }
