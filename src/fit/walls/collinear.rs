@@ -147,9 +147,9 @@ impl Moments {
 /// piece's own direction is too uncertain to extrapolate). Weighed by
 /// their points, the joint line is the larger piece's own, and a short
 /// piece seen far along a wall that bows (through a door, beyond a
-/// partition) lies off it by more than the noise: by that line, each may
-/// stray as much again as a flat wall may bow between them
-/// ([`flatness`]), no more.
+/// partition) lies off it by more than the noise: from that line, each
+/// may stray by two sigma and as much more as a finished wall may bow
+/// between them ([`flatness`]), no more.
 fn collinear(a: &Wall, b: &Wall, m: [&Moments; 2], params: &Params) -> bool {
     let dot = a.line.n[0] * b.line.n[0] + a.line.n[1] * b.line.n[1];
     if dot < 2f64.to_radians().cos() {
@@ -245,7 +245,8 @@ mod tests {
         };
         // 8 m of the wall seen in the room, and 1.6 m of it through a door
         // in the partition beyond, 3 cm off the first piece's line where
-        // the wall bows back (the noise allows 2.5 cm, the bow 1.8 more).
+        // the wall bows back: the noise allows 2.5 cm, and a bow over the
+        // 7.8 m between them 1.6 more.
         let (long, long_m) = piece(&mut input, [0.0, 8.0], 0.0, 15_000);
         let (short, short_m) = piece(&mut input, [11.0, 12.6], 0.03, 190);
         assert!(collinear(&long, &short, [&long_m, &short_m], &params));
