@@ -15,6 +15,7 @@ pub mod footprint;
 mod gaps;
 mod hidden_ceilings;
 pub mod hull;
+mod infills;
 mod laps;
 pub mod line;
 mod obstacles;
@@ -199,10 +200,12 @@ pub fn fit_default_unless_halted(
     params: &Params,
     halt: &AtomicBool,
 ) -> Option<Plan> {
-    with_outliers(input, Some(params.cell), |ordered| {
+    let mut plan = with_outliers(input, Some(params.cell), |ordered| {
         let laps = Laps::new(halt);
         fit_bulk(ordered, params, &laps)
-    })
+    })?;
+    infills::leave_out(&mut plan);
+    Some(plan)
 }
 
 /// `fit` of the points within the scan's robust extent, with the rooms its

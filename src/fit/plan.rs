@@ -108,7 +108,7 @@ pub enum OpeningKind {
     Door,
 }
 
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 pub struct PlanWall {
     pub id: u32,
     /// Indices of the stories the wall spans.
@@ -221,7 +221,7 @@ pub struct PlanSetup {
     pub position: [f64; 3],
 }
 
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 pub struct Plan {
     pub method: String,
     pub parameters: serde_json::Value,
@@ -254,7 +254,7 @@ impl Plan {
 
 /// A room of one story: a closed polygon and which of its sides were seen
 /// (protocol/plan.md, "Rooms").
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 pub struct PlanRoom {
     pub id: u32,
     pub story: usize,
