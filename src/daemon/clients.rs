@@ -188,6 +188,53 @@ struct Sent {
     coverage: u64,
 }
 
+/// What a client is fed besides its commands: the daemon's channels, and
+/// the clocks of its STATUS and of its token.
+struct Feeds {
+    stopping: watch::Receiver<bool>,
+    source_errors: Option<broadcast::Receiver<String>>,
+    suggestions: watch::Receiver<Arc<super::live::Suggested>>,
+    plans: watch::Receiver<Arc<Snapshot>>,
+    ticker: tokio::time::Interval,
+    token_deadline: tokio::time::Instant,
+}
+
+impl Feeds {
+    fn of(hub: &Hub) -> Feeds {
+        let now = tokio::time::Instant::now();
+        // The first STATUS goes with the WATCH reply, not at once again.
+        let mut ticker = tokio::time::interval_at(now + hub.status_interval, hub.status_interval);
+        ticker.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Skip);
+        Feeds {
+            stopping: hub.stopping.clone(),
+            source_errors: hub.source_errors.as_ref().map(|e| e.subscribe()),
+            suggestions: hub.suggestions.clone(),
+            plans: hub.plans.clone(),
+            ticker,
+            token_deadline: now + hub.slots.token_timeout,
+        }
+    }
+}
+
+/// The client's side of the socket, each write bounded by the hub's
+/// write timeout.
+struct Out<'w, W> {
+    writer: &'w mut W,
+    timeout: Duration,
+}
+
+impl<W: AsyncWrite + Unpin> Out<'_, W> {
+    async fn send(&mut self, msg: String) -> Result<(), String> {
+        send(self.writer, self.timeout, msg).await
+    }
+
+    /// REFUSED 401 with `why`, and the connection ends for it.
+    async fn refuse(&mut self, why: String) -> Result<(), String> {
+        self.send(protocol::refused(401, &why)).await?;
+        Err(why)
+    }
+}
+
 async fn write_loop<'a, W: AsyncWrite + Unpin>(
     writer: &mut W,
     mut commands: mpsc::Receiver<Incoming>,
@@ -195,13 +242,12 @@ async fn write_loop<'a, W: AsyncWrite + Unpin>(
     access: Access,
     slot: &mut Slot<'a>,
 ) -> Result<(), String> {
-    let timeout = hub.write_timeout;
-    let token_deadline = tokio::time::Instant::now() + hub.slots.token_timeout;
-    let mut stopping = hub.stopping.clone();
-    let mut source_errors = hub.source_errors.as_ref().map(|e| e.subscribe());
-    let mut suggestions = hub.suggestions.clone();
-    send(writer, timeout, protocol::version(&hub.session)).await?;
-    let mut plans = hub.plans.clone();
+    let mut out = Out {
+        writer,
+        timeout: hub.write_timeout,
+    };
+    let mut feeds = Feeds::of(hub);
+    out.send(protocol::version(&hub.session)).await?;
     let mut sent = Sent {
         watch: Watch::default(),
         plan: None,
@@ -210,79 +256,93 @@ async fn write_loop<'a, W: AsyncWrite + Unpin>(
         coverage: 0,
     };
     let mut ended = false;
-    // The first STATUS goes with the WATCH reply, not at once again.
-    let mut ticker = tokio::time::interval_at(
-        tokio::time::Instant::now() + hub.status_interval,
-        hub.status_interval,
-    );
-    ticker.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Skip);
     loop {
         let watching = sent.watch.enable;
+        let entitled = sent.access != Access::None;
         tokio::select! {
             cmd = commands.recv() => {
                 let Some(cmd) = cmd else { return Ok(()) };
-                for msg in answer(cmd, &mut sent, hub, &mut plans) {
-                    send(writer, timeout, msg).await?;
-                }
-                if sent.access != Access::None
-                    && let Err(why) = slot.admit(&hub.slots)
-                {
-                    send(writer, timeout, protocol::error(&why)).await?;
-                    return Err(format!("refused, {why}"));
-                }
+                command(&mut out, cmd, &mut sent, hub, &mut feeds.plans, slot).await?;
             }
-            _ = stopped(&mut stopping) => {
-                if sent.access != Access::None {
-                    let s = hub.status.borrow().clone();
-                    send(writer, timeout, protocol::status(&s)).await?;
+            _ = stopped(&mut feeds.stopping) => {
+                if entitled {
+                    let status = hub.status.borrow().clone();
+                    out.send(protocol::status(&status)).await?;
                 }
                 return Err("the daemon is stopping".into());
             }
-            changed = suggestions.changed(), if watching && sent.watch.suggest => {
+            changed = feeds.suggestions.changed(), if watching && sent.watch.suggest => {
                 if changed.is_ok() {
-                    let latest = suggestions.borrow_and_update().clone();
-                    send(writer, timeout, protocol::suggest(&latest)).await?;
+                    let latest = feeds.suggestions.borrow_and_update().clone();
+                    out.send(protocol::suggest(&latest)).await?;
                 } else {
                     sent.watch.suggest = false;
                 }
             }
-            message = next_error(&mut source_errors), if sent.access != Access::None => {
-                send(writer, timeout, protocol::error(&message)).await?;
+            message = next_error(&mut feeds.source_errors), if entitled => {
+                out.send(protocol::error(&message)).await?;
             }
             _ = slot.evicted() => {
-                let why = "closed without a token, to make room for a newer connection";
-                send(writer, timeout, protocol::refused(401, why)).await?;
-                return Err(why.into());
+                return out.refuse("closed without a token, to make room for a newer connection".into()).await;
             }
-            _ = tokio::time::sleep_until(token_deadline), if slot.is_pending() => {
-                let why = format!(
-                    "no token within {:.0} s: closed",
-                    hub.slots.token_timeout.as_secs_f64()
-                );
-                send(writer, timeout, protocol::refused(401, &why)).await?;
-                return Err(why);
+            _ = tokio::time::sleep_until(feeds.token_deadline), if slot.is_pending() => {
+                let secs = hub.slots.token_timeout.as_secs_f64();
+                return out.refuse(format!("no token within {secs:.0} s: closed")).await;
             }
-            changed = plans.changed(), if watching && sent.watch.plan && !ended => {
+            changed = feeds.plans.changed(), if watching && sent.watch.plan && !ended => {
                 if changed.is_err() {
                     // No plan will come again; status and commands go on.
                     ended = true;
                     continue;
                 }
-                let latest = plans.borrow_and_update().clone();
-                send(writer, timeout, plan_message(&latest, &mut sent, &hub.session)).await?;
+                let latest = feeds.plans.borrow_and_update().clone();
+                out.send(plan_message(&latest, &mut sent, &hub.session)).await?;
             }
-            _ = ticker.tick(), if watching && (sent.watch.status || sent.watch.coverage) => {
-                if sent.watch.status {
-                    let s = hub.status.borrow().clone();
-                    send(writer, timeout, protocol::status(&s)).await?;
-                }
-                let latest = plans.borrow().clone();
-                if let Some(msg) = coverage_message(&latest, &mut sent) {
-                    send(writer, timeout, msg).await?;
-                }
+            _ = feeds.ticker.tick(), if watching && (sent.watch.status || sent.watch.coverage) => {
+                tick(&mut out, &mut sent, hub, &feeds.plans).await?;
             }
         }
     }
+}
+
+/// A command's answers, then the slot it may now hold: a client refused
+/// one is told why and closed.
+async fn command<'a, W: AsyncWrite + Unpin>(
+    out: &mut Out<'_, W>,
+    cmd: Incoming,
+    sent: &mut Sent,
+    hub: &'a Hub,
+    plans: &mut watch::Receiver<Arc<Snapshot>>,
+    slot: &mut Slot<'a>,
+) -> Result<(), String> {
+    for msg in answer(cmd, sent, hub, plans) {
+        out.send(msg).await?;
+    }
+    if sent.access != Access::None
+        && let Err(why) = slot.admit(&hub.slots)
+    {
+        out.send(protocol::error(&why)).await?;
+        return Err(format!("refused, {why}"));
+    }
+    Ok(())
+}
+
+/// The periodic STATUS and COVERAGE, as the client watches them.
+async fn tick<W: AsyncWrite + Unpin>(
+    out: &mut Out<'_, W>,
+    sent: &mut Sent,
+    hub: &Hub,
+    plans: &watch::Receiver<Arc<Snapshot>>,
+) -> Result<(), String> {
+    if sent.watch.status {
+        let status = hub.status.borrow().clone();
+        out.send(protocol::status(&status)).await?;
+    }
+    let latest = plans.borrow().clone();
+    if let Some(msg) = coverage_message(&latest, sent) {
+        out.send(msg).await?;
+    }
+    Ok(())
 }
 
 /// The source's next error; never, for a source that has none. A client
