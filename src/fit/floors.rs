@@ -151,55 +151,77 @@ fn hard(ev: &Evidence, k: usize) -> [f64; 2] {
     [lo, hi]
 }
 
-/// The floor of every story.
+/// The floor of every story, and each inferred ceiling under the floor
+/// above it.
 pub fn assign(ev: &Evidence) -> Vec<PlanStory> {
-    (0..ev.ceilings.len())
-        .map(|k| {
-            let c = ev.ceilings[k];
-            let ceiling_range = ev.ceiling_ranges.get(k).copied().flatten();
-            let ceiling_source = match ceiling_range {
-                Some(_) => FloorSource::Inferred,
-                None => FloorSource::Seen,
-            };
-            let allowed = narrowed(hard(ev, k), priors(ev, k));
-            // Seen: the lowest upward plane that the priors allow and below
-            // which nothing was seen (a desk top has the floor, or wall feet,
-            // under it; a sill has the wall under it).
-            let widened = [allowed[0] - ev.band, allowed[1] + ev.band];
-            let seen = ev.levels[k]
-                .iter()
-                .find(|l| l.area >= MIN_FLOOR_AREA && l.z >= widened[0] && l.z <= widened[1]);
-            if let Some(l) = seen {
-                return PlanStory {
-                    index: k,
-                    ceiling_z: c,
-                    ceiling_source,
-                    ceiling_range,
-                    floor_z: l.z,
-                    floor_source: FloorSource::Seen,
-                    floor_range: [l.z - ev.band, l.z + ev.band],
-                };
-            }
-            let mut range = narrowed(allowed, sill_prior(ev, k));
-            // Without a lower bound, the tallest room the priors allow.
-            if !range[0].is_finite() {
-                let c = ev.ceiling(k);
-                range[0] = range[1].min(c[1] - ROOM_HEIGHT[0]) - (ROOM_HEIGHT[1] - ROOM_HEIGHT[0]);
-            }
-            if is_empty(range) {
-                range = [range[1], range[1]];
-            }
-            PlanStory {
-                index: k,
-                ceiling_z: c,
-                ceiling_source,
-                ceiling_range,
-                floor_z: (range[0] + range[1]) / 2.0,
-                floor_source: FloorSource::Inferred,
-                floor_range: range,
-            }
-        })
-        .collect()
+    let mut stories: Vec<PlanStory> = (0..ev.ceilings.len()).map(|k| story(ev, k)).collect();
+    ceilings_under_floors(&mut stories);
+    stories
+}
+
+/// An inferred ceiling lies a slab ([`SLAB`], its thinnest) or more
+/// under the floor above: the floor's range, told by that story's sills
+/// and returns, bounds the ceiling's, which the empty band between two
+/// stories' returns leaves wide (a ceiling no beam reached, under the
+/// floor of a story whose windows showed only its upper part). Its
+/// middle is then `ceiling_z` again.
+fn ceilings_under_floors(stories: &mut [PlanStory]) {
+    for k in 1..stories.len() {
+        let floor_above = stories[k].floor_range[1];
+        let below = &mut stories[k - 1];
+        if let Some([lo, hi]) = below.ceiling_range {
+            let hi = hi.min(floor_above - SLAB[0]).max(lo);
+            below.ceiling_range = Some([lo, hi]);
+            below.ceiling_z = (lo + hi) / 2.0;
+        }
+    }
+}
+
+/// Story `k`'s floor: seen, or inferred from the evidence and priors.
+fn story(ev: &Evidence, k: usize) -> PlanStory {
+    let c = ev.ceilings[k];
+    let ceiling_range = ev.ceiling_ranges.get(k).copied().flatten();
+    let ceiling_source = match ceiling_range {
+        Some(_) => FloorSource::Inferred,
+        None => FloorSource::Seen,
+    };
+    let allowed = narrowed(hard(ev, k), priors(ev, k));
+    // Seen: the lowest upward plane that the priors allow and below
+    // which nothing was seen (a desk top has the floor, or wall feet,
+    // under it; a sill has the wall under it).
+    let widened = [allowed[0] - ev.band, allowed[1] + ev.band];
+    let seen = ev.levels[k]
+        .iter()
+        .find(|l| l.area >= MIN_FLOOR_AREA && l.z >= widened[0] && l.z <= widened[1]);
+    if let Some(l) = seen {
+        return PlanStory {
+            index: k,
+            ceiling_z: c,
+            ceiling_source,
+            ceiling_range,
+            floor_z: l.z,
+            floor_source: FloorSource::Seen,
+            floor_range: [l.z - ev.band, l.z + ev.band],
+        };
+    }
+    let mut range = narrowed(allowed, sill_prior(ev, k));
+    // Without a lower bound, the tallest room the priors allow.
+    if !range[0].is_finite() {
+        let c = ev.ceiling(k);
+        range[0] = range[1].min(c[1] - ROOM_HEIGHT[0]) - (ROOM_HEIGHT[1] - ROOM_HEIGHT[0]);
+    }
+    if is_empty(range) {
+        range = [range[1], range[1]];
+    }
+    PlanStory {
+        index: k,
+        ceiling_z: c,
+        ceiling_source,
+        ceiling_range,
+        floor_z: (range[0] + range[1]) / 2.0,
+        floor_source: FloorSource::Inferred,
+        floor_range: range,
+    }
 }
 
 impl Evidence {
@@ -240,6 +262,25 @@ mod tests {
         assert_eq!(s.floor_source, FloorSource::Inferred);
         assert_eq!(s.floor_range, [3.2, 3.8]);
         assert!((s.floor_z - 3.5).abs() < 1e-9);
+    }
+
+    #[test]
+    fn an_inferred_ceiling_lies_a_slab_under_the_floor_above() {
+        // Generated 107: the ground story's ceiling (2.82 m) no beam
+        // reached; the empty band between the stories' returns leaves it
+        // 2.75 to 4.01 m. The floor above (3.25 m) is told by its sills.
+        let mut ev = evidence(&[3.38, 6.54]);
+        ev.ceiling_ranges[0] = Some([2.75, 4.01]);
+        ev.sills[1] = vec![4.15, 4.16, 4.15];
+        let stories = assign(&ev);
+        let (below, above) = (&stories[0], &stories[1]);
+        assert!(above.floor_range[0] <= 3.25 && 3.25 <= above.floor_range[1]);
+        let [lo, hi] = below.ceiling_range.expect("still inferred");
+        assert_eq!(lo, 2.75);
+        assert!((hi - (above.floor_range[1] - SLAB[0])).abs() < 1e-9, "{hi}");
+        assert!(lo <= 2.82 && 2.82 <= hi);
+        assert!((below.ceiling_z - (lo + hi) / 2.0).abs() < 1e-9);
+        assert!(below.ceiling_z < above.floor_z);
     }
 
     #[test]
