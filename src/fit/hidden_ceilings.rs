@@ -30,8 +30,10 @@ const STRAY: f64 = 0.0005;
 
 /// Adds a story with an inferred ceiling under the lowest seen ceiling
 /// (or the only one, when none was seen), or between two seen too far
-/// apart, for as long as the interior returns show one there.
-pub fn infer(input: &FitInput, walls: &[Wall], beams: &Beams, h: &mut Horizontal) {
+/// apart, for as long as the interior returns show one there. `noise`:
+/// the scan's sigma; a return at the ceiling lies up to three of it
+/// above, so the range starts that much under the highest return.
+pub fn infer(input: &FitInput, walls: &[Wall], beams: &Beams, noise: f64, h: &mut Horizontal) {
     let hull = Hull::of_walls(walls);
     let inside = beams.inside_but_direct(walls);
     let mut zs: Vec<f64> = input
@@ -52,8 +54,8 @@ pub fn infer(input: &FitInput, walls: &[Wall], beams: &Beams, h: &mut Horizontal
     // Under the lowest story, then between two stories too far apart
     // for one (a middle story's ceiling hidden by its lintels), until no
     // band of returns is left to make one.
-    while let Some((at, range)) = next_hidden(h, &zs, top_of_walls) {
-        insert_inferred(h, at, range);
+    while let Some((at, [lo, hi])) = next_hidden(h, &zs, top_of_walls) {
+        insert_inferred(h, at, [lo - 3.0 * noise, hi]);
     }
 }
 

@@ -252,7 +252,7 @@ fn fit_bulk(input: &FitInput, params: &Params, laps: &Laps) -> Option<Plan> {
     let mut horizontal = stories::find(input, params, &candidates, &is_wall, &beams.interior);
     drop(is_wall);
     laps.go_on()?;
-    hidden_ceilings::infer(input, &candidates, &beams, &mut horizontal);
+    hidden_ceilings::infer(input, &candidates, &beams, params.noise, &mut horizontal);
     laps.done("ceilings")?;
     let kept = keep_structure(input, candidates, &horizontal, params);
     // The beams again, through structure only: a car's side is not a wall
