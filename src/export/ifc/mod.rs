@@ -59,6 +59,73 @@ pub fn render(plan: &Plan, name: &str) -> String {
     })
 }
 
+/// The 3D model's representation context and its body and axis views.
+struct Contexts {
+    model: Ref,
+    body: Ref,
+    axis: Ref,
+}
+
+impl Contexts {
+    fn add(data: &mut Data, identity: Ref) -> Contexts {
+        let model = data.add(
+            "IFCGEOMETRICREPRESENTATIONCONTEXT",
+            vec![
+                Param::Null,
+                "Model".into(),
+                Param::Int(3),
+                1e-5.into(),
+                identity.into(),
+                Param::Null,
+            ],
+        );
+        let mut sub = |id: &str, view: &'static str| {
+            data.add(
+                "IFCGEOMETRICREPRESENTATIONSUBCONTEXT",
+                vec![
+                    id.into(),
+                    "Model".into(),
+                    Param::Derived,
+                    Param::Derived,
+                    Param::Derived,
+                    Param::Derived,
+                    model.into(),
+                    Param::Null,
+                    Param::Enum(view),
+                    Param::Null,
+                ],
+            )
+        };
+        let body = sub("Body", "MODEL_VIEW");
+        let axis = sub("Axis", "GRAPH_VIEW");
+        Contexts { model, body, axis }
+    }
+}
+
+/// The SI units of the file: metres, square and cubic metres, radians.
+fn add_units(data: &mut Data) -> Ref {
+    let units: Vec<Ref> = [
+        ("LENGTHUNIT", "METRE"),
+        ("AREAUNIT", "SQUARE_METRE"),
+        ("VOLUMEUNIT", "CUBIC_METRE"),
+        ("PLANEANGLEUNIT", "RADIAN"),
+    ]
+    .into_iter()
+    .map(|(kind, name)| {
+        data.add(
+            "IFCSIUNIT",
+            vec![
+                Param::Derived,
+                Param::Enum(kind),
+                Param::Null,
+                Param::Enum(name),
+            ],
+        )
+    })
+    .collect();
+    data.add("IFCUNITASSIGNMENT", vec![units.into()])
+}
+
 /// The site's and building's instances.
 struct SpatialRoot {
     building: Ref,
@@ -91,86 +158,43 @@ impl<'a> Ifc<'a> {
             "IFCAXIS2PLACEMENT3D",
             vec![origin.into(), Param::Null, Param::Null],
         );
-        let context = data.add(
-            "IFCGEOMETRICREPRESENTATIONCONTEXT",
-            vec![
-                Param::Null,
-                "Model".into(),
-                Param::Int(3),
-                1e-5.into(),
-                identity.into(),
-                Param::Null,
-            ],
-        );
-        let sub = |data: &mut Data, id: &str, view: &'static str| {
-            data.add(
-                "IFCGEOMETRICREPRESENTATIONSUBCONTEXT",
-                vec![
-                    id.into(),
-                    "Model".into(),
-                    Param::Derived,
-                    Param::Derived,
-                    Param::Derived,
-                    Param::Derived,
-                    context.into(),
-                    Param::Null,
-                    Param::Enum(view),
-                    Param::Null,
-                ],
-            )
-        };
-        let body = sub(&mut data, "Body", "MODEL_VIEW");
-        let axis = sub(&mut data, "Axis", "GRAPH_VIEW");
-        let units: Vec<Ref> = [
-            ("LENGTHUNIT", "METRE"),
-            ("AREAUNIT", "SQUARE_METRE"),
-            ("VOLUMEUNIT", "CUBIC_METRE"),
-            ("PLANEANGLEUNIT", "RADIAN"),
-        ]
-        .into_iter()
-        .map(|(kind, name)| {
-            data.add(
-                "IFCSIUNIT",
-                vec![
-                    Param::Derived,
-                    Param::Enum(kind),
-                    Param::Null,
-                    Param::Enum(name),
-                ],
-            )
-        })
-        .collect();
-        let units = data.add("IFCUNITASSIGNMENT", vec![units.into()]);
+        let contexts = Contexts::add(&mut data, identity);
+        let units = add_units(&mut data);
         let mut ifc = Ifc {
             plan,
             data,
             seed,
             up,
             identity,
-            body,
-            axis,
+            body: contexts.body,
+            axis: contexts.axis,
             project: identity,
         };
-        let guid = ifc.guid("project");
-        ifc.project = ifc.data.add(
+        ifc.project = ifc.add_project(contexts.model, units);
+        ifc
+    }
+
+    /// The IfcProject, in the model's context and units.
+    fn add_project(&mut self, context: Ref, units: Ref) -> Ref {
+        let guid = self.guid("project");
+        let description = format!(
+            "Floor plan from an exterior laser scan ({} method); project frame of the scan, metres, no georeference",
+            self.plan.method
+        );
+        self.data.add(
             "IFCPROJECT",
             vec![
                 guid,
                 Param::Null,
                 "Fenestra plan".into(),
-                format!(
-                    "Floor plan from an exterior laser scan ({} method); project frame of the scan, metres, no georeference",
-                    plan.method
-                )
-                .into(),
+                description.into(),
                 Param::Null,
                 Param::Null,
                 Param::Null,
                 vec![context].into(),
                 units.into(),
             ],
-        );
-        ifc
+        )
     }
 
     /// An IfcGloballyUniqueId for the element named `key`.
