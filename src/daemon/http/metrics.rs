@@ -7,11 +7,21 @@ use axum::http::header;
 use axum::response::{IntoResponse, Response};
 
 use super::HttpState;
+use crate::daemon::live::FitCounters;
 use crate::daemon::stages::Stage;
+use crate::daemon::status::Status;
 
 /// Prometheus text exposition format, version 0.0.4.
 pub async fn metrics(State(s): State<Arc<HttpState>>) -> Response {
     let st = s.hub.status.borrow().clone();
+    let mut out = status_metrics(&st);
+    fitting_metrics(&s.fit, &mut out);
+    ([(header::CONTENT_TYPE, "text/plain; version=0.0.4")], out).into_response()
+}
+
+/// The status's counters and gauges: points, frames, links, clients,
+/// the journal and the plan.
+fn status_metrics(st: &Status) -> String {
     let mut out = String::new();
     let mut metric = |name: &str, kind: &str, help: &str, value: f64| {
         out += &format!("# HELP fenestra_{name} {help}\n# TYPE fenestra_{name} {kind}\n");
@@ -79,23 +89,27 @@ pub async fn metrics(State(s): State<Arc<HttpState>>) -> Response {
         "Version of the latest plan.",
         st.plan_version as f64,
     );
+    out
+}
+
+/// The fitting's time per stage, and its refits' and plans' histograms.
+fn fitting_metrics(fit: &FitCounters, out: &mut String) {
     let name = "fenestra_stage_seconds_total";
-    out += &format!(
+    *out += &format!(
         "# HELP {name} Time the fitting stage spent per step since the start.\n# TYPE {name} counter\n"
     );
     for stage in Stage::ALL {
-        let seconds = s.fit.stages.seconds(stage);
-        out += &format!("{name}{{stage=\"{}\"}} {seconds}\n", stage.name());
+        let seconds = fit.stages.seconds(stage);
+        *out += &format!("{name}{{stage=\"{}\"}} {seconds}\n", stage.name());
     }
-    s.fit.refit_seconds.render(
+    fit.refit_seconds.render(
         "fenestra_refit_duration_seconds",
         "Duration of full refits.",
-        &mut out,
+        out,
     );
-    s.fit.plan_latency.render(
+    fit.plan_latency.render(
         "fenestra_plan_latency_seconds",
         "From a batch's arrival to the first plan that includes it.",
-        &mut out,
+        out,
     );
-    ([(header::CONTENT_TYPE, "text/plain; version=0.0.4")], out).into_response()
 }
