@@ -519,20 +519,88 @@ impl<R: Read + Send> PointReader for PcdReader<R> {
 /// Doubles for coordinates, float intensity, PCL's packed float `rgb`.
 /// VIEWPOINT carries the pose of a single-setup scan.
 pub fn write<W: Write>(w: &mut W, scan: &Scan, encoding: Encoding) -> std::io::Result<()> {
-    let with_intensity = scan.has_intensity();
-    let with_rgb = scan.has_rgb();
+    let fields = Written {
+        intensity: scan.has_intensity(),
+        rgb: scan.has_rgb(),
+    };
+    write_header(w, scan, &fields)?;
+    match encoding {
+        Encoding::Ascii => write_ascii(w, scan, &fields),
+        Encoding::Binary => {
+            writeln!(w, "DATA binary")?;
+            let mut data = Vec::new();
+            for p in scan.points() {
+                for f in 0..fields.count() {
+                    fields.record(p, f, &mut data);
+                }
+            }
+            w.write_all(&data)
+        }
+        Encoding::Compressed => {
+            writeln!(w, "DATA binary_compressed")?;
+            // Field by field: each column of values compresses on its own.
+            let mut data = Vec::new();
+            for f in 0..fields.count() {
+                for p in scan.points() {
+                    fields.record(p, f, &mut data);
+                }
+            }
+            let packed = compress(&data);
+            w.write_all(&(packed.len() as u32).to_le_bytes())?;
+            w.write_all(&(data.len() as u32).to_le_bytes())?;
+            w.write_all(&packed)
+        }
+    }
+}
+
+/// A written field's name, SIZE and TYPE.
+type Column = (&'static str, &'static str, &'static str);
+
+/// The fields a written file has beyond x, y, z.
+struct Written {
+    intensity: bool,
+    rgb: bool,
+}
+
+impl Written {
+    /// FIELDS, SIZE and TYPE of each.
+    fn columns(&self) -> Vec<Column> {
+        let mut columns = vec![("x", "8", "F"), ("y", "8", "F"), ("z", "8", "F")];
+        if self.intensity {
+            columns.push(("intensity", "4", "F"));
+        }
+        if self.rgb {
+            columns.push(("rgb", "4", "F"));
+        }
+        columns
+    }
+
+    fn count(&self) -> usize {
+        3 + usize::from(self.intensity) + usize::from(self.rgb)
+    }
+
+    /// Field `field` of `p`, little-endian, onto `out`.
+    fn record(&self, p: &Point, field: usize, out: &mut Vec<u8>) {
+        match field {
+            0..=2 => out.extend_from_slice(&p.xyz()[field].to_le_bytes()),
+            3 if self.intensity => out.extend_from_slice(&p.intensity.unwrap_or(0.0).to_le_bytes()),
+            _ => out.extend_from_slice(&packed_rgb(p).to_le_bytes()),
+        }
+    }
+}
+
+/// PCL's `rgb`: 0x00RRGGBB in a float's bits.
+fn packed_rgb(p: &Point) -> u32 {
+    let [r, g, b] = p.rgb.unwrap_or([0, 0, 0]);
+    (u32::from(r) << 16) | (u32::from(g) << 8) | u32::from(b)
+}
+
+/// Everything before DATA.
+fn write_header<W: Write>(w: &mut W, scan: &Scan, fields: &Written) -> std::io::Result<()> {
     let n = scan.point_count();
-    let (mut names, mut sizes, mut types) = (vec!["x", "y", "z"], vec!["8"; 3], vec!["F"; 3]);
-    if with_intensity {
-        names.push("intensity");
-        sizes.push("4");
-        types.push("F");
-    }
-    if with_rgb {
-        names.push("rgb");
-        sizes.push("4");
-        types.push("F");
-    }
+    let columns = fields.columns();
+    let joined =
+        |pick: fn(&Column) -> &'static str| columns.iter().map(pick).collect::<Vec<_>>().join(" ");
     let pose = match scan.setups.as_slice() {
         [only] => only.setup.pose,
         _ => Pose::identity(),
@@ -546,65 +614,31 @@ pub fn write<W: Write>(w: &mut W, scan: &Scan, encoding: Encoding) -> std::io::R
     writeln!(
         w,
         "VERSION 0.7\nFIELDS {}\nSIZE {}\nTYPE {}\nCOUNT {}",
-        names.join(" "),
-        sizes.join(" "),
-        types.join(" "),
-        vec!["1"; names.len()].join(" ")
+        joined(|c| c.0),
+        joined(|c| c.1),
+        joined(|c| c.2),
+        vec!["1"; columns.len()].join(" ")
     )?;
     writeln!(
         w,
         "WIDTH {n}\nHEIGHT 1\nVIEWPOINT {} {} {} {} {} {} {}\nPOINTS {n}",
         t.x, t.y, t.z, qw, qx, qy, qz
-    )?;
-    let packed = |p: &Point| {
-        let [r, g, b] = p.rgb.unwrap_or([0, 0, 0]);
-        (u32::from(r) << 16) | (u32::from(g) << 8) | u32::from(b)
-    };
-    match encoding {
-        Encoding::Ascii => {
-            writeln!(w, "DATA ascii")?;
-            for p in scan.points() {
-                write!(w, "{:.6} {:.6} {:.6}", p.x, p.y, p.z)?;
-                if with_intensity {
-                    write!(w, " {}", p.intensity.unwrap_or(0.0))?;
-                }
-                if with_rgb {
-                    // Shortest representation round-trips the float's bits.
-                    write!(w, " {:e}", f32::from_bits(packed(p)))?;
-                }
-                w.write_all(b"\n")?;
-            }
+    )
+}
+
+/// DATA ascii and a line per point.
+fn write_ascii<W: Write>(w: &mut W, scan: &Scan, fields: &Written) -> std::io::Result<()> {
+    writeln!(w, "DATA ascii")?;
+    for p in scan.points() {
+        write!(w, "{:.6} {:.6} {:.6}", p.x, p.y, p.z)?;
+        if fields.intensity {
+            write!(w, " {}", p.intensity.unwrap_or(0.0))?;
         }
-        Encoding::Binary | Encoding::Compressed => {
-            let record = |p: &Point, out: &mut Vec<u8>, field: usize| match field {
-                0..=2 => out.extend_from_slice(&p.xyz()[field].to_le_bytes()),
-                3 if with_intensity => {
-                    out.extend_from_slice(&p.intensity.unwrap_or(0.0).to_le_bytes())
-                }
-                _ => out.extend_from_slice(&packed(p).to_le_bytes()),
-            };
-            let mut data = Vec::new();
-            if encoding == Encoding::Binary {
-                writeln!(w, "DATA binary")?;
-                for p in scan.points() {
-                    for f in 0..names.len() {
-                        record(p, &mut data, f);
-                    }
-                }
-                w.write_all(&data)?;
-            } else {
-                writeln!(w, "DATA binary_compressed")?;
-                for f in 0..names.len() {
-                    for p in scan.points() {
-                        record(p, &mut data, f);
-                    }
-                }
-                let packed = compress(&data);
-                w.write_all(&(packed.len() as u32).to_le_bytes())?;
-                w.write_all(&(data.len() as u32).to_le_bytes())?;
-                w.write_all(&packed)?;
-            }
+        if fields.rgb {
+            // Shortest representation round-trips the float's bits.
+            write!(w, " {:e}", f32::from_bits(packed_rgb(p)))?;
         }
+        w.write_all(b"\n")?;
     }
     Ok(())
 }
