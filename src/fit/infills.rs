@@ -7,7 +7,7 @@
 //! fit, so that the rooms do not count its returns as the room's (the
 //! room behind a blind was not seen); the plan leaves it out.
 
-use super::plan::{Plan, PlanWall};
+use super::plan::{Plan, PlanWall, ThicknessSource};
 
 /// Behind a facade's face by more than this, metres, a face is another
 /// face, not the facade's own (its noise, a few centimetres).
@@ -23,8 +23,9 @@ const FRAME: f64 = 0.25;
 const SAME_WAY: f64 = 0.035;
 
 /// `plan` without the walls that fill another's openings: the others
-/// numbered again in their order, and a room's side along one of those
-/// inferred (no wall seen there; the room's confidence without it).
+/// numbered again in their order (and the other faces their thickness
+/// names), and a room's side along one of those inferred (no wall seen
+/// there; the room's confidence without it).
 pub fn leave_out(plan: &mut Plan) {
     let infill: Vec<bool> = plan
         .walls
@@ -51,6 +52,15 @@ pub fn leave_out(plan: &mut Plan) {
         .zip(&renumbered)
         .filter_map(|(w, id)| id.map(|id| PlanWall { id, ..w }))
         .collect();
+    // A thickness measured to a face left out is no longer measured.
+    for t in plan.walls.iter_mut().filter_map(|w| w.thickness.as_mut()) {
+        if let Some(old) = t.other_face {
+            t.other_face = renumbered.get(old as usize).copied().flatten();
+            if t.other_face.is_none() {
+                t.source = ThicknessSource::Assumed;
+            }
+        }
+    }
     for room in &mut plan.rooms {
         let n = room.polygon.len();
         let side = |k: usize| {
@@ -99,7 +109,7 @@ fn fills(w: &PlanWall, f: &PlanWall) -> bool {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::fit::plan::{PlanRoom, RoomEdge};
+    use crate::fit::plan::{PlanRoom, RoomEdge, Thickness};
 
     /// A wall seen from the street (y < 0), `behind` the facade at y = 0,
     /// over x from `x[0]` to `x[1]`, `z` high.
@@ -142,7 +152,29 @@ mod tests {
         for (k, w) in plan.walls.iter_mut().enumerate() {
             w.id = k as u32;
         }
+        // The facade's thickness measured to the wall behind it; the
+        // bay's to the blinds.
+        let to = |other: u32| Thickness {
+            value: 0.3,
+            source: ThicknessSource::Measured,
+            other_face: Some(other),
+        };
+        plan.walls[0].thickness = Some(to(4));
+        plan.walls[3].thickness = Some(to(2));
         leave_out(&mut plan);
+        let faces: Vec<_> = plan
+            .walls
+            .iter()
+            .map(|w| w.thickness.map(|t| (t.other_face, t.source)))
+            .collect();
+        assert_eq!(
+            faces,
+            [
+                Some((Some(2), ThicknessSource::Measured)),
+                Some((None, ThicknessSource::Assumed)),
+                None
+            ]
+        );
         let kept: Vec<(u32, f64)> = plan.walls.iter().map(|w| (w.id, w.start[1])).collect();
         assert_eq!(kept, [(0, 0.0), (1, 0.4), (2, 2.0)]);
         // The room's side along the blinds is inferred; its back wall is
