@@ -249,7 +249,14 @@ fn fit_bulk(input: &FitInput, params: &Params, laps: &Laps) -> Option<Plan> {
     let beams = openings::beams(input, params, &candidates, 0, None);
     laps.go_on()?;
     let is_wall = wall_mask(&candidates, &beams);
-    let mut horizontal = stories::find(input, params, &candidates, &is_wall, &beams.interior);
+    let mut horizontal = stories::find(
+        input,
+        params,
+        &candidates,
+        &is_wall,
+        &beams.interior,
+        &beams.in_reveal,
+    );
     drop(is_wall);
     laps.go_on()?;
     hidden_ceilings::infer(input, &candidates, &beams, params.noise, &mut horizontal);

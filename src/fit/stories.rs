@@ -12,7 +12,7 @@ use std::ops::Range;
 use rayon::prelude::*;
 
 use super::buckets::by_bucket;
-use super::floors::{Evidence, Level, ROOM_HEIGHT};
+use super::floors::{Evidence, Level, ROOM_HEIGHT, SLAB};
 use super::line::Line;
 use super::order_stats::median;
 use super::plan::{PlanCeiling, PlanStory};
@@ -191,14 +191,21 @@ pub fn find(
     walls: &[Wall],
     is_wall: &[bool],
     interior: &[bool],
+    in_reveal: &[bool],
 ) -> Horizontal {
     let up = looked_at(input, is_wall, interior, true);
     let min_cells = (params.min_ceiling_area / (AREA_CELL * AREA_CELL)).ceil() as usize;
     let band = 3.0 * params.noise;
+    let inside = Inside {
+        input,
+        interior,
+        in_reveal,
+    };
     let mut ceilings: Vec<(f64, Vec<[f64; 3]>)> = peaks(&up, min_cells, params.min_story_height)
         .into_iter()
         .map(|z| refine(&up, z, band.max(Z_BIN)))
         .filter(|(z, near)| is_ceiling(*z, near, walls, min_cells))
+        .filter(|(z, near)| !room_over_it(*z, near.len(), &inside, band))
         .collect();
     ceilings.sort_by(|a, b| a.0.total_cmp(&b.0));
     tracing::debug!(
@@ -228,6 +235,50 @@ pub fn find(
         h.planes.push(*z);
     }
     h
+}
+
+/// Whether the room goes on over a level at `z` that `near` returns
+/// make: a ceiling has its slab over it (0.2 m at the thinnest), where
+/// nothing inside the building returns. More returns there than the
+/// level's own are walls seen on up, and the level is something under
+/// the ceiling: the strip of window heads' soffits and mixed pixels
+/// behind a facade whose ceiling no beam reached (generated 120: 74
+/// returns at 2.11 m, 534 over them on the walls up to 2.32 m, the
+/// ceiling at 2.61 m). Over true ceilings, on generated 1 to 120, there
+/// are at most a quarter as many as the ceiling's own.
+fn room_over_it(z: f64, near: usize, inside: &Inside, band: f64) -> bool {
+    let over = inside.between(z + band, z + SLAB[0]);
+    let goes_on = over > near;
+    if goes_on {
+        tracing::debug!("not a ceiling, {over} returns over its {near}: {z:.3}");
+    }
+    goes_on
+}
+
+/// The returns inside the building (their beam crossed a wall, or their
+/// scanner stood inside walls), the reveals aside.
+struct Inside<'a> {
+    input: &'a FitInput,
+    interior: &'a [bool],
+    in_reveal: &'a [bool],
+}
+
+impl Inside<'_> {
+    /// How many lie between heights `lo` and `hi` (asked for a few
+    /// levels only: one pass over the points each).
+    fn between(&self, lo: f64, hi: f64) -> usize {
+        self.input
+            .points
+            .par_iter()
+            .enumerate()
+            .filter(|&(i, p)| {
+                p[2] > lo
+                    && p[2] < hi
+                    && self.interior[i]
+                    && !self.in_reveal.get(i).copied().unwrap_or(false)
+            })
+            .count()
+    }
 }
 
 /// Whether the returns `near` height `z`, over `min_cells` plan cells at
@@ -659,6 +710,37 @@ mod tests {
         assert!(behind_a_head(&strip, std::slice::from_ref(&facade)));
         let across: Vec<[f64; 3]> = (0..40).map(|k| [5.0, 1.0 + 0.2 * k as f64, 2.4]).collect();
         assert!(!behind_a_head(&across, &[facade]));
+    }
+
+    #[test]
+    fn a_level_the_walls_are_seen_on_over_is_no_ceiling() {
+        // Generated 120: 74 returns at 2.11 m behind the window heads;
+        // the walls inside are seen on up to 2.32 m; the ceiling (2.61 m)
+        // no beam reached. A reveal's returns over the level do not count.
+        let mut input = FitInput::default();
+        let mut push = |z: f64| {
+            input.points.push([1.0, 1.0, z]);
+            input.setup_of.push(0);
+        };
+        (0..74).for_each(|_| push(2.11));
+        (0..300).for_each(|k| push(2.15 + 0.17 * k as f64 / 300.0));
+        let interior = vec![true; input.points.len()];
+        let mut in_reveal = vec![false; input.points.len()];
+        let inside = Inside {
+            input: &input,
+            interior: &interior,
+            in_reveal: &in_reveal,
+        };
+        assert!(room_over_it(2.11, 74, &inside, 0.03));
+        // Over a ceiling, the slab: nothing, but for a few strays.
+        assert!(!room_over_it(2.40, 74, &inside, 0.03));
+        in_reveal[74..].fill(true);
+        let reveals = Inside {
+            input: &input,
+            interior: &interior,
+            in_reveal: &in_reveal,
+        };
+        assert!(!room_over_it(2.11, 74, &reveals, 0.03));
     }
 
     #[test]
