@@ -44,6 +44,56 @@ pub struct Faults {
     pub plain: bool,
 }
 
+impl Faults {
+    /// A frame's bytes onto `out` as these faults send them: random bytes
+    /// before it, the frame dropped, or bits flipped in it.
+    fn apply(&self, frame: &[u8], rng: &mut Pcg64Mcg, out: &mut Vec<u8>) {
+        if self.garbage > 0.0 && rng.random::<f64>() < self.garbage {
+            let n = rng.random_range(1..64);
+            out.extend((0..n).map(|_| rng.random::<u8>()));
+        }
+        if self.drop > 0.0 && rng.random::<f64>() < self.drop {
+            return;
+        }
+        let start = out.len();
+        out.extend_from_slice(frame);
+        if self.corrupt > 0.0 {
+            for b in &mut out[start..] {
+                if rng.random::<f64>() < self.corrupt {
+                    *b ^= 1 << rng.random_range(0..8);
+                }
+            }
+        }
+    }
+}
+
+/// Points (or measurements) sent on a schedule at `rate` per second, not
+/// with a sleep per frame: timer granularity then costs no rate.
+struct Pace {
+    rate: Option<f64>,
+    started: tokio::time::Instant,
+    done: f64,
+}
+
+impl Pace {
+    fn from_now(rate: Option<f64>) -> Pace {
+        Pace {
+            rate,
+            started: tokio::time::Instant::now(),
+            done: 0.0,
+        }
+    }
+
+    /// Waits until `units` more are due; at once without a rate.
+    async fn after(&mut self, units: f64) {
+        if let Some(rate) = self.rate {
+            self.done += units;
+            tokio::time::sleep_until(self.started + Duration::from_secs_f64(self.done / rate))
+                .await;
+        }
+    }
+}
+
 #[derive(Debug, Clone)]
 pub struct FakeConfig {
     pub faults: Faults,
@@ -162,19 +212,16 @@ impl FakeScanner {
         let mut queue: VecDeque<(usize, usize)> = VecDeque::new();
         let mut sent = 0u64;
         let mut stalled = false;
-        let (started, mut paced) = (tokio::time::Instant::now(), 0.0f64);
+        let mut pace = Pace::from_now(self.config.rate);
         let mut out = Vec::new();
         loop {
             // Requests first, then one frame, so replies are never starved.
             while let Some(msg) = decoder.next(&mut inbuf) {
                 if let Message::Line(line) = msg {
                     // A plain instrument measures at its own pace too.
-                    if let (Some(rate), Line::Request { rpc, .. }) = (self.config.rate, &line)
-                        && *rpc == rpc::BAP_MEAS_DISTANCE_ANGLE
+                    if matches!(&line, Line::Request { rpc, .. } if *rpc == rpc::BAP_MEAS_DISTANCE_ANGLE)
                     {
-                        paced += 1.0;
-                        tokio::time::sleep_until(started + Duration::from_secs_f64(paced / rate))
-                            .await;
+                        pace.after(1.0).await;
                     }
                     out.clear();
                     self.answer(line, &mut queue, &mut out);
@@ -190,13 +237,7 @@ impl FakeScanner {
                 }
                 continue;
             };
-            // A schedule, not a sleep per frame: timer granularity then
-            // costs no rate.
-            if let Some(rate) = self.config.rate {
-                paced += points as f64;
-                let due = started + Duration::from_secs_f64(paced / rate);
-                tokio::time::sleep_until(due).await;
-            }
+            pace.after(points as f64).await;
             let f = &self.config.faults;
             if let Some((after, pause)) = f.stall
                 && !stalled
@@ -206,21 +247,7 @@ impl FakeScanner {
                 tokio::time::sleep(pause).await;
             }
             out.clear();
-            if f.garbage > 0.0 && rng.random::<f64>() < f.garbage {
-                let n = rng.random_range(1..64);
-                out.extend((0..n).map(|_| rng.random::<u8>()));
-            }
-            if !(f.drop > 0.0 && rng.random::<f64>() < f.drop) {
-                let start = out.len();
-                out.extend_from_slice(&bytes);
-                if f.corrupt > 0.0 {
-                    for b in &mut out[start..] {
-                        if rng.random::<f64>() < f.corrupt {
-                            *b ^= 1 << rng.random_range(0..8);
-                        }
-                    }
-                }
-            }
+            f.apply(&bytes, &mut rng, &mut out);
             stream.write_all(&out).await?;
             sent += 1;
             if f.close_after.is_some_and(|n| sent >= n) {
