@@ -438,14 +438,43 @@ fn score_openings(plan: &Plan, truth: &Truth) -> OpeningScore {
         .iter()
         .filter(|o| o.opening.transmits && o.beams >= MIN_BEAMS)
         .collect();
-    let all: Vec<&Opening> = plan.walls.iter().flat_map(|w| &w.openings).collect();
     let mut s = OpeningScore {
         truth: counted.len(),
         ..OpeningScore::default()
     };
-    let (mut sills, mut heads) = (Vec::new(), Vec::new());
-    let (mut seen_sills, mut seen_heads) = (Vec::new(), Vec::new());
-    for seen in &counted {
+    let mut e = recall_openings(plan, &counted, &mut s);
+    facade_openings(plan, truth, &mut s);
+    s.recall = share(s.recalled as f64, s.truth as f64);
+    s.facade_precision = share(s.facade_precise as f64, s.facade_detected as f64);
+    s.median_sill_cm = percentile(&mut e.sills.clone(), 0.5);
+    s.max_sill_cm = percentile(&mut e.sills, 1.0);
+    s.median_head_cm = percentile(&mut e.heads.clone(), 0.5);
+    s.max_head_cm = percentile(&mut e.heads, 1.0);
+    s.max_seen_sill_cm = percentile(&mut e.seen_sills, 1.0);
+    s.max_seen_head_cm = percentile(&mut e.seen_heads, 1.0);
+    s
+}
+
+/// How far off the matched openings' sills and heads are, cm: all of
+/// them, and those the plan says it saw.
+#[derive(Default)]
+struct HeightErrors {
+    sills: Vec<f64>,
+    heads: Vec<f64>,
+    seen_sills: Vec<f64>,
+    seen_heads: Vec<f64>,
+}
+
+/// Each counted truth opening matched or missed, and its kind told; the
+/// height errors of the matched.
+fn recall_openings(
+    plan: &Plan,
+    counted: &[&TruthOpeningSeen],
+    s: &mut OpeningScore,
+) -> HeightErrors {
+    let all: Vec<&Opening> = plan.walls.iter().flat_map(|w| &w.openings).collect();
+    let mut e = HeightErrors::default();
+    for seen in counted {
         let t = &seen.opening;
         let Some(o) = all.iter().find(|o| opening_matches(t, o)) else {
             s.missed.push((t.clone(), seen.beams));
@@ -456,10 +485,10 @@ fn score_openings(plan: &Plan, truth: &Truth) -> OpeningScore {
             OpeningClass::Window => {
                 s.windows_matched += 1;
                 s.windows_as_window += usize::from(o.kind == OpeningKind::Window);
-                let e = (o.z_min - t.z_min).abs() * 100.0;
-                sills.push(e);
+                let sill = (o.z_min - t.z_min).abs() * 100.0;
+                e.sills.push(sill);
                 if o.bottom_seen {
-                    seen_sills.push(e);
+                    e.seen_sills.push(sill);
                 }
             }
             OpeningClass::Door => {
@@ -467,12 +496,18 @@ fn score_openings(plan: &Plan, truth: &Truth) -> OpeningScore {
                 s.doors_as_door += usize::from(o.kind == OpeningKind::Door);
             }
         }
-        let e = (o.z_max - t.z_max).abs() * 100.0;
-        heads.push(e);
+        let head = (o.z_max - t.z_max).abs() * 100.0;
+        e.heads.push(head);
         if o.head_seen {
-            seen_heads.push(e);
+            e.seen_heads.push(head);
         }
     }
+    e
+}
+
+/// The openings of the plan walls on facades (or their inner faces):
+/// each a truth opening, or an extra.
+fn facade_openings(plan: &Plan, truth: &Truth, s: &mut OpeningScore) {
     let facade_faces: Vec<&TruthFace> = truth
         .walls
         .iter()
@@ -497,23 +532,6 @@ fn score_openings(plan: &Plan, truth: &Truth) -> OpeningScore {
             }
         }
     }
-    s.recall = if s.truth == 0 {
-        1.0
-    } else {
-        s.recalled as f64 / s.truth as f64
-    };
-    s.facade_precision = if s.facade_detected == 0 {
-        1.0
-    } else {
-        s.facade_precise as f64 / s.facade_detected as f64
-    };
-    s.median_sill_cm = percentile(&mut sills.clone(), 0.5);
-    s.max_sill_cm = percentile(&mut sills, 1.0);
-    s.median_head_cm = percentile(&mut heads.clone(), 0.5);
-    s.max_head_cm = percentile(&mut heads, 1.0);
-    s.max_seen_sill_cm = percentile(&mut seen_sills, 1.0);
-    s.max_seen_head_cm = percentile(&mut seen_heads, 1.0);
-    s
 }
 
 #[cfg(test)]
