@@ -224,8 +224,17 @@ struct Out<'w, W> {
 }
 
 impl<W: AsyncWrite + Unpin> Out<'_, W> {
+    /// Writes one message, giving up after the timeout: the client is
+    /// dropped.
     async fn send(&mut self, msg: String) -> Result<(), String> {
-        send(self.writer, self.timeout, msg).await
+        match tokio::time::timeout(self.timeout, self.writer.write_all(msg.as_bytes())).await {
+            Ok(Ok(())) => Ok(()),
+            Ok(Err(e)) => Err(format!("write failed: {e}")),
+            Err(_) => Err(format!(
+                "dropped: took no data for {:.1} s",
+                self.timeout.as_secs_f64()
+            )),
+        }
     }
 
     /// REFUSED 401 with `why`, and the connection ends for it.
@@ -364,22 +373,6 @@ async fn next_error(errors: &mut Option<broadcast::Receiver<String>>) -> String 
 async fn stopped(stopping: &mut watch::Receiver<bool>) {
     if stopping.wait_for(|stop| *stop).await.is_err() {
         std::future::pending::<()>().await;
-    }
-}
-
-/// Writes one message, giving up after `timeout`: the client is dropped.
-async fn send<W: AsyncWrite + Unpin>(
-    writer: &mut W,
-    timeout: Duration,
-    msg: String,
-) -> Result<(), String> {
-    match tokio::time::timeout(timeout, writer.write_all(msg.as_bytes())).await {
-        Ok(Ok(())) => Ok(()),
-        Ok(Err(e)) => Err(format!("write failed: {e}")),
-        Err(_) => Err(format!(
-            "dropped: took no data for {:.1} s",
-            timeout.as_secs_f64()
-        )),
     }
 }
 

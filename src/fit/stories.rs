@@ -271,12 +271,7 @@ impl Inside<'_> {
             .points
             .par_iter()
             .enumerate()
-            .filter(|&(i, p)| {
-                p[2] > lo
-                    && p[2] < hi
-                    && self.interior[i]
-                    && !self.in_reveal.get(i).copied().unwrap_or(false)
-            })
+            .filter(|&(i, p)| p[2] > lo && p[2] < hi && self.interior[i] && !self.in_reveal[i])
             .count()
     }
 }

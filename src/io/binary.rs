@@ -5,6 +5,7 @@
 use std::io::Read;
 
 use super::error::{FileError, Origin};
+use super::text::Lines;
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Scalar {
@@ -83,6 +84,13 @@ impl<R: Read> Body<R> {
             origin,
             offset,
         }
+    }
+
+    /// The body after a text header read by `lines`, from the first byte
+    /// past it.
+    pub fn after(lines: Lines<R>, origin: &Origin) -> Body<R> {
+        let (rest, inner, consumed) = lines.into_rest();
+        Body::new(rest, inner, origin.clone(), consumed)
     }
 
     pub fn offset(&self) -> u64 {

@@ -283,12 +283,12 @@ fn compressed_source<R: Read>(
     points: u64,
     record: usize,
 ) -> Result<Source<R>, FileError> {
-    let (rest, inner, consumed) = lines.into_rest();
-    let mut body = Body::new(rest, inner, origin.clone(), consumed);
+    let mut body = Body::after(lines, origin);
+    let consumed = body.offset();
     let mut sizes = [0u8; 8];
     body.read_exact(&mut sizes, "the binary_compressed sizes")?;
-    let compressed = u32::from_le_bytes([sizes[0], sizes[1], sizes[2], sizes[3]]) as u64;
-    let uncompressed = u32::from_le_bytes([sizes[4], sizes[5], sizes[6], sizes[7]]) as u64;
+    let compressed = u64::from(le_u32(&sizes[..4]));
+    let uncompressed = u64::from(le_u32(&sizes[4..]));
     let expected = points.saturating_mul(record as u64);
     if uncompressed != expected {
         return Err(origin.at_byte(
@@ -336,13 +336,10 @@ impl<R: Read + Send> PcdReader<R> {
         let record: usize = header.fields.iter().map(Field::bytes).sum();
         let source = match header.encoding {
             Encoding::Ascii => Source::Ascii(lines),
-            Encoding::Binary => {
-                let (rest, inner, consumed) = lines.into_rest();
-                Source::Binary {
-                    body: Body::new(rest, inner, origin.clone(), consumed),
-                    buf: Vec::new(),
-                }
-            }
+            Encoding::Binary => Source::Binary {
+                body: Body::after(lines, &origin),
+                buf: Vec::new(),
+            },
             Encoding::Compressed => compressed_source(lines, &origin, header.points, record)?,
         };
         Ok(PcdReader {

@@ -185,8 +185,7 @@ fn binary_source<R: Read>(
     fields: Fields,
     big_endian: bool,
 ) -> Result<Source<R>, FileError> {
-    let (rest, inner, consumed) = lines.into_rest();
-    let mut body = Body::new(rest, inner, origin.clone(), consumed);
+    let mut body = Body::after(lines, origin);
     for e in before {
         skip_element(&mut body, origin, e)?;
     }
