@@ -223,6 +223,8 @@ impl<F: Fn(&Polygon) -> u64 + Sync> Seen<F> {
 /// is cut again.
 /// A piece that is not a rectangle is not a row of rooms: it is split at
 /// an inner corner where it can be ([`reflex`]), and its parts are cut.
+/// So is a rectangle no further cut, that runs round a wall's end into
+/// what the scan did not see (an L-shaped building's notch).
 pub fn cut(
     p: Polygon,
     beams: &Beams,
@@ -233,14 +235,16 @@ pub fn cut(
     let axes = widths.axes;
     let e = axes.extent(&p);
     let boxed = (e[0][1] - e[0][0]) * (e[1][1] - e[1][0]);
+    let split = |p: Polygon, parts: Option<Vec<Polygon>>| match parts {
+        Some(parts) => parts
+            .into_iter()
+            .flat_map(|part| cut(part, beams, widths, openings, seen))
+            .collect(),
+        None => vec![p],
+    };
     if p.unsigned_area() < RECTANGLE * boxed {
-        return match reflex::split(&p, beams, axes, &seen.returns) {
-            Some(parts) => parts
-                .into_iter()
-                .flat_map(|part| cut(part, beams, widths, openings, seen))
-                .collect(),
-            None => vec![p],
-        };
+        let parts = reflex::split(&p, beams, axes, &seen.returns);
+        return split(p, parts);
     }
     for axis in 0..2 {
         let Some(typical) = widths.typical[axis] else {
@@ -291,7 +295,9 @@ pub fn cut(
                 .collect();
         }
     }
-    vec![p]
+    // A row of rooms no further: it may still run round a wall's end.
+    let parts = reflex::round_a_wall_end(&p, beams, axes, &seen.returns);
+    split(p, parts)
 }
 
 /// The stretches along `axis` of `p` where the lines across it are

@@ -51,6 +51,22 @@ impl Axes {
         [uv[0] * a[0] - uv[1] * a[1], uv[0] * a[1] + uv[1] * a[0]]
     }
 
+    /// The axis that `d`, a direction in the project frame, runs nearer.
+    pub fn nearest_axis(&self, d: [f64; 2]) -> usize {
+        let q = self.uv(d);
+        usize::from(q[1].abs() > q[0].abs())
+    }
+
+    /// The unit direction along the axis nearest `d`, its way, and the
+    /// tangent of the angle between them.
+    pub fn snapped(&self, d: [f64; 2]) -> ([f64; 2], f64) {
+        let q = self.uv(d);
+        let k = self.nearest_axis(d);
+        let mut e = [0.0; 2];
+        e[k] = q[k].signum();
+        (self.world(e), q[1 - k].abs() / q[k].abs().max(1e-12))
+    }
+
     /// Piece `p`'s extent along each axis, `[lo, hi]`.
     pub fn extent(&self, p: &Polygon) -> [[f64; 2]; 2] {
         let mut e = [[f64::INFINITY, f64::NEG_INFINITY]; 2];
