@@ -57,35 +57,8 @@ pub struct SimulateArgs {
 }
 
 pub fn run(global: &Global, args: SimulateArgs) -> Result<(), Failure> {
-    let building = Building::load(&args.building).map_err(|e| Failure {
-        error: e.into(),
-        code: 2,
-    })?;
-    let target = match (&args.variant, args.points) {
-        (Some(v), _) => Some(*building.variants.get(v).ok_or_else(|| Failure {
-            error: anyhow::anyhow!(
-                "{}: no variant {v:?} (has: {})",
-                args.building.display(),
-                building.variants.keys().cloned().collect::<Vec<_>>().join(", ")
-            ),
-            code: 2,
-        })?),
-        (None, p) => p,
-    };
+    let (building, target) = scanned_building(&args)?;
     let format = io::resolve_format(&args.out, args.format)?;
-    let mut building = building
-        .rotated(args.rotate)
-        .scanned_from(&args.setups, args.fov)
-        .map_err(|e| Failure {
-            error: anyhow::anyhow!("{}: {e}", args.building.display()),
-            code: 2,
-        })?;
-    if args.realism {
-        let r = building.realism.unwrap_or_else(Realism::field);
-        building = building.with_realism(r);
-    } else if let Some(r) = building.realism {
-        building = building.with_realism(r);
-    }
     let mut sim = Simulation::new(building, args.seed);
     if let Some(n) = target {
         sim.aim_for_points(n);
@@ -96,21 +69,7 @@ pub fn run(global: &Global, args: SimulateArgs) -> Result<(), Failure> {
     tracing::info!("{rays} rays in {:.2} s", started.elapsed().as_secs_f64());
 
     if format == Format::Ptx {
-        let origin = io::Origin::new(args.out.display().to_string());
-        let file = std::fs::File::create(&args.out).map_err(|e| origin.io(e))?;
-        let mut w = BufWriter::with_capacity(1 << 20, file);
-        for s in &sweeps {
-            let cells = s.cells.iter().map(|c| c.map(|r| (r.local, r.intensity)));
-            io::ptx::write_grid(
-                &mut w,
-                &s.setup.recorded_pose,
-                s.setup.columns,
-                s.setup.rows,
-                cells,
-            )
-            .map_err(|e| origin.io(e))?;
-        }
-        w.flush().map_err(|e| origin.io(e))?;
+        write_ptx(&args.out, &sweeps)?;
     } else {
         io::write_scan(&args.out, Some(format), &simulate::to_scan(&sweeps))?;
     }
@@ -139,6 +98,61 @@ pub fn run(global: &Global, args: SimulateArgs) -> Result<(), Failure> {
             args.out.display()
         );
     }
+    Ok(())
+}
+
+/// The building model of `args`, turned, scanned from its setups, with
+/// its realism, and the points its variant aims for.
+fn scanned_building(args: &SimulateArgs) -> Result<(Building, Option<usize>), Failure> {
+    let building = Building::load(&args.building).map_err(|e| Failure {
+        error: e.into(),
+        code: 2,
+    })?;
+    let target = match (&args.variant, args.points) {
+        (Some(v), _) => Some(*building.variants.get(v).ok_or_else(|| Failure {
+            error: anyhow::anyhow!(
+                "{}: no variant {v:?} (has: {})",
+                args.building.display(),
+                building.variants.keys().cloned().collect::<Vec<_>>().join(", ")
+            ),
+            code: 2,
+        })?),
+        (None, p) => p,
+    };
+    let mut building = building
+        .rotated(args.rotate)
+        .scanned_from(&args.setups, args.fov)
+        .map_err(|e| Failure {
+            error: anyhow::anyhow!("{}: {e}", args.building.display()),
+            code: 2,
+        })?;
+    if args.realism {
+        let r = building.realism.unwrap_or_else(Realism::field);
+        building = building.with_realism(r);
+    } else if let Some(r) = building.realism {
+        building = building.with_realism(r);
+    }
+    Ok((building, target))
+}
+
+/// The sweeps as a PTX file: one gridded block per setup, at its
+/// recorded pose.
+fn write_ptx(out: &std::path::Path, sweeps: &[simulate::SetupSweep]) -> Result<(), Failure> {
+    let origin = io::Origin::new(out.display().to_string());
+    let file = std::fs::File::create(out).map_err(|e| origin.io(e))?;
+    let mut w = BufWriter::with_capacity(1 << 20, file);
+    for s in sweeps {
+        let cells = s.cells.iter().map(|c| c.map(|r| (r.local, r.intensity)));
+        io::ptx::write_grid(
+            &mut w,
+            &s.setup.recorded_pose,
+            s.setup.columns,
+            s.setup.rows,
+            cells,
+        )
+        .map_err(|e| origin.io(e))?;
+    }
+    w.flush().map_err(|e| origin.io(e))?;
     Ok(())
 }
 

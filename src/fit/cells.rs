@@ -500,29 +500,42 @@ impl Grid {
                 acc.withdraw(i);
                 active[i] = false;
             }
-            // Pieces along the line, split where the gap is too long.
             let mut us: Vec<f64> = members.iter().map(|&i| line.u(rel[i])).collect();
             us.sort_unstable_by(f64::total_cmp);
-            let mut piece_start = us[0];
-            for w in 0..us.len() {
-                let last = w + 1 == us.len();
-                if last || us[w + 1] - us[w] > params.max_gap {
-                    if us[w] - piece_start >= params.min_proposal_length * 0.5 {
-                        let global = Line {
-                            n: line.n,
-                            d: line.d + line.n[0] * o[0] + line.n[1] * o[1],
-                        };
-                        let shift = global.u(o) - line.u([0.0, 0.0]);
-                        out.push((global, [piece_start + shift, us[w] + shift]));
-                    }
-                    if !last {
-                        piece_start = us[w + 1];
-                    }
-                }
+            let global = Line {
+                n: line.n,
+                d: line.d + line.n[0] * o[0] + line.n[1] * o[1],
+            };
+            let shift = global.u(o) - line.u([0.0, 0.0]);
+            let min_length = params.min_proposal_length * 0.5;
+            for [a, b] in stretches(&us, params.max_gap, min_length) {
+                out.push((global, [a + shift, b + shift]));
             }
         }
         out
     }
+}
+
+/// The stretches of the sorted positions `us`, split where the gap is
+/// longer than `max_gap`, that are `min_length` long or more.
+fn stretches(us: &[f64], max_gap: f64, min_length: f64) -> Vec<[f64; 2]> {
+    let mut out = Vec::new();
+    let Some(&first) = us.first() else {
+        return out;
+    };
+    let mut start = first;
+    for w in 0..us.len() {
+        let last = w + 1 == us.len();
+        if last || us[w + 1] - us[w] > max_gap {
+            if us[w] - start >= min_length {
+                out.push([start, us[w]]);
+            }
+            if !last {
+                start = us[w + 1];
+            }
+        }
+    }
+    out
 }
 
 #[cfg(test)]

@@ -191,19 +191,40 @@ fn build_node(
     if end - start <= LEAF_SIZE {
         return me;
     }
-    let centroid = |i: u32| {
-        let b = bounds[i as usize];
-        [
-            (b.0[0] + b.1[0]) / 2.0,
-            (b.0[1] + b.1[1]) / 2.0,
-            (b.0[2] + b.1[2]) / 2.0,
-        ]
+    let mid = match best_split(bounds, &order[start..end]) {
+        Some((axis, at)) => start + partition(bounds, &mut order[start..end], axis, at),
+        None => start + (end - start) / 2,
     };
-    let cb = order[start..end].iter().fold(EMPTY, |acc, &i| {
-        let c = centroid(i);
+    let mid = if mid == start || mid == end {
+        start + (end - start) / 2
+    } else {
+        mid
+    };
+    nodes[me as usize].count = 0;
+    build_node(bounds, order, start, mid, nodes);
+    let right = build_node(bounds, order, mid, end, nodes);
+    nodes[me as usize].index = right;
+    me
+}
+
+/// The middle of box `i`.
+fn centroid(bounds: &[Aabb], i: u32) -> [f64; 3] {
+    let b = bounds[i as usize];
+    [
+        (b.0[0] + b.1[0]) / 2.0,
+        (b.0[1] + b.1[1]) / 2.0,
+        (b.0[2] + b.1[2]) / 2.0,
+    ]
+}
+
+/// Where to split the boxes `items`: the axis and the centroid position
+/// of the least surface area heuristic's cost, over [`BINS`] bins per
+/// axis; None when their centroids coincide.
+fn best_split(bounds: &[Aabb], items: &[u32]) -> Option<(usize, f64)> {
+    let cb = items.iter().fold(EMPTY, |acc, &i| {
+        let c = centroid(bounds, i);
         union(acc, (c, c))
     });
-    // Binned SAH over each axis.
     let mut best: Option<(f64, usize, f64)> = None;
     for axis in 0..3 {
         let (lo, hi) = (cb.0[axis], cb.1[axis]);
@@ -212,8 +233,8 @@ fn build_node(
         }
         let mut bins = [(EMPTY, 0usize); BINS];
         let bin_of = |c: f64| (((c - lo) / (hi - lo) * BINS as f64) as usize).min(BINS - 1);
-        for &i in &order[start..end] {
-            let b = &mut bins[bin_of(centroid(i)[axis])];
+        for &i in items {
+            let b = &mut bins[bin_of(centroid(bounds, i)[axis])];
             b.0 = union(b.0, bounds[i as usize]);
             b.1 += 1;
         }
@@ -234,30 +255,20 @@ fn build_node(
             }
         }
     }
-    let mid = match best {
-        Some((_, axis, at)) => {
-            let slice = &mut order[start..end];
-            let mut i = 0;
-            for j in 0..slice.len() {
-                if centroid(slice[j])[axis] < at {
-                    slice.swap(i, j);
-                    i += 1;
-                }
-            }
-            start + i
+    best.map(|(_, axis, at)| (axis, at))
+}
+
+/// Puts the boxes of `items` whose centroid lies under `at` on `axis`
+/// first; how many they are.
+fn partition(bounds: &[Aabb], items: &mut [u32], axis: usize, at: f64) -> usize {
+    let mut i = 0;
+    for j in 0..items.len() {
+        if centroid(bounds, items[j])[axis] < at {
+            items.swap(i, j);
+            i += 1;
         }
-        None => start + (end - start) / 2,
-    };
-    let mid = if mid == start || mid == end {
-        start + (end - start) / 2
-    } else {
-        mid
-    };
-    nodes[me as usize].count = 0;
-    build_node(bounds, order, start, mid, nodes);
-    let right = build_node(bounds, order, mid, end, nodes);
-    nodes[me as usize].index = right;
-    me
+    }
+    i
 }
 
 #[cfg(test)]

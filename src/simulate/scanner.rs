@@ -203,72 +203,103 @@ fn realistic(
         if draws.ghost >= r.ghosts / (r.glass_returns + r.ghosts) {
             return Some((hit.t, Label::Surface(prim.surface), sigma));
         }
-        let Shape::Rect { u, v, .. } = prim.shape else {
-            return None;
-        };
-        let n = unit([
-            u[1] * v[2] - u[2] * v[1],
-            u[2] * v[0] - u[0] * v[2],
-            u[0] * v[1] - u[1] * v[0],
-        ]);
-        let dn = ray.dir[0] * n[0] + ray.dir[1] * n[1] + ray.dir[2] * n[2];
-        let mirrored = Ray {
-            origin: along(ray, hit.t),
-            dir: std::array::from_fn(|i| ray.dir[i] - 2.0 * dn * n[i]),
-            id: ray.id ^ 0x6a09_e667_f3bc_c909,
-        };
-        let back = sim.bvh().closest(&mirrored, 0.01, cfg.max_range - hit.t)?;
-        return Some((hit.t + back.t, Label::Outlier, sigma));
+        let t = mirrored(sim, cfg, ray, hit, &prim.shape)?;
+        return Some((t, Label::Outlier, sigma));
     }
     let mut t = hit.t;
     if let Some(f) = info.face {
-        // The face stands off its plane: the beam meets it earlier or later.
-        let face = &sim.geometry.faces[f as usize];
-        let p = along(ray, t);
-        let (dx, dy) = (face.end[0] - face.start[0], face.end[1] - face.start[1]);
-        let s = ((p[0] - face.start[0]) * dx + (p[1] - face.start[1]) * dy) / (dx * dx + dy * dy);
-        let h = crate::raycast::hash_unit(u64::from(f), 0xb0);
-        let sign = [
-            if h < 0.5 { 1.0 } else { -1.0 },
-            if (h * 4.0) % 1.0 < 0.5 { 1.0 } else { -1.0 },
-        ];
-        let offset = r.deflection(s.clamp(0.0, 1.0), p[2] - face.z_min, sign);
-        t -= offset / hit.cos_incidence.max(0.1);
+        t -= off_plane(sim, r, ray, hit, f) / hit.cos_incidence.max(0.1);
     }
-    if r.mixed_pixels > 0.0 && r.beam_divergence > 0.0 {
-        // The beam's edge, a divergence away in a random direction.
-        let d = ray.dir;
-        let a = if d[2].abs() < 0.9 {
-            [0.0, 0.0, 1.0]
-        } else {
-            [1.0, 0.0, 0.0]
-        };
-        let e1 = unit([
-            d[1] * a[2] - d[2] * a[1],
-            d[2] * a[0] - d[0] * a[2],
-            d[0] * a[1] - d[1] * a[0],
-        ]);
-        let e2 = [
-            d[1] * e1[2] - d[2] * e1[1],
-            d[2] * e1[0] - d[0] * e1[2],
-            d[0] * e1[1] - d[1] * e1[0],
-        ];
-        let (c, s) = (
-            (std::f64::consts::TAU * draws.phi).cos(),
-            (std::f64::consts::TAU * draws.phi).sin(),
-        );
-        let edge = Ray {
-            dir: unit(std::array::from_fn(|i| {
-                d[i] + r.beam_divergence * (c * e1[i] + s * e2[i])
-            })),
-            ..*ray
-        };
-        if let Some(other) = sim.bvh().closest(&edge, cfg.min_range, cfg.max_range)
-            && (other.t - hit.t).abs() > 0.05
-            && draws.mix < r.mixed_pixels
-        {
-            return Some((t + draws.mix_at * (other.t - hit.t), Label::Outlier, sigma));
-        }
+    // A mixed pixel: the beam's edge meets something else.
+    let mixed = r.mixed_pixels > 0.0 && r.beam_divergence > 0.0 && draws.mix < r.mixed_pixels;
+    if mixed
+        && let Some(other) = beam_edge(sim, cfg, ray, r.beam_divergence, draws.phi)
+        && (other - hit.t).abs() > 0.05
+    {
+        return Some((t + draws.mix_at * (other - hit.t), Label::Outlier, sigma));
     }
     Some((t, Label::Surface(prim.surface), sigma))
+}
+
+/// The range of a ghost: the beam mirrored by the pane `shape` at `hit`
+/// to what it meets behind the scanner's back, the two legs summed.
+fn mirrored(
+    sim: &Simulation,
+    cfg: &crate::building::model::ScannerSetup,
+    ray: &Ray,
+    hit: &crate::raycast::Hit,
+    shape: &Shape,
+) -> Option<f64> {
+    let Shape::Rect { u, v, .. } = *shape else {
+        return None;
+    };
+    let n = unit([
+        u[1] * v[2] - u[2] * v[1],
+        u[2] * v[0] - u[0] * v[2],
+        u[0] * v[1] - u[1] * v[0],
+    ]);
+    let dn = ray.dir[0] * n[0] + ray.dir[1] * n[1] + ray.dir[2] * n[2];
+    let mirrored = Ray {
+        origin: along(ray, hit.t),
+        dir: std::array::from_fn(|i| ray.dir[i] - 2.0 * dn * n[i]),
+        id: ray.id ^ 0x6a09_e667_f3bc_c909,
+    };
+    let back = sim.bvh().closest(&mirrored, 0.01, cfg.max_range - hit.t)?;
+    Some(hit.t + back.t)
+}
+
+/// How far face `f` stands off its plane where `ray` meets it at `hit`
+/// (a bow, a lean): the beam meets it earlier or later.
+fn off_plane(
+    sim: &Simulation,
+    r: &crate::building::Realism,
+    ray: &Ray,
+    hit: &crate::raycast::Hit,
+    f: u32,
+) -> f64 {
+    let face = &sim.geometry.faces[f as usize];
+    let p = along(ray, hit.t);
+    let (dx, dy) = (face.end[0] - face.start[0], face.end[1] - face.start[1]);
+    let s = ((p[0] - face.start[0]) * dx + (p[1] - face.start[1]) * dy) / (dx * dx + dy * dy);
+    let h = crate::raycast::hash_unit(u64::from(f), 0xb0);
+    let sign = [
+        if h < 0.5 { 1.0 } else { -1.0 },
+        if (h * 4.0) % 1.0 < 0.5 { 1.0 } else { -1.0 },
+    ];
+    r.deflection(s.clamp(0.0, 1.0), p[2] - face.z_min, sign)
+}
+
+/// The range the beam's edge meets, a `divergence` away from `ray` at the
+/// angle `phi` (a turn's share) round it: a mixed pixel lies between.
+fn beam_edge(
+    sim: &Simulation,
+    cfg: &crate::building::model::ScannerSetup,
+    ray: &Ray,
+    divergence: f64,
+    phi: f64,
+) -> Option<f64> {
+    let d = ray.dir;
+    let a = if d[2].abs() < 0.9 {
+        [0.0, 0.0, 1.0]
+    } else {
+        [1.0, 0.0, 0.0]
+    };
+    let e1 = unit([
+        d[1] * a[2] - d[2] * a[1],
+        d[2] * a[0] - d[0] * a[2],
+        d[0] * a[1] - d[1] * a[0],
+    ]);
+    let e2 = [
+        d[1] * e1[2] - d[2] * e1[1],
+        d[2] * e1[0] - d[0] * e1[2],
+        d[0] * e1[1] - d[1] * e1[0],
+    ];
+    let (s, c) = (std::f64::consts::TAU * phi).sin_cos();
+    let edge = Ray {
+        dir: unit(std::array::from_fn(|i| {
+            d[i] + divergence * (c * e1[i] + s * e2[i])
+        })),
+        ..*ray
+    };
+    Some(sim.bvh().closest(&edge, cfg.min_range, cfg.max_range)?.t)
 }
