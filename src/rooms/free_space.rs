@@ -226,16 +226,9 @@ impl<'a> Beams<'a> {
         {
             return None;
         }
-        let e = [b[0] - a[0], b[1] - a[1]];
         let d = [t[0] - f[0], t[1] - f[1]];
-        let denom = d[0] * e[1] - d[1] * e[0];
-        if denom.abs() < 1e-12 {
-            return None;
-        }
-        let w = [a[0] - f[0], a[1] - f[1]];
         // Along the beam (s) and along the segment (u).
-        let s = (w[0] * e[1] - w[1] * e[0]) / denom;
-        let u = (w[0] * d[1] - w[1] * d[0]) / denom;
+        let (s, u) = super::shape::crossing([f[0], f[1]], d, a, b)?;
         // A beam ending on the wall (within noise) did not cross it: it
         // goes on `(1 - s) |d|` past it (compared squared, without a root).
         let beyond = 1.0 - s;

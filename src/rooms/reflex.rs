@@ -16,7 +16,7 @@ use geo::{Area, Contains, LineString, MultiLineString, Polygon};
 
 use super::free_space::Beams;
 use super::partitions::{chords, length, none_crossed, side};
-use super::shape::{Axes, polygon, ring};
+use super::shape::{Axes, crossing, polygon, ring};
 use super::{MIN_AREA, MIN_RETURNS};
 
 /// Each part is at least this wide across the split, metres: the
@@ -178,14 +178,7 @@ fn on_ray(
 
 /// How far along the ray `o + t d` (t > 0) it meets the segment `[a, b]`.
 fn hit(o: [f64; 2], d: [f64; 2], a: [f64; 2], b: [f64; 2]) -> Option<f64> {
-    let e = [b[0] - a[0], b[1] - a[1]];
-    let denom = d[0] * e[1] - d[1] * e[0];
-    if denom.abs() < 1e-12 {
-        return None;
-    }
-    let w = [a[0] - o[0], a[1] - o[1]];
-    let t = (w[0] * e[1] - w[1] * e[0]) / denom;
-    let s = (w[0] * d[1] - w[1] * d[0]) / denom;
+    let (t, s) = crossing(o, d, a, b)?;
     (t > 1e-6 && (-1e-9..=1.0 + 1e-9).contains(&s)).then_some(t)
 }
 

@@ -23,6 +23,20 @@ pub fn ring(p: &Polygon) -> Vec<[f64; 2]> {
     ring
 }
 
+/// Where the line `o + s d` meets the line through `a` and `b` at
+/// `a + u (b - a)`: `(s, u)`; None where they run parallel.
+pub fn crossing(o: [f64; 2], d: [f64; 2], a: [f64; 2], b: [f64; 2]) -> Option<(f64, f64)> {
+    let e = [b[0] - a[0], b[1] - a[1]];
+    let denom = d[0] * e[1] - d[1] * e[0];
+    if denom.abs() < 1e-12 {
+        return None;
+    }
+    let w = [a[0] - o[0], a[1] - o[1]];
+    let s = (w[0] * e[1] - w[1] * e[0]) / denom;
+    let u = (w[0] * d[1] - w[1] * d[0]) / denom;
+    Some((s, u))
+}
+
 /// The building's axes: `u` along the footprint's first edge, `v` across.
 #[derive(Debug, Clone, Copy)]
 pub struct Axes {
