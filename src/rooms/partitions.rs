@@ -223,8 +223,9 @@ impl<F: Fn(&Polygon) -> u64 + Sync> Seen<F> {
 /// is cut again.
 /// A piece that is not a rectangle is not a row of rooms: it is split at
 /// an inner corner where it can be ([`reflex`]), and its parts are cut.
-/// So is a rectangle no further cut, that runs round a wall's end into
-/// what the scan did not see (an L-shaped building's notch).
+/// A rectangle that no row cut divides may still run round the end of a
+/// wall into what the scan did not see (an L-shaped building's notch): it
+/// is split there where it can be ([`reflex::round_a_wall_end`]).
 pub fn cut(
     p: Polygon,
     beams: &Beams,
