@@ -430,6 +430,52 @@ async fn a_point_by_point_scan_stops_and_goes_on_where_it_stood() {
     assert_eq!(points.len(), 13 * 9, "every direction once");
 }
 
+/// Directions up at the sky answer TMC_DIST_ERROR: missing returns, and
+/// the scan goes on over the rest of its grid.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_direction_without_a_target_is_a_missing_return_not_a_failure() {
+    let fake = start(&["--plain"]);
+    let mut config = LinkConfig::new(fake.address.clone());
+    // Zenith angles from near straight up to the horizon.
+    config.grid = Some(link::Grid {
+        hz: [1.3, 1.9],
+        v: [0.05, 1.55],
+        hz_step: 0.1,
+        v_step: 0.25,
+    });
+    let (tx, mut rx) = tokio::sync::mpsc::channel(64);
+    let link = tokio::spawn(link::run(config, tx, Arc::new(LinkCounters::default())));
+    let (mut columns, mut points) = (0, 0);
+    while let Some(b) = rx.recv().await {
+        columns += 1;
+        points += b.points.len();
+    }
+    assert_eq!(link.await.unwrap().unwrap(), 1);
+    assert_eq!(columns, 7, "every column delivered");
+    assert!(
+        points > 0 && points < 7 * 7,
+        "{points} of 49 directions hit"
+    );
+}
+
+/// A grid that cannot be scanned is refused before the instrument turns.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_grid_with_no_step_is_refused() {
+    let fake = start(&["--plain"]);
+    let mut config = LinkConfig::new(fake.address.clone());
+    config.grid = Some(link::Grid {
+        hz: [1.3, 1.9],
+        v: [1.2, 1.6],
+        hz_step: 0.0,
+        v_step: 0.05,
+    });
+    let (tx, mut rx) = tokio::sync::mpsc::channel(64);
+    let link = tokio::spawn(link::run(config, tx, Arc::new(LinkCounters::default())));
+    assert!(rx.recv().await.is_none(), "no batch");
+    let err = link.await.unwrap().unwrap_err();
+    assert!(matches!(err, link::LinkError::InvalidGrid), "{err}");
+}
+
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn a_plain_geocom_instrument_is_scanned_point_by_point_on_a_grid() {
     let fake = start(&["--plain"]);
