@@ -77,12 +77,12 @@ pub fn round_a_wall_end(
             [((i + 1) % n, d), (i, [-d[0], -d[1]])]
         })
         .filter_map(|(i, along)| {
-            let (d, off_axis) = axes.snapped(along);
+            let (axis, d, off_axis) = axes.snapped(along);
             if off_axis > OFF_AXIS {
                 return None;
             }
             let (parts, chord) = on_ray(p, &ring, i, d)?;
-            Some((parts.into(), chord, 1 - axes.nearest_axis(along)))
+            Some((parts.into(), chord, 1 - axis))
         });
     shortest(splits, beams, axes, returns)
 }
@@ -229,6 +229,12 @@ mod tests {
 
     const AXES: Axes = Axes { axis: [1.0, 0.0] };
 
+    fn wall_end_split(p: &Polygon, seen: &[[f64; 2]]) -> Option<Vec<Polygon>> {
+        let input = beams_to(&[]);
+        let beams = Beams::of_stories(&input, &[[0.0, 3.0]]);
+        round_a_wall_end(p, &beams[0], AXES, &seen_at(seen))
+    }
+
     fn areas(parts: &[Polygon]) -> Vec<f64> {
         let mut a: Vec<f64> = parts.iter().map(|p| p.unsigned_area()).collect();
         a.sort_by(f64::total_cmp);
@@ -275,10 +281,7 @@ mod tests {
             [10.0, 8.0],
             [0.0, 8.0],
         ]);
-        let input = beams_to(&[]);
-        let beams = Beams::of_stories(&input, &[[0.0, 3.0]]);
-        let returns = seen_at(&[[3.0, 2.0], [8.0, 2.0]]);
-        let parts = round_a_wall_end(&room, &beams[0], AXES, &returns).expect("split");
+        let parts = wall_end_split(&room, &[[3.0, 2.0], [8.0, 2.0]]).expect("split");
         // On x = 6 from the wall's end back, not on through the room.
         let areas: Vec<f64> = areas(&parts)
             .iter()
@@ -301,9 +304,6 @@ mod tests {
             [30.0, 1.85],
             [0.0, 1.85],
         ]);
-        let input = beams_to(&[]);
-        let beams = Beams::of_stories(&input, &[[0.0, 3.0]]);
-        let returns = seen_at(&[[5.0, 1.0]]);
-        assert!(round_a_wall_end(&corridor, &beams[0], AXES, &returns).is_none());
+        assert!(wall_end_split(&corridor, &[[5.0, 1.0]]).is_none());
     }
 }

@@ -65,20 +65,15 @@ impl Axes {
         [uv[0] * a[0] - uv[1] * a[1], uv[0] * a[1] + uv[1] * a[0]]
     }
 
-    /// The axis that `d`, a direction in the project frame, runs nearer.
-    pub fn nearest_axis(&self, d: [f64; 2]) -> usize {
+    /// The axis nearest `d`, a direction in the project frame: its index,
+    /// the unit direction along it `d`'s way, and the tangent of the
+    /// angle between them.
+    pub fn snapped(&self, d: [f64; 2]) -> (usize, [f64; 2], f64) {
         let q = self.uv(d);
-        usize::from(q[1].abs() > q[0].abs())
-    }
-
-    /// The unit direction along the axis nearest `d`, its way, and the
-    /// tangent of the angle between them.
-    pub fn snapped(&self, d: [f64; 2]) -> ([f64; 2], f64) {
-        let q = self.uv(d);
-        let k = self.nearest_axis(d);
+        let k = usize::from(q[1].abs() > q[0].abs());
         let mut e = [0.0; 2];
         e[k] = q[k].signum();
-        (self.world(e), q[1 - k].abs() / q[k].abs().max(1e-12))
+        (k, self.world(e), q[1 - k].abs() / q[k].abs().max(1e-12))
     }
 
     /// Piece `p`'s extent along each axis, `[lo, hi]`.
