@@ -121,7 +121,7 @@ fn hidden_below(zs: &[f64], above: Option<f64>, top_of_walls: f64) -> Option<[f6
     }
     let Some(_) = above else {
         // No ceiling seen at all: one story, up to what the roof allows.
-        let top = zs[zs.len() - 1 - (zs.len() / 1000).min(zs.len() - 1)];
+        let top = top_of_story(zs);
         return Some([top, ceiling_max.max(top)]);
     };
     // The widest empty band between the returns of the lower story and
@@ -156,6 +156,22 @@ fn hidden_below(zs: &[f64], above: Option<f64>, top_of_walls: f64) -> Option<[f6
     let hi = first + e as f64 * BIN;
     (hi - lo >= SLAB[0] && below >= MIN_RETURNS)
         .then(|| [lo, (hi - SLAB[0]).min(ceiling_max).max(lo)])
+}
+
+/// How high the sorted interior heights `zs` of one story reach: the
+/// top of the band they fill without a gap, less its highest thousandth
+/// (noise). Beams through the windows meet the walls at every height up
+/// to the ceiling; past an empty band a slab deep, fewer than
+/// [`MIN_RETURNS`] returns are strays (mirror ghosts of what stands
+/// outside, a roof's edge), not the story's.
+fn top_of_story(zs: &[f64]) -> f64 {
+    let n = zs.len();
+    let gap = zs
+        .windows(2)
+        .enumerate()
+        .position(|(i, w)| w[1] - w[0] >= SLAB[0] && n - (i + 1) < MIN_RETURNS);
+    let body = &zs[..gap.map_or(n, |i| i + 1)];
+    body[body.len() - 1 - body.len() / 1000]
 }
 
 #[cfg(test)]
@@ -214,6 +230,18 @@ mod tests {
         let r = hidden_below(&zs, None, 4.0).expect("one story");
         assert!(
             (r[0] - 2.6).abs() < 0.01 && (r[1] - 3.8).abs() < 1e-9,
+            "{r:?}"
+        );
+    }
+
+    #[test]
+    fn ghosts_above_a_story_with_no_ceiling_in_view_do_not_raise_it() {
+        // Mirror ghosts in the windows, 1.3 m over the returns' top.
+        let mut zs = band(0.8, 2.9, 7000);
+        zs.extend(band(4.18, 4.27, 14));
+        let r = hidden_below(&zs, None, 3.24).expect("one story");
+        assert!(
+            (r[0] - 2.9).abs() < 0.01 && (r[1] - 3.04).abs() < 1e-9,
             "{r:?}"
         );
     }
