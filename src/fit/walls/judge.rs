@@ -120,10 +120,68 @@ fn direction_measured(input: &FitInput, w: &Wall) -> bool {
 /// A plane's points gather at its middle: over half lie in the inner
 /// third of the band (68 % for Gaussian noise), and their RMS is at most
 /// 1.25 of its sigma; points spread evenly over it, as foliage tangent to
-/// a line is, put a third there with an RMS of √3 sigma.
+/// a line is, put a third there with an RMS of √3 sigma. A wall that
+/// leans or bows spreads its points over the band too (a lean over two
+/// stories spans its width): they gather about the lean and bow that fit
+/// them, where those are a wall's and take most of the spread.
 fn concentrated(input: &FitInput, w: &Wall, band: f64) -> bool {
-    let xy = |i: u32| [input.points[i as usize][0], input.points[i as usize][1]];
-    concentrated_offsets(w.inliers.iter().map(|&i| w.line.dist(xy(i))), band)
+    let samples: Vec<[f64; 3]> = w
+        .inliers
+        .iter()
+        .map(|&i| {
+            let p = input.points[i as usize];
+            [w.line.dist([p[0], p[1]]), w.line.u([p[0], p[1]]), p[2]]
+        })
+        .filter(|s| s[0].abs() <= band)
+        .collect();
+    let offsets = || samples.iter().map(|s| s[0]);
+    if concentrated_offsets(offsets(), band) {
+        return true;
+    }
+    let Some(trend) = lean_and_bow(&samples, w.u) else {
+        return false;
+    };
+    let residuals = || samples.iter().map(|s| s[0] - trend(s[1], s[2]));
+    let squares = |d: &mut dyn Iterator<Item = f64>| d.map(|d| d * d).sum::<f64>();
+    // Half the variance at least: else the lean and bow are the noise's.
+    2.0 * squares(&mut residuals()) <= squares(&mut offsets())
+        && concentrated_offsets(residuals(), band)
+}
+
+/// Walls stand out of plumb by a degree at the most (tolerances ask for
+/// a fifth of that; old masonry reaches it).
+const MAX_LEAN: f64 = 0.0175;
+/// And bow from a straight line by 5 mm over a metre and 1.5 mm more a
+/// metre on (flatness tolerances of unfinished walls: 10 mm over 4 m,
+/// 20 mm over 10 m).
+const MAX_BOW: [f64; 2] = [0.0035, 0.0015];
+
+/// The offset from the wall's line that a lean (with height) and a bow
+/// (along `u`, over the span `[u0, u1]`) put at `(u, z)`, fitted to
+/// `samples` (`[offset, u, z]`) by least squares, about the points' mean
+/// offset (a line off its points is no lean); None where the fit is no
+/// wall's (a slope, a curved surface) or the points do not fix it.
+fn lean_and_bow(samples: &[[f64; 3]], [u0, u1]: [f64; 2]) -> Option<impl Fn(f64, f64) -> f64> {
+    let (mid, half) = (0.5 * (u0 + u1), 0.5 * (u1 - u0));
+    if half <= 0.0 {
+        return None;
+    }
+    // Centred and scaled, for a well-conditioned fit: t in [-1, 1].
+    let z0 = samples.iter().map(|s| s[2]).sum::<f64>() / samples.len().max(1) as f64;
+    let terms = move |u: f64, z: f64| {
+        let t = (u - mid) / half;
+        nalgebra::Vector4::new(1.0, z - z0, t, t * t)
+    };
+    let (mut normal, mut rhs) = (nalgebra::Matrix4::zeros(), nalgebra::Vector4::zeros());
+    for s in samples {
+        let x = terms(s[1], s[2]);
+        normal += x * x.transpose();
+        rhs += x * s[0];
+    }
+    let c = normal.cholesky()?.solve(&rhs);
+    let bow = MAX_BOW[0] + MAX_BOW[1] * 2.0 * half;
+    (c[1].abs() <= MAX_LEAN && c[2].abs() <= bow && c[3].abs() <= bow)
+        .then_some(move |u: f64, z: f64| terms(u, z).dot(&c) - c[0])
 }
 
 /// [`concentrated`], of points at `offsets` from a line.
@@ -523,6 +581,40 @@ mod tests {
         input.setup_of = vec![0; input.points.len()];
         let (_, mut wall) = face_with_panes(0.01, 0);
         wall.inliers = (0..2000).collect();
+        assert!(!concentrated(&input, &wall, 0.06));
+    }
+
+    /// A face 6 m long along y = 0, seen over two stories (0 to 6.4 m),
+    /// that stands `tilt` out of plumb, with 3 mm of noise.
+    fn tilted_face(tilt: f64) -> (FitInput, Wall) {
+        let mut input = FitInput::default();
+        input.setups.push([3.0, -10.0, 1.5]);
+        for k in 0..4000 {
+            let z = (k * 37 % 640) as f64 / 100.0;
+            let y = (z - 3.2) * tilt - OFFSETS[k % OFFSETS.len()] * 0.003;
+            input.points.push([k as f64 * 0.0015, y, z]);
+        }
+        input.setup_of = vec![0; input.points.len()];
+        let (_, mut wall) = face_with_panes(0.01, 0);
+        wall.u = [0.0, 6.0];
+        wall.runs = vec![[0.0, 6.4]];
+        wall.inliers = (0..4000).collect();
+        (input, wall)
+    }
+
+    #[test]
+    fn a_wall_that_leans_gathers_its_points_about_its_lean() {
+        // Half a degree: 5.6 cm from foot to top, spread over the band.
+        let (input, wall) = tilted_face(0.5_f64.to_radians().tan());
+        let offsets = wall.inliers.iter().map(|&i| -input.points[i as usize][1]);
+        assert!(!concentrated_offsets(offsets, 0.03), "about its line");
+        assert!(concentrated(&input, &wall, 0.03), "about its lean");
+    }
+
+    #[test]
+    fn a_slope_is_no_leaning_wall() {
+        // Three degrees out of plumb: no wall's lean.
+        let (input, wall) = tilted_face(3.0_f64.to_radians().tan());
         assert!(!concentrated(&input, &wall, 0.06));
     }
 }
