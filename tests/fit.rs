@@ -4,7 +4,7 @@
 mod common;
 
 use common::{fenestra, fixture, path_str, stderr};
-use fenestra::building::Building;
+use fenestra::building::{Building, Realism};
 use fenestra::cloud::Scan;
 use fenestra::fit::{FitInput, FloorSource, Method, Plan, ThicknessSource, fit};
 use fenestra::io;
@@ -285,6 +285,32 @@ fn generated_buildings_keep_their_stories_and_walls() {
         pooled.add(&s);
     }
     pooled.at_least(0.93, 0.95);
+}
+
+/// Realism draws that lost stories or walls (`fenestra simulate --variant
+/// small --realism`, seed 1): generated 80, whose ceiling no beam
+/// reached, has mirror ghosts in its windows 1.3 m over its returns' top,
+/// and lost every wall to a ceiling put under them. Generated 34's
+/// ground story hid its ceiling, and a dozen strays in its slab split
+/// the empty band that tells it; its side wall leans over both stories,
+/// its points spread across its band. Each keeps its stories and walls.
+#[test]
+fn realism_draws_with_ghosts_over_a_hidden_ceiling_or_a_leaning_wall_keep_their_walls() {
+    for seed in [80, 34] {
+        // As `fenestra generate` writes it, to three decimals.
+        let text = toml::to_string(&Building::generated(seed)).unwrap();
+        let b = Building::parse(&text, "generated").unwrap();
+        let r = b.realism.unwrap_or_else(Realism::field);
+        let (input, truth) = small_scan(b.with_realism(r), 1);
+        let s = score(&fit(&input, Method::Default), &truth);
+        let o = &s.overall;
+        assert_eq!(s.plan_stories, s.truth_stories, "generated {seed}");
+        assert!(
+            o.recall >= 0.999,
+            "generated {seed}: recall {:.3}",
+            o.recall
+        );
+    }
 }
 
 /// Generated 77's upper stories have every window covered (blinds and

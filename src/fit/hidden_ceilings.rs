@@ -24,8 +24,8 @@ use super::walls::Wall;
 const MIN_RETURNS: usize = 200;
 /// Height bins of the interior returns, metres.
 const BIN: f64 = 0.05;
-/// A bin holding at most this share of the returns is empty: ghosts and
-/// mixed pixels put a few returns anywhere.
+/// A bin holding at most this share of the returns is empty (and see
+/// [`stray_count`]).
 const STRAY: f64 = 0.0005;
 
 /// Adds a story with an inferred ceiling under the lowest seen ceiling
@@ -134,28 +134,48 @@ fn hidden_below(zs: &[f64], above: Option<f64>, top_of_walls: f64) -> Option<[f6
             counts[b] += 1;
         }
     }
-    let stray = ((zs.len() as f64 * STRAY) as usize).max(2);
-    let (mut best, mut run_start) = (None::<(usize, usize)>, None);
+    let stray = stray_count(&counts, zs.len());
+    let mut runs = Vec::new();
+    let mut run_start = None;
     // A full bin past the end closes the last empty run.
     for (b, &count) in counts.iter().chain([&usize::MAX]).enumerate() {
         match (count <= stray, run_start) {
             (true, None) => run_start = Some(b),
             (false, Some(s)) => {
-                if best.is_none_or(|(bs, be)| b - s > be - bs) {
-                    best = Some((s, b));
-                }
+                runs.push((s, b));
                 run_start = None;
             }
             _ => {}
         }
     }
-    let (s, e) = best?;
-    let below = zs.partition_point(|z| *z < first + s as f64 * BIN);
-    // The ceiling is no lower than the highest return under it.
-    let lo = zs[below.checked_sub(1)?];
-    let hi = first + e as f64 * BIN;
-    (hi - lo >= SLAB[0] && below >= MIN_RETURNS)
-        .then(|| [lo, (hi - SLAB[0]).min(ceiling_max).max(lo)])
+    // The widest (the first of them) with a story's returns under it, a
+    // slab deep: a gap under the windows' sills is none.
+    runs.into_iter()
+        .filter_map(|(s, e)| {
+            let below = zs.partition_point(|z| *z < first + s as f64 * BIN);
+            // The ceiling is no lower than the highest return under it.
+            let lo = zs[below.checked_sub(1)?];
+            let hi = first + e as f64 * BIN;
+            (hi - lo >= SLAB[0] && below >= MIN_RETURNS)
+                .then(|| (e - s, [lo, (hi - SLAB[0]).min(ceiling_max).max(lo)]))
+        })
+        .min_by_key(|&(width, _)| std::cmp::Reverse(width))
+        .map(|(_, range)| range)
+}
+
+/// A bin holding at most this share of the typical bin with returns is
+/// empty, as is one holding [`STRAY`] of the `n` returns or two: ghosts
+/// and mixed pixels put a few returns anywhere, more in a denser scan.
+const STRAY_OF_BIN: f64 = 0.2;
+
+/// How many returns a height bin of `counts` may hold and be empty.
+fn stray_count(counts: &[usize], n: usize) -> usize {
+    let mut held: Vec<usize> = counts.iter().copied().filter(|&c| c > 0).collect();
+    held.sort_unstable();
+    let typical = held.get(held.len() / 2).copied().unwrap_or(0);
+    ((n as f64 * STRAY) as usize)
+        .max(2)
+        .max((typical as f64 * STRAY_OF_BIN) as usize)
 }
 
 /// How high the sorted interior heights `zs` of one story reach: the
@@ -244,6 +264,20 @@ mod tests {
             (r[0] - 2.9).abs() < 0.01 && (r[1] - 3.04).abs() < 1e-9,
             "{r:?}"
         );
+    }
+
+    #[test]
+    fn strays_in_the_slab_or_a_seen_floor_do_not_hide_the_story_under_it() {
+        // A ground story seen from its sills (1.5 m) to 2.4 m, its floor
+        // seen by the facade, a dozen strays in the slab over its ceiling
+        // (2.8 m), the story above from its sills (4.1 m) to 6.4 m.
+        let mut zs = band(-0.01, 0.01, 119);
+        zs.extend(band(1.5, 2.4, 400));
+        zs.extend(band(2.95, 3.24, 12));
+        zs.extend(band(4.1, 6.4, 3000));
+        let r = hidden_below(&zs, Some(6.42), 6.9).expect("a story below");
+        assert!(r[0] <= 2.8 && 2.8 <= r[1], "{r:?}");
+        assert!((r[0] - 2.4).abs() < 0.06, "{r:?}");
     }
 
     #[test]
