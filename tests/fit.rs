@@ -721,6 +721,47 @@ fn room_scan1_turned_and_moved_keeps_its_height_and_its_room() {
     }
 }
 
+/// A street scan written as PLY records no scanner: `fit` tells where it
+/// stood from the ground's returns, says so, and finds the walls it finds
+/// in the PTX of the same scan.
+#[test]
+fn a_scan_that_records_no_scanner_is_fitted_from_where_its_ground_says_it_stood() {
+    let dir = tempfile::tempdir().unwrap();
+    let (ply, ptx, truth) = (
+        dir.path().join("s.ply"),
+        dir.path().join("s.ptx"),
+        dir.path().join("truth.json"),
+    );
+    let building = fixture("buildings/f_raw_street.toml");
+    for (scan, more) in [(&ply, vec!["--truth", path_str(&truth)]), (&ptx, vec![])] {
+        let mut args = vec!["simulate", path_str(&building), "--points", "200000", "-q"];
+        args.extend(["-o", path_str(scan)]);
+        args.extend(more);
+        let out = fenestra(&args);
+        assert_eq!(out.status.code(), Some(0), "{}", stderr(&out));
+    }
+    let walls = |scan: &std::path::Path| {
+        let plan = dir.path().join("plan.json");
+        let out = fenestra(&["fit", path_str(scan), "-o", path_str(&plan)]);
+        assert_eq!(out.status.code(), Some(0), "{}", stderr(&out));
+        let plan: Plan = serde_json::from_slice(&std::fs::read(&plan).unwrap()).unwrap();
+        (plan, stderr(&out))
+    };
+    let (from_ply, said) = walls(&ply);
+    let (from_ptx, _) = walls(&ptx);
+    assert!(
+        said.contains("estimated from the ground's returns at ("),
+        "{said}"
+    );
+    let truth: serde_json::Value = serde_json::from_slice(&std::fs::read(&truth).unwrap()).unwrap();
+    let stood = &truth["setups"][0]["position"];
+    let at = from_ply.setups[0].position;
+    let off = (at[0] - stood[0].as_f64().unwrap()).hypot(at[1] - stood[1].as_f64().unwrap());
+    assert!(off < 1.0, "estimated {at:?}, stood at {stood}");
+    assert_eq!(from_ply.walls.len(), from_ptx.walls.len());
+    assert_eq!(from_ply.stories.len(), from_ptx.stories.len());
+}
+
 #[test]
 fn fit_cli_writes_every_plan_format() {
     let dir = tempfile::tempdir().unwrap();

@@ -2,7 +2,7 @@
 //! plans from point clouds (several files are several setups meeting in
 //! the project frame).
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 use clap::Args;
 use fenestra::export::{self, ExportError};
@@ -61,6 +61,7 @@ pub fn read_input(
         // Straight into the fit's arrays, batch by batch: a whole scan of
         // points as read is never held beside them.
         let first = input.setups.len();
+        let start = input.points.len();
         let mut index_of: Vec<(u32, u32)> = Vec::new();
         let mut placed = false;
         read_with_progress(global, path, reader.as_mut(), |b| {
@@ -84,17 +85,39 @@ pub fn read_input(
         if !format.carries_setups() && !placed {
             match scanner {
                 Some(p) => input.setups[first..].fill(p),
-                None => tracing::warn!(
-                    "{}: {} records no scanner position; assuming the origin (pass --scanner x,y,z): \
-                     the side each wall was seen from, its openings and the rooms follow from \
-                     where the beams came from, and no wall is taken through a scanner",
-                    path.display(),
-                    format.name()
-                ),
+                None => estimate_setups(&mut input, first, start, path, format),
             }
         }
     }
     Ok(input)
+}
+
+/// Where the setups from `first` on stood, read from a file that records
+/// none: told by the ground's returns from `start` on, with a warning
+/// saying so; at the origin where the ground tells nothing.
+fn estimate_setups(input: &mut FitInput, first: usize, start: usize, path: &Path, format: Format) {
+    match fit::where_scanned::estimated(&input.points[start..]) {
+        Some(at) => {
+            tracing::warn!(
+                "{}: {} records no scanner position; estimated from the ground's returns at \
+                 ({:.2}, {:.2}, {:.2}), one for all its setups (pass --scanner x,y,z to set it)",
+                path.display(),
+                format.name(),
+                at[0],
+                at[1],
+                at[2]
+            );
+            input.setups[first..].fill(at);
+        }
+        None => tracing::warn!(
+            "{}: {} records no scanner position and its ground tells none; assuming the \
+             origin (pass --scanner x,y,z): the side each wall was seen from, its openings and \
+             the rooms follow from where the beams came from, and no wall is taken through a \
+             scanner",
+            path.display(),
+            format.name()
+        ),
+    }
 }
 
 pub fn run(global: &Global, args: FitArgs) -> Result<(), Failure> {

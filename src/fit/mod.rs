@@ -27,6 +27,7 @@ pub mod plan;
 mod stories;
 mod structure;
 mod walls;
+pub mod where_scanned;
 mod window_rows;
 
 pub use plan::{

@@ -1,0 +1,220 @@
+//! Where a scanner stood, told by its points when the file does not say
+//! (PLY, PCD without a viewpoint, PTS, XYZ, CSV). A terrestrial scanner
+//! steps its beam by fixed angles, so the ground it sees is sampled ever
+//! more sparsely away from it: at a range `r` on flat ground, from a
+//! height `h`, a square metre holds `k h / (r (r² + h²))` returns (the
+//! ring's circumference times the radial spacing of one elevation step).
+//! The position whose falloff fits the ground's density best, in
+//! log-density (the mean deviation from the median: kerbs, cars and the
+//! blind circle under the scanner stray), is where it stood, whatever its
+//! field of view. Several setups merged into one file are told as one
+//! place among them, often a poor one: such files need `--scanner`.
+
+/// Ground cells, metres.
+const CELL: f64 = 1.0;
+/// The ground: returns this far above the lowest (its 2nd percentile).
+const GROUND_BAND: f64 = 0.4;
+/// A cell with fewer returns says too little of the density (its count's
+/// Poisson noise; far out, only cells that hold more than the ground, a
+/// kerb or a car's foot, would be left).
+const MIN_COUNT: u32 = 10;
+/// Scanner heights above the ground tried, metres: tripods stand 1.2 to
+/// 2 m tall.
+const HEIGHTS: [f64; 5] = [1.2, 1.4, 1.6, 1.8, 2.0];
+/// Fewer ground cells than this tell no position.
+const MIN_CELLS: usize = 50;
+
+/// Where the scanner of `points` stood, `[x, y, z]`, if the ground they
+/// show tells it (setups merged into one file: one place among them).
+pub fn estimated(points: &[[f64; 3]]) -> Option<[f64; 3]> {
+    let ground = ground(points)?;
+    let cells = density(&ground);
+    if cells.len() < MIN_CELLS {
+        return None;
+    }
+    let (lo, hi) = bounds(&cells);
+    // Coarse over the ground's extent and as far again as a scanner stands
+    // off its ground, at a tripod's usual height, then finer about the
+    // best, at every height.
+    let m = GROUND_NEAR;
+    let mut best = search(
+        &cells,
+        [lo[0] - m, lo[1] - m],
+        [hi[0] + m, hi[1] + m],
+        2.0,
+        &[1.6],
+    )?;
+    for (step, reach) in [(0.5, 2.0), (0.1, 0.5)] {
+        let [x, y] = best.0;
+        best = search(
+            &cells,
+            [x - reach, y - reach],
+            [x + reach, y + reach],
+            step,
+            &HEIGHTS,
+        )?;
+    }
+    let ([x, y], h) = best;
+    Some([x, y, ground_z_near(&ground, [x, y])? + h])
+}
+
+/// A scanner stands at most this far off the ground it saw, metres: the
+/// inner edge of its view of the ground (20 degrees down from 1.6 m is
+/// 4.4 m off), with no ground behind it outside its field of view.
+const GROUND_NEAR: f64 = 6.0;
+
+fn bounds(cells: &[([f64; 2], f64)]) -> ([f64; 2], [f64; 2]) {
+    cells.iter().fold(
+        ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]),
+        |(lo, hi), (c, _)| {
+            (
+                [lo[0].min(c[0]), lo[1].min(c[1])],
+                [hi[0].max(c[0]), hi[1].max(c[1])],
+            )
+        },
+    )
+}
+
+/// The returns on the ground: within [`GROUND_BAND`] of the lowest.
+fn ground(points: &[[f64; 3]]) -> Option<Vec<[f64; 3]>> {
+    if points.is_empty() {
+        return None;
+    }
+    let mut z: Vec<f64> = points
+        .iter()
+        .step_by(points.len().div_ceil(100_000))
+        .map(|p| p[2])
+        .collect();
+    z.sort_unstable_by(f64::total_cmp);
+    let low = z[z.len() / 50];
+    Some(
+        points
+            .iter()
+            .copied()
+            .filter(|p| p[2] <= low + GROUND_BAND)
+            .collect(),
+    )
+}
+
+/// Each ground cell with [`MIN_COUNT`] returns: its centre and returns
+/// per square metre.
+fn density(ground: &[[f64; 3]]) -> Vec<([f64; 2], f64)> {
+    let mut counts = std::collections::HashMap::<(i64, i64), u32>::new();
+    for p in ground {
+        *counts
+            .entry(((p[0] / CELL).floor() as i64, (p[1] / CELL).floor() as i64))
+            .or_default() += 1;
+    }
+    let mut cells: Vec<([f64; 2], f64)> = counts
+        .into_iter()
+        .filter(|&(_, n)| n >= MIN_COUNT)
+        .map(|((i, j), n)| {
+            (
+                [(i as f64 + 0.5) * CELL, (j as f64 + 0.5) * CELL],
+                f64::from(n) / (CELL * CELL),
+            )
+        })
+        .collect();
+    cells.sort_by(|a, b| a.0[0].total_cmp(&b.0[0]).then(a.0[1].total_cmp(&b.0[1])));
+    cells
+}
+
+/// The position on a grid of `step` over `[lo, hi]`, and of `heights`
+/// the height, whose falloff fits the cells' log-density best.
+fn search(
+    cells: &[([f64; 2], f64)],
+    lo: [f64; 2],
+    hi: [f64; 2],
+    step: f64,
+    heights: &[f64],
+) -> Option<([f64; 2], f64)> {
+    let n = |k: usize| ((hi[k] - lo[k]) / step).round() as usize + 1;
+    let logs: Vec<f64> = cells.iter().map(|c| c.1.ln()).collect();
+    let mut residuals = Vec::with_capacity(cells.len());
+    let mut best: Option<(f64, [f64; 2], f64)> = None;
+    for i in 0..n(0) {
+        for j in 0..n(1) {
+            let at = [lo[0] + i as f64 * step, lo[1] + j as f64 * step];
+            for &h in heights {
+                let cost = misfit(cells, &logs, at, h, &mut residuals);
+                if best.is_none_or(|b| cost < b.0) {
+                    best = Some((cost, at, h));
+                }
+            }
+        }
+    }
+    best.map(|(_, at, h)| (at, h))
+}
+
+/// How far the cells' log-density strays from the falloff of a scanner
+/// at `at`, `h` over the ground, its scale fitted: the mean deviation of
+/// the residuals from their median.
+fn misfit(cells: &[([f64; 2], f64)], logs: &[f64], at: [f64; 2], h: f64, e: &mut Vec<f64>) -> f64 {
+    e.clear();
+    e.extend(cells.iter().zip(logs).map(|(c, log)| {
+        let r2 = (c.0[0] - at[0]).powi(2) + (c.0[1] - at[1]).powi(2);
+        let r = r2.sqrt().max(CELL / 2.0);
+        log + r.ln() + (r2 + h * h).ln()
+    }));
+    let mid = e.len() / 2;
+    let median = *e.select_nth_unstable_by(mid, f64::total_cmp).1;
+    e.iter().map(|v| (v - median).abs()).sum::<f64>() / e.len() as f64
+}
+
+/// The ground's height near `at`: the median of its returns within 10 m.
+fn ground_z_near(ground: &[[f64; 3]], at: [f64; 2]) -> Option<f64> {
+    let mut z: Vec<f64> = ground
+        .iter()
+        .filter(|p| (p[0] - at[0]).hypot(p[1] - at[1]) < 10.0)
+        .map(|p| p[2])
+        .collect();
+    if z.is_empty() {
+        return None;
+    }
+    z.sort_unstable_by(f64::total_cmp);
+    Some(z[z.len() / 2])
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// What a scanner at `at`, 1.6 m over flat ground at z = 0, returns
+    /// from the ground over a 140-degree field of view facing +y (0.2
+    /// degree steps, 2 to 20 degrees down), and a facade 12 m ahead.
+    fn scanned_from(at: [f64; 2]) -> Vec<[f64; 3]> {
+        let mut points = Vec::new();
+        for a in 0..700 {
+            let azimuth = (20.0 + 0.2 * f64::from(a)).to_radians();
+            for e in 0..90 {
+                let down = (2.0 + 0.2 * f64::from(e)).to_radians();
+                let r = 1.6 / down.tan();
+                if r * azimuth.sin() > 12.0 {
+                    continue; // behind the facade
+                }
+                points.push([at[0] + r * azimuth.cos(), at[1] + r * azimuth.sin(), 0.0]);
+            }
+            for z in 0..60 {
+                points.push([
+                    at[0] + 12.0 / azimuth.tan(),
+                    at[1] + 12.0,
+                    0.1 * f64::from(z),
+                ]);
+            }
+        }
+        points
+    }
+
+    #[test]
+    fn the_grounds_falloff_tells_where_the_scanner_stood() {
+        let at = estimated(&scanned_from([3.0, -12.0])).expect("a position");
+        assert!((at[0] - 3.0).hypot(at[1] + 12.0) < 0.5, "{at:?}");
+        assert!((at[2] - 1.6).abs() <= 0.4, "{at:?}");
+    }
+
+    #[test]
+    fn a_few_points_tell_nothing() {
+        assert_eq!(estimated(&[[0.0, 0.0, 0.0], [1.0, 0.0, 0.0]]), None);
+        assert_eq!(estimated(&[]), None);
+    }
+}
