@@ -23,6 +23,11 @@ const MIN_COUNT: u32 = 10;
 const HEIGHTS: [f64; 5] = [1.2, 1.4, 1.6, 1.8, 2.0];
 /// Fewer ground cells than this tell no position.
 const MIN_CELLS: usize = 50;
+/// At most this many cells are fitted, and the coarse grid has at most
+/// this many steps each way: a site of a square kilometre costs what a
+/// street does.
+const MAX_CELLS: usize = 5000;
+const COARSE_STEPS: f64 = 100.0;
 
 /// Where the scanner of `points` stood, `[x, y, z]`, if the ground they
 /// show tells it (setups merged into one file: one place among them).
@@ -32,19 +37,21 @@ pub fn estimated(points: &[[f64; 3]]) -> Option<[f64; 3]> {
     if cells.len() < MIN_CELLS {
         return None;
     }
+    // A large site's cells, every so many (the falloff is smooth).
+    let cells: Vec<_> = cells
+        .iter()
+        .step_by(cells.len().div_ceil(MAX_CELLS))
+        .copied()
+        .collect();
     let (lo, hi) = bounds(&cells);
     // Coarse over the ground's extent and as far again as a scanner stands
     // off its ground, at a tripod's usual height, then finer about the
     // best, at every height.
     let m = GROUND_NEAR;
-    let mut best = search(
-        &cells,
-        [lo[0] - m, lo[1] - m],
-        [hi[0] + m, hi[1] + m],
-        2.0,
-        &[1.6],
-    )?;
-    for (step, reach) in [(0.5, 2.0), (0.1, 0.5)] {
+    let (lo, hi) = ([lo[0] - m, lo[1] - m], [hi[0] + m, hi[1] + m]);
+    let coarse = ((hi[0] - lo[0]).max(hi[1] - lo[1]) / COARSE_STEPS).max(2.0);
+    let mut best = search(&cells, lo, hi, coarse, &[1.6])?;
+    for (step, reach) in [(0.5, coarse), (0.1, 0.5)] {
         let [x, y] = best.0;
         best = search(
             &cells,

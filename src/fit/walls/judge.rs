@@ -134,18 +134,17 @@ fn concentrated(input: &FitInput, w: &Wall, band: f64) -> bool {
         })
         .filter(|s| s[0].abs() <= band)
         .collect();
-    let offsets = || samples.iter().map(|s| s[0]);
-    if concentrated_offsets(offsets(), band) {
+    if concentrated_offsets(samples.iter().map(|s| s[0]), band) {
         return true;
     }
     let Some(trend) = lean_and_bow(&samples, w.u) else {
         return false;
     };
-    let residuals = || samples.iter().map(|s| s[0] - trend(s[1], s[2]));
-    let squares = |d: &mut dyn Iterator<Item = f64>| d.map(|d| d * d).sum::<f64>();
+    let residual = |s: &[f64; 3]| s[0] - trend(s[1], s[2]);
+    let raw: f64 = samples.iter().map(|s| s[0] * s[0]).sum();
+    let left: f64 = samples.iter().map(|s| residual(s).powi(2)).sum();
     // Half the variance at least: else the lean and bow are the noise's.
-    2.0 * squares(&mut residuals()) <= squares(&mut offsets())
-        && concentrated_offsets(residuals(), band)
+    2.0 * left <= raw && concentrated_offsets(samples.iter().map(residual), band)
 }
 
 /// Walls stand out of plumb by a degree at the most (tolerances ask for
