@@ -723,7 +723,7 @@ fn room_scan1_turned_and_moved_keeps_its_height_and_its_room() {
 
 /// A street scan written as PLY records no scanner: `fit` tells where it
 /// stood from the ground's returns, says so, and finds the walls it finds
-/// in the PTX of the same scan.
+/// in the PTX of the same scan. An inside scan at the origin keeps it.
 #[test]
 fn a_scan_that_records_no_scanner_is_fitted_from_where_its_ground_says_it_stood() {
     let dir = tempfile::tempdir().unwrap();
@@ -760,6 +760,11 @@ fn a_scan_that_records_no_scanner_is_fitted_from_where_its_ground_says_it_stood(
     assert!(off < 1.0, "estimated {at:?}, stood at {stood}");
     assert_eq!(from_ply.walls.len(), from_ptx.walls.len());
     assert_eq!(from_ply.stories.len(), from_ptx.stories.len());
+    // The real room is in its sensor's frame, its viewpoint the identity:
+    // the ground agrees, and the origin is kept.
+    let (room, said) = walls(&fixture("real/room_scan1.pcd"));
+    assert!(said.contains("the origin is kept"), "{said}");
+    assert_eq!(room.setups[0].position, [0.0, 0.0, 0.0]);
 }
 
 #[test]

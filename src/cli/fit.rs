@@ -92,11 +92,27 @@ pub fn read_input(
     Ok(input)
 }
 
+/// An estimated scanner position this near the origin (metres, in plan)
+/// agrees with a file's identity pose.
+const ORIGIN_AGREES: f64 = 1.0;
+
 /// Where the setups from `first` on stood, read from a file that records
 /// none: told by the ground's returns from `start` on, with a warning
 /// saying so; at the origin where the ground tells nothing.
 fn estimate_setups(input: &mut FitInput, first: usize, start: usize, path: &Path, format: Format) {
     match fit::where_scanned::estimated(&input.points[start..]) {
+        // An inside scan in its sensor's frame (a PCD's identity viewpoint)
+        // stood at the origin: where the ground agrees, it is kept.
+        Some(at) if at[0].hypot(at[1]) <= ORIGIN_AGREES => tracing::warn!(
+            "{}: {} records no scanner position but the origin, which its ground agrees with \
+             (estimated at ({:.2}, {:.2}, {:.2})); the origin is kept (pass --scanner x,y,z to \
+             set it)",
+            path.display(),
+            format.name(),
+            at[0],
+            at[1],
+            at[2]
+        ),
         Some(at) => {
             tracing::warn!(
                 "{}: {} records no scanner position; estimated from the ground's returns at \
