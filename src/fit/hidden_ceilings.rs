@@ -15,6 +15,7 @@ use super::FitInput;
 use super::floors::{ROOM_HEIGHT, SLAB};
 use super::hull::Hull;
 use super::openings::Beams;
+use super::order_stats::median;
 use super::plan::{FloorSource, PlanStory};
 use super::stories::Horizontal;
 use super::walls::Wall;
@@ -170,12 +171,15 @@ const STRAY_OF_BIN: f64 = 0.2;
 
 /// How many returns a height bin of `counts` may hold and be empty.
 fn stray_count(counts: &[usize], n: usize) -> usize {
-    let mut held: Vec<usize> = counts.iter().copied().filter(|&c| c > 0).collect();
-    held.sort_unstable();
-    let typical = held.get(held.len() / 2).copied().unwrap_or(0);
+    let mut held: Vec<f64> = counts
+        .iter()
+        .filter(|&&c| c > 0)
+        .map(|&c| c as f64)
+        .collect();
+    let typical = median(&mut held).unwrap_or(0.0);
     ((n as f64 * STRAY) as usize)
         .max(2)
-        .max((typical as f64 * STRAY_OF_BIN) as usize)
+        .max((typical * STRAY_OF_BIN) as usize)
 }
 
 /// How high the sorted interior heights `zs` of one story reach: the

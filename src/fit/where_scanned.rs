@@ -10,6 +10,8 @@
 //! field of view. Several setups merged into one file are told as one
 //! place among them, often a poor one: such files need `--scanner`.
 
+use super::order_stats::{median, span};
+
 /// Ground cells, metres.
 const CELL: f64 = 1.0;
 /// The ground: returns this far above the lowest (its 2nd percentile).
@@ -70,16 +72,13 @@ pub fn estimated(points: &[[f64; 3]]) -> Option<[f64; 3]> {
 /// 4.4 m off), with no ground behind it outside its field of view.
 const GROUND_NEAR: f64 = 6.0;
 
-fn bounds(cells: &[([f64; 2], f64)]) -> ([f64; 2], [f64; 2]) {
-    cells.iter().fold(
-        ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]),
-        |(lo, hi), (c, _)| {
-            (
-                [lo[0].min(c[0]), lo[1].min(c[1])],
-                [hi[0].max(c[0]), hi[1].max(c[1])],
-            )
-        },
-    )
+/// The cells' centres' extent: `(lo, hi)`.
+fn bounds(cells: &[Cell]) -> ([f64; 2], [f64; 2]) {
+    let (x, y) = (
+        span(cells.iter().map(|c| c.0[0])),
+        span(cells.iter().map(|c| c.0[1])),
+    );
+    ([x.0, y.0], [x.1, y.1])
 }
 
 /// The returns on the ground: within [`GROUND_BAND`] of the lowest.
@@ -103,22 +102,24 @@ fn ground(points: &[[f64; 3]]) -> Option<Vec<[f64; 3]>> {
     )
 }
 
-/// Each ground cell with [`MIN_COUNT`] returns: its centre and returns
-/// per square metre.
-fn density(ground: &[[f64; 3]]) -> Vec<([f64; 2], f64)> {
+/// A ground cell: its centre and the log of its returns per square metre.
+type Cell = ([f64; 2], f64);
+
+/// Each ground cell with [`MIN_COUNT`] returns.
+fn density(ground: &[[f64; 3]]) -> Vec<Cell> {
     let mut counts = std::collections::HashMap::<(i64, i64), u32>::new();
     for p in ground {
         *counts
             .entry(((p[0] / CELL).floor() as i64, (p[1] / CELL).floor() as i64))
             .or_default() += 1;
     }
-    let mut cells: Vec<([f64; 2], f64)> = counts
+    let mut cells: Vec<Cell> = counts
         .into_iter()
         .filter(|&(_, n)| n >= MIN_COUNT)
         .map(|((i, j), n)| {
             (
                 [(i as f64 + 0.5) * CELL, (j as f64 + 0.5) * CELL],
-                f64::from(n) / (CELL * CELL),
+                (f64::from(n) / (CELL * CELL)).ln(),
             )
         })
         .collect();
@@ -129,21 +130,20 @@ fn density(ground: &[[f64; 3]]) -> Vec<([f64; 2], f64)> {
 /// The position on a grid of `step` over `[lo, hi]`, and of `heights`
 /// the height, whose falloff fits the cells' log-density best.
 fn search(
-    cells: &[([f64; 2], f64)],
+    cells: &[Cell],
     lo: [f64; 2],
     hi: [f64; 2],
     step: f64,
     heights: &[f64],
 ) -> Option<([f64; 2], f64)> {
     let n = |k: usize| ((hi[k] - lo[k]) / step).round() as usize + 1;
-    let logs: Vec<f64> = cells.iter().map(|c| c.1.ln()).collect();
     let mut residuals = Vec::with_capacity(cells.len());
     let mut best: Option<(f64, [f64; 2], f64)> = None;
     for i in 0..n(0) {
         for j in 0..n(1) {
             let at = [lo[0] + i as f64 * step, lo[1] + j as f64 * step];
             for &h in heights {
-                let cost = misfit(cells, &logs, at, h, &mut residuals);
+                let cost = misfit(cells, at, h, &mut residuals);
                 if best.is_none_or(|b| cost < b.0) {
                     best = Some((cost, at, h));
                 }
@@ -156,16 +156,17 @@ fn search(
 /// How far the cells' log-density strays from the falloff of a scanner
 /// at `at`, `h` over the ground, its scale fitted: the mean deviation of
 /// the residuals from their median.
-fn misfit(cells: &[([f64; 2], f64)], logs: &[f64], at: [f64; 2], h: f64, e: &mut Vec<f64>) -> f64 {
+fn misfit(cells: &[Cell], at: [f64; 2], h: f64, e: &mut Vec<f64>) -> f64 {
     e.clear();
-    e.extend(cells.iter().zip(logs).map(|(c, log)| {
-        let r2 = (c.0[0] - at[0]).powi(2) + (c.0[1] - at[1]).powi(2);
+    e.extend(cells.iter().map(|&(c, log)| {
+        let r2 = (c[0] - at[0]).powi(2) + (c[1] - at[1]).powi(2);
         let r = r2.sqrt().max(CELL / 2.0);
         log + r.ln() + (r2 + h * h).ln()
     }));
-    let mid = e.len() / 2;
-    let median = *e.select_nth_unstable_by(mid, f64::total_cmp).1;
-    e.iter().map(|v| (v - median).abs()).sum::<f64>() / e.len() as f64
+    let Some(centre) = median(e) else {
+        return f64::INFINITY;
+    };
+    e.iter().map(|v| (v - centre).abs()).sum::<f64>() / e.len() as f64
 }
 
 /// The ground's height near `at`: the median of its returns within 10 m.
@@ -175,11 +176,7 @@ fn ground_z_near(ground: &[[f64; 3]], at: [f64; 2]) -> Option<f64> {
         .filter(|p| (p[0] - at[0]).hypot(p[1] - at[1]) < 10.0)
         .map(|p| p[2])
         .collect();
-    if z.is_empty() {
-        return None;
-    }
-    z.sort_unstable_by(f64::total_cmp);
-    Some(z[z.len() / 2])
+    median(&mut z)
 }
 
 #[cfg(test)]

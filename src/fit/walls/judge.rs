@@ -125,6 +125,11 @@ fn direction_measured(input: &FitInput, w: &Wall) -> bool {
 /// stories spans its width): they gather about the lean and bow that fit
 /// them, where those are a wall's and take most of the spread.
 fn concentrated(input: &FitInput, w: &Wall, band: f64) -> bool {
+    let xy = |i: u32| [input.points[i as usize][0], input.points[i as usize][1]];
+    if concentrated_offsets(w.inliers.iter().map(|&i| w.line.dist(xy(i))), band) {
+        return true;
+    }
+    // Most walls stop above: only those that fail are fitted a lean.
     let samples: Vec<[f64; 3]> = w
         .inliers
         .iter()
@@ -134,9 +139,6 @@ fn concentrated(input: &FitInput, w: &Wall, band: f64) -> bool {
         })
         .filter(|s| s[0].abs() <= band)
         .collect();
-    if concentrated_offsets(samples.iter().map(|s| s[0]), band) {
-        return true;
-    }
     let Some(trend) = lean_and_bow(&samples, w.u) else {
         return false;
     };
