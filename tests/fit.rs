@@ -297,9 +297,7 @@ fn generated_buildings_keep_their_stories_and_walls() {
 #[test]
 fn realism_draws_with_ghosts_over_a_hidden_ceiling_or_a_leaning_wall_keep_their_walls() {
     for seed in [80, 34] {
-        // As `fenestra generate` writes it, to three decimals.
-        let text = toml::to_string(&Building::generated(seed)).unwrap();
-        let b = Building::parse(&text, "generated").unwrap();
+        let b = generated_as_written(seed);
         let r = b.realism.unwrap_or_else(Realism::field);
         let (input, truth) = small_scan(b.with_realism(r), 1);
         let s = score(&fit(&input, Method::Default), &truth);
@@ -309,6 +307,96 @@ fn realism_draws_with_ghosts_over_a_hidden_ceiling_or_a_leaning_wall_keep_their_
             o.recall >= 0.999,
             "generated {seed}: recall {:.3}",
             o.recall
+        );
+    }
+}
+
+/// Generated `seed` as `fenestra generate` writes it, to three decimals.
+fn generated_as_written(seed: u64) -> Building {
+    let text = toml::to_string(&Building::generated(seed)).unwrap();
+    Building::parse(&text, "generated").unwrap()
+}
+
+/// `b` with `extra` more stories on top, each a copy of its top story:
+/// its windows, partitions and furniture.
+fn with_stories_on_top(mut b: Building, extra: usize) -> Building {
+    let top = b.stories.len() - 1;
+    let story = b.stories[top].clone();
+    let slab = if top > 0 {
+        story.floor - b.stories[top - 1].ceiling
+    } else {
+        0.35
+    };
+    let round = |v: f64| (v * 1000.0).round() / 1000.0;
+    for _ in 0..extra {
+        let floor = round(b.stories.last().map_or(0.0, |s| s.ceiling) + slab);
+        let ceiling = round(floor + story.ceiling - story.floor);
+        b.stories
+            .push(fenestra::building::model::Story { floor, ceiling });
+    }
+    let added: Vec<usize> = (top + 1..=top + extra).collect();
+    for w in &mut b.windows {
+        if w.stories.contains(&top) {
+            w.stories.extend(&added);
+        }
+    }
+    for w in &mut b.interior_walls {
+        if w.stories.contains(&top) {
+            w.stories.extend(&added);
+        }
+    }
+    let on_top: Vec<_> = b
+        .furniture
+        .iter()
+        .filter(|f| f.story == top)
+        .cloned()
+        .collect();
+    for &s in &added {
+        b.furniture
+            .extend(on_top.iter().map(|f| fenestra::building::model::Furniture {
+                story: s,
+                ..f.clone()
+            }));
+    }
+    b
+}
+
+/// Generated 22 with two more stories: a partition seen through the
+/// ground story's glass door, its top hidden by the lintel, shows a few
+/// of its points through the windows of the stories above too. Its top
+/// is where its highest run ends, and the lintel hides it: the wall is in
+/// the ground story. (Of the 11 faces, one is missed, as in the building
+/// of three stories: a partition seen along 276 returns through a window.)
+#[test]
+fn a_walls_top_is_its_highest_run_not_the_points_strewn_above_it() {
+    let (input, truth) = small_scan(with_stories_on_top(generated_as_written(22), 2), 1);
+    let s = score(&fit(&input, Method::Default), &truth);
+    assert_eq!((s.plan_stories, s.truth_stories), (5, 5));
+    assert!(
+        s.overall.recall >= 0.9 && s.overall.precision >= 0.999,
+        "recall {:.3}, precision {:.3}",
+        s.overall.recall,
+        s.overall.precision
+    );
+}
+
+/// The jambs of windows stacked story on story lie on one vertical plane
+/// across the facade's thickness, and a cabinet's side may lie on it a
+/// few metres in (generated 17 and 59, realism draws 1 and 2). Without
+/// the points in the facade's reveals, what is left reaches no ceiling:
+/// it is no wall.
+#[test]
+fn stacked_window_jambs_and_a_cabinet_on_their_line_are_no_wall() {
+    for (seed, draw) in [(17, 1), (59, 2)] {
+        let b = generated_as_written(seed);
+        let r = b.realism.unwrap_or_else(Realism::field);
+        let (input, truth) = small_scan(b.with_realism(r), draw);
+        let s = score(&fit(&input, Method::Default), &truth);
+        let o = &s.overall;
+        assert!(
+            o.precision >= 0.999,
+            "generated {seed}, draw {draw}: precision {:.3}",
+            o.precision
         );
     }
 }

@@ -262,7 +262,7 @@ fn fit_bulk(input: &FitInput, params: &Params, laps: &Laps) -> Option<Plan> {
     laps.go_on()?;
     hidden_ceilings::infer(input, &candidates, &beams, params.noise, &mut horizontal);
     laps.done("ceilings")?;
-    let kept = keep_structure(input, candidates, &horizontal, params);
+    let kept = keep_structure(input, candidates, &horizontal, params, &beams.in_reveal);
     // The beams again, through structure only: a car's side is not a wall
     // the ground behind it is inside of.
     let beams = beams_again(input, params, &kept, beams);
@@ -377,8 +377,10 @@ fn keep_structure(
     candidates: Vec<walls::Wall>,
     h: &stories::Horizontal,
     params: &Params,
+    in_reveal: &[bool],
 ) -> Vec<walls::Wall> {
     let flags = structure::structural_mask(input, &candidates, h, params);
+    let flags = structure::beyond_reveals(input, &candidates, h, params, in_reveal, flags);
     candidates
         .into_iter()
         .zip(flags)

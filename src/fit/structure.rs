@@ -131,12 +131,11 @@ impl<'a> Solid<'a> {
     }
 }
 
-/// Two thirds of the beams aimed just above wall `i`'s top points meet a
-/// solid part of another wall first. Walls in the thickness of another (blinds, panes)
-/// are never hidden: their top is the window's head.
-fn top_hidden(input: &FitInput, walls: &[Wall], i: usize, solid: &Solid) -> bool {
+/// Wall `i` stands in the thickness of another, parallel and just
+/// behind it: a blind, a pane, the other's inner face.
+fn in_thickness(walls: &[Wall], i: usize) -> bool {
     let w = &walls[i];
-    let in_thickness = walls.iter().enumerate().any(|(j, o)| {
+    walls.iter().enumerate().any(|(j, o)| {
         let dot = o.line.n[0] * w.line.n[0] + o.line.n[1] * w.line.n[1];
         let mid = w.line.at((w.u[0] + w.u[1]) / 2.0);
         let behind = -o.line.dist(mid);
@@ -147,17 +146,18 @@ fn top_hidden(input: &FitInput, walls: &[Wall], i: usize, solid: &Solid) -> bool
             && behind < THICKNESS
             && along >= o.u[0]
             && along <= o.u[1]
-    });
-    if in_thickness {
+    })
+}
+
+/// Two thirds of the beams aimed just above wall `i`'s top points meet a
+/// solid part of another wall first. Walls in the thickness of another (blinds, panes)
+/// are never hidden: their top is the window's head.
+fn top_hidden(input: &FitInput, walls: &[Wall], i: usize, solid: &Solid) -> bool {
+    let w = &walls[i];
+    if in_thickness(walls, i) {
         return false;
     }
-    let top = w.z_max();
-    let tops: Vec<u32> = w
-        .inliers
-        .iter()
-        .copied()
-        .filter(|&k| input.points[k as usize][2] >= top - 0.1)
-        .collect();
+    let tops = top_points(input, w);
     let step = tops.len().div_ceil(SAMPLES).max(1);
     let (mut tried, mut hidden) = (0, 0);
     for &k in tops.iter().step_by(step) {
@@ -174,6 +174,90 @@ fn top_hidden(input: &FitInput, walls: &[Wall], i: usize, solid: &Solid) -> bool
         hidden += usize::from(blocked);
     }
     tried > 0 && 3 * hidden >= 2 * tried
+}
+
+/// `flags` ([`structural_mask`] of `walls`) less the walls that are no
+/// structure without the points in the reveals of the walls they were
+/// seen through: window jambs stacked story on story, joined on one line
+/// to a cabinet's side beyond, are no wall, and the cabinet's side alone
+/// is judged. A wall that is structure without them keeps the stories it
+/// spans with them (a side wall's inner face by the facade). What stands
+/// in another's thickness (a blind) stays: the plan leaves it out later,
+/// and the rooms do not count its returns as theirs ([`super::infills`]).
+pub fn beyond_reveals(
+    input: &FitInput,
+    walls: &[Wall],
+    h: &Horizontal,
+    params: &Params,
+    in_reveal: &[bool],
+    flags: Vec<Option<Vec<usize>>>,
+) -> Vec<Option<Vec<usize>>> {
+    let rests: Vec<Option<Option<Wall>>> = walls
+        .par_iter()
+        .enumerate()
+        .zip(&flags)
+        .map(|((i, w), flag)| {
+            if flag.is_none() || in_thickness(walls, i) {
+                return None;
+            }
+            let own: Vec<u32> = w
+                .inliers
+                .iter()
+                .copied()
+                .filter(|&i| !in_reveal[i as usize])
+                .collect();
+            (own.len() < w.inliers.len()).then(|| super::walls::whole(input, w.line, own, w.rms))
+        })
+        .collect();
+    if rests.iter().all(Option::is_none) {
+        return flags;
+    }
+    // Judged among the others as they are: they hide the rests' tops.
+    let judged: Vec<Wall> = walls
+        .iter()
+        .zip(&rests)
+        .map(|(w, rest)| match rest {
+            Some(Some(r)) => r.clone(),
+            _ => w.clone(),
+        })
+        .collect();
+    let again = structural_mask(input, &judged, h, params);
+    flags
+        .into_iter()
+        .zip(rests.iter().zip(again))
+        .zip(walls)
+        .map(|((flag, (rest, again)), w)| match rest {
+            Some(Some(_)) if again.is_some() => flag,
+            Some(_) => {
+                tracing::debug!("structure only with the points in reveals: {w}");
+                None
+            }
+            None => flag,
+        })
+        .collect()
+}
+
+/// Top points of a sparsely seen wall: at least this many.
+const MIN_TOPS: usize = 5;
+
+/// The points at the top of a wall's highest run: those within 0.1 m of
+/// it, or the [`MIN_TOPS`] highest in the run. Inliers strewn above the
+/// runs (a few through the windows of the stories above) are not its top.
+fn top_points(input: &FitInput, w: &Wall) -> Vec<u32> {
+    let Some(&[low, top]) = w.runs.last() else {
+        return Vec::new();
+    };
+    let z = |k: u32| input.points[k as usize][2];
+    let run = || {
+        w.inliers
+            .iter()
+            .copied()
+            .filter(|&k| (low..=top).contains(&z(k)))
+    };
+    let mut heights: Vec<f64> = run().map(z).collect();
+    heights.sort_by(|a, b| b.total_cmp(a));
+    let floor = heights.get(MIN_TOPS - 1).map_or(low, |&h| h.min(top - 0.1));
+    run().filter(|&k| z(k) >= floor).collect()
 }
 
 #[cfg(test)]
