@@ -401,6 +401,24 @@ fn stacked_window_jambs_and_a_cabinet_on_their_line_are_no_wall() {
     }
 }
 
+/// Generated 46's blinds in two windows join on one line across the pier
+/// between them, a line pulled 3° off the facade by what is not planar
+/// there. Each blind's planar part is fitted again on its own: parallel
+/// to the facade, a fill of its opening, which the plan leaves out. (Its
+/// realism draw 1 keeps another extra wall: a tree by the facade's end.)
+#[test]
+fn blinds_joined_across_a_pier_are_each_fitted_on_their_own_and_left_out() {
+    let (input, truth) = small_scan(generated_as_written(46), 1);
+    let s = score(&fit(&input, Method::Default), &truth);
+    let o = &s.overall;
+    assert!(
+        o.recall >= 0.999 && o.precision >= 0.999,
+        "recall {:.3}, precision {:.3}",
+        o.recall,
+        o.precision
+    );
+}
+
 /// Generated 77's upper stories have every window covered (blinds and
 /// opaque panes): nothing inside them is seen, not even their ceilings,
 /// with realism, and from inside the building has one story. Its

@@ -324,9 +324,17 @@ pub(super) fn planar_parts(
             .copied()
             .filter(|&i| (lo..hi).contains(&bin(u_of(i))))
             .collect();
-        if let Some(mut part) = whole(input, w.line, members, w.rms)
+        // Fitted again on its own stretch: the whole's line was pulled
+        // by what is not planar (two blinds joined across the facade's
+        // pier between them lean on it).
+        let own_fit = |part: &Wall| {
+            let (line, inliers, rms) = refine(input, grid, params, part.line, part.u, &[band])?;
+            whole(input, line, inliers, rms).filter(|p| is_wall_like(input, params, p, band))
+        };
+        if let Some(part) = whole(input, w.line, members, w.rms)
             && is_wall_like(input, params, &part, band)
         {
+            let mut part = own_fit(&part).unwrap_or(part);
             part.face_observers(input);
             tracing::debug!("its planar part: {part}");
             parts.push(part);
