@@ -204,7 +204,7 @@ pub fn beyond_reveals(
                 .inliers
                 .iter()
                 .copied()
-                .filter(|&i| !in_reveal[i as usize])
+                .filter(|&k| !in_reveal[k as usize])
                 .collect();
             (own.len() < w.inliers.len()).then(|| super::walls::whole(input, w.line, own, w.rms))
         })
@@ -228,6 +228,7 @@ pub fn beyond_reveals(
         .zip(walls)
         .map(|((flag, (rest, again)), w)| match rest {
             Some(Some(_)) if again.is_some() => flag,
+            // Nothing left, or no structure without them.
             Some(_) => {
                 tracing::debug!("structure only with the points in reveals: {w}");
                 None

@@ -306,6 +306,13 @@ pub(super) fn planar_parts(
     tracing::debug!("not planar: {w}");
     // Runs of bins with more on the plane than in front of it.
     let planar: Vec<bool> = on.iter().zip(&in_front).map(|(o, f)| o > f).collect();
+    // A part is fitted again on its own stretch: the whole's line was
+    // pulled by what is not planar (two blinds joined across the facade's
+    // pier between them lean on it).
+    let own_fit = |part: &Wall| {
+        let (line, inliers, rms) = refine(input, grid, params, part.line, part.u, &[band])?;
+        whole(input, line, inliers, rms).filter(|p| is_wall_like(input, params, p, band))
+    };
     let mut parts = Vec::new();
     let mut k = 0;
     while k < bins {
@@ -324,13 +331,6 @@ pub(super) fn planar_parts(
             .copied()
             .filter(|&i| (lo..hi).contains(&bin(u_of(i))))
             .collect();
-        // Fitted again on its own stretch: the whole's line was pulled
-        // by what is not planar (two blinds joined across the facade's
-        // pier between them lean on it).
-        let own_fit = |part: &Wall| {
-            let (line, inliers, rms) = refine(input, grid, params, part.line, part.u, &[band])?;
-            whole(input, line, inliers, rms).filter(|p| is_wall_like(input, params, p, band))
-        };
         if let Some(part) = whole(input, w.line, members, w.rms)
             && is_wall_like(input, params, &part, band)
         {
