@@ -404,8 +404,7 @@ fn stacked_window_jambs_and_a_cabinet_on_their_line_are_no_wall() {
 /// Generated 46's blinds in two windows join on one line across the pier
 /// between them, a line pulled 3° off the facade by what is not planar
 /// there. Each blind's planar part is fitted again on its own: parallel
-/// to the facade, a fill of its opening, which the plan leaves out. (Its
-/// realism draw 1 keeps another extra wall: a tree by the facade's end.)
+/// to the facade, a fill of its opening, which the plan leaves out.
 #[test]
 fn blinds_joined_across_a_pier_are_each_fitted_on_their_own_and_left_out() {
     let (input, truth) = small_scan(generated_as_written(46), 1);
@@ -417,6 +416,27 @@ fn blinds_joined_across_a_pier_are_each_fitted_on_their_own_and_left_out() {
         o.recall,
         o.precision
     );
+}
+
+/// A tree by the facade's end stands 2.6 to 3.4 m in front of it and
+/// reaches past its end (generated 34 and 46, realism draw 1: 1 319 and
+/// 342 inliers). Nothing of the building stands there: it is in front of
+/// the building, as what stands within the facade's length is.
+#[test]
+fn a_tree_by_the_facades_end_is_in_front_of_the_building() {
+    for seed in [34, 46] {
+        let b = generated_as_written(seed);
+        let r = b.realism.unwrap_or_else(Realism::field);
+        let (input, truth) = small_scan(b.with_realism(r), 1);
+        let s = score(&fit(&input, Method::Default), &truth);
+        let o = &s.overall;
+        assert!(
+            o.recall >= 0.999 && o.precision >= 0.999,
+            "generated {seed}: recall {:.3}, precision {:.3}",
+            o.recall,
+            o.precision
+        );
+    }
 }
 
 /// Generated 77's upper stories have every window covered (blinds and

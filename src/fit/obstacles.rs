@@ -163,8 +163,9 @@ pub fn in_front(input: &FitInput, walls: &[Wall]) -> Vec<bool> {
 /// Clear of a wall's face: a return that meets it stands off it by less.
 const CLEAR: f64 = 0.5;
 
-/// `k` stands wholly in front of `j`, mostly within `j`'s length, on the
-/// side every scanner that saw `k` stood: from outside, nothing of the
+/// `k` stands wholly in front of `j`, mostly within `j`'s length (or
+/// [`CLEAR`] past an end: a tree at the building's corner), on the side
+/// every scanner that saw `k` stood: from outside, nothing of the
 /// building stands there but what is built onto the facade, and that
 /// touches it.
 fn stands_before(seen_from: &[([f64; 3], [f64; 3])], k: &Wall, j: &Wall) -> bool {
@@ -176,10 +177,11 @@ fn stands_before(seen_from: &[([f64; 3], [f64; 3])], k: &Wall, j: &Wall) -> bool
         let (ua, ub) = (j.line.u(ends[0]), j.line.u(ends[1]));
         (ua.min(ub), ua.max(ub))
     };
-    let within = j.u[1].min(b) - j.u[0].max(a);
+    let [lo, hi] = [j.u[0] - CLEAR, j.u[1] + CLEAR];
+    let within = hi.min(b) - lo.max(a);
     // Across `j` (a plane through a crown), its foot's middle must be.
     let mostly_within = if b - a < 2.0 * CLEAR {
-        (a + b) / 2.0 >= j.u[0] && (a + b) / 2.0 <= j.u[1]
+        (a + b) / 2.0 >= lo && (a + b) / 2.0 <= hi
     } else {
         2.0 * within >= b - a
     };
@@ -282,6 +284,24 @@ mod tests {
         face(&mut input, [13.5, -6.0], [13.5, -3.5], [0.0, 5.0], 300);
         let tree = wall([13.5, -6.0], [13.5, -3.5], [0.0, 5.0], 2000..2300, SCANNER);
         assert_eq!(in_front(&input, &[facade, tree]), [false, true]);
+    }
+
+    #[test]
+    fn a_crown_reaching_past_the_facades_end_is_in_front_of_it() {
+        // 2.5 m across, 1.4 m of it past the end, 17° to the facade.
+        let (mut input, facade) = street();
+        face(&mut input, [14.9, -3.4], [17.3, -2.6], [0.0, 6.8], 600);
+        let tree = wall([14.9, -3.4], [17.3, -2.6], [0.0, 6.8], 2000..2600, SCANNER);
+        assert_eq!(in_front(&input, &[facade, tree]), [false, true]);
+    }
+
+    #[test]
+    fn the_front_of_a_wing_past_the_facades_end_is_not_in_front_of_it() {
+        // An L's wing stands forward of the facade from its end on.
+        let (mut input, facade) = street();
+        face(&mut input, [16.0, -5.0], [22.0, -5.0], [0.0, 6.0], 1500);
+        let wing = wall([16.0, -5.0], [22.0, -5.0], [0.0, 6.0], 2000..3500, SCANNER);
+        assert_eq!(in_front(&input, &[facade, wing]), [false, false]);
     }
 
     #[test]
