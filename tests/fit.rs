@@ -297,9 +297,7 @@ fn generated_buildings_keep_their_stories_and_walls() {
 #[test]
 fn realism_draws_with_ghosts_over_a_hidden_ceiling_or_a_leaning_wall_keep_their_walls() {
     for seed in [80, 34] {
-        let b = generated_as_written(seed);
-        let r = b.realism.unwrap_or_else(Realism::field);
-        let (input, truth) = small_scan(b.with_realism(r), 1);
+        let (input, truth) = realism_draw(seed, 1);
         let s = score(&fit(&input, Method::Default), &truth);
         let o = &s.overall;
         assert_eq!(s.plan_stories, s.truth_stories, "generated {seed}");
@@ -315,6 +313,14 @@ fn realism_draws_with_ghosts_over_a_hidden_ceiling_or_a_leaning_wall_keep_their_
 fn generated_as_written(seed: u64) -> Building {
     let text = toml::to_string(&Building::generated(seed)).unwrap();
     Building::parse(&text, "generated").unwrap()
+}
+
+/// Generated `seed` scanned with its realism (or the field preset), draw
+/// `draw`, as `fenestra simulate --realism --seed DRAW` scans it.
+fn realism_draw(seed: u64, draw: u64) -> (FitInput, Truth) {
+    let b = generated_as_written(seed);
+    let r = b.realism.unwrap_or_else(Realism::field);
+    small_scan(b.with_realism(r), draw)
 }
 
 /// `b` with `extra` more stories on top, each a copy of its top story:
@@ -388,9 +394,7 @@ fn a_walls_top_is_its_highest_run_not_the_points_strewn_above_it() {
 #[test]
 fn stacked_window_jambs_and_a_cabinet_on_their_line_are_no_wall() {
     for (seed, draw) in [(17, 1), (59, 2)] {
-        let b = generated_as_written(seed);
-        let r = b.realism.unwrap_or_else(Realism::field);
-        let (input, truth) = small_scan(b.with_realism(r), draw);
+        let (input, truth) = realism_draw(seed, draw);
         let s = score(&fit(&input, Method::Default), &truth);
         let o = &s.overall;
         assert!(
@@ -425,9 +429,7 @@ fn blinds_joined_across_a_pier_are_each_fitted_on_their_own_and_left_out() {
 #[test]
 fn a_tree_by_the_facades_end_is_in_front_of_the_building() {
     for seed in [34, 46] {
-        let b = generated_as_written(seed);
-        let r = b.realism.unwrap_or_else(Realism::field);
-        let (input, truth) = small_scan(b.with_realism(r), 1);
+        let (input, truth) = realism_draw(seed, 1);
         let s = score(&fit(&input, Method::Default), &truth);
         let o = &s.overall;
         assert!(
