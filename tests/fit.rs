@@ -323,6 +323,17 @@ fn realism_draw(seed: u64, draw: u64) -> (FitInput, Truth) {
     small_scan(b.with_realism(r), draw)
 }
 
+/// Every truth wall found, and no wall that is none.
+fn assert_every_wall_and_no_other(case: &str, s: &Score) {
+    let o = &s.overall;
+    assert!(
+        o.recall >= 0.999 && o.precision >= 0.999,
+        "{case}: recall {:.3}, precision {:.3}",
+        o.recall,
+        o.precision
+    );
+}
+
 /// `b` with `extra` more stories on top, each a copy of its top story:
 /// its windows, partitions and furniture.
 fn with_stories_on_top(mut b: Building, extra: usize) -> Building {
@@ -412,13 +423,9 @@ fn stacked_window_jambs_and_a_cabinet_on_their_line_are_no_wall() {
 #[test]
 fn blinds_joined_across_a_pier_are_each_fitted_on_their_own_and_left_out() {
     let (input, truth) = small_scan(generated_as_written(46), 1);
-    let s = score(&fit(&input, Method::Default), &truth);
-    let o = &s.overall;
-    assert!(
-        o.recall >= 0.999 && o.precision >= 0.999,
-        "recall {:.3}, precision {:.3}",
-        o.recall,
-        o.precision
+    assert_every_wall_and_no_other(
+        "generated 46",
+        &score(&fit(&input, Method::Default), &truth),
     );
 }
 
@@ -431,13 +438,7 @@ fn a_tree_by_the_facades_end_is_in_front_of_the_building() {
     for seed in [34, 46] {
         let (input, truth) = realism_draw(seed, 1);
         let s = score(&fit(&input, Method::Default), &truth);
-        let o = &s.overall;
-        assert!(
-            o.recall >= 0.999 && o.precision >= 0.999,
-            "generated {seed}: recall {:.3}, precision {:.3}",
-            o.recall,
-            o.precision
-        );
+        assert_every_wall_and_no_other(&format!("generated {seed}"), &s);
     }
 }
 

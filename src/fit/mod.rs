@@ -379,8 +379,7 @@ fn keep_structure(
     params: &Params,
     in_reveal: &[bool],
 ) -> Vec<walls::Wall> {
-    let flags = structure::structural_mask(input, &candidates, h, params);
-    let flags = structure::beyond_reveals(input, &candidates, h, params, in_reveal, flags);
+    let flags = structure::structural_mask(input, &candidates, h, params, in_reveal);
     candidates
         .into_iter()
         .zip(flags)

@@ -39,11 +39,21 @@ const SAMPLES: usize = 60;
 /// `ceiling_contact` of a story's ceiling, or whose top is hidden, and is
 /// `min_wall_height` tall within that story. Without any ceiling, every
 /// candidate stays.
+///
+/// A wall is structure only if it is without the points in the reveals
+/// of the walls it was seen through (`in_reveal`, by point): window jambs
+/// stacked story on story, joined on one line to a cabinet's side beyond,
+/// are no wall, and the cabinet's side alone is judged. A wall that is
+/// structure without them keeps the stories it spans with them (a side
+/// wall's inner face by the facade). What stands in another's thickness
+/// (a blind) is not judged again: the plan leaves it out later, and the
+/// rooms do not count its returns as theirs ([`super::infills`]).
 pub fn structural_mask(
     input: &FitInput,
     walls: &[Wall],
     h: &Horizontal,
     params: &Params,
+    in_reveal: &[bool],
 ) -> Vec<Option<Vec<usize>>> {
     // An inferred ceiling is reached at the lowest it can be: the highest
     // return under it.
@@ -81,29 +91,58 @@ pub fn structural_mask(
         (0..ceilings.len()).any(|k| reach[k] >= params.min_wall_height.min(ceilings[k] - below(k)))
     };
     let solid = Solid::new(input, walls);
+    // The stories `w` spans, judged in the place of wall `i`.
+    let stories_of = |i: usize, w: &Wall| -> Option<Vec<usize>> {
+        let mut r = reach(w, false);
+        if !strong(&r) && top_hidden(input, walls, i, w, &solid) {
+            r = reach(w, true);
+        }
+        // Within a story, the tallest part of a run.
+        let tall = |k: usize| {
+            w.runs
+                .iter()
+                .map(|r| r[1].min(ceilings[k]) - r[0].max(below(k)))
+                .fold(0.0, f64::max)
+                >= TALL_RUN
+        };
+        strong(&r).then(|| {
+            (0..ceilings.len())
+                .filter(|&k| r[k] >= STACKED_RUN || tall(k))
+                .collect()
+        })
+    };
     walls
         .par_iter()
         .enumerate()
         .map(|(i, w)| {
-            let mut r = reach(w, false);
-            if !strong(&r) && top_hidden(input, walls, i, &solid) {
-                r = reach(w, true);
+            let stories = stories_of(i, w)?;
+            if in_thickness(walls, i, w) {
+                return Some(stories);
             }
-            // Within a story, the tallest part of a run.
-            let tall = |k: usize| {
-                w.runs
-                    .iter()
-                    .map(|r| r[1].min(ceilings[k]) - r[0].max(below(k)))
-                    .fold(0.0, f64::max)
-                    >= TALL_RUN
-            };
-            strong(&r).then(|| {
-                (0..ceilings.len())
-                    .filter(|&k| r[k] >= STACKED_RUN || tall(k))
-                    .collect()
-            })
+            match beyond_reveals(input, w, in_reveal) {
+                None => Some(stories),
+                Some(rest) => {
+                    let stands = rest.is_some_and(|rest| stories_of(i, &rest).is_some());
+                    if !stands {
+                        tracing::debug!("structure only with the points in reveals: {w}");
+                    }
+                    stands.then_some(stories)
+                }
+            }
         })
         .collect()
+}
+
+/// `w` without the points in reveals (`None`: it has none there), if
+/// anything is left that is a wall's.
+fn beyond_reveals(input: &FitInput, w: &Wall, in_reveal: &[bool]) -> Option<Option<Wall>> {
+    let own: Vec<u32> = w
+        .inliers
+        .iter()
+        .copied()
+        .filter(|&k| !in_reveal[k as usize])
+        .collect();
+    (own.len() < w.inliers.len()).then(|| super::walls::whole(input, w.line, own, w.rms))
 }
 
 /// Where each wall's face has points, built for a wall when a beam first
@@ -131,10 +170,9 @@ impl<'a> Solid<'a> {
     }
 }
 
-/// Wall `i` stands in the thickness of another, parallel and just
-/// behind it: a blind, a pane, the other's inner face.
-fn in_thickness(walls: &[Wall], i: usize) -> bool {
-    let w = &walls[i];
+/// `w`, in the place of wall `i`, stands in the thickness of another,
+/// parallel and just behind it: a blind, a pane, the other's inner face.
+fn in_thickness(walls: &[Wall], i: usize, w: &Wall) -> bool {
     walls.iter().enumerate().any(|(j, o)| {
         let dot = o.line.n[0] * w.line.n[0] + o.line.n[1] * w.line.n[1];
         let mid = w.line.at((w.u[0] + w.u[1]) / 2.0);
@@ -149,12 +187,12 @@ fn in_thickness(walls: &[Wall], i: usize) -> bool {
     })
 }
 
-/// Two thirds of the beams aimed just above wall `i`'s top points meet a
-/// solid part of another wall first. Walls in the thickness of another (blinds, panes)
-/// are never hidden: their top is the window's head.
-fn top_hidden(input: &FitInput, walls: &[Wall], i: usize, solid: &Solid) -> bool {
-    let w = &walls[i];
-    if in_thickness(walls, i) {
+/// Two thirds of the beams aimed just above the top points of `w`, in
+/// the place of wall `i`, meet a solid part of another wall first. Walls
+/// in the thickness of another (blinds, panes) are never hidden: their
+/// top is the window's head.
+fn top_hidden(input: &FitInput, walls: &[Wall], i: usize, w: &Wall, solid: &Solid) -> bool {
+    if in_thickness(walls, i, w) {
         return false;
     }
     let tops = top_points(input, w);
@@ -176,68 +214,6 @@ fn top_hidden(input: &FitInput, walls: &[Wall], i: usize, solid: &Solid) -> bool
     tried > 0 && 3 * hidden >= 2 * tried
 }
 
-/// `flags` ([`structural_mask`] of `walls`) less the walls that are no
-/// structure without the points in the reveals of the walls they were
-/// seen through: window jambs stacked story on story, joined on one line
-/// to a cabinet's side beyond, are no wall, and the cabinet's side alone
-/// is judged. A wall that is structure without them keeps the stories it
-/// spans with them (a side wall's inner face by the facade). What stands
-/// in another's thickness (a blind) stays: the plan leaves it out later,
-/// and the rooms do not count its returns as theirs ([`super::infills`]).
-pub fn beyond_reveals(
-    input: &FitInput,
-    walls: &[Wall],
-    h: &Horizontal,
-    params: &Params,
-    in_reveal: &[bool],
-    flags: Vec<Option<Vec<usize>>>,
-) -> Vec<Option<Vec<usize>>> {
-    let rests: Vec<Option<Option<Wall>>> = walls
-        .par_iter()
-        .enumerate()
-        .zip(&flags)
-        .map(|((i, w), flag)| {
-            if flag.is_none() || in_thickness(walls, i) {
-                return None;
-            }
-            let own: Vec<u32> = w
-                .inliers
-                .iter()
-                .copied()
-                .filter(|&k| !in_reveal[k as usize])
-                .collect();
-            (own.len() < w.inliers.len()).then(|| super::walls::whole(input, w.line, own, w.rms))
-        })
-        .collect();
-    if rests.iter().all(Option::is_none) {
-        return flags;
-    }
-    // Judged among the others as they are: they hide the rests' tops.
-    let judged: Vec<Wall> = walls
-        .iter()
-        .zip(&rests)
-        .map(|(w, rest)| match rest {
-            Some(Some(r)) => r.clone(),
-            _ => w.clone(),
-        })
-        .collect();
-    let again = structural_mask(input, &judged, h, params);
-    flags
-        .into_iter()
-        .zip(rests.iter().zip(again))
-        .zip(walls)
-        .map(|((flag, (rest, again)), w)| match rest {
-            Some(Some(_)) if again.is_some() => flag,
-            // Nothing left, or no structure without them.
-            Some(_) => {
-                tracing::debug!("structure only with the points in reveals: {w}");
-                None
-            }
-            None => flag,
-        })
-        .collect()
-}
-
 /// Top points of a sparsely seen wall: at least this many.
 const MIN_TOPS: usize = 5;
 
@@ -255,9 +231,14 @@ fn top_points(input: &FitInput, w: &Wall) -> Vec<u32> {
             .copied()
             .filter(|&k| (low..=top).contains(&z(k)))
     };
+    // The MIN_TOPS-th highest, without sorting the run.
     let mut heights: Vec<f64> = run().map(z).collect();
-    heights.sort_by(|a, b| b.total_cmp(a));
-    let floor = heights.get(MIN_TOPS - 1).map_or(low, |&h| h.min(top - 0.1));
+    let floor = if heights.len() >= MIN_TOPS {
+        let (_, &mut h, _) = heights.select_nth_unstable_by(MIN_TOPS - 1, |a, b| b.total_cmp(a));
+        h.min(top - 0.1)
+    } else {
+        low
+    };
     run().filter(|&k| z(k) >= floor).collect()
 }
 
@@ -288,7 +269,7 @@ mod tests {
             ..Horizontal::default()
         };
         let params = Params::default();
-        let mask = structural_mask(&FitInput::default(), &[wall], &h, &params);
+        let mask = structural_mask(&FitInput::default(), &[wall], &h, &params, &[]);
         assert_eq!(mask, vec![Some(vec![0, 1, 2])]);
     }
 }
