@@ -442,6 +442,34 @@ fn a_tree_by_the_facades_end_is_in_front_of_the_building() {
     }
 }
 
+/// Generated 27 with its setups 12 m farther from the first facade. Its
+/// back wall is seen through the windows on the lower stories, and on the
+/// top story a plane 15 cm in front of it. A short piece of that plane lies
+/// within the noise of a line to the back wall, tilted half a degree.
+/// Joined pair by pair, the two planes became one wall off both; each
+/// face is found on its own, on every story.
+#[test]
+fn two_parallel_planes_15_cm_apart_are_two_walls_however_their_pieces_chain() {
+    let mut b = generated_as_written(27);
+    let (a, e) = (b.footprint[0], b.footprint[1]);
+    let length = (e[0] - a[0]).hypot(e[1] - a[1]);
+    let out = [(e[1] - a[1]) / length, -(e[0] - a[0]) / length];
+    for s in &mut b.setups {
+        let side = (s.position[0] - a[0]) * out[0] + (s.position[1] - a[1]) * out[1];
+        let k = 12.0_f64.copysign(side);
+        s.position = [
+            s.position[0] + k * out[0],
+            s.position[1] + k * out[1],
+            s.position[2],
+        ];
+    }
+    let (input, truth) = small_scan(b, 1);
+    assert_every_wall_and_no_other(
+        "generated 27, setups 12 m farther",
+        &score(&fit(&input, Method::Default), &truth),
+    );
+}
+
 /// Generated 77's upper stories have every window covered (blinds and
 /// opaque panes): nothing inside them is seen, not even their ceilings,
 /// with realism, and from inside the building has one story. Its

@@ -1,6 +1,8 @@
 //! One wall per physical face: pieces on one line within the noise,
 //! seen from the same side, are joined whatever lies between them, with
-//! a joint line tested from each piece's moments (no points copied).
+//! a joint line tested from each piece's moments (no points copied), pair
+//! by pair, and for the group as a whole where a chain of pairs is off
+//! one line.
 
 use rayon::prelude::*;
 
@@ -11,40 +13,23 @@ use crate::fit::{FitInput, Params};
 
 /// Pieces of one face on one line become one wall, whatever lies
 /// between them (windows, doors, stretches no beam reached): groups of
-/// pairwise-collinear pieces seen from the same side are refitted once on
-/// the union of their points, each with the pieces it joined. Gaps that
-/// beams show to be open are cut again later ([`crate::fit::gaps::split_open`]).
+/// collinear pieces seen from the same side ([`collinear_groups`]) are
+/// refitted once on the union of their points, each with the pieces it
+/// joined. Gaps that beams show to be open are cut again later
+/// ([`crate::fit::gaps::split_open`]).
 pub(super) fn join_collinear(
     input: &FitInput,
     params: &Params,
     walls: Vec<Wall>,
 ) -> Vec<(Wall, Vec<Wall>)> {
-    let mut group: Vec<usize> = (0..walls.len()).collect();
-    fn root(group: &mut [usize], mut i: usize) -> usize {
-        while group[i] != i {
-            group[i] = group[group[i]];
-            i = group[i];
-        }
-        i
-    }
     let moments: Vec<Moments> = walls
         .par_iter()
         .map(|w| Moments::of(input, &w.inliers))
         .collect();
-    for i in 0..walls.len() {
-        for j in i + 1..walls.len() {
-            if root(&mut group, i) != root(&mut group, j)
-                && collinear(&walls[i], &walls[j], [&moments[i], &moments[j]], params)
-            {
-                let (a, b) = (root(&mut group, i), root(&mut group, j));
-                group[a.max(b)] = a.min(b);
-            }
-        }
-    }
+    let groups = collinear_groups(&walls, &moments, params);
     let mut members: Vec<Vec<Wall>> = (0..walls.len()).map(|_| Vec::new()).collect();
-    for (i, w) in walls.into_iter().enumerate() {
-        let r = root(&mut group, i);
-        members[r].push(w);
+    for (w, g) in walls.into_iter().zip(groups) {
+        members[g].push(w);
     }
     let pts = &input.points;
     let mut out = Vec::new();
@@ -71,8 +56,130 @@ pub(super) fn join_collinear(
     out
 }
 
+/// Each piece's group (the index of its first member): chains of
+/// collinear pairs, as long as the points of a chain lie on one line
+/// within the noise. Where they do not, the chain joined two surfaces (a
+/// short piece tilted between two parallel faces 15 cm apart, within the
+/// noise of each), and its pairs join again best first (by how far the
+/// line of both leaves either off), two groups only where each of their
+/// pieces lies on the line of all ([`one_line`]).
+fn collinear_groups(walls: &[Wall], moments: &[Moments], params: &Params) -> Vec<usize> {
+    let mut pairs: Vec<(f64, usize, usize)> = (0..walls.len())
+        .into_par_iter()
+        .flat_map_iter(|i| {
+            (i + 1..walls.len()).filter_map(move |j| {
+                let (a, b, ma, mb) = (&walls[i], &walls[j], &moments[i], &moments[j]);
+                collinear(a, b, [ma, mb], params).then(|| {
+                    let joint = ma.plus(mb).line(&a.line);
+                    let off = misfit(ma, &joint, &a.line).max(misfit(mb, &joint, &b.line));
+                    (off, i, j)
+                })
+            })
+        })
+        .collect();
+    pairs.sort_by(|a, b| a.0.total_cmp(&b.0).then((a.1, a.2).cmp(&(b.1, b.2))));
+    let chains = joined(walls.len(), &pairs, |_| true);
+    let mut members: Vec<Vec<usize>> = vec![Vec::new(); walls.len()];
+    for (k, &g) in chains.iter().enumerate() {
+        members[g].push(k);
+    }
+    let two_surfaces: Vec<bool> = members
+        .iter()
+        .map(|m| m.len() > 1 && rms_off_one_line(walls, moments, m) > ONE_FACE * params.noise)
+        .collect();
+    let within: Vec<(f64, usize, usize)> = pairs
+        .into_iter()
+        .filter(|&(_, i, _)| two_surfaces[chains[i]])
+        .collect();
+    let regrouped = joined(walls.len(), &within, |groups| {
+        one_line(walls, moments, groups, params)
+    });
+    (0..walls.len())
+        .map(|k| {
+            if two_surfaces[chains[k]] {
+                regrouped[k]
+            } else {
+                chains[k]
+            }
+        })
+        .collect()
+}
+
+/// A chain's points lie this many sigma of the noise off their line, rms,
+/// at most: a face's do within the noise, its bow and registration error.
+const ONE_FACE: f64 = 2.0;
+
+/// Groups of `n` pieces joined along `pairs` in their order, two groups
+/// only where `accept` takes their members; each piece's group is the
+/// index of its first member.
+fn joined(
+    n: usize,
+    pairs: &[(f64, usize, usize)],
+    accept: impl Fn([&[usize]; 2]) -> bool,
+) -> Vec<usize> {
+    let mut group: Vec<usize> = (0..n).collect();
+    let mut members: Vec<Vec<usize>> = (0..n).map(|i| vec![i]).collect();
+    for &(_, i, j) in pairs {
+        let (a, b) = (group[i].min(group[j]), group[i].max(group[j]));
+        if a == b || !accept([&members[a], &members[b]]) {
+            continue;
+        }
+        let moved = std::mem::take(&mut members[b]);
+        for &k in &moved {
+            group[k] = a;
+        }
+        members[a].extend(moved);
+    }
+    group
+}
+
+/// How far the points of `members` lie off the line fitted to all of
+/// them, rms.
+fn rms_off_one_line(walls: &[Wall], moments: &[Moments], members: &[usize]) -> f64 {
+    let Some(sum) = members
+        .iter()
+        .map(|&k| moments[k].clone())
+        .reduce(|a, b| a.plus(&b))
+    else {
+        return 0.0;
+    };
+    sum.msd(&sum.line(&walls[members[0]].line)).sqrt()
+}
+
+/// Whether every piece of both groups lies on the line fitted to all of
+/// their points: off it by at most two sigma, and as much more as a
+/// finished wall may bow over their span ([`flatness`]), more than off
+/// its own line.
+fn one_line(walls: &[Wall], moments: &[Moments], groups: [&[usize]; 2], params: &Params) -> bool {
+    let all = || groups.iter().flat_map(|g| g.iter().copied());
+    let Some(sum) = all().map(|k| moments[k].clone()).reduce(|a, b| a.plus(&b)) else {
+        return true;
+    };
+    let line = sum.line(&walls[groups[0][0]].line);
+    let (lo, hi) = all()
+        .flat_map(|k| walls[k].u.map(|u| line.u(walls[k].line.at(u))))
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), u| {
+            (lo.min(u), hi.max(u))
+        });
+    let tolerance = pair_tolerance(params) + flatness(hi - lo);
+    all().all(|k| misfit(&moments[k], &line, &walls[k].line) <= tolerance)
+}
+
+/// How much farther, rms, a piece's points lie from `joint` than from
+/// `own`, its own line.
+fn misfit(m: &Moments, joint: &Line, own: &Line) -> f64 {
+    (m.msd(joint) - m.msd(own)).max(0.0).sqrt()
+}
+
+/// How far off a joint line a piece may lie beyond its own line's fit:
+/// two sigma, and half a cell (the Hough stage's resolution).
+fn pair_tolerance(params: &Params) -> f64 {
+    (2.0 * params.noise).max(params.cell / 2.0)
+}
+
 /// Count, mean and covariance of a piece's points in the plan: what a
 /// joint line fit needs, without the points.
+#[derive(Clone)]
 struct Moments {
     n: f64,
     mean: [f64; 2],
@@ -114,21 +221,28 @@ impl Moments {
             + line.dist(self.mean).powi(2)
     }
 
-    /// The total least squares line of both sets of points.
-    fn joint(a: &Moments, b: &Moments, like: &Line) -> Line {
-        let n = a.n + b.n;
+    /// The moments of both sets of points together.
+    fn plus(&self, b: &Moments) -> Moments {
+        let n = self.n + b.n;
         let mean = [
-            (a.n * a.mean[0] + b.n * b.mean[0]) / n,
-            (a.n * a.mean[1] + b.n * b.mean[1]) / n,
+            (self.n * self.mean[0] + b.n * b.mean[0]) / n,
+            (self.n * self.mean[1] + b.n * b.mean[1]) / n,
         ];
         let part = |m: &Moments, k: usize, i: usize, j: usize| {
             m.n / n * (m.cov[k] + (m.mean[i] - mean[i]) * (m.mean[j] - mean[j]))
         };
-        let (cxx, cxy, cyy) = (
-            part(a, 0, 0, 0) + part(b, 0, 0, 0),
-            part(a, 1, 0, 1) + part(b, 1, 0, 1),
-            part(a, 2, 1, 1) + part(b, 2, 1, 1),
-        );
+        let cov = [
+            part(self, 0, 0, 0) + part(b, 0, 0, 0),
+            part(self, 1, 0, 1) + part(b, 1, 0, 1),
+            part(self, 2, 1, 1) + part(b, 2, 1, 1),
+        ];
+        Moments { n, mean, cov }
+    }
+
+    /// The total least squares line of the points, its normal on the side
+    /// of `like`'s.
+    fn line(&self, like: &Line) -> Line {
+        let [cxx, cxy, cyy] = self.cov;
         let phi = 0.5 * (2.0 * cxy).atan2(cxx - cyy);
         let mut normal = [-phi.sin(), phi.cos()];
         if normal[0] * like.n[0] + normal[1] * like.n[1] < 0.0 {
@@ -136,7 +250,7 @@ impl Moments {
         }
         Line {
             n: normal,
-            d: normal[0] * mean[0] + normal[1] * mean[1],
+            d: normal[0] * self.mean[0] + normal[1] * self.mean[1],
         }
     }
 }
@@ -166,17 +280,17 @@ fn collinear(a: &Wall, b: &Wall, m: [&Moments; 2], params: &Params) -> bool {
     if stepped(a, b, params) {
         return false;
     }
-    let tolerance = (2.0 * params.noise).max(params.cell / 2.0);
+    let tolerance = pair_tolerance(params);
     let within = |joint: &Line, slack: f64| {
         [(a, m[0]), (b, m[1])]
             .iter()
-            .all(|(w, m)| (m.msd(joint) - m.msd(&w.line)).max(0.0).sqrt() <= tolerance + slack)
+            .all(|(w, m)| misfit(m, joint, &w.line) <= tolerance + slack)
     };
     let apart = (a.line.u(mb) - a.line.u(ma)).abs();
     within(
-        &Moments::joint(&m[0].weighed_once(), &m[1].weighed_once(), &a.line),
+        &m[0].weighed_once().plus(&m[1].weighed_once()).line(&a.line),
         0.0,
-    ) && within(&Moments::joint(m[0], m[1], &a.line), flatness(apart))
+    ) && within(&m[0].plus(m[1]).line(&a.line), flatness(apart))
 }
 
 /// How far a finished wall may lie off a straight line between two points
@@ -254,6 +368,29 @@ mod tests {
         // A face 8 cm behind is another face.
         let (behind, behind_m) = piece(&mut input, [11.0, 12.6], 0.08, 190);
         assert!(!collinear(&long, &behind, [&long_m, &behind_m], &params));
+    }
+
+    #[test]
+    fn a_piece_tilted_between_two_parallel_faces_joins_one_of_them_not_both() {
+        let params = Params {
+            noise: 0.01,
+            ..Params::default()
+        };
+        let mut input = FitInput {
+            setups: vec![[10.0, -12.0, 1.5]],
+            ..FitInput::default()
+        };
+        // A plane of the top story and, 15 cm behind it, the back wall
+        // (generated 27 from 12 m farther back), with a short piece of the
+        // plane far along: the short piece is within the noise of a line
+        // to the back wall, tilted half a degree.
+        let (plane, plane_m) = piece(&mut input, [9.75, 14.35], 0.0, 769);
+        let (short, short_m) = piece(&mut input, [0.85, 1.74], 0.0, 154);
+        let (back, back_m) = piece(&mut input, [16.22, 19.5], 0.15, 1283);
+        assert!(collinear(&short, &back, [&short_m, &back_m], &params));
+        assert!(!collinear(&plane, &back, [&plane_m, &back_m], &params));
+        let groups = collinear_groups(&[plane, short, back], &[plane_m, short_m, back_m], &params);
+        assert_eq!(groups, vec![0, 0, 2], "the short piece with its plane");
     }
 
     #[test]

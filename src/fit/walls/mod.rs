@@ -76,11 +76,19 @@ pub fn candidates(input: &FitInput, params: &Params, laps: &Laps) -> Option<(Vec
     for (w, _) in &joined {
         tracing::trace!("piece {w}");
     }
-    let walls = on_own_points(input, params, judged(input, &grid, params, joined, laps));
+    let walls = judged(input, &grid, params, joined, laps);
     laps.done("merged and filtered")?;
-    let walls: Vec<Wall> = walls
+    let parts: Vec<(Wall, f64)> = walls
         .into_par_iter()
-        .flat_map_iter(|(w, band)| planar_parts(input, &grid, params, w, band))
+        .flat_map_iter(|(w, band)| {
+            planar_parts(input, &grid, params, w, band)
+                .into_iter()
+                .map(move |p| (p, band))
+        })
+        .collect();
+    let walls = on_own_points(input, params, parts)
+        .into_iter()
+        .map(|(w, _)| w)
         .collect();
     laps.done("free space")?;
     Some((walls, params.clone()))
