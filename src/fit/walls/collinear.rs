@@ -136,14 +136,17 @@ fn joined(
 /// How far the points of `members` lie off the line fitted to all of
 /// them, rms.
 fn rms_off_one_line(walls: &[Wall], moments: &[Moments], members: &[usize]) -> f64 {
-    let Some(sum) = members
-        .iter()
-        .map(|&k| moments[k].clone())
-        .reduce(|a, b| a.plus(&b))
-    else {
+    let Some(sum) = summed(moments, members.iter().copied()) else {
         return 0.0;
     };
     sum.msd(&sum.line(&walls[members[0]].line)).sqrt()
+}
+
+/// The moments of `members`' points together.
+fn summed(moments: &[Moments], members: impl Iterator<Item = usize>) -> Option<Moments> {
+    members
+        .map(|k| moments[k].clone())
+        .reduce(|a, b| a.plus(&b))
 }
 
 /// Whether every piece of both groups lies on the line fitted to all of
@@ -152,7 +155,7 @@ fn rms_off_one_line(walls: &[Wall], moments: &[Moments], members: &[usize]) -> f
 /// its own line.
 fn one_line(walls: &[Wall], moments: &[Moments], groups: [&[usize]; 2], params: &Params) -> bool {
     let all = || groups.iter().flat_map(|g| g.iter().copied());
-    let Some(sum) = all().map(|k| moments[k].clone()).reduce(|a, b| a.plus(&b)) else {
+    let Some(sum) = summed(moments, all()) else {
         return true;
     };
     let line = sum.line(&walls[groups[0][0]].line);
