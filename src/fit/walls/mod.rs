@@ -78,6 +78,8 @@ pub fn candidates(input: &FitInput, params: &Params, laps: &Laps) -> Option<(Vec
     }
     let walls = judged(input, &grid, params, joined, laps);
     laps.done("merged and filtered")?;
+    // Planar parts first: what a stronger wall has that is not planar (a
+    // crown, cars in front) is no reason for a weaker wall to go.
     let parts: Vec<(Wall, f64)> = walls
         .into_par_iter()
         .flat_map_iter(|(w, band)| {
