@@ -78,11 +78,7 @@ fn collinear_groups(walls: &[Wall], moments: &[Moments], params: &Params) -> Vec
         })
         .collect();
     pairs.sort_by(|a, b| a.0.total_cmp(&b.0).then((a.1, a.2).cmp(&(b.1, b.2))));
-    let chains = joined(walls.len(), &pairs, |_| true);
-    let mut members: Vec<Vec<usize>> = vec![Vec::new(); walls.len()];
-    for (k, &g) in chains.iter().enumerate() {
-        members[g].push(k);
-    }
+    let (chains, members) = joined(walls.len(), &pairs, |_| true);
     let two_surfaces: Vec<bool> = members
         .iter()
         .map(|m| m.len() > 1 && rms_off_one_line(walls, moments, m) > ONE_FACE * params.noise)
@@ -91,7 +87,7 @@ fn collinear_groups(walls: &[Wall], moments: &[Moments], params: &Params) -> Vec
         .into_iter()
         .filter(|&(_, i, _)| two_surfaces[chains[i]])
         .collect();
-    let regrouped = joined(walls.len(), &within, |groups| {
+    let (regrouped, _) = joined(walls.len(), &within, |groups| {
         one_line(walls, moments, groups, params)
     });
     (0..walls.len())
@@ -110,13 +106,13 @@ fn collinear_groups(walls: &[Wall], moments: &[Moments], params: &Params) -> Vec
 const ONE_FACE: f64 = 2.0;
 
 /// Groups of `n` pieces joined along `pairs` in their order, two groups
-/// only where `accept` takes their members; each piece's group is the
-/// index of its first member.
+/// only where `accept` takes their members: each piece's group (the index
+/// of its first member), and each group's members.
 fn joined(
     n: usize,
     pairs: &[(f64, usize, usize)],
     accept: impl Fn([&[usize]; 2]) -> bool,
-) -> Vec<usize> {
+) -> (Vec<usize>, Vec<Vec<usize>>) {
     let mut group: Vec<usize> = (0..n).collect();
     let mut members: Vec<Vec<usize>> = (0..n).map(|i| vec![i]).collect();
     for &(_, i, j) in pairs {
@@ -130,7 +126,7 @@ fn joined(
         }
         members[a].extend(moved);
     }
-    group
+    (group, members)
 }
 
 /// How far the points of `members` lie off the line fitted to all of
@@ -335,6 +331,19 @@ fn stepped(a: &Wall, b: &Wall, params: &Params) -> bool {
 mod tests {
     use super::*;
 
+    /// A scan with 1 cm of noise, no points yet, its scanner at `setup`.
+    fn scene(setup: [f64; 3]) -> (Params, FitInput) {
+        let params = Params {
+            noise: 0.01,
+            ..Params::default()
+        };
+        let input = FitInput {
+            setups: vec![setup],
+            ..FitInput::default()
+        };
+        (params, input)
+    }
+
     /// A piece's points along y = `y` over `x`, `n` of them, alternating
     /// 1 cm either side, and its wall.
     fn piece(input: &mut FitInput, x: [f64; 2], y: f64, n: usize) -> (Wall, Moments) {
@@ -352,14 +361,7 @@ mod tests {
 
     #[test]
     fn a_short_piece_far_along_a_bowed_wall_joins_it_a_parallel_face_does_not() {
-        let params = Params {
-            noise: 0.01,
-            ..Params::default()
-        };
-        let mut input = FitInput {
-            setups: vec![[4.0, -8.0, 1.5]],
-            ..FitInput::default()
-        };
+        let (params, mut input) = scene([4.0, -8.0, 1.5]);
         // 8 m of the wall seen in the room, and 1.6 m of it through a door
         // in the partition beyond, 3 cm off the first piece's line where
         // the wall bows back: the noise allows 2.5 cm, and a bow over the
@@ -375,14 +377,7 @@ mod tests {
 
     #[test]
     fn a_piece_tilted_between_two_parallel_faces_joins_one_of_them_not_both() {
-        let params = Params {
-            noise: 0.01,
-            ..Params::default()
-        };
-        let mut input = FitInput {
-            setups: vec![[10.0, -12.0, 1.5]],
-            ..FitInput::default()
-        };
+        let (params, mut input) = scene([10.0, -12.0, 1.5]);
         // A plane of the top story and, 15 cm behind it, the back wall
         // (generated 27 from 12 m farther back), with a short piece of the
         // plane far along: the short piece is within the noise of a line
