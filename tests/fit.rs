@@ -6,7 +6,7 @@ mod common;
 use common::{fenestra, fixture, path_str, stderr};
 use fenestra::building::{Building, Realism};
 use fenestra::cloud::Scan;
-use fenestra::fit::{FitInput, FloorSource, Method, Plan, ThicknessSource, fit};
+use fenestra::fit::{FitInput, FloorSource, Method, Plan, PositionFrom, ThicknessSource, fit};
 use fenestra::io;
 use fenestra::raycast::point_in_polygon;
 use fenestra::score::fixture::{realistic, small_scan};
@@ -878,50 +878,133 @@ fn room_scan1_turned_and_moved_keeps_its_height_and_its_room() {
     }
 }
 
+/// The plan of `scan` (`fit` run on it), and what `fit` said on stderr.
+fn fitted(scan: &std::path::Path, dir: &std::path::Path) -> (Plan, String) {
+    let plan = dir.join("plan.json");
+    let out = fenestra(&["fit", path_str(scan), "-o", path_str(&plan)]);
+    assert_eq!(out.status.code(), Some(0), "{}", stderr(&out));
+    let plan: Plan = serde_json::from_slice(&std::fs::read(&plan).unwrap()).unwrap();
+    (plan, stderr(&out))
+}
+
+/// Simulates `building` into `scan` (its format by extension), with its
+/// truth where asked.
+fn simulated(
+    building: &str,
+    scan: &std::path::Path,
+    points: &str,
+    truth: Option<&std::path::Path>,
+) {
+    let building = fixture(building);
+    let mut args = vec!["simulate", path_str(&building), "--points", points, "-q"];
+    args.extend(["-o", path_str(scan)]);
+    if let Some(t) = truth {
+        args.extend(["--truth", path_str(t)]);
+    }
+    let out = fenestra(&args);
+    assert_eq!(out.status.code(), Some(0), "{}", stderr(&out));
+}
+
+/// Where the truth's setups stood.
+fn stood(truth: &std::path::Path) -> Vec<[f64; 3]> {
+    let truth: serde_json::Value = serde_json::from_slice(&std::fs::read(truth).unwrap()).unwrap();
+    let setups = truth["setups"].as_array().unwrap();
+    setups
+        .iter()
+        .map(|s| std::array::from_fn(|k| s["position"][k].as_f64().unwrap()))
+        .collect()
+}
+
 /// A street scan written as PLY records no scanner: `fit` tells where it
-/// stood from the ground's returns, says so, and finds the walls it finds
-/// in the PTX of the same scan. An inside scan at the origin keeps it.
+/// stood from the order of its points (a scanner's columns), says so, and
+/// finds the walls it finds in the PTX of the same scan. The same points
+/// in another order (sorted along x) tell it by the ground's returns
+/// instead. The real room scan, in its sensor's frame, stood at the
+/// origin, and its order says so.
 #[test]
-fn a_scan_that_records_no_scanner_is_fitted_from_where_its_ground_says_it_stood() {
+fn a_scan_that_records_no_scanner_is_fitted_from_where_its_points_say_it_stood() {
     let dir = tempfile::tempdir().unwrap();
     let (ply, ptx, truth) = (
         dir.path().join("s.ply"),
         dir.path().join("s.ptx"),
         dir.path().join("truth.json"),
     );
-    let building = fixture("buildings/f_raw_street.toml");
-    for (scan, more) in [(&ply, vec!["--truth", path_str(&truth)]), (&ptx, vec![])] {
-        let mut args = vec!["simulate", path_str(&building), "--points", "200000", "-q"];
-        args.extend(["-o", path_str(scan)]);
-        args.extend(more);
-        let out = fenestra(&args);
-        assert_eq!(out.status.code(), Some(0), "{}", stderr(&out));
-    }
-    let walls = |scan: &std::path::Path| {
-        let plan = dir.path().join("plan.json");
-        let out = fenestra(&["fit", path_str(scan), "-o", path_str(&plan)]);
-        assert_eq!(out.status.code(), Some(0), "{}", stderr(&out));
-        let plan: Plan = serde_json::from_slice(&std::fs::read(&plan).unwrap()).unwrap();
-        (plan, stderr(&out))
-    };
-    let (from_ply, said) = walls(&ply);
-    let (from_ptx, _) = walls(&ptx);
+    simulated("buildings/f_raw_street.toml", &ply, "200000", Some(&truth));
+    simulated("buildings/f_raw_street.toml", &ptx, "200000", None);
+    let (from_ply, said) = fitted(&ply, dir.path());
+    let (from_ptx, _) = fitted(&ptx, dir.path());
+    assert!(
+        said.contains("told by the order of its points: 1 setup(s) at ("),
+        "{said}"
+    );
+    let stood = stood(&truth)[0];
+    let at = from_ply.setups[0].position;
+    let off = (0..3).map(|k| (at[k] - stood[k]).abs()).fold(0.0, f64::max);
+    assert!(off < 0.02, "told {at:?}, stood at {stood:?}");
+    assert_eq!(from_ply.setups[0].position_from, PositionFrom::ScanOrder);
+    assert_eq!(from_ptx.setups[0].position_from, PositionFrom::Recorded);
+    assert_eq!(from_ply.walls.len(), from_ptx.walls.len());
+    assert_eq!(from_ply.stories.len(), from_ptx.stories.len());
+    // Sorted along x: no order of a scanner's, the ground's falloff tells.
+    let xyz = dir.path().join("s.xyz");
+    let out = fenestra(&["convert", path_str(&ply), path_str(&xyz), "-q"]);
+    assert_eq!(out.status.code(), Some(0), "{}", stderr(&out));
+    let text = std::fs::read_to_string(&xyz).unwrap();
+    let mut lines: Vec<&str> = text.lines().collect();
+    let x = |l: &str| l.split_whitespace().next().unwrap().parse::<f64>().unwrap();
+    lines.sort_by(|a, b| x(a).total_cmp(&x(b)));
+    std::fs::write(&xyz, lines.join("\n")).unwrap();
+    let (sorted, said) = fitted(&xyz, dir.path());
     assert!(
         said.contains("estimated from the ground's returns at ("),
         "{said}"
     );
-    let truth: serde_json::Value = serde_json::from_slice(&std::fs::read(&truth).unwrap()).unwrap();
-    let stood = &truth["setups"][0]["position"];
-    let at = from_ply.setups[0].position;
-    let off = (at[0] - stood[0].as_f64().unwrap()).hypot(at[1] - stood[1].as_f64().unwrap());
-    assert!(off < 1.0, "estimated {at:?}, stood at {stood}");
+    let at = sorted.setups[0].position;
+    assert!(
+        (at[0] - stood[0]).hypot(at[1] - stood[1]) < 1.0,
+        "estimated {at:?}"
+    );
+    assert_eq!(sorted.setups[0].position_from, PositionFrom::GroundFalloff);
+    assert_eq!(sorted.walls.len(), from_ptx.walls.len());
+    let (room, said) = fitted(&fixture("real/room_scan1.pcd"), dir.path());
+    assert!(
+        said.contains("told by the order of its points: 1 setup(s)"),
+        "{said}"
+    );
+    let at = room.setups[0].position;
+    assert!(at.iter().all(|v| v.abs() < 0.01), "{at:?}");
+}
+
+/// Four setups merged into one PLY, one after another, as exports write
+/// them: each is told apart where its points begin, where it stood, and
+/// the plan is the one of the PTX that records them.
+#[test]
+fn setups_merged_into_a_file_without_poses_are_told_apart_by_their_order() {
+    let dir = tempfile::tempdir().unwrap();
+    let (ply, ptx, truth) = (
+        dir.path().join("s.ply"),
+        dir.path().join("s.ptx"),
+        dir.path().join("truth.json"),
+    );
+    simulated("buildings/c_four_sides.toml", &ply, "200000", Some(&truth));
+    simulated("buildings/c_four_sides.toml", &ptx, "200000", None);
+    let (from_ply, said) = fitted(&ply, dir.path());
+    let (from_ptx, _) = fitted(&ptx, dir.path());
+    assert!(
+        said.contains("told by the order of its points: 4 setup(s)"),
+        "{said}"
+    );
+    let stood = stood(&truth);
+    assert_eq!(from_ply.setups.len(), stood.len());
+    for (told, stood) in from_ply.setups.iter().zip(&stood) {
+        let off = (0..3)
+            .map(|k| (told.position[k] - stood[k]).abs())
+            .fold(0.0, f64::max);
+        assert!(off < 0.02, "told {:?}, stood at {stood:?}", told.position);
+    }
     assert_eq!(from_ply.walls.len(), from_ptx.walls.len());
+    assert_eq!(from_ply.rooms.len(), from_ptx.rooms.len());
     assert_eq!(from_ply.stories.len(), from_ptx.stories.len());
-    // The real room is in its sensor's frame, its viewpoint the identity:
-    // the ground agrees, and the origin is kept.
-    let (room, said) = walls(&fixture("real/room_scan1.pcd"));
-    assert!(said.contains("the origin is kept"), "{said}");
-    assert_eq!(room.setups[0].position, [0.0, 0.0, 0.0]);
 }
 
 #[test]

@@ -6,8 +6,9 @@ use std::path::{Path, PathBuf};
 
 use clap::Args;
 use fenestra::export::{self, ExportError};
-use fenestra::fit::{self, FitInput, Method};
+use fenestra::fit::{self, FitInput, Method, PositionFrom};
 use fenestra::io::{self, Format};
+use rayon::prelude::*;
 
 use super::{Failure, Global, read_with_progress};
 
@@ -46,15 +47,17 @@ pub fn parse_xyz(s: &str) -> Result<[f64; 3], String> {
     }
 }
 
-/// The points of `scans` with their setups, for fitting. Files without
-/// setups stand at `scanner` (or at the origin, with a warning).
+/// The points of `scans` with their setups, for fitting, and how each
+/// setup's position is known. Files without setups stand at `scanner`,
+/// else where the points tell (with a warning).
 pub fn read_input(
     global: &Global,
     scans: &[PathBuf],
     format: Option<Format>,
     scanner: Option<[f64; 3]>,
-) -> Result<FitInput, Failure> {
+) -> Result<(FitInput, Vec<PositionFrom>), Failure> {
     let mut input = FitInput::default();
+    let mut known = Vec::new();
     for path in scans {
         let format = io::resolve_format(path, format)?;
         let mut reader = io::open(path, Some(format))?;
@@ -82,14 +85,52 @@ pub fn read_input(
                 .extend(std::iter::repeat_n(k, b.points.len()));
         })?;
         // Fitting reasons about beams: it needs to know where they came from.
-        if !format.carries_setups() && !placed {
-            match scanner {
-                Some(p) => input.setups[first..].fill(p),
-                None => estimate_setups(&mut input, first, start, path, format),
-            }
-        }
+        let from = if format.carries_setups() || placed {
+            PositionFrom::Recorded
+        } else if let Some(p) = scanner {
+            input.setups[first..].fill(p);
+            PositionFrom::Given
+        } else {
+            estimate_setups(&mut input, first, start, path, format)
+        };
+        known.resize(input.setups.len(), from);
     }
-    Ok(input)
+    Ok((input, known))
+}
+
+/// The setups of the points from `start` on, told by their order
+/// ([`fit::scan_order`]), each point's setup among them and each one's
+/// height told by its ground; `None` where the order tells none.
+fn setups_in_scan_order(input: &mut FitInput, first: usize, start: usize) -> Option<Vec<[f64; 3]>> {
+    let points = &input.points[start..];
+    let started = std::time::Instant::now();
+    let found = fit::scan_order::setups(points);
+    tracing::debug!(
+        "setups told by order: {:.3} s",
+        started.elapsed().as_secs_f64()
+    );
+    let found = found?;
+    let placed: Vec<[f64; 3]> = found
+        .par_iter()
+        .map(|s| {
+            let own = &points[s.points.clone()];
+            let z = fit::scan_order::height(own, s.at)
+                .or_else(|| fit::where_scanned::height_at(own, s.at))
+                .or_else(|| fit::where_scanned::height_at(points, s.at))
+                .unwrap_or(0.0);
+            [s.at[0], s.at[1], z]
+        })
+        .collect();
+    tracing::debug!(
+        "and their heights: {:.3} s",
+        started.elapsed().as_secs_f64()
+    );
+    for (k, s) in found.iter().enumerate() {
+        input.setup_of[start + s.points.start..start + s.points.end].fill((first + k) as u32);
+    }
+    input.setups.truncate(first);
+    input.setups.extend(&placed);
+    Some(placed)
 }
 
 /// An estimated scanner position this near the origin (metres, in plan)
@@ -99,20 +140,44 @@ const ORIGIN_AGREES: f64 = 1.0;
 /// Where the setups from `first` on stood, read from a file that records
 /// none: told by the ground's returns from `start` on, with a warning
 /// saying so; at the origin where the ground tells nothing.
-fn estimate_setups(input: &mut FitInput, first: usize, start: usize, path: &Path, format: Format) {
+fn estimate_setups(
+    input: &mut FitInput,
+    first: usize,
+    start: usize,
+    path: &Path,
+    format: Format,
+) -> PositionFrom {
+    if let Some(setups) = setups_in_scan_order(input, first, start) {
+        let at: Vec<String> = setups
+            .iter()
+            .map(|p| format!("({:.2}, {:.2}, {:.2})", p[0], p[1], p[2]))
+            .collect();
+        tracing::warn!(
+            "{}: {} records no scanner position; told by the order of its points: {} setup(s) at \
+             {} (pass --scanner x,y,z to set one for all)",
+            path.display(),
+            format.name(),
+            setups.len(),
+            at.join(", ")
+        );
+        return PositionFrom::ScanOrder;
+    }
     match fit::where_scanned::estimated(&input.points[start..]) {
         // An inside scan in its sensor's frame (a PCD's identity viewpoint)
         // stood at the origin: where the ground agrees, it is kept.
-        Some(at) if at[0].hypot(at[1]) <= ORIGIN_AGREES => tracing::warn!(
-            "{}: {} records no scanner position but the origin, which its ground agrees with \
-             (estimated at ({:.2}, {:.2}, {:.2})); the origin is kept (pass --scanner x,y,z to \
-             set it)",
-            path.display(),
-            format.name(),
-            at[0],
-            at[1],
-            at[2]
-        ),
+        Some(at) if at[0].hypot(at[1]) <= ORIGIN_AGREES => {
+            tracing::warn!(
+                "{}: {} records no scanner position but the origin, which its ground agrees \
+                 with (estimated at ({:.2}, {:.2}, {:.2})); the origin is kept (pass --scanner \
+                 x,y,z to set it)",
+                path.display(),
+                format.name(),
+                at[0],
+                at[1],
+                at[2]
+            );
+            PositionFrom::Recorded
+        }
         Some(at) => {
             tracing::warn!(
                 "{}: {} records no scanner position; estimated from the ground's returns at \
@@ -124,21 +189,25 @@ fn estimate_setups(input: &mut FitInput, first: usize, start: usize, path: &Path
                 at[2]
             );
             input.setups[first..].fill(at);
+            PositionFrom::GroundFalloff
         }
-        None => tracing::warn!(
-            "{}: {} records no scanner position and its ground tells none; assuming the \
-             origin (pass --scanner x,y,z): the side each wall was seen from, its openings and \
-             the rooms follow from where the beams came from, and no wall is taken through a \
-             scanner",
-            path.display(),
-            format.name()
-        ),
+        None => {
+            tracing::warn!(
+                "{}: {} records no scanner position and its ground tells none; assuming the \
+                 origin (pass --scanner x,y,z): the side each wall was seen from, its openings \
+                 and the rooms follow from where the beams came from, and no wall is taken \
+                 through a scanner",
+                path.display(),
+                format.name()
+            );
+            PositionFrom::Assumed
+        }
     }
 }
 
 pub fn run(global: &Global, args: FitArgs) -> Result<(), Failure> {
     let reading = std::time::Instant::now();
-    let input = read_input(global, &args.scans, args.format, args.scanner)?;
+    let (input, known) = read_input(global, &args.scans, args.format, args.scanner)?;
     tracing::debug!(
         "read {} points in {:.3} s",
         input.points.len(),
@@ -146,7 +215,10 @@ pub fn run(global: &Global, args: FitArgs) -> Result<(), Failure> {
     );
     let started = std::time::Instant::now();
     let points = input.points.len();
-    let plan = fit::fit_owned(input, args.method);
+    let mut plan = fit::fit_owned(input, args.method);
+    for (setup, from) in plan.setups.iter_mut().zip(known) {
+        setup.position_from = from;
+    }
     tracing::info!(
         "{} points: {} stories, {} walls in {:.2} s",
         points,

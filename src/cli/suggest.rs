@@ -48,7 +48,7 @@ pub fn run(global: &Global, args: SuggestArgs) -> Result<(), Failure> {
     if !(1..=100).contains(&args.count) {
         return Err(bad(format!("--count: from 1 to 100, not {}", args.count)));
     }
-    let input = read_input(global, &args.scans, args.format, args.scanner)?;
+    let (input, _) = read_input(global, &args.scans, args.format, args.scanner)?;
     let Some(scanner) = args.scanner.or_else(|| input.setups.last().copied()) else {
         return Err(bad("no setup in the scans and no --scanner".into()));
     };

@@ -24,6 +24,7 @@ mod order_stats;
 mod outliers;
 mod paper;
 pub mod plan;
+pub mod scan_order;
 mod stories;
 mod structure;
 mod walls;
@@ -32,7 +33,7 @@ mod window_rows;
 
 pub use plan::{
     FloorSource, Opening, OpeningKind, Plan, PlanCeiling, PlanRoom, PlanSetup, PlanStory, PlanWall,
-    PointCounts, Reach, RoomEdge, Thickness, ThicknessSource,
+    PointCounts, PositionFrom, Reach, RoomEdge, Thickness, ThicknessSource,
 };
 
 use std::sync::atomic::AtomicBool;
@@ -164,6 +165,7 @@ pub fn plan_setups(positions: &[[f64; 3]]) -> Vec<PlanSetup> {
         .map(|(i, p)| PlanSetup {
             id: i as u32,
             position: *p,
+            position_from: PositionFrom::Recorded,
         })
         .collect()
 }

@@ -219,6 +219,28 @@ pub struct PointCounts {
 pub struct PlanSetup {
     pub id: u32,
     pub position: [f64; 3],
+    /// How the position is known.
+    #[serde(default)]
+    pub position_from: PositionFrom,
+}
+
+/// How a setup's position is known: recorded with the points, or told
+/// from them where the file records none (protocol/formats.md, "Where
+/// the scanner stood").
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum PositionFrom {
+    /// The file's pose, or the scanner's own over the link.
+    #[default]
+    Recorded,
+    /// `--scanner x,y,z`.
+    Given,
+    /// Told by the order of the points (a scanner's columns).
+    ScanOrder,
+    /// Estimated from how the ground's returns thin out with range.
+    GroundFalloff,
+    /// Nothing told it: the origin.
+    Assumed,
 }
 
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]

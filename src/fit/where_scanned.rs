@@ -34,17 +34,7 @@ const COARSE_STEPS: f64 = 100.0;
 /// Where the scanner of `points` stood, `[x, y, z]`, if the ground they
 /// show tells it (setups merged into one file: one place among them).
 pub fn estimated(points: &[[f64; 3]]) -> Option<[f64; 3]> {
-    let ground = ground(points)?;
-    let cells = density(&ground);
-    if cells.len() < MIN_CELLS {
-        return None;
-    }
-    // A large site's cells, every so many (the falloff is smooth).
-    let cells: Vec<_> = cells
-        .iter()
-        .step_by(cells.len().div_ceil(MAX_CELLS))
-        .copied()
-        .collect();
+    let (ground, cells) = ground_cells(points)?;
     let (lo, hi) = bounds(&cells);
     // Coarse over the ground's extent and as far again as a scanner stands
     // off its ground, at a tripod's usual height, then finer about the
@@ -52,7 +42,7 @@ pub fn estimated(points: &[[f64; 3]]) -> Option<[f64; 3]> {
     let m = GROUND_NEAR;
     let (lo, hi) = ([lo[0] - m, lo[1] - m], [hi[0] + m, hi[1] + m]);
     let coarse = ((hi[0] - lo[0]).max(hi[1] - lo[1]) / COARSE_STEPS).max(2.0);
-    let mut best = search(&cells, lo, hi, coarse, &[1.6])?;
+    let mut best = search(&cells, lo, hi, coarse, &[TRIPOD])?;
     for (step, reach) in [(0.5, coarse), (0.1, 0.5)] {
         let [x, y] = best.0;
         best = search(
@@ -65,6 +55,40 @@ pub fn estimated(points: &[[f64; 3]]) -> Option<[f64; 3]> {
     }
     let ([x, y], h) = best;
     Some([x, y, ground_z_near(&ground, [x, y])? + h])
+}
+
+/// How high a scanner that stood at plan position `at` stood, told by
+/// the falloff of the ground `points` show (a setup found by the order
+/// of its points, [`super::scan_order`], knows where in plan it stood).
+/// Where the ground tells no height, a tripod's usual one is taken.
+pub fn height_at(points: &[[f64; 3]], at: [f64; 2]) -> Option<f64> {
+    let ground = ground(points)?;
+    let h = thinned(density(&ground))
+        .and_then(|cells| search(&cells, at, at, 1.0, &HEIGHTS))
+        .map_or(TRIPOD, |(_, h)| h);
+    let z = ground_z_near(&ground, at)
+        .or_else(|| median(&mut ground.iter().map(|p| p[2]).collect::<Vec<_>>()))?;
+    Some(z + h)
+}
+
+/// A tripod's usual height, metres.
+const TRIPOD: f64 = 1.6;
+
+/// The ground's returns and its cells ([`thinned`]).
+fn ground_cells(points: &[[f64; 3]]) -> Option<(Vec<[f64; 3]>, Vec<Cell>)> {
+    let ground = ground(points)?;
+    let cells = thinned(density(&ground))?;
+    Some((ground, cells))
+}
+
+/// At most [`MAX_CELLS`] of `cells`, a large site's every so many (the
+/// falloff is smooth); `None` with fewer than [`MIN_CELLS`].
+fn thinned(cells: Vec<Cell>) -> Option<Vec<Cell>> {
+    if cells.len() < MIN_CELLS {
+        return None;
+    }
+    let every = cells.len().div_ceil(MAX_CELLS);
+    Some(cells.into_iter().step_by(every).collect())
 }
 
 /// A scanner stands at most this far off the ground it saw, metres: the

@@ -1,0 +1,413 @@
+//! Setups told by the order of a file's points, for files that record
+//! none (PLY, XYZ, LAS, PTS). A terrestrial scanner sweeps column by
+//! column: the returns of one column share an azimuth, so in plan they
+//! lie on one ray from the scanner, and two consecutive returns span no
+//! angle at it, whatever surfaces they lie on (the facade, then the back
+//! wall through a window). Exports keep that order, one setup's returns
+//! after another's. The plan position about which consecutive returns
+//! span the least angle is where a setup stood; where it stops holding,
+//! the next setup begins. A file in another order (sorted, thinned)
+//! holds to no position, and tells nothing this way.
+//!
+//! Each pair of consecutive points gives one linear equation in the
+//! position `s`: the cross product `(p - s) × (q - s)` vanishes, which is
+//! `p × q + (q - p) × s = 0`. Divided by `|p - s| |q - s|` it is the angle
+//! the pair spans at `s`: least squares on it, reweighted (Cauchy) so
+//! that the pairs across a setup's end or a column's do not pull.
+
+use std::ops::Range;
+
+use rayon::prelude::*;
+
+use super::order_stats::median;
+
+/// Consecutive points this far apart in plan, or farther, tell the
+/// position: a pair closer than that (one above the other on a wall)
+/// spans no angle anywhere.
+const MIN_PAIR: f64 = 0.05;
+/// Points are judged in chunks of this many: a setup of a 200 000-point
+/// scan is a few of them.
+const CHUNK: usize = 8192;
+/// A chunk with fewer telling pairs says nothing of its setup (a facade
+/// seen square on, one return above the other), and goes with its
+/// neighbours.
+const MIN_TELLING: usize = 100;
+/// The angle a pair may span at its setup's position and still be of it,
+/// radians, at least: a scanner's angular accuracy is tens of
+/// microradians; a position off by a metre puts a pair 20 cm long at 10 m
+/// a thousand microradians off.
+const MIN_TOLERANCE: f64 = 2e-4;
+/// Of a chunk's telling pairs, at least this share hold to a setup's
+/// position for the chunk to be of that setup; and of the file's, for the
+/// file to be in scan order at all.
+const HOLDING: f64 = 0.6;
+/// Reweighted least-squares rounds.
+const ROUNDS: usize = 6;
+
+/// One setup's stretch of the points, and where in plan it stood.
+#[derive(Debug, Clone, PartialEq)]
+pub struct OrderedSetup {
+    pub points: Range<usize>,
+    pub at: [f64; 2],
+}
+
+/// The setups of `points` if they are in scan order, in file order; `None`
+/// where no position holds their order.
+pub fn setups(points: &[[f64; 3]]) -> Option<Vec<OrderedSetup>> {
+    let pairs = Pairs::of(points);
+    // Each chunk's own position, where it holds the chunk (on every
+    // core). A chunk that tells too little, or that no one position holds
+    // (where one setup ends and the next begins; the first columns of a
+    // sweep, a few degrees of facade, fix no position along their rays),
+    // lies between setups.
+    let told: Vec<(Range<usize>, [f64; 2])> = (0..points.len().div_ceil(CHUNK))
+        .into_par_iter()
+        .filter_map(|c| {
+            let chunk = c * CHUNK..((c + 1) * CHUNK).min(points.len());
+            let at = pairs.position(chunk.clone(), None, 1)?;
+            (pairs.holding(chunk.clone(), at, 1) >= HOLDING).then_some((chunk, at))
+        })
+        .collect();
+    // Consecutive told chunks are one setup's where the position of the
+    // one before holds the next.
+    let same: Vec<bool> = told
+        .par_windows(2)
+        .map(|w| pairs.holding(w[1].0.clone(), w[0].1, 1) >= HOLDING)
+        .collect();
+    let mut found: Vec<OrderedSetup> = Vec::new();
+    for (k, (chunk, at)) in told.into_iter().enumerate() {
+        match found.last_mut() {
+            Some(last) if same[k - 1] => last.points.end = chunk.end,
+            _ => found.push(OrderedSetup { points: chunk, at }),
+        }
+    }
+    // Each fitted on all its chunks (a sample of their pairs); where one
+    // ends and the next begins, between their told chunks (and a chunk
+    // into each), is the pair where one position stops holding and the
+    // other starts.
+    for s in &mut found {
+        let stride = s.points.len().div_ceil(MAX_FIT_POINTS);
+        s.at = pairs.position(s.points.clone(), Some(s.at), stride)?;
+    }
+    let ends: Vec<usize> = found
+        .windows(2)
+        .map(|w| {
+            let window = w[0].points.end.saturating_sub(CHUNK).max(w[0].points.start)
+                ..(w[1].points.start + CHUNK).min(w[1].points.end);
+            pairs.boundary(window, w[0].at, w[1].at)
+        })
+        .collect();
+    let starts = std::iter::once(0).chain(ends.iter().copied());
+    let ends = ends.iter().copied().chain(std::iter::once(points.len()));
+    for (s, (start, end)) in found.iter_mut().zip(starts.zip(ends)) {
+        s.points = start..end;
+    }
+    found.retain(|s| !s.points.is_empty());
+    // In scan order, most telling pairs hold to their setup.
+    let stride = points.len().div_ceil(MAX_FIT_POINTS);
+    let held = found
+        .iter()
+        .all(|s| pairs.holding(s.points.clone(), s.at, stride) >= HOLDING);
+    (!found.is_empty() && held).then_some(found)
+}
+
+/// A setup's position is fitted, and the file judged in scan order, on
+/// the pairs of at most about this many of its points, every so many.
+const MAX_FIT_POINTS: usize = 500_000;
+
+/// How high a setup that stood at plan position `at` stood, told by its
+/// own `points` in scan order: the rows of a column are one elevation
+/// step apart, so consecutive returns of a column step by one angle seen
+/// from the scanner's height (range noise and mixed pixels lie along the
+/// beam and change no angle), by a multiple of it where returns are
+/// missing. The height at which they step most evenly: the least median
+/// deviation of each pair's step from the median step, relative to it.
+pub fn height(points: &[[f64; 3]], at: [f64; 2]) -> Option<f64> {
+    let pairs: Vec<([f64; 3], [f64; 3])> = points
+        .windows(2)
+        .step_by((points.len() / MAX_HEIGHT_PAIRS).max(1))
+        .map(|w| (w[0], w[1]))
+        .filter(|(p, q)| {
+            let (p2, q2) = ([p[0], p[1]], [q[0], q[1]]);
+            spanned(p2, q2, at).abs() <= MIN_TOLERANCE && (q[2] - p[2]).abs() > 1e-4
+        })
+        .collect();
+    if pairs.len() < MIN_TELLING {
+        return None;
+    }
+    let mut z: Vec<f64> = pairs.iter().map(|(p, _)| p[2]).collect();
+    let k = z.len() / 50;
+    let (_, &mut low, _) = z.select_nth_unstable_by(k, f64::total_cmp);
+    let mut steps = Vec::with_capacity(pairs.len());
+    let mut unevenness = |h: f64| {
+        let elevation = |p: &[f64; 3]| (p[2] - h).atan2((p[0] - at[0]).hypot(p[1] - at[1]));
+        steps.clear();
+        steps.extend(pairs.iter().map(|(p, q)| elevation(q) - elevation(p)));
+        let typical = median(&mut steps)?;
+        if typical.abs() < 1e-9 {
+            return None;
+        }
+        let mut off: Vec<f64> = steps.iter().map(|s| (s / typical - 1.0).abs()).collect();
+        median(&mut off)
+    };
+    let mut best = (f64::INFINITY, low);
+    let mut search = |from: f64, to: f64, step: f64, best: &mut (f64, f64)| {
+        let mut h = from;
+        while h <= to {
+            if let Some(u) = unevenness(h)
+                && u < best.0
+            {
+                *best = (u, h);
+            }
+            h += step;
+        }
+    };
+    search(low + HEIGHTS[0], low + HEIGHTS[1], 0.05, &mut best);
+    let coarse = best.1;
+    search(coarse - 0.05, coarse + 0.05, 0.005, &mut best);
+    best.0.is_finite().then_some(best.1)
+}
+
+/// At most this many pairs tell a setup's height.
+const MAX_HEIGHT_PAIRS: usize = 5_000;
+/// A scanner's centre stands this high over the lowest of its returns
+/// (its 2nd percentile), metres: a tripod on the ground, or a scanner on
+/// a roof or a mast above a street.
+const HEIGHTS: [f64; 2] = [0.3, 6.0];
+
+/// The consecutive pairs of the points, in plan, relative to the first
+/// point (coordinates of a national grid would cancel in the products).
+struct Pairs<'p> {
+    points: &'p [[f64; 3]],
+    origin: [f64; 2],
+}
+
+impl<'p> Pairs<'p> {
+    fn of(points: &'p [[f64; 3]]) -> Pairs<'p> {
+        let origin = points.first().map_or([0.0; 2], |p| [p[0], p[1]]);
+        Pairs { points, origin }
+    }
+
+    /// The pairs `(k, k + 1)` within `range` that tell a position, each
+    /// with `k + 1`, of every `stride`-th `k`.
+    fn indexed(
+        &self,
+        range: Range<usize>,
+        stride: usize,
+    ) -> impl Iterator<Item = (usize, [f64; 2], [f64; 2])> + '_ {
+        let end = range.end.min(self.points.len());
+        let at = |k: usize| {
+            let p = self.points[k];
+            [p[0] - self.origin[0], p[1] - self.origin[1]]
+        };
+        (range.start..end.saturating_sub(1))
+            .step_by(stride.max(1))
+            .map(move |k| (k + 1, at(k), at(k + 1)))
+            .filter(|(_, p, q)| (q[0] - p[0]).hypot(q[1] - p[1]) >= MIN_PAIR)
+    }
+
+    /// The pairs within `range` that tell a position, of every
+    /// `stride`-th point.
+    fn telling(
+        &self,
+        range: Range<usize>,
+        stride: usize,
+    ) -> impl Iterator<Item = ([f64; 2], [f64; 2])> + '_ {
+        self.indexed(range, stride).map(|(_, p, q)| (p, q))
+    }
+
+    /// The share of the telling pairs in `range` that span less than the
+    /// tolerance at `at` (in the file's frame), of those that would span
+    /// ten times it were `at` off their line by their own length: seen
+    /// from far enough, every pair spans nothing (the parallel lines of
+    /// points sorted along x meet a kilometre off). With fewer than
+    /// [`MIN_TELLING`] of them, nothing holds.
+    fn holding(&self, range: Range<usize>, at: [f64; 2], stride: usize) -> f64 {
+        let s = self.local(at);
+        let (mut n, mut held) = (0usize, 0usize);
+        for (p, q) in self.telling(range, stride) {
+            if (q[0] - p[0]).hypot(q[1] - p[1]) < 10.0 * MIN_TOLERANCE * dist(p, s) {
+                continue;
+            }
+            n += 1;
+            held += usize::from(spanned(p, q, s).abs() <= MIN_TOLERANCE);
+        }
+        if n < MIN_TELLING {
+            0.0
+        } else {
+            held as f64 / n as f64
+        }
+    }
+
+    /// Where the pairs in `range` span the least angle, from `start` (or
+    /// from the position nearest every pair's line).
+    fn position(
+        &self,
+        range: Range<usize>,
+        start: Option<[f64; 2]>,
+        stride: usize,
+    ) -> Option<[f64; 2]> {
+        let pairs: Vec<_> = self.telling(range, stride).collect();
+        if pairs.len() < MIN_TELLING {
+            return start;
+        }
+        // Nearest every pair's line first: each pair weighted by its length.
+        let mut s = match start {
+            Some(at) => self.local(at),
+            None => solve(pairs.iter().map(|&(p, q)| {
+                let l = (q[0] - p[0]).hypot(q[1] - p[1]);
+                (p, q, 1.0 / l)
+            }))?,
+        };
+        for _ in 0..ROUNDS {
+            let mut spans: Vec<f64> = pairs.iter().map(|&(p, q)| spanned(p, q, s).abs()).collect();
+            let scale = (1.5 * median(&mut spans)?).max(0.1 * MIN_TOLERANCE);
+            s = solve(pairs.iter().map(|&(p, q)| {
+                let at_s = dist(p, s) * dist(q, s);
+                let cauchy = 1.0 / (1.0 + (spanned(p, q, s) / scale).powi(2));
+                (p, q, cauchy.sqrt() / at_s.max(1e-6))
+            }))?;
+        }
+        Some([s[0] + self.origin[0], s[1] + self.origin[1]])
+    }
+
+    /// Where in `window` setup `a`'s points end and `b`'s begin: the
+    /// index before which most telling pairs hold to `a`, and from which
+    /// to `b`.
+    fn boundary(&self, window: Range<usize>, a: [f64; 2], b: [f64; 2]) -> usize {
+        let (a, b) = (self.local(a), self.local(b));
+        // The misfits to `b` before the boundary and to `a` after it, less
+        // those of all to `b`: moving the boundary past a pair makes it `a`'s.
+        let (mut cost, mut best) = (0i64, (0i64, window.start));
+        for (next, p, q) in self.indexed(window, 1) {
+            let off = |s| i64::from(spanned(p, q, s).abs() > MIN_TOLERANCE);
+            cost += off(a) - off(b);
+            if cost < best.0 {
+                best = (cost, next);
+            }
+        }
+        best.1
+    }
+
+    fn local(&self, at: [f64; 2]) -> [f64; 2] {
+        [at[0] - self.origin[0], at[1] - self.origin[1]]
+    }
+}
+
+fn dist(p: [f64; 2], s: [f64; 2]) -> f64 {
+    (p[0] - s[0]).hypot(p[1] - s[1])
+}
+
+/// The angle the pair `p`, `q` spans at `s`, radians (signed, small).
+fn spanned(p: [f64; 2], q: [f64; 2], s: [f64; 2]) -> f64 {
+    let (a, b) = ([p[0] - s[0], p[1] - s[1]], [q[0] - s[0], q[1] - s[1]]);
+    (a[0] * b[1] - a[1] * b[0]) / (dist(p, s) * dist(q, s)).max(1e-12)
+}
+
+/// The position `s` that makes `w (p × q + (q - p) × s)` least in
+/// squares over the weighted pairs.
+fn solve(pairs: impl Iterator<Item = ([f64; 2], [f64; 2], f64)>) -> Option<[f64; 2]> {
+    let (mut m, mut r) = (nalgebra::Matrix2::zeros(), nalgebra::Vector2::zeros());
+    for (p, q, w) in pairs {
+        let d = [q[0] - p[0], q[1] - p[1]];
+        // (q - p) × s = d_x s_y - d_y s_x.
+        let row = nalgebra::Vector2::new(-d[1], d[0]) * w;
+        let rhs = -(p[0] * q[1] - p[1] * q[0]) * w;
+        m += row * row.transpose();
+        r += row * rhs;
+    }
+    let s = m.cholesky()?.solve(&r);
+    s.iter().all(|v| v.is_finite()).then_some([s[0], s[1]])
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A scanner at `at`, 1.6 m up, sweeping column by column (0.25°
+    /// steps over 120°, facing +y) down to the ground and up a facade
+    /// 12 m ahead: its returns in scan order.
+    fn swept_from(at: [f64; 2]) -> Vec<[f64; 3]> {
+        let mut points = Vec::new();
+        for a in 0..480 {
+            let azimuth = (30.0 + 0.25 * f64::from(a)).to_radians();
+            let (c, s) = (azimuth.cos(), azimuth.sin());
+            let facade = 12.0 / s;
+            for e in 0..120 {
+                let elevation = (-30.0 + 0.5 * f64::from(e)).to_radians();
+                let ground = if elevation < 0.0 {
+                    1.6 / -elevation.tan()
+                } else {
+                    f64::INFINITY
+                };
+                let r = ground.min(facade);
+                let z = (1.6 + r * elevation.tan()).max(0.0);
+                if r * elevation.cos() > 40.0 {
+                    continue;
+                }
+                points.push([at[0] + r * c, at[1] + r * s, z]);
+            }
+        }
+        points
+    }
+
+    #[test]
+    fn one_setup_in_scan_order_is_told_where_it_stood() {
+        let found = setups(&swept_from([3.0, -12.0])).expect("in scan order");
+        assert_eq!(found.len(), 1, "{found:?}");
+        let at = found[0].at;
+        assert!((at[0] - 3.0).hypot(at[1] + 12.0) < 0.01, "{at:?}");
+    }
+
+    #[test]
+    fn range_noise_lies_along_the_beam_and_moves_neither_position_nor_height() {
+        let at = [3.0, -12.0];
+        let centre = [at[0], at[1], 1.6];
+        // Each return 0 to 3 cm nearer or farther along its beam.
+        let noisy: Vec<[f64; 3]> = swept_from(at)
+            .iter()
+            .enumerate()
+            .map(|(k, p)| {
+                let r = (0..3)
+                    .map(|i| (p[i] - centre[i]).powi(2))
+                    .sum::<f64>()
+                    .sqrt();
+                let grow = 1.0 + ((k * 7919) % 61) as f64 / 1000.0 / r.max(1.0) - 0.03 / r.max(1.0);
+                std::array::from_fn(|i| centre[i] + (p[i] - centre[i]) * grow)
+            })
+            .collect();
+        let found = setups(&noisy).expect("in scan order");
+        assert_eq!(found.len(), 1, "{found:?}");
+        let told = found[0].at;
+        assert!((told[0] - 3.0).hypot(told[1] + 12.0) < 0.01, "{told:?}");
+        let h = height(&noisy, told).expect("a height");
+        assert!((h - 1.6).abs() < 0.01, "{h}");
+    }
+
+    #[test]
+    fn setups_merged_one_after_another_are_told_apart_where_they_meet() {
+        let (a, b) = (swept_from([0.0, 0.0]), swept_from([9.0, 2.0]));
+        let points: Vec<[f64; 3]> = a.iter().chain(&b).copied().collect();
+        let found = setups(&points).expect("in scan order");
+        assert_eq!(found.len(), 2, "{found:?}");
+        assert!((found[0].at[0]).hypot(found[0].at[1]) < 0.01, "{found:?}");
+        assert!(
+            (found[1].at[0] - 9.0).hypot(found[1].at[1] - 2.0) < 0.01,
+            "{found:?}"
+        );
+        // Within a column of where they meet.
+        assert!(found[0].points.end.abs_diff(a.len()) <= 120, "{found:?}");
+        assert_eq!(found[1].points.end, points.len());
+    }
+
+    #[test]
+    fn points_in_another_order_tell_no_setup() {
+        let mut points = swept_from([0.0, 0.0]);
+        // A fixed shuffle.
+        let n = points.len();
+        for k in 0..n {
+            points.swap(k, (k * 7919 + 13) % n);
+        }
+        assert_eq!(setups(&points), None);
+    }
+}
