@@ -6,8 +6,8 @@
 //! wall through a window). Exports keep that order, one setup's returns
 //! after another's. The plan position about which consecutive returns
 //! span the least angle is where a setup stood; where it stops holding,
-//! the next setup begins. A file in another order (sorted, thinned)
-//! holds to no position, and tells nothing this way.
+//! the next setup begins. A file in another order (sorted, shuffled,
+//! cut into tiles) holds to no position, and tells nothing this way.
 //!
 //! Each pair of consecutive points gives one linear equation in the
 //! position `s`: the cross product `(p - s) × (q - s)` vanishes, which is
@@ -104,16 +104,16 @@ pub fn setups(points: &[[f64; 3]]) -> Option<Vec<OrderedSetup>> {
     }
     found.retain(|s| !s.points.is_empty());
     // In scan order, most telling pairs hold to their setup.
-    let stride = points.len().div_ceil(MAX_FIT_POINTS);
-    let held = found
-        .iter()
-        .all(|s| pairs.holding(s.points.clone(), s.at, stride) >= HOLDING);
+    let held = found.iter().all(|s| {
+        let stride = s.points.len().div_ceil(MAX_FIT_POINTS);
+        pairs.holding(s.points.clone(), s.at, stride) >= HOLDING
+    });
     (!found.is_empty() && held).then_some(found)
 }
 
 /// A setup's position is fitted, and the file judged in scan order, on
 /// the pairs of at most about this many of its points, every so many.
-const MAX_FIT_POINTS: usize = 500_000;
+const MAX_FIT_POINTS: usize = 100_000;
 
 /// How high a setup that stood at plan position `at` stood, told by its
 /// own `points` in scan order: the rows of a column are one elevation
@@ -123,53 +123,55 @@ const MAX_FIT_POINTS: usize = 500_000;
 /// missing. The height at which they step most evenly: the least median
 /// deviation of each pair's step from the median step, relative to it.
 pub fn height(points: &[[f64; 3]], at: [f64; 2]) -> Option<f64> {
-    let pairs: Vec<([f64; 3], [f64; 3])> = points
+    // Each pair of a column as (range in plan, height) of both returns.
+    let pairs: Vec<[[f64; 2]; 2]> = points
         .windows(2)
         .step_by((points.len() / MAX_HEIGHT_PAIRS).max(1))
-        .map(|w| (w[0], w[1]))
-        .filter(|(p, q)| {
-            let (p2, q2) = ([p[0], p[1]], [q[0], q[1]]);
-            spanned(p2, q2, at).abs() <= MIN_TOLERANCE && (q[2] - p[2]).abs() > 1e-4
+        .filter(|w| {
+            let (p, q) = ([w[0][0], w[0][1]], [w[1][0], w[1][1]]);
+            spanned(p, q, at).abs() <= MIN_TOLERANCE && (w[1][2] - w[0][2]).abs() > 1e-4
         })
+        .map(|w| [w[0], w[1]].map(|p| [square([p[0], p[1]], at).sqrt(), p[2]]))
         .collect();
     if pairs.len() < MIN_TELLING {
         return None;
     }
-    let mut z: Vec<f64> = pairs.iter().map(|(p, _)| p[2]).collect();
+    let mut z: Vec<f64> = pairs.iter().map(|[p, _]| p[1]).collect();
     let k = z.len() / 50;
     let (_, &mut low, _) = z.select_nth_unstable_by(k, f64::total_cmp);
-    let mut steps = Vec::with_capacity(pairs.len());
-    let mut unevenness = |h: f64| {
-        let elevation = |p: &[f64; 3]| (p[2] - h).atan2((p[0] - at[0]).hypot(p[1] - at[1]));
-        steps.clear();
-        steps.extend(pairs.iter().map(|(p, q)| elevation(q) - elevation(p)));
-        let typical = median(&mut steps)?;
-        if typical.abs() < 1e-9 {
-            return None;
-        }
+    let unevenness = |h: f64| {
+        let elevation = |[r, z]: [f64; 2]| (z - h).atan2(r);
+        let mut steps: Vec<f64> = pairs
+            .iter()
+            .map(|&[p, q]| elevation(q) - elevation(p))
+            .collect();
+        let typical = median(&mut steps).filter(|t| t.abs() >= 1e-9)?;
         let mut off: Vec<f64> = steps.iter().map(|s| (s / typical - 1.0).abs()).collect();
         median(&mut off)
     };
-    let mut best = (f64::INFINITY, low);
-    let mut search = |from: f64, to: f64, step: f64, best: &mut (f64, f64)| {
-        let mut h = from;
-        while h <= to {
-            if let Some(u) = unevenness(h)
-                && u < best.0
-            {
-                *best = (u, h);
-            }
-            h += step;
-        }
+    // On a grid, finer about the best (on every core).
+    let best_of = |from: f64, step: f64, n: usize| {
+        (0..=n)
+            .into_par_iter()
+            .filter_map(|i| {
+                let h = from + i as f64 * step;
+                unevenness(h).map(|u| (u, h))
+            })
+            .min_by(|a, b| a.0.total_cmp(&b.0))
     };
-    search(low + HEIGHTS[0], low + HEIGHTS[1], 0.05, &mut best);
-    let coarse = best.1;
-    search(coarse - 0.05, coarse + 0.05, 0.005, &mut best);
-    best.0.is_finite().then_some(best.1)
+    let mut best = best_of(
+        low + HEIGHTS[0],
+        0.1,
+        ((HEIGHTS[1] - HEIGHTS[0]) / 0.1) as usize,
+    )?;
+    for step in [0.01, 0.001] {
+        best = best_of(best.1 - 10.0 * step, step, 20).unwrap_or(best);
+    }
+    Some(best.1)
 }
 
 /// At most this many pairs tell a setup's height.
-const MAX_HEIGHT_PAIRS: usize = 5_000;
+const MAX_HEIGHT_PAIRS: usize = 3_000;
 /// A scanner's centre stands this high over the lowest of its returns
 /// (its 2nd percentile), metres: a tripod on the ground, or a scanner on
 /// a roof or a mast above a street.
@@ -203,7 +205,7 @@ impl<'p> Pairs<'p> {
         (range.start..end.saturating_sub(1))
             .step_by(stride.max(1))
             .map(move |k| (k + 1, at(k), at(k + 1)))
-            .filter(|(_, p, q)| (q[0] - p[0]).hypot(q[1] - p[1]) >= MIN_PAIR)
+            .filter(|&(_, p, q)| square(p, q) >= MIN_PAIR * MIN_PAIR)
     }
 
     /// The pairs within `range` that tell a position, of every
@@ -226,7 +228,7 @@ impl<'p> Pairs<'p> {
         let s = self.local(at);
         let (mut n, mut held) = (0usize, 0usize);
         for (p, q) in self.telling(range, stride) {
-            if (q[0] - p[0]).hypot(q[1] - p[1]) < 10.0 * MIN_TOLERANCE * dist(p, s) {
+            if square(p, q) < (10.0 * MIN_TOLERANCE).powi(2) * square(p, s) {
                 continue;
             }
             n += 1;
@@ -254,19 +256,34 @@ impl<'p> Pairs<'p> {
         // Nearest every pair's line first: each pair weighted by its length.
         let mut s = match start {
             Some(at) => self.local(at),
-            None => solve(pairs.iter().map(|&(p, q)| {
-                let l = (q[0] - p[0]).hypot(q[1] - p[1]);
-                (p, q, 1.0 / l)
-            }))?,
+            None => solve(
+                pairs
+                    .iter()
+                    .map(|&(p, q)| (p, q, 1.0 / square(p, q).sqrt())),
+            )?,
         };
+        let mut spans = Vec::with_capacity(pairs.len());
+        let mut sizes = Vec::with_capacity(pairs.len());
         for _ in 0..ROUNDS {
-            let mut spans: Vec<f64> = pairs.iter().map(|&(p, q)| spanned(p, q, s).abs()).collect();
-            let scale = (1.5 * median(&mut spans)?).max(0.1 * MIN_TOLERANCE);
-            s = solve(pairs.iter().map(|&(p, q)| {
-                let at_s = dist(p, s) * dist(q, s);
-                let cauchy = 1.0 / (1.0 + (spanned(p, q, s) / scale).powi(2));
-                (p, q, cauchy.sqrt() / at_s.max(1e-6))
-            }))?;
+            // Each pair's angle at s, and its ranges' product.
+            spans.clear();
+            sizes.clear();
+            for &(p, q) in &pairs {
+                let size = (square(p, s) * square(q, s)).sqrt().max(1e-12);
+                sizes.push(size);
+                spans.push(cross(p, q, s) / size);
+            }
+            let mut magnitudes: Vec<f64> = spans.iter().map(|a| a.abs()).collect();
+            let scale = (1.5 * median(&mut magnitudes)?).max(0.1 * MIN_TOLERANCE);
+            s = solve(
+                pairs
+                    .iter()
+                    .zip(spans.iter().zip(&sizes))
+                    .map(|(&(p, q), (a, size))| {
+                        let cauchy = 1.0 / (1.0 + (a / scale).powi(2));
+                        (p, q, cauchy.sqrt() / size)
+                    }),
+            )?;
         }
         Some([s[0] + self.origin[0], s[1] + self.origin[1]])
     }
@@ -294,14 +311,20 @@ impl<'p> Pairs<'p> {
     }
 }
 
-fn dist(p: [f64; 2], s: [f64; 2]) -> f64 {
-    (p[0] - s[0]).hypot(p[1] - s[1])
+/// The square of the distance from `p` to `s` (no `hypot`: these are
+/// metres, millions of them).
+fn square(p: [f64; 2], s: [f64; 2]) -> f64 {
+    (p[0] - s[0]).powi(2) + (p[1] - s[1]).powi(2)
+}
+
+/// `(p - s) × (q - s)`.
+fn cross(p: [f64; 2], q: [f64; 2], s: [f64; 2]) -> f64 {
+    (p[0] - s[0]) * (q[1] - s[1]) - (p[1] - s[1]) * (q[0] - s[0])
 }
 
 /// The angle the pair `p`, `q` spans at `s`, radians (signed, small).
 fn spanned(p: [f64; 2], q: [f64; 2], s: [f64; 2]) -> f64 {
-    let (a, b) = ([p[0] - s[0], p[1] - s[1]], [q[0] - s[0], q[1] - s[1]]);
-    (a[0] * b[1] - a[1] * b[0]) / (dist(p, s) * dist(q, s)).max(1e-12)
+    cross(p, q, s) / (square(p, s) * square(q, s)).sqrt().max(1e-12)
 }
 
 /// The position `s` that makes `w (p × q + (q - p) × s)` least in
