@@ -8,7 +8,6 @@ use clap::Args;
 use fenestra::export::{self, ExportError};
 use fenestra::fit::{self, FitInput, Method, PositionFrom};
 use fenestra::io::{self, Format};
-use rayon::prelude::*;
 
 use super::{Failure, Global, read_with_progress};
 
@@ -99,38 +98,22 @@ pub fn read_input(
 }
 
 /// The setups of the points from `start` on, told by their order
-/// ([`fit::scan_order`]), each point's setup among them and each one's
-/// height told by its ground; `None` where the order tells none.
+/// ([`fit::scan_order`]), and each point's setup among them; `None` where
+/// the order tells none.
 fn setups_in_scan_order(input: &mut FitInput, first: usize, start: usize) -> Option<Vec<[f64; 3]>> {
-    let points = &input.points[start..];
     let started = std::time::Instant::now();
-    let found = fit::scan_order::setups(points);
+    let found = fit::scan_order::setups(&input.points[start..]);
     tracing::debug!(
         "setups told by order: {:.3} s",
         started.elapsed().as_secs_f64()
     );
     let found = found?;
-    let placed: Vec<[f64; 3]> = found
-        .par_iter()
-        .map(|s| {
-            let own = &points[s.points.clone()];
-            let z = fit::scan_order::height(own, s.at)
-                .or_else(|| fit::where_scanned::height_at(own, s.at))
-                .or_else(|| fit::where_scanned::height_at(points, s.at))
-                .unwrap_or(0.0);
-            [s.at[0], s.at[1], z]
-        })
-        .collect();
-    tracing::debug!(
-        "and their heights: {:.3} s",
-        started.elapsed().as_secs_f64()
-    );
     for (k, s) in found.iter().enumerate() {
         input.setup_of[start + s.points.start..start + s.points.end].fill((first + k) as u32);
     }
     input.setups.truncate(first);
-    input.setups.extend(&placed);
-    Some(placed)
+    input.setups.extend(found.iter().map(|s| s.at));
+    Some(found.iter().map(|s| s.at).collect())
 }
 
 /// An estimated scanner position this near the origin (metres, in plan)

@@ -20,14 +20,17 @@ use std::ops::Range;
 use rayon::prelude::*;
 
 use super::order_stats::median;
+use super::where_scanned;
 
 /// Consecutive points this far apart in plan, or farther, tell the
 /// position: a pair closer than that (one above the other on a wall)
 /// spans no angle anywhere.
 const MIN_PAIR: f64 = 0.05;
-/// Points are judged in chunks of this many: a setup of a 200 000-point
-/// scan is a few of them.
+/// Points are judged in chunks of at most this many, and at least a
+/// 32nd of the file (but [`MIN_CHUNK`]): a setup of a 200 000-point scan
+/// is a few of them, and so is one of four merged into 20 000 points.
 const CHUNK: usize = 8192;
+const MIN_CHUNK: usize = 2048;
 /// A chunk with fewer telling pairs says nothing of its setup (a facade
 /// seen square on, one return above the other), and goes with its
 /// neighbours.
@@ -44,26 +47,56 @@ const HOLDING: f64 = 0.6;
 /// Reweighted least-squares rounds.
 const ROUNDS: usize = 6;
 
-/// One setup's stretch of the points, and where in plan it stood.
+/// One setup's stretch of the points, and where it stood.
 #[derive(Debug, Clone, PartialEq)]
 pub struct OrderedSetup {
     pub points: Range<usize>,
-    pub at: [f64; 2],
+    pub at: [f64; 3],
 }
 
-/// The setups of `points` if they are in scan order, in file order; `None`
-/// where no position holds their order.
+/// The setups of `points` if they are in scan order, in file order, each
+/// with where it stood: in plan by its pairs, its height by its columns
+/// ([`height`]), else by its ground's falloff; `None` where no position
+/// holds their order.
 pub fn setups(points: &[[f64; 3]]) -> Option<Vec<OrderedSetup>> {
+    let in_plan = in_plan(points)?;
+    Some(
+        in_plan
+            .into_par_iter()
+            .map(|(range, [x, y])| {
+                let own = &points[range.clone()];
+                let z = height(own, [x, y])
+                    .or_else(|| where_scanned::height_at(own, [x, y]))
+                    .or_else(|| where_scanned::height_at(points, [x, y]))
+                    .unwrap_or(0.0);
+                OrderedSetup {
+                    points: range,
+                    at: [x, y, z],
+                }
+            })
+            .collect(),
+    )
+}
+
+/// One setup's stretch of the points, and where in plan it stood.
+struct InPlan {
+    points: Range<usize>,
+    at: [f64; 2],
+}
+
+/// [`setups`] in plan.
+fn in_plan(points: &[[f64; 3]]) -> Option<Vec<(Range<usize>, [f64; 2])>> {
     let pairs = Pairs::of(points);
     // Each chunk's own position, where it holds the chunk (on every
     // core). A chunk that tells too little, or that no one position holds
     // (where one setup ends and the next begins; the first columns of a
     // sweep, a few degrees of facade, fix no position along their rays),
     // lies between setups.
-    let told: Vec<(Range<usize>, [f64; 2])> = (0..points.len().div_ceil(CHUNK))
+    let size = (points.len() / 32).clamp(MIN_CHUNK, CHUNK);
+    let told: Vec<(Range<usize>, [f64; 2])> = (0..points.len().div_ceil(size))
         .into_par_iter()
         .filter_map(|c| {
-            let chunk = c * CHUNK..((c + 1) * CHUNK).min(points.len());
+            let chunk = c * size..((c + 1) * size).min(points.len());
             let at = pairs.position(chunk.clone(), None, 1)?;
             (pairs.holding(chunk.clone(), at, 1) >= HOLDING).then_some((chunk, at))
         })
@@ -74,11 +107,11 @@ pub fn setups(points: &[[f64; 3]]) -> Option<Vec<OrderedSetup>> {
         .par_windows(2)
         .map(|w| pairs.holding(w[1].0.clone(), w[0].1, 1) >= HOLDING)
         .collect();
-    let mut found: Vec<OrderedSetup> = Vec::new();
+    let mut found: Vec<InPlan> = Vec::new();
     for (k, (chunk, at)) in told.into_iter().enumerate() {
         match found.last_mut() {
             Some(last) if same[k - 1] => last.points.end = chunk.end,
-            _ => found.push(OrderedSetup { points: chunk, at }),
+            _ => found.push(InPlan { points: chunk, at }),
         }
     }
     // Each fitted on all its chunks (a sample of their pairs); where one
@@ -92,8 +125,8 @@ pub fn setups(points: &[[f64; 3]]) -> Option<Vec<OrderedSetup>> {
     let ends: Vec<usize> = found
         .windows(2)
         .map(|w| {
-            let window = w[0].points.end.saturating_sub(CHUNK).max(w[0].points.start)
-                ..(w[1].points.start + CHUNK).min(w[1].points.end);
+            let window = w[0].points.end.saturating_sub(size).max(w[0].points.start)
+                ..(w[1].points.start + size).min(w[1].points.end);
             pairs.boundary(window, w[0].at, w[1].at)
         })
         .collect();
@@ -108,7 +141,7 @@ pub fn setups(points: &[[f64; 3]]) -> Option<Vec<OrderedSetup>> {
         let stride = s.points.len().div_ceil(MAX_FIT_POINTS);
         pairs.holding(s.points.clone(), s.at, stride) >= HOLDING
     });
-    (!found.is_empty() && held).then_some(found)
+    (!found.is_empty() && held).then(|| found.into_iter().map(|s| (s.points, s.at)).collect())
 }
 
 /// A setup's position is fitted, and the file judged in scan order, on
@@ -253,14 +286,9 @@ impl<'p> Pairs<'p> {
         if pairs.len() < MIN_TELLING {
             return start;
         }
-        // Nearest every pair's line first: each pair weighted by its length.
         let mut s = match start {
             Some(at) => self.local(at),
-            None => solve(
-                pairs
-                    .iter()
-                    .map(|&(p, q)| (p, q, 1.0 / square(p, q).sqrt())),
-            )?,
+            None => hypothesis(&pairs)?,
         };
         let mut spans = Vec::with_capacity(pairs.len());
         let mut sizes = Vec::with_capacity(pairs.len());
@@ -310,6 +338,38 @@ impl<'p> Pairs<'p> {
         [at[0] - self.origin[0], at[1] - self.origin[1]]
     }
 }
+
+/// Where the lines of two pairs of `pairs` meet, of [`HYPOTHESES`] such
+/// couples, the one the most pairs hold to: a start for the reweighted
+/// fit that the pairs across columns do not pull. Those run along the
+/// facade from one column's top to the next one's foot, all on one line:
+/// where few rows make a column (a coarse scan, no ground), they are a
+/// tenth of the telling pairs or more, and plain least squares ends on
+/// their line.
+fn hypothesis(pairs: &[([f64; 2], [f64; 2])]) -> Option<[f64; 2]> {
+    let n = pairs.len();
+    let judged: Vec<_> = pairs.iter().step_by(n.div_ceil(JUDGED)).copied().collect();
+    let held = |s: [f64; 2]| {
+        judged
+            .iter()
+            .filter(|&&(p, q)| {
+                square(p, q) >= (10.0 * MIN_TOLERANCE).powi(2) * square(p, s)
+                    && spanned(p, q, s).abs() <= MIN_TOLERANCE
+            })
+            .count()
+    };
+    (0..HYPOTHESES)
+        .filter_map(|t| {
+            let i = t * n / HYPOTHESES;
+            let j = (i + n / 2) % n;
+            solve([pairs[i], pairs[j]].into_iter().map(|(p, q)| (p, q, 1.0)))
+        })
+        .max_by_key(|&s| held(s))
+}
+
+/// Couples of pairs tried for a start, and pairs each is judged on.
+const HYPOTHESES: usize = 64;
+const JUDGED: usize = 256;
 
 /// The square of the distance from `p` to `s` (no `hypot`: these are
 /// metres, millions of them).
@@ -380,6 +440,7 @@ mod tests {
         assert_eq!(found.len(), 1, "{found:?}");
         let at = found[0].at;
         assert!((at[0] - 3.0).hypot(at[1] + 12.0) < 0.01, "{at:?}");
+        assert!((at[2] - 1.6).abs() < 0.01, "{at:?}");
     }
 
     #[test]
@@ -403,8 +464,7 @@ mod tests {
         assert_eq!(found.len(), 1, "{found:?}");
         let told = found[0].at;
         assert!((told[0] - 3.0).hypot(told[1] + 12.0) < 0.01, "{told:?}");
-        let h = height(&noisy, told).expect("a height");
-        assert!((h - 1.6).abs() < 0.01, "{h}");
+        assert!((told[2] - 1.6).abs() < 0.01, "{told:?}");
     }
 
     #[test]

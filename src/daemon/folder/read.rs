@@ -12,7 +12,7 @@ use rustc_hash::FxHashMap;
 use tokio::sync::mpsc;
 
 use super::{Stamp, TakenFile};
-use crate::cloud::Setup;
+use crate::cloud::{Batch, Point, Pose, Setup};
 use crate::daemon::arrival::Arrival;
 use crate::scanner::link::LinkCounters;
 
@@ -47,6 +47,10 @@ impl Reading<'_> {
         };
         let c = self.counters;
         let mut setups: FxHashMap<u32, Arc<Setup>> = FxHashMap::default();
+        // A file that records no setup is held whole: its setups are told
+        // by the order of its points once all are in.
+        let tell = crate::io::resolve_format(path, None).is_ok_and(|f| !f.carries_setups());
+        let mut held: Vec<Batch> = Vec::new();
         loop {
             let batch = match reader.next_batch() {
                 Ok(Some(b)) => b,
@@ -70,10 +74,21 @@ impl Reading<'_> {
             c.points
                 .fetch_add(batch.points.len() as u64, Ordering::Relaxed);
             taken.points += batch.points.len() as u64;
-            let batch = crate::cloud::Batch {
+            let batch = Batch {
                 setup,
                 points: batch.points,
             };
+            if tell {
+                held.push(batch);
+            } else {
+                self.tx.blocking_send(Arrival::Points(batch)).ok()?;
+            }
+        }
+        if let Some(told) = told(&mut held, path, self.first_setup) {
+            setups = told.iter().map(|b| (b.setup.id, b.setup.clone())).collect();
+            held = told;
+        }
+        for batch in held {
             self.tx.blocking_send(Arrival::Points(batch)).ok()?;
         }
         taken.setups = setups.len() as u32;
@@ -91,6 +106,53 @@ impl Reading<'_> {
         }
         Some(taken)
     }
+}
+
+/// The batches of a file that records no setup (`held`, every pose the
+/// identity), as the setups the order of its points tells
+/// ([`crate::fit::scan_order`]), each standing where it was told,
+/// numbered from `first` and named after the file; `None` (`held` left
+/// as it was) where the order tells none.
+fn told(held: &mut Vec<Batch>, path: &Path, first: u32) -> Option<Vec<Batch>> {
+    if held.iter().any(|b| !b.setup.pose.is_identity()) {
+        return None;
+    }
+    let xyz: Vec<[f64; 3]> = held
+        .iter()
+        .flat_map(|b| &b.points)
+        .map(|p| p.xyz())
+        .collect();
+    let found = crate::fit::scan_order::setups(&xyz)?;
+    drop(xyz);
+    let points: Vec<Point> = std::mem::take(held)
+        .into_iter()
+        .flat_map(|b| b.points)
+        .collect();
+    let file = path
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    tracing::warn!(
+        "{}: no scanner position recorded; told by the order of its points: {} setup(s)",
+        path.display(),
+        found.len()
+    );
+    let batches = found.into_iter().zip(first..).flat_map(|(s, id)| {
+        let setup = Arc::new(Setup {
+            id,
+            name: Some(format!("{file}: setup {}, told by its order", id - first)),
+            pose: Pose::from_heading(0.0, s.at),
+            scale: None,
+        });
+        points[s.points]
+            .chunks(crate::io::BATCH_POINTS)
+            .map(move |c| Batch {
+                setup: setup.clone(),
+                points: c.to_vec(),
+            })
+            .collect::<Vec<_>>()
+    });
+    Some(batches.collect())
 }
 
 /// A file's setup under the daemon's own number, named after the file.
