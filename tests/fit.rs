@@ -1005,6 +1005,16 @@ fn setups_merged_into_a_file_without_poses_are_told_apart_by_their_order() {
     assert_eq!(from_ply.walls.len(), from_ptx.walls.len());
     assert_eq!(from_ply.rooms.len(), from_ptx.rooms.len());
     assert_eq!(from_ply.stories.len(), from_ptx.stories.len());
+    // Written again as E57, every setup's pose the identity and its points
+    // placed already (as an export with the transforms applied): the
+    // order tells the same setups.
+    let e57 = dir.path().join("s.e57");
+    let out = fenestra(&["convert", path_str(&ply), path_str(&e57), "-q"]);
+    assert_eq!(out.status.code(), Some(0), "{}", stderr(&out));
+    let (from_e57, said) = fitted(&e57, dir.path());
+    assert!(said.contains("records every setup at the origin"), "{said}");
+    assert_eq!(from_e57.setups, from_ply.setups);
+    assert_eq!(from_e57.walls.len(), from_ptx.walls.len());
 }
 
 #[test]

@@ -84,8 +84,10 @@ pub fn read_input(
                 .extend(std::iter::repeat_n(k, b.points.len()));
         })?;
         // Fitting reasons about beams: it needs to know where they came from.
-        let from = if format.carries_setups() || placed {
+        let from = if placed {
             PositionFrom::Recorded
+        } else if format.carries_setups() {
+            at_origin_unless_told(&mut input, first, start, path, format)
         } else if let Some(p) = scanner {
             input.setups[first..].fill(p);
             PositionFrom::Given
@@ -98,22 +100,68 @@ pub fn read_input(
 }
 
 /// The setups of the points from `start` on, told by their order
-/// ([`fit::scan_order`]), and each point's setup among them; `None` where
-/// the order tells none.
-fn setups_in_scan_order(input: &mut FitInput, first: usize, start: usize) -> Option<Vec<[f64; 3]>> {
+/// ([`fit::scan_order`]); `None` where the order tells none.
+fn told(input: &FitInput, start: usize) -> Option<Vec<fit::scan_order::OrderedSetup>> {
     let started = std::time::Instant::now();
     let found = fit::scan_order::setups(&input.points[start..]);
     tracing::debug!(
         "setups told by order: {:.3} s",
         started.elapsed().as_secs_f64()
     );
-    let found = found?;
+    found
+}
+
+/// The setups `found` (told from the points from `start` on) in place of
+/// those from `first` on, each point's setup among them; and a warning
+/// of where they stood, `file` saying what it recorded.
+fn take_told(
+    input: &mut FitInput,
+    first: usize,
+    start: usize,
+    found: &[fit::scan_order::OrderedSetup],
+    file: String,
+) {
     for (k, s) in found.iter().enumerate() {
         input.setup_of[start + s.points.start..start + s.points.end].fill((first + k) as u32);
     }
     input.setups.truncate(first);
     input.setups.extend(found.iter().map(|s| s.at));
-    Some(found.iter().map(|s| s.at).collect())
+    let at: Vec<String> = found
+        .iter()
+        .map(|s| format!("({:.2}, {:.2}, {:.2})", s.at[0], s.at[1], s.at[2]))
+        .collect();
+    tracing::warn!(
+        "{file}; told by the order of its points: {} setup(s) at {} (pass --scanner x,y,z to set \
+         one for all)",
+        found.len(),
+        at.join(", ")
+    );
+}
+
+/// A file of setups that all stand at the origin (every pose the
+/// identity) stood there, unless the order of its points tells setups
+/// away from it: a PTX or E57 exported with each setup's transform
+/// applied to its points (Cyclone's "transformed" export), the matrices
+/// left the identity.
+fn at_origin_unless_told(
+    input: &mut FitInput,
+    first: usize,
+    start: usize,
+    path: &Path,
+    format: Format,
+) -> PositionFrom {
+    match told(input, start) {
+        Some(found) if found.iter().any(|s| s.at[0].hypot(s.at[1]) > ORIGIN_AGREES) => {
+            let file = format!(
+                "{}: {} records every setup at the origin, its points placed already",
+                path.display(),
+                format.name()
+            );
+            take_told(input, first, start, &found, file);
+            PositionFrom::ScanOrder
+        }
+        _ => PositionFrom::Recorded,
+    }
 }
 
 /// An estimated scanner position this near the origin (metres, in plan)
@@ -130,19 +178,13 @@ fn estimate_setups(
     path: &Path,
     format: Format,
 ) -> PositionFrom {
-    if let Some(setups) = setups_in_scan_order(input, first, start) {
-        let at: Vec<String> = setups
-            .iter()
-            .map(|p| format!("({:.2}, {:.2}, {:.2})", p[0], p[1], p[2]))
-            .collect();
-        tracing::warn!(
-            "{}: {} records no scanner position; told by the order of its points: {} setup(s) at \
-             {} (pass --scanner x,y,z to set one for all)",
+    if let Some(found) = told(input, start) {
+        let file = format!(
+            "{}: {} records no scanner position",
             path.display(),
-            format.name(),
-            setups.len(),
-            at.join(", ")
+            format.name()
         );
+        take_told(input, first, start, &found, file);
         return PositionFrom::ScanOrder;
     }
     match fit::where_scanned::estimated(&input.points[start..]) {
