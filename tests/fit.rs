@@ -905,6 +905,22 @@ fn simulated(
     assert_eq!(out.status.code(), Some(0), "{}", stderr(&out));
 }
 
+/// `building` simulated at 200 000 points as PLY (with its truth) and as
+/// PTX in `dir`: the PLY's path, the truth's, the PLY's plan with what
+/// `fit` said of it, and the PTX's plan.
+fn as_ply_and_ptx(
+    building: &str,
+    dir: &std::path::Path,
+) -> (std::path::PathBuf, std::path::PathBuf, (Plan, String), Plan) {
+    let (ply, ptx, truth) = (dir.join("s.ply"), dir.join("s.ptx"), dir.join("truth.json"));
+    let model = format!("buildings/{building}.toml");
+    simulated(&model, &ply, "200000", Some(&truth));
+    simulated(&model, &ptx, "200000", None);
+    let from_ply = fitted(&ply, dir);
+    let (from_ptx, _) = fitted(&ptx, dir);
+    (ply, truth, from_ply, from_ptx)
+}
+
 /// Where the truth's setups stood.
 fn stood(truth: &std::path::Path) -> Vec<[f64; 3]> {
     let truth: serde_json::Value = serde_json::from_slice(&std::fs::read(truth).unwrap()).unwrap();
@@ -924,15 +940,7 @@ fn stood(truth: &std::path::Path) -> Vec<[f64; 3]> {
 #[test]
 fn a_scan_that_records_no_scanner_is_fitted_from_where_its_points_say_it_stood() {
     let dir = tempfile::tempdir().unwrap();
-    let (ply, ptx, truth) = (
-        dir.path().join("s.ply"),
-        dir.path().join("s.ptx"),
-        dir.path().join("truth.json"),
-    );
-    simulated("buildings/f_raw_street.toml", &ply, "200000", Some(&truth));
-    simulated("buildings/f_raw_street.toml", &ptx, "200000", None);
-    let (from_ply, said) = fitted(&ply, dir.path());
-    let (from_ptx, _) = fitted(&ptx, dir.path());
+    let (ply, truth, (from_ply, said), from_ptx) = as_ply_and_ptx("f_raw_street", dir.path());
     assert!(
         said.contains("told by the order of its points: 1 setup(s) at ("),
         "{said}"
@@ -981,15 +989,7 @@ fn a_scan_that_records_no_scanner_is_fitted_from_where_its_points_say_it_stood()
 #[test]
 fn setups_merged_into_a_file_without_poses_are_told_apart_by_their_order() {
     let dir = tempfile::tempdir().unwrap();
-    let (ply, ptx, truth) = (
-        dir.path().join("s.ply"),
-        dir.path().join("s.ptx"),
-        dir.path().join("truth.json"),
-    );
-    simulated("buildings/c_four_sides.toml", &ply, "200000", Some(&truth));
-    simulated("buildings/c_four_sides.toml", &ptx, "200000", None);
-    let (from_ply, said) = fitted(&ply, dir.path());
-    let (from_ptx, _) = fitted(&ptx, dir.path());
+    let (ply, truth, (from_ply, said), from_ptx) = as_ply_and_ptx("c_four_sides", dir.path());
     assert!(
         said.contains("told by the order of its points: 4 setup(s)"),
         "{said}"

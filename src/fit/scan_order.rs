@@ -13,7 +13,8 @@
 //! position `s`: the cross product `(p - s) × (q - s)` vanishes, which is
 //! `p × q + (q - p) × s = 0`. Divided by `|p - s| |q - s|` it is the angle
 //! the pair spans at `s`: least squares on it, reweighted (Cauchy) so
-//! that the pairs across a setup's end or a column's do not pull.
+//! that the pairs across a setup's end or a column's do not pull, from
+//! where two pairs' lines meet that most pairs hold to.
 
 use std::ops::Range;
 
@@ -275,7 +276,7 @@ impl<'p> Pairs<'p> {
     }
 
     /// Where the pairs in `range` span the least angle, from `start` (or
-    /// from the position nearest every pair's line).
+    /// from the [`hypothesis`] they hold to best).
     fn position(
         &self,
         range: Range<usize>,
