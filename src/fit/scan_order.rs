@@ -37,10 +37,15 @@ const MIN_CHUNK: usize = 2048;
 /// neighbours.
 const MIN_TELLING: usize = 100;
 /// The angle a pair may span at its setup's position and still be of it,
-/// radians, at least: a scanner's angular accuracy is tens of
-/// microradians; a position off by a metre puts a pair 20 cm long at 10 m
-/// a thousand microradians off.
+/// radians: [`NOISE_TO_TOLERANCE`] times the median its pairs span there
+/// (the scanner's angular noise, 40 to 100 microradians for a survey
+/// scanner, less in simulation), within these. A position off by a metre
+/// puts a pair 20 cm long at 10 m 2 000 microradians off.
 const MIN_TOLERANCE: f64 = 2e-4;
+const MAX_TOLERANCE: f64 = 1e-3;
+/// The median of a Gaussian's magnitude is 0.67 sigma: four times it is
+/// 2.7 sigma, 99 % of a column's pairs.
+const NOISE_TO_TOLERANCE: f64 = 4.0;
 /// Of a chunk's telling pairs, at least this share hold to a setup's
 /// position for the chunk to be of that setup; and of the file's, for the
 /// file to be in scan order at all.
@@ -79,10 +84,12 @@ pub fn setups(points: &[[f64; 3]]) -> Option<Vec<OrderedSetup>> {
     )
 }
 
-/// One setup's stretch of the points, and where in plan it stood.
+/// One setup's stretch of the points, where in plan it stood, and the
+/// angle its pairs may span there.
 struct InPlan {
     points: Range<usize>,
     at: [f64; 2],
+    tolerance: f64,
 }
 
 /// [`setups`] in plan.
@@ -94,25 +101,32 @@ fn in_plan(points: &[[f64; 3]]) -> Option<Vec<(Range<usize>, [f64; 2])>> {
     // sweep, a few degrees of facade, fix no position along their rays),
     // lies between setups.
     let size = (points.len() / 32).clamp(MIN_CHUNK, CHUNK);
-    let told: Vec<(Range<usize>, [f64; 2])> = (0..points.len().div_ceil(size))
+    let told: Vec<InPlan> = (0..points.len().div_ceil(size))
         .into_par_iter()
         .filter_map(|c| {
             let chunk = c * size..((c + 1) * size).min(points.len());
-            let at = pairs.position(chunk.clone(), None, 1)?;
-            (pairs.holding(chunk.clone(), at, 1) >= HOLDING).then_some((chunk, at))
+            let fix = pairs.fix(chunk, None, 1)?;
+            (pairs.holding(fix.points.clone(), fix.at, 1, fix.tolerance) >= HOLDING).then_some(fix)
         })
         .collect();
     // Consecutive told chunks are one setup's where the position of the
     // one before holds the next.
     let same: Vec<bool> = told
         .par_windows(2)
-        .map(|w| pairs.holding(w[1].0.clone(), w[0].1, 1) >= HOLDING)
+        .map(|w| {
+            let tolerance = w[0].tolerance.max(w[1].tolerance);
+            pairs.holding(w[1].points.clone(), w[0].at, 1, tolerance) >= HOLDING
+        })
         .collect();
     let mut found: Vec<InPlan> = Vec::new();
-    for (k, (chunk, at)) in told.into_iter().enumerate() {
+    for (k, chunk) in told.into_iter().enumerate() {
         match found.last_mut() {
-            Some(last) if same[k - 1] => last.points.end = chunk.end,
-            _ => found.push(InPlan { points: chunk, at }),
+            // Or where it stood about where the one before did (angular
+            // noise near the tolerance leaves less than HOLDING held).
+            Some(last) if same[k - 1] || square(last.at, chunk.at) <= SAME_PLACE.powi(2) => {
+                last.points.end = chunk.points.end;
+            }
+            _ => found.push(chunk),
         }
     }
     // Each fitted on all its chunks (a sample of their pairs); where one
@@ -121,14 +135,15 @@ fn in_plan(points: &[[f64; 3]]) -> Option<Vec<(Range<usize>, [f64; 2])>> {
     // other starts.
     for s in &mut found {
         let stride = s.points.len().div_ceil(MAX_FIT_POINTS);
-        s.at = pairs.position(s.points.clone(), Some(s.at), stride)?;
+        *s = pairs.fix(s.points.clone(), Some(s.at), stride)?;
     }
     let ends: Vec<usize> = found
         .windows(2)
         .map(|w| {
             let window = w[0].points.end.saturating_sub(size).max(w[0].points.start)
                 ..(w[1].points.start + size).min(w[1].points.end);
-            pairs.boundary(window, w[0].at, w[1].at)
+            let tolerance = w[0].tolerance.max(w[1].tolerance);
+            pairs.boundary(window, w[0].at, w[1].at, tolerance)
         })
         .collect();
     let starts = std::iter::once(0).chain(ends.iter().copied());
@@ -140,10 +155,13 @@ fn in_plan(points: &[[f64; 3]]) -> Option<Vec<(Range<usize>, [f64; 2])>> {
     // In scan order, most telling pairs hold to their setup.
     let held = found.iter().all(|s| {
         let stride = s.points.len().div_ceil(MAX_FIT_POINTS);
-        pairs.holding(s.points.clone(), s.at, stride) >= HOLDING
+        pairs.holding(s.points.clone(), s.at, stride, s.tolerance) >= HOLDING
     });
     (!found.is_empty() && held).then(|| found.into_iter().map(|s| (s.points, s.at)).collect())
 }
+
+/// Consecutive chunks told this close, metres, are of one setup.
+const SAME_PLACE: f64 = 0.25;
 
 /// A setup's position is fitted, and the file judged in scan order, on
 /// the pairs of at most about this many of its points, every so many.
@@ -163,7 +181,7 @@ pub fn height(points: &[[f64; 3]], at: [f64; 2]) -> Option<f64> {
         .step_by((points.len() / MAX_HEIGHT_PAIRS).max(1))
         .filter(|w| {
             let (p, q) = ([w[0][0], w[0][1]], [w[1][0], w[1][1]]);
-            spanned(p, q, at).abs() <= MIN_TOLERANCE && (w[1][2] - w[0][2]).abs() > 1e-4
+            spanned(p, q, at).abs() <= MAX_TOLERANCE && (w[1][2] - w[0][2]).abs() > 1e-4
         })
         .map(|w| [w[0], w[1]].map(|p| [square([p[0], p[1]], at).sqrt(), p[2]]))
         .collect();
@@ -252,21 +270,38 @@ impl<'p> Pairs<'p> {
         self.indexed(range, stride).map(|(_, p, q)| (p, q))
     }
 
-    /// The share of the telling pairs in `range` that span less than the
-    /// tolerance at `at` (in the file's frame), of those that would span
-    /// ten times it were `at` off their line by their own length: seen
-    /// from far enough, every pair spans nothing (the parallel lines of
-    /// points sorted along x meet a kilometre off). With fewer than
-    /// [`MIN_TELLING`] of them, nothing holds.
-    fn holding(&self, range: Range<usize>, at: [f64; 2], stride: usize) -> f64 {
+    /// The setup of the pairs in `range`: its [`Pairs::position`], and the
+    /// tolerance their median angle there sets.
+    fn fix(&self, range: Range<usize>, start: Option<[f64; 2]>, stride: usize) -> Option<InPlan> {
+        let at = self.position(range.clone(), start, stride)?;
+        let s = self.local(at);
+        let mut spans: Vec<f64> = self
+            .telling(range.clone(), stride)
+            .filter(|&(p, q)| telling_at(p, q, s, MIN_TOLERANCE))
+            .map(|(p, q)| spanned(p, q, s).abs())
+            .collect();
+        let noise = median(&mut spans)?;
+        Some(InPlan {
+            points: range,
+            at,
+            tolerance: (NOISE_TO_TOLERANCE * noise).clamp(MIN_TOLERANCE, MAX_TOLERANCE),
+        })
+    }
+
+    /// The share of the telling pairs in `range` that span less than
+    /// `tolerance` at `at` (in the file's frame), of those [`telling_at`]
+    /// it (the parallel lines of points sorted along x meet a kilometre
+    /// off, where all would hold). With fewer than [`MIN_TELLING`] of
+    /// them, nothing holds.
+    fn holding(&self, range: Range<usize>, at: [f64; 2], stride: usize, tolerance: f64) -> f64 {
         let s = self.local(at);
         let (mut n, mut held) = (0usize, 0usize);
         for (p, q) in self.telling(range, stride) {
-            if square(p, q) < (10.0 * MIN_TOLERANCE).powi(2) * square(p, s) {
+            if !telling_at(p, q, s, tolerance) {
                 continue;
             }
             n += 1;
-            held += usize::from(spanned(p, q, s).abs() <= MIN_TOLERANCE);
+            held += usize::from(spanned(p, q, s).abs() <= tolerance);
         }
         if n < MIN_TELLING {
             0.0
@@ -320,13 +355,13 @@ impl<'p> Pairs<'p> {
     /// Where in `window` setup `a`'s points end and `b`'s begin: the
     /// index before which most telling pairs hold to `a`, and from which
     /// to `b`.
-    fn boundary(&self, window: Range<usize>, a: [f64; 2], b: [f64; 2]) -> usize {
+    fn boundary(&self, window: Range<usize>, a: [f64; 2], b: [f64; 2], tolerance: f64) -> usize {
         let (a, b) = (self.local(a), self.local(b));
         // The misfits to `b` before the boundary and to `a` after it, less
         // those of all to `b`: moving the boundary past a pair makes it `a`'s.
         let (mut cost, mut best) = (0i64, (0i64, window.start));
         for (next, p, q) in self.indexed(window, 1) {
-            let off = |s| i64::from(spanned(p, q, s).abs() > MIN_TOLERANCE);
+            let off = |s| i64::from(spanned(p, q, s).abs() > tolerance);
             cost += off(a) - off(b);
             if cost < best.0 {
                 best = (cost, next);
@@ -354,8 +389,7 @@ fn hypothesis(pairs: &[([f64; 2], [f64; 2])]) -> Option<[f64; 2]> {
         judged
             .iter()
             .filter(|&&(p, q)| {
-                square(p, q) >= (10.0 * MIN_TOLERANCE).powi(2) * square(p, s)
-                    && spanned(p, q, s).abs() <= MIN_TOLERANCE
+                telling_at(p, q, s, MIN_TOLERANCE) && spanned(p, q, s).abs() <= MIN_TOLERANCE
             })
             .count()
     };
@@ -371,6 +405,13 @@ fn hypothesis(pairs: &[([f64; 2], [f64; 2])]) -> Option<[f64; 2]> {
 /// Couples of pairs tried for a start, and pairs each is judged on.
 const HYPOTHESES: usize = 64;
 const JUDGED: usize = 256;
+
+/// Whether the pair `p`, `q` would span ten times `tolerance` at `s` were
+/// `s` off its line by its own length: seen from far enough, every pair
+/// spans nothing.
+fn telling_at(p: [f64; 2], q: [f64; 2], s: [f64; 2], tolerance: f64) -> bool {
+    square(p, q) >= (10.0 * tolerance).powi(2) * square(p, s)
+}
 
 /// The square of the distance from `p` to `s` (no `hypot`: these are
 /// metres, millions of them).
@@ -466,6 +507,27 @@ mod tests {
         let told = found[0].at;
         assert!((told[0] - 3.0).hypot(told[1] + 12.0) < 0.01, "{told:?}");
         assert!((told[2] - 1.6).abs() < 0.01, "{told:?}");
+    }
+
+    #[test]
+    fn a_survey_scanners_angular_noise_still_tells_where_it_stood() {
+        let at = [3.0, -12.0];
+        // Each return turned about the scanner by up to ±170 µrad (a
+        // spread of 100 µrad), a fixed pattern.
+        let jittered: Vec<[f64; 3]> = swept_from(at)
+            .iter()
+            .enumerate()
+            .map(|(k, p)| {
+                let turn = (((k * 7919) % 101) as f64 - 50.0) * 3.4e-6;
+                let (dx, dy) = (p[0] - at[0], p[1] - at[1]);
+                let (c, s) = (turn.cos(), turn.sin());
+                [at[0] + c * dx - s * dy, at[1] + s * dx + c * dy, p[2]]
+            })
+            .collect();
+        let found = setups(&jittered).expect("in scan order");
+        assert_eq!(found.len(), 1, "{found:?}");
+        let told = found[0].at;
+        assert!((told[0] - 3.0).hypot(told[1] + 12.0) < 0.02, "{told:?}");
     }
 
     #[test]
