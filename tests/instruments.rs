@@ -205,13 +205,19 @@ fn setups_dropped_into_a_watched_folder_give_the_plan_of_both_files() {
     assert_eq!(setups.len(), 2, "{setups:?}");
 }
 
-/// A PLY of two setups merged, no pose recorded, dropped into the folder:
-/// the daemon tells the setups by the order of the points, as `fenestra
-/// fit` of the file does, and the live plan is that fit's.
+/// A PLY of two setups merged, no pose recorded, dropped into the folder,
+/// and the same points as an E57 whose poses are the identity (its
+/// points placed already): the daemon tells the setups by the order of
+/// the points, as `fenestra fit` of the file does, and the live plan is
+/// that fit's.
 #[test]
 fn a_file_that_records_no_setup_is_taken_as_the_setups_its_order_tells() {
     let work = tempfile::tempdir().unwrap();
-    let (ply, truth) = (work.path().join("both.ply"), work.path().join("truth.json"));
+    let (ply, e57, truth) = (
+        work.path().join("both.ply"),
+        work.path().join("both.e57"),
+        work.path().join("truth.json"),
+    );
     let model = common::fixture("buildings/d_rotated.toml");
     let out = common::fenestra(&[
         "simulate",
@@ -225,31 +231,42 @@ fn a_file_that_records_no_setup_is_taken_as_the_setups_its_order_tells() {
         path_str(&truth),
     ]);
     assert!(out.status.success(), "{}", common::stderr(&out));
-    let folder = work.path().join("scans");
-    std::fs::create_dir(&folder).unwrap();
-    let (_daemon, address) = serve_folder(&folder, &work.path().join("state"));
-    let mut client = Client::connect(&address);
-    client.send("?WATCH={\"plan\":true,\"status\":true};");
-    let part = folder.join("both.ply.part");
-    std::fs::copy(&ply, &part).unwrap();
-    std::fs::rename(&part, folder.join("both.ply")).unwrap();
-
-    let fit = common::fenestra(&["fit", path_str(&ply)]);
-    assert!(fit.status.success(), "{}", common::stderr(&fit));
-    let batch: Value = serde_json::from_slice(&fit.stdout).unwrap();
-    let total = batch["points"]["total"].as_u64().unwrap();
-    let plan = complete_plan_of(&mut client, total);
-    common::plans::assert_same_plan(&plan["plan"], &batch, "the PLY's setups told by order");
-    let status = client.until("STATUS", Duration::from_secs(10), |s| s["files_taken"] == 1);
-    assert_eq!(status["setups_done"], 2, "{status}");
+    let out = common::fenestra(&["convert", path_str(&ply), path_str(&e57), "-q"]);
+    assert!(out.status.success(), "{}", common::stderr(&out));
     let truth: Value = serde_json::from_slice(&std::fs::read(&truth).unwrap()).unwrap();
-    let setups = plan["plan"]["setups"].as_array().unwrap();
-    assert_eq!(setups.len(), 2, "{setups:?}");
-    for (told, stood) in setups.iter().zip(truth["setups"].as_array().unwrap()) {
-        let off = (0..3)
-            .map(|k| (f(&told["position"][k]) - f(&stood["position"][k])).abs())
-            .fold(0.0, f64::max);
-        assert!(off < 0.02, "told {told}, stood at {stood}");
+    for scan in [&ply, &e57] {
+        let kind = scan.extension().unwrap().to_string_lossy();
+        let state = work.path().join(format!("state-{kind}"));
+        let folder = state.with_extension("scans");
+        std::fs::create_dir(&folder).unwrap();
+        let (_daemon, address) = serve_folder(&folder, &state);
+        let mut client = Client::connect(&address);
+        client.send("?WATCH={\"plan\":true,\"status\":true};");
+        let name = scan.file_name().unwrap();
+        let part = folder.join("incoming.part");
+        std::fs::copy(scan, &part).unwrap();
+        std::fs::rename(&part, folder.join(name)).unwrap();
+
+        let fit = common::fenestra(&["fit", path_str(scan)]);
+        assert!(fit.status.success(), "{}", common::stderr(&fit));
+        let batch: Value = serde_json::from_slice(&fit.stdout).unwrap();
+        let total = batch["points"]["total"].as_u64().unwrap();
+        let plan = complete_plan_of(&mut client, total);
+        common::plans::assert_same_plan(&plan["plan"], &batch, &scan.display().to_string());
+        let status = client.until("STATUS", Duration::from_secs(10), |s| s["files_taken"] == 1);
+        assert_eq!(status["setups_done"], 2, "{status}");
+        let setups = plan["plan"]["setups"].as_array().unwrap();
+        assert_eq!(setups.len(), 2, "{setups:?}");
+        for (told, stood) in setups.iter().zip(truth["setups"].as_array().unwrap()) {
+            let off = (0..3)
+                .map(|k| (f(&told["position"][k]) - f(&stood["position"][k])).abs())
+                .fold(0.0, f64::max);
+            assert!(
+                off < 0.02,
+                "{}: told {told}, stood at {stood}",
+                scan.display()
+            );
+        }
     }
 }
 

@@ -6,6 +6,7 @@ use std::path::{Path, PathBuf};
 
 use clap::Args;
 use fenestra::export::{self, ExportError};
+use fenestra::fit::scan_order::ORIGIN_AGREES;
 use fenestra::fit::{self, FitInput, Method, PositionFrom};
 use fenestra::io::{self, Format};
 
@@ -151,7 +152,7 @@ fn at_origin_unless_told(
     format: Format,
 ) -> PositionFrom {
     match told(input, start) {
-        Some(found) if found.iter().any(|s| s.at[0].hypot(s.at[1]) > ORIGIN_AGREES) => {
+        Some(found) if fit::scan_order::away_from_origin(&found) => {
             let file = format!(
                 "{}: {} records every setup at the origin, its points placed already",
                 path.display(),
@@ -163,10 +164,6 @@ fn at_origin_unless_told(
         _ => PositionFrom::Recorded,
     }
 }
-
-/// An estimated scanner position this near the origin (metres, in plan)
-/// agrees with a file's identity pose.
-const ORIGIN_AGREES: f64 = 1.0;
 
 /// Where the setups from `first` on stood, read from a file that records
 /// none: told by the ground's returns from `start` on, with a warning

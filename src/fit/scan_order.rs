@@ -53,6 +53,16 @@ const HOLDING: f64 = 0.6;
 /// Reweighted least-squares rounds.
 const ROUNDS: usize = 6;
 
+/// Setups told this near the origin (metres, in plan) agree with a
+/// file's identity pose: an inside scan in its sensor's frame.
+pub const ORIGIN_AGREES: f64 = 1.0;
+
+/// Whether any of `found` stood away from the origin: a file whose poses
+/// are all the identity had its points placed already.
+pub fn away_from_origin(found: &[OrderedSetup]) -> bool {
+    found.iter().any(|s| s.at[0].hypot(s.at[1]) > ORIGIN_AGREES)
+}
+
 /// One setup's stretch of the points, and where it stood.
 #[derive(Debug, Clone, PartialEq)]
 pub struct OrderedSetup {

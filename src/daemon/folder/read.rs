@@ -47,9 +47,11 @@ impl Reading<'_> {
         };
         let c = self.counters;
         let mut setups: FxHashMap<u32, Arc<Setup>> = FxHashMap::default();
-        // A file that records no setup is held whole: its setups are told
-        // by the order of its points once all are in.
-        let tell = crate::io::resolve_format(path, None).is_ok_and(|f| !f.carries_setups());
+        // A file that records no setup, or only setups at the origin, is
+        // held whole: its setups are told by the order of its points once
+        // all are in.
+        let format = crate::io::resolve_format(path, None).ok();
+        let mut tell = None;
         let mut held: Vec<Batch> = Vec::new();
         loop {
             let batch = match reader.next_batch() {
@@ -60,6 +62,9 @@ impl Reading<'_> {
                     break;
                 }
             };
+            let tell = *tell.get_or_insert_with(|| {
+                format.is_some_and(|f| !f.carries_setups() || batch.setup.pose.is_identity())
+            });
             let next = self.first_setup + setups.len() as u32;
             let setup = setups
                 .entry(batch.setup.id)
@@ -84,7 +89,8 @@ impl Reading<'_> {
                 self.tx.blocking_send(Arrival::Points(batch)).ok()?;
             }
         }
-        if let Some(told) = told(&mut held, path, self.first_setup) {
+        let recorded = format.is_some_and(|f| f.carries_setups());
+        if let Some(told) = told(&mut held, path, self.first_setup, recorded) {
             setups = told.iter().map(|b| (b.setup.id, b.setup.clone())).collect();
             held = told;
         }
@@ -108,12 +114,14 @@ impl Reading<'_> {
     }
 }
 
-/// The batches of a file that records no setup (`held`, every pose the
+/// The batches of a file that records no setup, or one whose format
+/// records setups (`recorded`) all at the origin (`held`, every pose the
 /// identity), as the setups the order of its points tells
 /// ([`crate::fit::scan_order`]), each standing where it was told,
 /// numbered from `first` and named after the file; `None` (`held` left
-/// as it was) where the order tells none.
-fn told(held: &mut Vec<Batch>, path: &Path, first: u32) -> Option<Vec<Batch>> {
+/// as it was) where the order tells none, or tells a recorded origin
+/// (as `fenestra fit` takes them).
+fn told(held: &mut Vec<Batch>, path: &Path, first: u32, recorded: bool) -> Option<Vec<Batch>> {
     if held.iter().any(|b| !b.setup.pose.is_identity()) {
         return None;
     }
@@ -122,7 +130,8 @@ fn told(held: &mut Vec<Batch>, path: &Path, first: u32) -> Option<Vec<Batch>> {
         .flat_map(|b| &b.points)
         .map(|p| p.xyz())
         .collect();
-    let found = crate::fit::scan_order::setups(&xyz)?;
+    let found = crate::fit::scan_order::setups(&xyz)
+        .filter(|found| !recorded || crate::fit::scan_order::away_from_origin(found))?;
     drop(xyz);
     let points: Vec<Point> = std::mem::take(held)
         .into_iter()
