@@ -142,7 +142,8 @@ fn told(held: &mut Vec<Batch>, path: &Path, first: u32, recorded: bool) -> Optio
         .map(|n| n.to_string_lossy().into_owned())
         .unwrap_or_default();
     tracing::warn!(
-        "{}: no scanner position recorded; told by the order of its points: {} setup(s)",
+        "{}: {} setup(s) told by the order of its points (the file records no scanner \
+         position, or only the origin)",
         path.display(),
         found.len()
     );
