@@ -79,17 +79,23 @@ pub fn setups(points: &[[f64; 3]]) -> Option<Vec<OrderedSetup>> {
     Some(
         in_plan
             .into_par_iter()
-            .map(|(range, [x, y])| {
-                let own = &points[range.clone()];
-                let z = height(own, [x, y])
-                    .or_else(|| where_scanned::height_at(own, [x, y]))
-                    .or_else(|| where_scanned::height_at(points, [x, y]))
-                    .unwrap_or(0.0);
-                OrderedSetup {
-                    points: range,
-                    at: [x, y, z],
-                }
-            })
+            .map(
+                |InPlan {
+                     points: range,
+                     at: [x, y],
+                     ..
+                 }| {
+                    let own = &points[range.clone()];
+                    let z = height(own, [x, y])
+                        .or_else(|| where_scanned::height_at(own, [x, y]))
+                        .or_else(|| where_scanned::height_at(points, [x, y]))
+                        .unwrap_or(0.0);
+                    OrderedSetup {
+                        points: range,
+                        at: [x, y, z],
+                    }
+                },
+            )
             .collect(),
     )
 }
@@ -103,7 +109,7 @@ struct InPlan {
 }
 
 /// [`setups`] in plan.
-fn in_plan(points: &[[f64; 3]]) -> Option<Vec<(Range<usize>, [f64; 2])>> {
+fn in_plan(points: &[[f64; 3]]) -> Option<Vec<InPlan>> {
     let pairs = Pairs::of(points);
     // Each chunk's own position, where it holds the chunk (on every
     // core). A chunk that tells too little, or that no one position holds
@@ -167,7 +173,7 @@ fn in_plan(points: &[[f64; 3]]) -> Option<Vec<(Range<usize>, [f64; 2])>> {
         let stride = s.points.len().div_ceil(MAX_FIT_POINTS);
         pairs.holding(s.points.clone(), s.at, stride, s.tolerance) >= HOLDING
     });
-    (!found.is_empty() && held).then(|| found.into_iter().map(|s| (s.points, s.at)).collect())
+    (!found.is_empty() && held).then_some(found)
 }
 
 /// Consecutive chunks told this close, metres, are of one setup.
@@ -412,8 +418,9 @@ fn hypothesis(pairs: &[([f64; 2], [f64; 2])]) -> Option<[f64; 2]> {
         .max_by_key(|&s| held(s))
 }
 
-/// Couples of pairs tried for a start, and pairs each is judged on.
+/// Couples of pairs tried for a start.
 const HYPOTHESES: usize = 64;
+/// Pairs each couple's meeting point is judged on.
 const JUDGED: usize = 256;
 
 /// Whether the pair `p`, `q` would span ten times `tolerance` at `s` were
@@ -486,11 +493,16 @@ mod tests {
         points
     }
 
+    /// Where the one setup of `points` was told to stand.
+    fn told_one(points: &[[f64; 3]]) -> [f64; 3] {
+        let found = setups(points).expect("in scan order");
+        assert_eq!(found.len(), 1, "{found:?}");
+        found[0].at
+    }
+
     #[test]
     fn one_setup_in_scan_order_is_told_where_it_stood() {
-        let found = setups(&swept_from([3.0, -12.0])).expect("in scan order");
-        assert_eq!(found.len(), 1, "{found:?}");
-        let at = found[0].at;
+        let at = told_one(&swept_from([3.0, -12.0]));
         assert!((at[0] - 3.0).hypot(at[1] + 12.0) < 0.01, "{at:?}");
         assert!((at[2] - 1.6).abs() < 0.01, "{at:?}");
     }
@@ -512,9 +524,7 @@ mod tests {
                 std::array::from_fn(|i| centre[i] + (p[i] - centre[i]) * grow)
             })
             .collect();
-        let found = setups(&noisy).expect("in scan order");
-        assert_eq!(found.len(), 1, "{found:?}");
-        let told = found[0].at;
+        let told = told_one(&noisy);
         assert!((told[0] - 3.0).hypot(told[1] + 12.0) < 0.01, "{told:?}");
         assert!((told[2] - 1.6).abs() < 0.01, "{told:?}");
     }
@@ -534,9 +544,7 @@ mod tests {
                 [at[0] + c * dx - s * dy, at[1] + s * dx + c * dy, p[2]]
             })
             .collect();
-        let found = setups(&jittered).expect("in scan order");
-        assert_eq!(found.len(), 1, "{found:?}");
-        let told = found[0].at;
+        let told = told_one(&jittered);
         assert!((told[0] - 3.0).hypot(told[1] + 12.0) < 0.02, "{told:?}");
     }
 
